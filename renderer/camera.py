@@ -1,0 +1,35 @@
+"""The pinhole camera: where it is, where it looks, and its perspective projection (float64)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from renderer import transforms
+
+
+@dataclass
+class Camera:
+    eye: tuple[float, float, float] = (0.0, 0.0, 4.0)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    fov_y: float = 40.0  # vertical field of view, degrees
+    near: float = 0.1
+    far: float = 100.0
+
+    def view_from_world(self) -> np.ndarray:
+        return transforms.look_at(self.eye, self.target, self.up)
+
+    def clip_from_view(self, aspect: float) -> np.ndarray:
+        return transforms.perspective_reversed_z(self.fov_y, aspect, self.near, self.far)
+
+    def clip_from_world(self, aspect: float) -> np.ndarray:
+        return self.clip_from_view(aspect) @ self.view_from_world()
+
+    def clip_from_rel(self, aspect: float) -> np.ndarray:
+        """Projection of *eye-relative* world space (world minus eye): the rotation part of the view only.
+
+        The GPU never sees absolute world coordinates: positions are made relative to the eye in float64
+        on the CPU, so a scene far from the origin keeps full float32 precision near the camera.
+        """
+        view_from_rel = self.view_from_world() @ transforms.translate(self.eye)
+        return self.clip_from_view(aspect) @ view_from_rel

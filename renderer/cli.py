@@ -1,0 +1,168 @@
+"""The ``shade`` command line: argument parsing and one-line errors; the work happens elsewhere."""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from renderer.errors import ShadeError
+from renderer.materials import Interpolation, ShadingModel
+
+RENDER_HELP = """\
+Render a scene offscreen to a PNG.
+
+INPUT is a scene file (.toml), a mesh file (obj, ply, stl, off, glb, gltf: framed by a default camera
+and light), or nothing for the built-in default scene (one sphere under each model: flat | Gouraud |
+Phong).
+
+The PNG is the display image: the linear result clamped to [0, 1] and sRGB-encoded (--linear-png
+writes the clamped linear values instead). For measuring, --float-out writes the unclamped linear
+float32 array (H×W×4: RGB, alpha = coverage: 1 where geometry covers the pixel centre, 0 elsewhere; with
+--msaa 4 it is the fraction of samples covered, and the colour has half-float precision).
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, not argparse's usage block
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _size(text: str) -> tuple[int, int]:
+    from renderer.scene_file import parse_size
+
+    try:
+        return parse_size(text)
+    except ShadeError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _rgb(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(v == v and abs(v) != float("inf") for v in values):
+        raise argparse.ArgumentTypeError(f"expected R,G,B (three finite numbers), got {text!r}")
+    return values
+
+
+def _msaa(text: str) -> int:
+    if text not in ("1", "4"):
+        raise argparse.ArgumentTypeError(f"must be 1 or 4, got {text!r}")
+    return int(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    r = sub.add_parser(
+        "render", help="render a scene or mesh to a PNG", description=RENDER_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )  # fmt: skip
+    r.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
+    r.add_argument("-o", "--output", type=Path, default=Path("render.png"), help="PNG (default: render.png)")
+    r.add_argument(
+        "--model", choices=[m.value for m in ShadingModel],
+        help="shading model for every node, overriding the scene's (default: the scene's)",
+    )  # fmt: skip
+    r.add_argument(
+        "--interpolation", choices=[i.value for i in Interpolation], default="perspective",
+        help="Gouraud colour interpolation: perspective-correct (default) or screen-space linear",
+    )  # fmt: skip
+    r.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the scene's, or 512x512)")
+    r.add_argument("--msaa", type=_msaa, default=1, metavar="{1,4}", help="samples per pixel (default 1)")
+    r.add_argument("--float-out", type=Path, metavar="FILE.npy", help="also write the linear float32 image")
+    r.add_argument("--background", type=_rgb, metavar="R,G,B", help="linear background colour")
+    r.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
+    r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+
+    b = sub.add_parser("bench", help="benchmarks that print figures")
+    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser, required=True)
+    f = bsub.add_parser(
+        "frame", help="warm frame time (render + float readback) of an icosphere",
+        description="Median, min and max wall time of warm frames of one icosphere under one point light, "
+        "including the rgba32float readback (which also waits for the GPU), after one untimed first frame.",
+    )  # fmt: skip
+    f.add_argument("--subdivisions", type=int, default=6, help="icosphere subdivisions (6: 81,920 triangles)")
+    f.add_argument(
+        "--size", type=_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
+    f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
+    return parser
+
+
+def load_input(path: Path | None):
+    from renderer import scene_file
+    from renderer.mesh_files import SUFFIXES
+
+    if path is None:
+        return scene_file.load_default_scene()
+    if path.suffix.lower() == ".toml":
+        return scene_file.load_scene_file(path)
+    if path.suffix.lower() in SUFFIXES:
+        return scene_file.scene_for_mesh(path)
+    if not path.exists():
+        raise ShadeError(f"{path}: no such file")
+    raise ShadeError(f"{path}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
+
+
+def cmd_render(args) -> int:
+    from renderer import image_io
+    from renderer.offscreen_render import render_array
+
+    start = time.perf_counter()
+    for out in (args.output, args.float_out):
+        if out is not None:
+            image_io.check_writable(out)
+    scene = load_input(args.input)
+    if args.background is not None:
+        scene.background = args.background
+    size = args.size or scene.size
+    model = ShadingModel(args.model) if args.model else None
+    image = render_array(scene, size, model, Interpolation(args.interpolation), args.msaa)
+    bad = int((~(image == image)).any(axis=2).sum() + (abs(image) == float("inf")).any(axis=2).sum())
+    if bad:
+        raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
+    image_io.save_png(args.output, image, encode_srgb=not args.linear_png)
+    if args.float_out is not None:
+        image_io.save_npy(args.float_out, image)
+    if not args.quiet:
+        nodes = [n for n, _ in scene.drawables()]
+        tris = sum(n.mesh.triangle_count for n in nodes)
+        models = sorted({(model or n.model or scene.model).value for n in nodes})
+        print(
+            f"{args.output}: {size[0]}x{size[1]}, {'/'.join(models)}, {len(nodes)} nodes, "
+            f"{tris:,} triangles, {time.perf_counter() - start:.2f} s"
+        )
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from renderer.bench import bench_frame
+
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, sys.stderr)
+    print(
+        f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
+        f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
+        f"first frame {r['first_frame_s']:.2f} s"
+    )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return {"render": cmd_render, "bench": cmd_bench}[args.command](args)
+    except ShadeError as exc:
+        print(f"shade: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("shade: interrupted", file=sys.stderr)
+        return 130

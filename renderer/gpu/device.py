@@ -1,0 +1,41 @@
+"""One wgpu adapter and device per process, with a one-line error when no Vulkan driver is present."""
+
+import os
+import tempfile
+from functools import cache
+
+from renderer.errors import ShadeError
+
+NO_ADAPTER_HINT = (
+    "no GPU adapter found: install a Vulkan driver (for a CPU-only machine: "
+    "apt-get install mesa-vulkan-drivers), or run ./bootstrap.sh render, which installs it as root"
+)
+
+
+def _quiet_wsi() -> None:
+    # Mesa's Vulkan WSI prints "XDG_RUNTIME_DIR is invalid" on headless machines even though offscreen
+    # rendering never uses it; a private runtime dir silences that without changing anything we use.
+    if not os.environ.get("XDG_RUNTIME_DIR"):
+        path = os.path.join(tempfile.gettempdir(), f"shade-runtime-{os.getuid()}")
+        os.makedirs(path, mode=0o700, exist_ok=True)
+        os.environ["XDG_RUNTIME_DIR"] = path
+
+
+@cache
+def get_device():
+    """The process's device (created on first use). Raises ShadeError when no adapter is available."""
+    _quiet_wsi()
+    import wgpu
+
+    try:
+        adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
+    except Exception:  # wgpu raises RuntimeError with a long backend log when no driver exists
+        adapter = None
+    if adapter is None:
+        raise ShadeError(NO_ADAPTER_HINT)
+    return adapter.request_device_sync(label="shade device")
+
+
+def adapter_summary() -> str:
+    info = get_device().adapter.info
+    return f"{info['device']} ({info['backend_type']}, {info['description']})"

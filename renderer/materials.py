@@ -1,0 +1,28 @@
+"""Materials of the local illumination model, and the closed set of shading models."""
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+
+class ShadingModel(StrEnum):
+    """Where the one lighting equation is evaluated."""
+
+    FLAT = "flat"  # once per triangle: geometric normal, L and V at the centroid
+    GOURAUD = "gouraud"  # per vertex, colour interpolated
+    PHONG = "phong"  # per fragment, normal interpolated and renormalized
+
+
+class Interpolation(StrEnum):
+    """How Gouraud's vertex colours are interpolated across a triangle."""
+
+    PERSPECTIVE = "perspective"  # perspective-correct (WebGPU's default)
+    LINEAR = "linear"  # screen-space, as the course's incremental scanline algorithm
+
+
+@dataclass
+class Material:
+    emissive: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ke
+    ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ka
+    diffuse: tuple[float, float, float] = (0.7, 0.3, 0.2)  # kd
+    specular: tuple[float, float, float] = (0.5, 0.5, 0.5)  # ks
+    shininess: float = 32.0  # n; 0 means max(N·H, 0)^0 = 1 (0⁰ defined as 1)

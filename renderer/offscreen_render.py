@@ -1,0 +1,38 @@
+"""Render a scene offscreen to a float32 array: the function behind ``shade render`` and the tests."""
+
+import numpy as np
+
+from renderer.materials import Interpolation, ShadingModel
+from renderer.scene import Scene
+
+_cache: dict = {}
+
+
+def get_renderer():
+    """The process's device and renderer, made on first use (pipelines and buffers are cached in it)."""
+    if "renderer" not in _cache:
+        from renderer.gpu.device import get_device
+        from renderer.gpu.frame import Renderer
+
+        _cache["renderer"] = Renderer(get_device())
+    return _cache["renderer"]
+
+
+def render_array(
+    scene: Scene,
+    size: tuple[int, int] | None = None,
+    model: ShadingModel | None = None,
+    interpolation: Interpolation = Interpolation.PERSPECTIVE,
+    msaa: int = 1,
+) -> np.ndarray:
+    """Linear RGB + coverage alpha, float32 (H, W, 4), row 0 at the top, before any clamping."""
+    from renderer.gpu.offscreen import Offscreen
+
+    renderer = get_renderer()
+    size = size or scene.size
+    key = ("offscreen", size, msaa)
+    if key not in _cache:
+        _cache[key] = Offscreen(renderer.device, size, msaa)
+    target = _cache[key]
+    renderer.render(scene, target.target, model=model, interpolation=interpolation)
+    return target.read()

@@ -1,0 +1,89 @@
+"""The scene graph: nodes with local transforms and children, plus camera, lights and ambient (no GPU)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from renderer import transforms
+from renderer.camera import Camera
+from renderer.errors import ShadeError
+from renderer.lights import MAX_LIGHTS, Light
+from renderer.materials import Material, ShadingModel
+from renderer.meshes import Mesh
+
+
+@dataclass(eq=False)
+class Node:
+    name: str
+    mesh: Mesh | None = None  # a node may only group children
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)  # XYZ Euler degrees
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    material: Material = field(default_factory=Material)
+    model: ShadingModel | None = None  # None: the scene's default model
+    parent: "Node | None" = None
+    children: list["Node"] = field(default_factory=list)
+
+    def add(self, child: "Node") -> "Node":
+        child.parent = self
+        self.children.append(child)
+        return child
+
+    def parent_from_model(self) -> np.ndarray:
+        return transforms.trs(self.translate, self.rotate, self.scale)
+
+    def world_from_model(self) -> np.ndarray:
+        """World transform = parent's world × own local, in float64."""
+        local = self.parent_from_model()
+        return local if self.parent is None else self.parent.world_from_model() @ local
+
+
+@dataclass(eq=False)
+class Scene:
+    camera: Camera = field(default_factory=Camera)
+    lights: list[Light] = field(default_factory=list)
+    ambient: tuple[float, float, float] = (0.1, 0.1, 0.1)  # Ia
+    background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    model: ShadingModel = ShadingModel.PHONG
+    size: tuple[int, int] = (512, 512)
+    roots: list[Node] = field(default_factory=list)
+
+    def add(self, node: Node) -> Node:
+        self.roots.append(node)
+        return node
+
+    def walk(self):
+        """All nodes, parents before children."""
+        stack = list(reversed(self.roots))
+        while stack:
+            node = stack.pop()
+            yield node
+            stack.extend(reversed(node.children))
+
+    def drawables(self) -> list[tuple[Node, np.ndarray]]:
+        """(node, world_from_model) for every node with a mesh, each world matrix computed once."""
+        out, stack = [], [(root, np.eye(4)) for root in reversed(self.roots)]
+        while stack:
+            node, world_from_parent = stack.pop()
+            world = world_from_parent @ node.parent_from_model()
+            if node.mesh is not None:
+                out.append((node, world))
+            stack.extend((child, world) for child in reversed(node.children))
+        return out
+
+    def validate(self) -> None:
+        if len(self.lights) > MAX_LIGHTS:
+            raise ShadeError(f"scene has {len(self.lights)} lights; at most {MAX_LIGHTS} are supported")
+        for node, world in self.drawables():
+            try:
+                transforms.normal_from_model(world)
+            except ShadeError as exc:
+                raise ShadeError(f"node {node.name!r}: {exc}") from None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of all meshes (float64)."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for node, world in self.drawables():
+            p = transforms.transform_points(world, node.mesh.positions)
+            lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+        return lo, hi

@@ -1,0 +1,94 @@
+"""4×4 affine and projective matrices in float64, named ``x_from_y`` so products read right to left.
+
+Conventions (also in the README): right-handed world, column vectors (``p_world = world_from_model @ p``),
+camera looking along −Z in view space, WebGPU clip depth 0..1 with *reversed* Z (near → 1, far → 0),
+which spreads float32 depth precision evenly over distance.
+"""
+
+import numpy as np
+
+from renderer.errors import ShadeError
+
+
+def translate(t) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = np.asarray(t, dtype=np.float64)
+    return m
+
+
+def scale(s) -> np.ndarray:
+    s = np.broadcast_to(np.asarray(s, dtype=np.float64), (3,))
+    return np.diag([s[0], s[1], s[2], 1.0])
+
+
+def rotate_xyz(degrees) -> np.ndarray:
+    """Euler rotation in degrees applied about X first, then Y, then Z (``Rz @ Ry @ Rx``)."""
+    ax, ay, az = np.radians(np.asarray(degrees, dtype=np.float64))
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    m = np.eye(4)
+    m[:3, :3] = rz @ ry @ rx
+    return m
+
+
+def trs(t, r_degrees, s) -> np.ndarray:
+    """Local transform: scale, then rotate, then translate."""
+    return translate(t) @ rotate_xyz(r_degrees) @ scale(s)
+
+
+def look_at(eye, target, up) -> np.ndarray:
+    """``view_from_world`` for a camera at ``eye`` looking at ``target``; view space looks along −Z."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    forward = target - eye
+    dist = np.linalg.norm(forward)
+    if not dist > 0.0:
+        raise ShadeError("camera: eye and target are the same point")
+    forward /= dist
+    right = np.cross(forward, up)
+    rn = np.linalg.norm(right)
+    if not rn > 1e-12 * max(1.0, np.linalg.norm(up)):
+        raise ShadeError("camera: up is parallel to the viewing direction (or zero)")
+    right /= rn
+    true_up = np.cross(right, forward)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = right, true_up, -forward
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective_reversed_z(fov_y_degrees: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """``clip_from_view``: view z = −near maps to depth 1, z = −far to depth 0 (depth test ``greater``)."""
+    if not (0.0 < fov_y_degrees < 180.0):
+        raise ShadeError(f"camera: fov_y must be in (0, 180) degrees, got {fov_y_degrees}")
+    if not (0.0 < near < far and np.isfinite(far)):
+        raise ShadeError(f"camera: need 0 < near < far (finite), got near={near}, far={far}")
+    f = 1.0 / np.tan(np.radians(fov_y_degrees) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    # z_clip = a·z + b, w_clip = −z; depth = z_clip / w_clip is 1 at z = −near and 0 at z = −far.
+    m[2, 2] = near / (far - near)
+    m[2, 3] = near * far / (far - near)
+    m[3, 2] = -1.0
+    return m
+
+
+def normal_from_model(world_from_model: np.ndarray) -> np.ndarray:
+    """Inverse-transpose of the upper 3×3, so normals stay perpendicular under non-uniform scale.
+
+    Returned as a 4×4 (upper-left block) so the GPU struct needs no mat3x3 padding.
+    """
+    a = world_from_model[:3, :3]
+    det = np.linalg.det(a)
+    if not np.isfinite(det) or abs(det) < 1e-300:
+        raise ShadeError("transform is singular (a scale of 0 on some axis?): normals are undefined")
+    m = np.eye(4)
+    m[:3, :3] = np.linalg.inv(a).T
+    return m
+
+
+def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Apply an affine 4×4 to (n, 3) points."""
+    return p @ m[:3, :3].T + m[:3, 3]

@@ -1,0 +1,134 @@
+"""The command line as a user meets it: outputs, options, and one-line errors with no traceback."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from PIL import Image
+
+from renderer.image_io import to_8bit
+
+
+def shade(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "renderer", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_render_without_arguments_writes_the_default_scene(tmp_path):
+    r = shade("render", "--float-out", "f.npy", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "render.png: 768x384, flat/gouraud/phong, 4 nodes" in r.stdout
+    png = np.asarray(Image.open(tmp_path / "render.png"))
+    assert png.shape == (384, 768, 3)
+    f = np.load(tmp_path / "f.npy")
+    assert f.dtype == np.float32 and f.shape == (384, 768, 4)
+    assert set(np.unique(f[..., 3])) == {0.0, 1.0}  # coverage of the pixel centre, no MSAA
+    # The PNG is exactly the float image clamped and sRGB-encoded.
+    np.testing.assert_array_equal(png, to_8bit(f))
+    assert len(np.unique(png.reshape(-1, 3), axis=0)) > 500
+
+
+def test_mesh_file_is_framed_with_options(tmp_path):
+    out = tmp_path / "spot.png"
+    r = shade("render", ROOT / "meshes" / "spot.obj", "-o", out, "--size", "160x120", "--model", "gouraud",
+              "--background", "0,0,1", "--float-out", tmp_path / "spot.npy", "--msaa", "4")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    f = np.load(tmp_path / "spot.npy")
+    assert f.shape == (120, 160, 4)
+    covered = f[..., 3] > 0
+    assert 0.15 < covered.mean() < 0.9, "the default camera frames the mesh"
+    assert not covered[0].any() and not covered[-1].any() and not covered[:, 0].any()
+    assert ((f[..., 3] > 0) & (f[..., 3] < 1)).any(), "4× MSAA gives fractional coverage on edges"
+    np.testing.assert_allclose(f[~covered][:, :3], [[0, 0, 1]] * (~covered).sum())
+
+
+def test_linear_png_is_not_srgb(tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert shade("render", "--size", "96x48", "-o", a).returncode == 0
+    assert shade("render", "--size", "96x48", "-o", b, "--linear-png").returncode == 0
+    pa, pb = np.asarray(Image.open(a)).astype(int), np.asarray(Image.open(b)).astype(int)
+    assert (pa >= pb).all() and (pa > pb).any()  # sRGB brightens mid-tones
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["render", "nope.obj"], "nope.obj: no such file"),
+        (["render", "nope.toml"], "nope.toml: no such file"),
+        (["render", "--model", "toon"], "argument --model: invalid choice: 'toon'"),
+        (["render", "--size", "0x0"], "size 0x0 is out of range"),
+        (["render", "--size", "100000x100000"], "each side must be 1..16384"),
+        (["render", "--size", "big"], "size must look like 512x512"),
+        (["render", "--msaa", "8"], "must be 1 or 4"),
+        (["render", "--background", "1,2"], "expected R,G,B"),
+        (["render", "--frobnicate"], "unrecognized arguments: --frobnicate"),
+        (["render", "-o", "/nonexistent-dir/x.png"], "does not exist"),
+        (["render", "README.md"], "not a scene (.toml) or mesh file"),
+        (["paint"], "invalid choice: 'paint'"),
+    ],
+)  # fmt: skip
+def test_errors_are_one_line(tmp_path, args, message):
+    (tmp_path / "README.md").write_text("hello")
+    r = shade(*args, cwd=tmp_path)
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert message in lines[0]
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "render.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("empty.obj", b"", "file is empty"),
+        ("text.stl", b"this is not a mesh at all\n" * 4, "no triangles found"),
+        ("short.stl", b"\0" * 80 + b"\xff\x00\x00\x00" + b"\0" * 60, "cannot read mesh"),
+        ("points.ply", b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                       b"property float z\nend_header\n0 0 0\n1 1 1\n", "no triangles"),
+        ("nan.obj", b"v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "vertex position 2 is not finite"),
+        ("bad.toml", b'[camera]\nfov = 3\n', "camera.fov: unknown key"),
+    ],
+)  # fmt: skip
+def test_bad_files_are_one_line_errors(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    r = shade("render", path, "-o", tmp_path / "out.png")
+    assert r.returncode == 1
+    assert len(r.stderr.strip().splitlines()) == 1 and message in r.stderr, r.stderr
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_help_explains_the_outputs():
+    r = shade("render", "--help")
+    assert r.returncode == 0
+    assert "sRGB" in r.stdout and "coverage" in r.stdout and "--float-out" in r.stdout
+
+
+def test_readme_commands_work(tmp_path):
+    readme = (ROOT / "README.md").read_text()
+    assert "./bootstrap.sh render" in readme and "./bootstrap.sh test" in readme
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "./bootstrap.sh test" in ci  # CI runs exactly the README's test command
+    out = tmp_path / "readme.png"
+    r = subprocess.run([str(ROOT / "bootstrap.sh"), "render", "-o", str(out), "--size", "64x32"],
+                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert Image.open(out).size == (64, 32)
+
+
+def test_bootstrap_without_a_verb_explains_itself():
+    r = subprocess.run([str(ROOT / "bootstrap.sh")], capture_output=True, text=True)
+    assert r.returncode == 2 and "render" in r.stdout and "test" in r.stdout
+
+
+def test_python_dash_m_and_the_script_agree():
+    assert Path(sys.executable).parent.joinpath("shade").exists()

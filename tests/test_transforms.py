@@ -1,0 +1,85 @@
+"""Matrix conventions: look_at, reversed-Z perspective, Euler order, normal matrix (no GPU)."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from renderer import transforms
+from renderer.camera import Camera
+from renderer.errors import ShadeError
+
+
+def _apply(m, p):
+    h = m @ np.append(p, 1.0)
+    return h[:3] / h[3]
+
+
+def test_look_at_puts_eye_at_origin_and_target_on_minus_z():
+    eye, target = np.array([3.0, 2.0, 5.0]), np.array([-1.0, 0.5, 0.0])
+    m = transforms.look_at(eye, target, (0, 1, 0))
+    np.testing.assert_allclose(_apply(m, eye), 0.0, atol=1e-12)
+    t = _apply(m, target)
+    np.testing.assert_allclose(t[:2], 0.0, atol=1e-12)
+    assert t[2] == pytest.approx(-np.linalg.norm(target - eye))
+    np.testing.assert_allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(m[:3, :3]) == pytest.approx(1.0)  # right-handed, no mirror
+    assert (m[:3, :3] @ [0, 1, 0])[1] > 0  # up stays up
+
+
+def test_reversed_z_maps_near_to_one_and_far_to_zero():
+    m = transforms.perspective_reversed_z(60.0, 2.0, 0.5, 50.0)
+    assert _apply(m, [0, 0, -0.5])[2] == pytest.approx(1.0)
+    assert _apply(m, [0, 0, -50.0])[2] == pytest.approx(0.0, abs=1e-15)
+    zs = [_apply(m, [0, 0, -z])[2] for z in (0.6, 1, 5, 20, 49)]
+    assert all(a > b for a, b in itertools.pairwise(zs))  # nearer is larger
+    # The top of the vertical field of view lands on NDC y = 1; aspect scales x.
+    top = np.tan(np.radians(30.0)) * 10.0
+    assert _apply(m, [0, top, -10.0])[1] == pytest.approx(1.0)
+    assert _apply(m, [2 * top, 0, -10.0])[0] == pytest.approx(1.0)
+
+
+def test_euler_order_is_x_then_y_then_z():
+    r = transforms.rotate_xyz((90, 90, 0))
+    # X by 90 takes +Y to +Z; then Y by 90 takes +Z to +X.
+    np.testing.assert_allclose(r[:3, :3] @ [0, 1, 0], [1, 0, 0], atol=1e-12)
+
+
+def test_trs_scales_then_rotates_then_translates():
+    m = transforms.trs((1, 2, 3), (0, 0, 90), (2, 1, 1))
+    np.testing.assert_allclose(_apply(m, [1, 0, 0]), [1, 4, 3], atol=1e-12)
+
+
+def test_normal_matrix_keeps_normals_perpendicular_under_nonuniform_scale():
+    m = transforms.trs((0, 0, 0), (20, 30, 40), (1.0, 1.8, 0.6))
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        tangent, normal = rng.normal(size=3), None
+        normal = np.cross(tangent, rng.normal(size=3))
+        t_world = m[:3, :3] @ tangent
+        n_world = transforms.normal_from_model(m)[:3, :3] @ normal
+        assert abs(np.dot(t_world, n_world)) < 1e-12 * np.linalg.norm(t_world) * np.linalg.norm(n_world) * 10
+
+
+def test_singular_transform_is_a_clear_error():
+    with pytest.raises(ShadeError, match="singular"):
+        transforms.normal_from_model(transforms.scale((1, 0, 1)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"eye": (0, 0, 0), "target": (0, 0, 0)}, "same point"), ({"up": (0, 0, -1)}, "parallel"),
+     ({"near": 0.0}, "near"), ({"near": 5.0, "far": 1.0}, "near"), ({"fov_y": 180.0}, "fov_y")],
+)  # fmt: skip
+def test_bad_cameras_are_rejected(kwargs, message):
+    cam = Camera(**kwargs)
+    with pytest.raises(ShadeError, match=message):
+        cam.clip_from_world(1.0)
+
+
+def test_camera_relative_projection_equals_absolute():
+    cam = Camera(eye=(1e6 + 0.3, -2e5, 4e5), target=(1e6, -2e5 + 1, 4e5 - 3), fov_y=45, near=0.1, far=100)
+    p = np.array([1e6 + 0.5, -2e5 + 0.5, 4e5 - 2.0])
+    a = _apply(cam.clip_from_world(1.5), p)
+    b = _apply(cam.clip_from_rel(1.5), p - np.asarray(cam.eye))
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)

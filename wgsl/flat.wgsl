@@ -1,0 +1,28 @@
+// Flat (Lambert): the equation once per triangle, with the geometric normal and L, V at the centroid.
+// Every vertex of a triangle carries the triangle's centroid and normal, so each computes the same
+// colour; @interpolate(flat) hands the provoking (first) vertex's colour to every fragment unchanged.
+#include <lighting>
+
+struct VertexIn {
+    @location(0) position: vec3f,
+    @location(1) centroid: vec3f,
+    @location(2) face_normal: vec3f,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(flat) colour: vec3f,
+}
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    var out: VertexOut;
+    out.clip = u_camera.clip_from_rel * vec4f(rel_position(v.position), 1.0);
+    out.colour = lighting(rel_position(v.centroid), world_normal(v.face_normal));
+    return out;
+}
+
+@fragment
+fn fs_main(in: VertexOut) -> @location(0) vec4f {
+    return vec4f(in.colour, 1.0);  // alpha = coverage
+}

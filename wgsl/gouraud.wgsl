@@ -1,0 +1,55 @@
+// Gouraud: the equation per vertex with the vertex normal; the rasterizer interpolates the colour.
+// vs_main/fs_main interpolate perspective-correctly; vs_linear/fs_linear in screen space, like the
+// course's incremental scanline algorithm. (Interpolation qualifiers cannot be override constants.)
+//
+// Screen-space interpolation without @interpolate(linear): on Mesa 22.3 lavapipe, linear varyings come
+// out NaN on every triangle the clipper has to cut (measured: a floor crossing the image edge). Instead
+// colour·w and w are interpolated perspective-correctly and divided: with screen barycentrics b and
+// clip w, persp(A·w) / persp(w) = (Σ bᵢAᵢ / Σ bᵢ/wᵢ) / (1 / Σ bᵢ/wᵢ) = Σ bᵢAᵢ, exactly the linear
+// interpolation; and A·w is linear in clip space, so vertices made by clipping carry the right values.
+#include <lighting>
+
+struct VertexIn {
+    @location(0) position: vec3f,
+    @location(1) normal: vec3f,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(perspective) colour: vec3f,
+}
+
+struct VertexOutLinear {
+    @builtin(position) clip: vec4f,
+    @location(0) colour_times_w: vec3f,
+    @location(1) w: f32,
+}
+
+fn vertex_colour(v: VertexIn) -> vec3f {
+    return lighting(rel_position(v.position), world_normal(v.normal));
+}
+
+fn clip_position(v: VertexIn) -> vec4f {
+    return u_camera.clip_from_rel * vec4f(rel_position(v.position), 1.0);
+}
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    return VertexOut(clip_position(v), vertex_colour(v));
+}
+
+@fragment
+fn fs_main(in: VertexOut) -> @location(0) vec4f {
+    return vec4f(in.colour, 1.0);
+}
+
+@vertex
+fn vs_linear(v: VertexIn) -> VertexOutLinear {
+    let clip = clip_position(v);
+    return VertexOutLinear(clip, vertex_colour(v) * clip.w, clip.w);
+}
+
+@fragment
+fn fs_linear(in: VertexOutLinear) -> @location(0) vec4f {
+    return vec4f(in.colour_times_w / in.w, 1.0);
+}

@@ -1,0 +1,53 @@
+// The one local illumination model, used unchanged by flat, Gouraud and Phong; only where it is
+// evaluated differs. It is also written out in the README and mirrored in renderer/reference.py:
+//
+//   colour = ke + Ia·ka + Σ fatt·Is·( kd·max(N·L, 0) + ks·max(N·H, 0)^n · [N·L > 0] )
+//   V = normalize(E − P), H = normalize(L + V)
+//   point light:       L = normalize(Lp − P), fatt = min(1, 1 / (c0 + c1·d + c2·d²)), d = |Lp − P|
+//   directional light: L = −normalize(D), fatt = 1
+//
+// The gate [N·L > 0] keeps highlights off the unlit side: a deliberate refinement of the course formula.
+#include <bindings>
+
+// normalize() of a zero vector is NaN at run time on lavapipe, and overflows to zero above |v| ≈ 1e19;
+// dividing by the largest component first avoids both, and undefined directions get a stated fallback.
+fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
+    let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+    if !(m > 0.0) {  // also true for NaN, which compares false
+        return fallback;
+    }
+    return normalize(v / m);
+}
+
+// p: eye-relative position (the eye is the origin); n_in: a normal, not necessarily unit length.
+fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
+    let v = safe_normalize(-p, vec3f(0.0, 0.0, 1.0));
+    let n = safe_normalize(n_in, v);  // an undefined normal faces the viewer
+    var colour = u_material.emissive.rgb + u_lights.ambient.rgb * u_material.ambient.rgb;
+    let count = min(u32(u_lights.ambient.w), MAX_LIGHTS);
+    let shininess = u_material.specular.w;
+    for (var i = 0u; i < count; i++) {
+        let light = u_lights.lights[i];
+        var l: vec3f;
+        var fatt = 1.0;
+        if light.position_or_direction.w > 0.5 {
+            let to_light = light.position_or_direction.xyz - p;
+            let d = length(to_light);
+            l = safe_normalize(to_light, n);  // a light exactly at the point shines head-on
+            let c = light.attenuation.xyz;
+            fatt = min(1.0, 1.0 / (c.x + c.y * d + c.z * d * d));  // 1/0 = inf → 1
+        } else {
+            l = -safe_normalize(light.position_or_direction.xyz, -n);
+        }
+        let h = safe_normalize(l + v, n);  // L = −V: H undefined, take N
+        let n_dot_l = dot(n, l);
+        var specular = 0.0;
+        if n_dot_l > 0.0 {
+            // 0⁰ is defined as 1 (pow(0, 0) is 0 on lavapipe at run time).
+            specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
+        }
+        colour += fatt * light.color.rgb
+            * (u_material.diffuse.rgb * max(n_dot_l, 0.0) + u_material.specular.rgb * specular);
+    }
+    return colour;
+}
