@@ -16,7 +16,9 @@ def icosphere_scene(subdivisions: int) -> Scene:
     return scene
 
 
-def bench_frame(subdivisions: int, size: tuple[int, int], model: ShadingModel, repeats: int, out) -> dict:
+def bench_frame(
+    subdivisions: int, size: tuple[int, int], model: ShadingModel, repeats: int, progress=lambda msg: None
+) -> dict:
     from renderer.offscreen_render import render_array
 
     t0 = time.perf_counter()
@@ -28,8 +30,8 @@ def bench_frame(subdivisions: int, size: tuple[int, int], model: ShadingModel, r
         t = time.perf_counter()
         render_array(scene, size, model=model)  # the readback maps the texture: GPU work is finished
         times.append(time.perf_counter() - t)
-        print(f"\rframe {i + 1}/{repeats}", end="", file=out, flush=True)
-    print(file=out)
+        progress(f"frame {i + 1}/{repeats}")
+    progress("")
     result = {
         "triangles": scene.roots[0].mesh.triangle_count,
         "size": f"{size[0]}x{size[1]}",

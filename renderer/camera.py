@@ -19,17 +19,18 @@ class Camera:
     def view_from_world(self) -> np.ndarray:
         return transforms.look_at(self.eye, self.target, self.up)
 
-    def clip_from_view(self, aspect: float) -> np.ndarray:
-        return transforms.perspective_reversed_z(self.fov_y, aspect, self.near, self.far)
+    def clip_from_view(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
+        project = transforms.perspective_reversed_z if reversed_z else transforms.perspective_standard_z
+        return project(self.fov_y, aspect, self.near, self.far)
 
     def clip_from_world(self, aspect: float) -> np.ndarray:
         return self.clip_from_view(aspect) @ self.view_from_world()
 
-    def clip_from_rel(self, aspect: float) -> np.ndarray:
+    def clip_from_rel(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
         """Projection of *eye-relative* world space (world minus eye): the rotation part of the view only.
 
         The GPU never sees absolute world coordinates: positions are made relative to the eye in float64
         on the CPU, so a scene far from the origin keeps full float32 precision near the camera.
         """
         view_from_rel = self.view_from_world() @ transforms.translate(self.eye)
-        return self.clip_from_view(aspect) @ view_from_rel
+        return self.clip_from_view(aspect, reversed_z) @ view_from_rel

@@ -89,6 +89,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
     f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
+
+    s = sub.add_parser(
+        "stress", help="run the numerical-stability catalogue on this GPU",
+        description="Render each hostile case (NaN normals, degenerate triangles, 1e7 coordinates, extreme "
+        "near/far, ...) in rgba32float and print its worst error, NaN count and pass/fail. 'before' is the "
+        "same measurement with the fix switched off (naive float32 world space, standard depth, uniform "
+        "normal averaging, float32 incremental interpolation). Exit status 1 if any case fails.",
+    )  # fmt: skip
+    s.add_argument("--case", action="append", metavar="NAME", help="run only this case (repeatable)")
     return parser
 
 
@@ -138,18 +147,51 @@ def cmd_render(args) -> int:
     return 0
 
 
+def progress(message: str) -> None:
+    """A status line on a terminal's stderr, rewritten in place; nothing when stderr is a file or pipe."""
+    if sys.stderr.isatty():
+        print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)
+
+
 def cmd_bench(args) -> int:
     from renderer.bench import bench_frame
 
     if args.repeats < 1:
         raise ShadeError("--repeats must be at least 1")
-    r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, sys.stderr)
+    r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, progress)
     print(
         f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
         f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
         f"first frame {r['first_frame_s']:.2f} s"
     )
     return 0
+
+
+def cmd_stress(args) -> int:
+    from renderer import stress
+
+    names = [name for name, _ in stress.CASES]
+    for name in args.case or []:
+        if name not in names:
+            raise ShadeError(f"unknown stress case {name!r}; cases: {', '.join(names)}")
+    chosen = [(n, fn) for n, fn in stress.CASES if not args.case or n in args.case]
+    rows = []
+    for i, (name, fn) in enumerate(chosen):
+        progress(f"[{i + 1}/{len(chosen)}] {name}...")
+        rows.append((name, fn()))
+    progress("")
+    print(f"{'case':<18} {'worst error':>11} {'tolerance':>9} {'before fix':>10} {'NaN':>4}  result  what")
+    for name, r in rows:
+        before = "—" if r.before is None else f"{r.before:.2e}"
+        verdict = "pass" if r.passed else "FAIL"
+        print(
+            f"{name:<18} {r.worst_error:>11.2e} {r.tolerance:>9.0e} {before:>10} {r.nan_count:>4}  "
+            f"{verdict:<6}  "
+            f"{r.case}: {r.detail}"
+        )
+    failed = [name for name, r in rows if not r.passed]
+    print(f"{len(rows) - len(failed)} passed, {len(failed)} failed")
+    return 1 if failed else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return {"render": cmd_render, "bench": cmd_bench}[args.command](args)
+        commands = {"render": cmd_render, "bench": cmd_bench, "stress": cmd_stress}
+        return commands[args.command](args)
     except ShadeError as exc:
         print(f"shade: error: {exc}", file=sys.stderr)
         return 1

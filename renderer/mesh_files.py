@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.meshes import Mesh, make_mesh
+from renderer.meshes import Mesh, area_weighted_normals, make_mesh, validate
 
 SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
 
@@ -13,7 +13,8 @@ SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
 def load_mesh_file(path: Path) -> Mesh:
     """Load a mesh file as one triangle mesh (a glTF scene is flattened with its node transforms).
 
-    Vertex normals are the averaged face normals; normals stored in the file are not used yet.
+    Vertex normals are area-weighted face normals (robust to the slivers and zero-area faces real files
+    contain); normals stored in the file are not used yet.
     """
     path = Path(path)
     if not path.is_file():
@@ -33,4 +34,6 @@ def load_mesh_file(path: Path) -> Mesh:
     vertices = getattr(loaded, "vertices", None)
     if vertices is None or faces is None or len(faces) == 0:
         raise ShadeError(f"{path}: no triangles found (not a mesh file, a point cloud, or an empty mesh?)")
-    return make_mesh(np.asarray(vertices), np.asarray(faces), None, source=str(path))
+    positions, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+    validate(positions, faces, str(path))
+    return make_mesh(positions, faces, area_weighted_normals(positions, faces), source=str(path))

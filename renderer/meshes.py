@@ -66,6 +66,24 @@ def averaged_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return _normalize_or(summed, np.array([0.0, 0.0, 1.0]))[weld]
 
 
+def area_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Sum of the faces' cross products (each face weighted by its area) around each vertex position.
+
+    Robust where the uniform mean is not: a 1e-6 sliver or a zero-area face has a cross product of
+    almost or exactly zero, so its ill-defined direction cannot pull the vertex normal around.
+    """
+    unique, weld = np.unique(positions, axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    p0, p1, p2 = (positions[faces[:, i]] for i in range(3))
+    cross = np.cross(p1 - p0, p2 - p0)
+    corner_ids = weld[faces].reshape(-1)
+    weighted = np.repeat(cross, 3, axis=0)
+    summed = np.stack(
+        [np.bincount(corner_ids, weights=weighted[:, k], minlength=len(unique)) for k in range(3)], axis=1
+    )
+    return _normalize_or(summed, np.array([0.0, 0.0, 1.0]))[weld]
+
+
 def _normalize_or(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(v, axis=1)
     out = np.tile(fallback, (len(v), 1)).astype(np.float64)

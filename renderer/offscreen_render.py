@@ -24,11 +24,15 @@ def render_array(
     model: ShadingModel | None = None,
     interpolation: Interpolation = Interpolation.PERSPECTIVE,
     msaa: int = 1,
+    renderer=None,
 ) -> np.ndarray:
-    """Linear RGB + coverage alpha, float32 (H, W, 4), row 0 at the top, before any clamping."""
+    """Linear RGB + coverage alpha, float32 (H, W, 4), row 0 at the top, before any clamping.
+
+    ``renderer``: another ``Renderer`` on the same device (the stress suite's naive variants).
+    """
     from renderer.gpu.offscreen import Offscreen
 
-    renderer = get_renderer()
+    renderer = renderer or get_renderer()
     size = size or scene.size
     key = ("offscreen", size, msaa)
     if key not in _cache:

@@ -75,6 +75,14 @@ def perspective_reversed_z(fov_y_degrees: float, aspect: float, near: float, far
     return m
 
 
+def perspective_standard_z(fov_y_degrees: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """The conventional mapping (near → 0, far → 1, depth test ``less``), kept to measure reversed Z."""
+    m = perspective_reversed_z(fov_y_degrees, aspect, near, far)
+    m[2, 2] = -far / (far - near)
+    m[2, 3] = -near * far / (far - near)
+    return m
+
+
 def normal_from_model(world_from_model: np.ndarray) -> np.ndarray:
     """Inverse-transpose of the upper 3×3, so normals stay perpendicular under non-uniform scale.
 

@@ -91,7 +91,15 @@ def mat(m: np.ndarray) -> np.ndarray:
 
 # --- the structs the shaders use ---------------------------------------------------------------------
 
-CAMERA = Struct("Camera", [Field("clip_from_rel", "mat4x4f")])
+CAMERA = Struct(
+    "Camera",
+    [
+        Field("clip_from_rel", "mat4x4f"),
+        # xyz: the eye in the shader's space: the origin when rendering camera-relative (the default);
+        # the absolute eye only in the naive world-space mode kept to measure what camera-relative fixes.
+        Field("eye", "vec4f"),
+    ],
+)
 
 LIGHT = Struct(
     "Light",

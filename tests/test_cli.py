@@ -132,3 +132,24 @@ def test_bootstrap_without_a_verb_explains_itself():
 
 def test_python_dash_m_and_the_script_agree():
     assert Path(sys.executable).parent.joinpath("shade").exists()
+
+
+def test_stress_prints_its_table():
+    r = shade("stress", "--case", "bright", "--case", "depth")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert lines[0].split()[:3] == ["case", "worst", "error"]
+    assert [ln.split()[0] for ln in lines[1:3]] == ["depth", "bright"]
+    assert lines[-1] == "2 passed, 0 failed"
+
+
+def test_stress_unknown_case_is_one_line():
+    r = shade("stress", "--case", "nope")
+    assert r.returncode == 1 and "unknown stress case 'nope'" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bench_frame_prints_a_median(tmp_path):
+    r = shade("bench", "frame", "--subdivisions", "2", "--size", "64x64", "--repeats", "3")
+    assert r.returncode == 0, r.stderr
+    assert "phong 320 triangles 64x64: median" in r.stdout

@@ -6,7 +6,6 @@ compared on the rgba32float output at every pixel centre at least one pixel insi
 
 import numpy as np
 import pytest
-from raster_reference import rasterize
 
 from renderer import reference, transforms
 from renderer.camera import Camera
@@ -14,6 +13,7 @@ from renderer.lights import DirectionalLight, PointLight
 from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.meshes import build_shape, make_mesh
 from renderer.offscreen_render import render_array
+from renderer.raster_reference import rasterize
 from renderer.scene import Node, Scene
 
 SIZE = (160, 120)

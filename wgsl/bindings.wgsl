@@ -7,6 +7,7 @@
 @group(1) @binding(1) var<uniform> u_material: Material;
 
 // Positions are eye-relative: the CPU subtracted the eye in float64, so the eye is the origin here.
+// (u_camera.eye says where the eye is, for the naive world-space mode used to measure the difference.)
 fn rel_position(position: vec3f) -> vec3f {
     return (u_model.rel_from_model * vec4f(position, 1.0)).xyz;
 }

@@ -9,19 +9,28 @@
 // The gate [N·L > 0] keeps highlights off the unlit side: a deliberate refinement of the course formula.
 #include <bindings>
 
+// True when no component is NaN or ±Inf. `x != x` cannot be used: naga emits an ordered compare, which
+// is false for NaN; the exponent bits of the float say it directly.
+fn all_finite(v: vec3f) -> bool {
+    let exponent = bitcast<vec3u>(v) & vec3u(0x7f800000u);
+    return all(exponent != vec3u(0x7f800000u));
+}
+
 // normalize() of a zero vector is NaN at run time on lavapipe, and overflows to zero above |v| ≈ 1e19;
-// dividing by the largest component first avoids both, and undefined directions get a stated fallback.
+// dividing by the largest component first avoids both, and undefined directions (zero, NaN, Inf) get a
+// stated fallback.
 fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
     let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
-    if !(m > 0.0) {  // also true for NaN, which compares false
+    if !all_finite(v) || !(m > 0.0) {
         return fallback;
     }
     return normalize(v / m);
 }
 
-// p: eye-relative position (the eye is the origin); n_in: a normal, not necessarily unit length.
+// p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
+// length, or zero where it is undefined.
 fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
-    let v = safe_normalize(-p, vec3f(0.0, 0.0, 1.0));
+    let v = safe_normalize(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
     let n = safe_normalize(n_in, v);  // an undefined normal faces the viewer
     var colour = u_material.emissive.rgb + u_lights.ambient.rgb * u_material.ambient.rgb;
     let count = min(u32(u_lights.ambient.w), MAX_LIGHTS);

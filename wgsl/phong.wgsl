@@ -16,8 +16,10 @@ struct VertexOut {
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
     let p = rel_position(v.position);
-    // Unit at the vertices, as in the course; lighting() renormalizes the interpolated normal.
-    let n = safe_normalize(world_normal(v.normal), vec3f(0.0, 0.0, 1.0));
+    // Unit at the vertices, as in the course; lighting() renormalizes the interpolated normal. An
+    // undefined (zero, NaN) vertex normal becomes zero, so it adds nothing to the interpolation; where
+    // all three are undefined the fragment's normal faces the viewer.
+    let n = safe_normalize(world_normal(v.normal), vec3f(0.0));
     return VertexOut(u_camera.clip_from_rel * vec4f(p, 1.0), p, n);
 }
 

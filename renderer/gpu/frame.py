@@ -36,8 +36,14 @@ class FrameStats:
 
 
 class Renderer:
-    def __init__(self, device):
+    """Draws scenes. The two switches exist to *measure* the stability fixes, and stay on otherwise:
+    ``camera_relative=False`` uploads float32 world coordinates (the naive way) and ``reversed_z=False``
+    uses the conventional depth mapping.
+    """
+
+    def __init__(self, device, camera_relative: bool = True, reversed_z: bool = True):
         self.device = device
+        self.camera_relative, self.reversed_z = camera_relative, reversed_z
         self.pipelines = Pipelines(device)
         usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
         self.camera_buffer = device.create_buffer(label="u_camera", size=uniforms.CAMERA.size, usage=usage)
@@ -87,27 +93,34 @@ class Renderer:
         self.device.queue.write_buffer(buffer, 0, value.tobytes())
         return value.nbytes
 
+    def _origin(self, scene: Scene) -> np.ndarray:
+        """What the CPU subtracts from every position before the float32 cast: the eye, or nothing."""
+        return np.asarray(scene.camera.eye, dtype=np.float64) * (1.0 if self.camera_relative else 0.0)
+
     def _write_frame(self, scene: Scene, aspect: float) -> int:
-        eye = np.asarray(scene.camera.eye, dtype=np.float64)
+        origin = self._origin(scene)
+        eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - origin  # zero, camera-relative
         cam = uniforms.CAMERA.zeros()
-        cam["clip_from_rel"] = uniforms.mat(scene.camera.clip_from_rel(aspect))
+        clip_from_eye_rel = scene.camera.clip_from_rel(aspect, self.reversed_z)
+        cam["clip_from_rel"] = uniforms.mat(clip_from_eye_rel @ transforms.translate(-eye_in_shader))
+        cam["eye"] = (*eye_in_shader, 1.0)
         lights = uniforms.LIGHTS.zeros()
         lights["ambient"] = (*scene.ambient, len(scene.lights))
         for i, light in enumerate(scene.lights):
             slot = lights["lights"][i]
             if isinstance(light, PointLight):
                 # Eye-relative in float64 before the cast, like every position the GPU sees.
-                slot["position_or_direction"] = (*(np.asarray(light.position) - eye), 1.0)
+                slot["position_or_direction"] = (*(np.asarray(light.position) - origin), 1.0)
                 slot["attenuation"] = (*light.attenuation, 0.0)
             else:
                 slot["position_or_direction"] = (*light.direction, 0.0)
             slot["color"] = (*light.color, 0.0)
         return self._write(self.camera_buffer, cam) + self._write(self.lights_buffer, lights)
 
-    def _write_node(self, node: Node, world_from_model: np.ndarray, eye: np.ndarray) -> int:
+    def _write_node(self, node: Node, world_from_model: np.ndarray, origin: np.ndarray) -> int:
         model_buffer, material_buffer, _ = self._node_resources(node)
         m = uniforms.MODEL.zeros()
-        m["rel_from_model"] = uniforms.mat(transforms.translate(-eye) @ world_from_model)
+        m["rel_from_model"] = uniforms.mat(transforms.translate(-origin) @ world_from_model)
         m["normal_from_model"] = uniforms.mat(transforms.normal_from_model(world_from_model))
         mat = uniforms.MATERIAL.zeros()
         k = node.material
@@ -128,11 +141,11 @@ class Renderer:
         stats = FrameStats()
         w, h = target.size
         stats.uniform_bytes += self._write_frame(scene, w / h)
-        eye = np.asarray(scene.camera.eye, dtype=np.float64)
+        origin = self._origin(scene)
         draws = []
         for node, world in scene.drawables():
             node_model = model or node.model or scene.model
-            stats.uniform_bytes += self._write_node(node, world, eye)
+            stats.uniform_bytes += self._write_node(node, world, origin)
             draws.append((node, node_model, self.gpu_mesh(node, node_model)))
 
         encoder = self.device.create_command_encoder(label="frame encoder")
@@ -146,7 +159,7 @@ class Renderer:
         }
         depth = {
             "view": target.depth_view,
-            "depth_clear_value": 0.0,  # reversed Z: 0 is the far plane
+            "depth_clear_value": 0.0 if self.reversed_z else 1.0,  # the far plane
             "depth_load_op": wgpu.LoadOp.clear,
             "depth_store_op": wgpu.StoreOp.store,
         }
@@ -155,7 +168,9 @@ class Renderer:
         )
         rp.set_bind_group(0, self.frame_group)
         for node, node_model, mesh in draws:
-            key = PipelineKey(node_model, interpolation, target.color_format, target.sample_count)
+            key = PipelineKey(
+                node_model, interpolation, target.color_format, target.sample_count, self.reversed_z
+            )
             rp.set_pipeline(self.pipelines.get(key))
             rp.set_bind_group(1, self._node_resources(node)[2])
             rp.set_vertex_buffer(0, mesh.vertex_buffer)

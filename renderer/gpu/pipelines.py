@@ -17,6 +17,7 @@ class PipelineKey:
     interpolation: Interpolation
     color_format: str
     sample_count: int
+    reversed_z: bool = True
 
 
 class Pipelines:
@@ -53,6 +54,9 @@ class Pipelines:
         vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
         layout = FLAT_LAYOUT if key.model is ShadingModel.FLAT else SMOOTH_LAYOUT
         label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
+        label += "" if key.reversed_z else "/standard-z"
+        # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
+        compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
         return self.device.create_render_pipeline(
             label=label,
             layout=self.layout,
@@ -66,7 +70,7 @@ class Pipelines:
             depth_stencil={
                 "format": DEPTH_FORMAT,
                 "depth_write_enabled": True,
-                "depth_compare": wgpu.CompareFunction.greater,  # reversed Z: nearer is larger
+                "depth_compare": compare,
             },
             multisample={"count": key.sample_count},
             fragment={"module": module, "entry_point": fs, "targets": [{"format": key.color_format}]},

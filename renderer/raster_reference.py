@@ -1,5 +1,6 @@
-"""An independent float64 rasterizer for tests: which triangle covers each pixel centre, with its
-screen-space and perspective-correct barycentrics, and how far the centre is from the triangle's edges.
+"""An independent float64 rasterizer, the oracle of the tests and of ``shade stress``: which triangle
+covers each pixel centre, with its screen-space and perspective-correct barycentrics, and how far the
+centre is from the triangle's edges.
 
 It follows the stated conventions only (pixel centres at +0.5, row 0 at the top, NDC y up, reversed Z:
 the largest depth wins) and shares no code with the GPU path.
