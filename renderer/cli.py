@@ -52,37 +52,65 @@ def _msaa(text: str) -> int:
     return int(text)
 
 
+STUDY_NAMES = ["sphere", "torus", "ellipsoid"]
+VARIANT_NAMES = ["flat", "gouraud", "gouraud-linear", "phong"]
+
+
+def _choices(allowed: list[str]):
+    def parse(text: str) -> list[str]:
+        items = [t.strip() for t in text.split(",") if t.strip()]
+        bad = [t for t in items if t not in allowed]
+        if bad or not items:
+            raise argparse.ArgumentTypeError(f"{bad[0] if bad else text!r}: choose from {','.join(allowed)}")
+        return items
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     r = sub.add_parser(
-        "render", help="render a scene or mesh to a PNG", description=RENDER_HELP,
+        "render",
+        help="render a scene or mesh to a PNG",
+        description=RENDER_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-    )  # fmt: skip
+    )
     r.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
     r.add_argument("-o", "--output", type=Path, default=Path("render.png"), help="PNG (default: render.png)")
     r.add_argument(
-        "--model", choices=[m.value for m in ShadingModel],
+        "--model",
+        choices=[m.value for m in ShadingModel],
         help="shading model for every node, overriding the scene's (default: the scene's)",
-    )  # fmt: skip
+    )
     r.add_argument(
-        "--interpolation", choices=[i.value for i in Interpolation], default="perspective",
-        help="Gouraud colour interpolation: perspective-correct (default) or screen-space linear",
-    )  # fmt: skip
+        "--interpolation",
+        choices=[i.value for i in Interpolation],
+        help="Gouraud colour interpolation for every node: perspective-correct or screen-space linear "
+        "(default: each node's `interpolation`, else perspective)",
+    )
     r.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the scene's, or 512x512)")
     r.add_argument("--msaa", type=_msaa, default=1, metavar="{1,4}", help="samples per pixel (default 1)")
     r.add_argument("--float-out", type=Path, metavar="FILE.npy", help="also write the linear float32 image")
     r.add_argument("--background", type=_rgb, metavar="R,G,B", help="linear background colour")
     r.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
+    r.add_argument(
+        "--error-budget",
+        type=float,
+        metavar="E",
+        help="for built-in spheres and tori, pick the cheapest model and tessellation whose RMSE measured by "
+        "shade bench accuracy (on its reference view) is at most E, and say what was picked",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
     bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser, required=True)
     f = bsub.add_parser(
-        "frame", help="warm frame time (render + float readback) of an icosphere",
+        "frame",
+        help="warm frame time (render + float readback) of an icosphere",
         description="Median, min and max wall time of warm frames of one icosphere under one point light, "
         "including the rgba32float readback (which also waits for the GPU), after one untimed first frame.",
-    )  # fmt: skip
+    )
     f.add_argument("--subdivisions", type=int, default=6, help="icosphere subdivisions (6: 81,920 triangles)")
     f.add_argument(
         "--size", type=_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
@@ -90,13 +118,60 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
     f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
 
+    a = bsub.add_parser(
+        "accuracy",
+        help="error against exact images versus run time, per model and tessellation",
+        description="Sweep model × interpolation (flat, gouraud, gouraud-linear, phong) × surface (sphere, "
+        "torus, ellipsoid) × tessellation × vertex normals (analytic, averaged). Errors are linear RGB on "
+        "rgba32float readback against float64 ray-cast exact images, over the pixels both cover (eroded by "
+        "one pixel); times are medians of warm frames, render-only (GPU synchronised by a one-texel read) "
+        "and with the full float readback. Writes accuracy.csv, accuracy.json and accuracy.png (error vs "
+        "time, log axes, Pareto front) to the output folder.",
+    )
+    a.add_argument("-o", "--output", type=Path, default=Path("bench-accuracy"), help="output folder")
+    a.add_argument(
+        "--size", type=_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    a.add_argument(
+        "--surfaces",
+        type=_choices(list(STUDY_NAMES)),
+        default=list(STUDY_NAMES),
+        metavar="LIST",
+        help=f"comma-separated, of {','.join(STUDY_NAMES)}",
+    )
+    a.add_argument(
+        "--models",
+        type=_choices(VARIANT_NAMES),
+        default=VARIANT_NAMES,
+        metavar="LIST",
+        help=f"comma-separated, of {','.join(VARIANT_NAMES)}",
+    )
+    a.add_argument(
+        "--normals",
+        type=_choices(["analytic", "averaged"]),
+        default=["analytic", "averaged"],
+        metavar="LIST",
+        help="comma-separated, of analytic,averaged",
+    )
+    a.add_argument("--max-triangles", type=int, default=200_000, help="skip finer tessellations")
+    a.add_argument("--repeats", type=int, default=7, help="timed frames per configuration (default 7)")
+    a.add_argument(
+        "--quick", action="store_true", help="256x256, up to 20,480 triangles, 3 repeats: under a minute"
+    )
+    a.add_argument(
+        "--save-table",
+        action="store_true",
+        help="also store the results as the table --error-budget chooses from",
+    )
+
     s = sub.add_parser(
-        "stress", help="run the numerical-stability catalogue on this GPU",
+        "stress",
+        help="run the numerical-stability catalogue on this GPU",
         description="Render each hostile case (NaN normals, degenerate triangles, 1e7 coordinates, extreme "
         "near/far, ...) in rgba32float and print its worst error, NaN count and pass/fail. 'before' is the "
         "same measurement with the fix switched off (naive float32 world space, standard depth, uniform "
         "normal averaging, float32 incremental interpolation). Exit status 1 if any case fails.",
-    )  # fmt: skip
+    )
     s.add_argument("--case", action="append", metavar="NAME", help="run only this case (repeatable)")
     return parser
 
@@ -129,7 +204,14 @@ def cmd_render(args) -> int:
         scene.background = args.background
     size = args.size or scene.size
     model = ShadingModel(args.model) if args.model else None
-    image = render_array(scene, size, model, Interpolation(args.interpolation), args.msaa)
+    if args.error_budget is not None:
+        from renderer.budget import apply_error_budget
+
+        for line in apply_error_budget(scene, args.error_budget, forced_model=model):
+            if not args.quiet:
+                print(line)
+    interpolation = Interpolation(args.interpolation) if args.interpolation else None
+    image = render_array(scene, size, model, interpolation, args.msaa)
     bad = int((~(image == image)).any(axis=2).sum() + (abs(image) == float("inf")).any(axis=2).sum())
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
@@ -154,6 +236,8 @@ def progress(message: str) -> None:
 
 
 def cmd_bench(args) -> int:
+    if args.bench == "accuracy":
+        return cmd_bench_accuracy(args)
     from renderer.bench import bench_frame
 
     if args.repeats < 1:
@@ -164,6 +248,52 @@ def cmd_bench(args) -> int:
         f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
         f"first frame {r['first_frame_s']:.2f} s"
     )
+    return 0
+
+
+def cmd_bench_accuracy(args) -> int:
+    import shutil
+    from importlib import resources
+
+    from renderer import accuracy, accuracy_report
+
+    if args.quick:
+        args.size, args.max_triangles, args.repeats = (256, 256), min(args.max_triangles, 20_480), 3
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    if args.output.exists() and not args.output.is_dir():
+        raise ShadeError(f"{args.output}: exists and is not a folder")
+    sweep = accuracy.Sweep(
+        size=args.size,
+        surfaces=args.surfaces,
+        variants=args.models,
+        normals=args.normals,
+        max_triangles=args.max_triangles,
+        repeats=args.repeats,
+    )
+    total = sweep.count()
+    if total == 0:
+        raise ShadeError("the sweep is empty: nothing is at or below --max-triangles")
+    print(f"{total} configurations at {args.size[0]}x{args.size[1]}, {args.repeats} timed frames each")
+    print(accuracy_report.HEADER)
+
+    def on_result(r, i, n):
+        progress("")
+        print(accuracy_report.table_row(r), flush=True)
+        progress(f"[{'#' * (30 * i // n):<30}] {i}/{n}")
+
+    results = accuracy.run_sweep(sweep, on_result)
+    progress("")
+    for line in accuracy_report.summary_lines(results):
+        print(line)
+    paths = accuracy_report.write_outputs(
+        results, args.output, accuracy_report.metadata(args.size, args.repeats)
+    )
+    print("(* = on the Pareto front)  wrote " + ", ".join(str(p) for p in paths.values()))
+    if args.save_table:
+        target = Path(str(resources.files("renderer.data").joinpath(accuracy_report.TABLE)))
+        shutil.copyfile(paths["json"], target)
+        print(f"saved as the --error-budget table: {target}")
     return 0
 
 

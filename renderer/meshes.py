@@ -17,6 +17,8 @@ class Mesh:
     positions: np.ndarray  # (n, 3) float64
     normals: np.ndarray  # (n, 3) float64, unit length
     faces: np.ndarray  # (m, 3) int64, counter-clockwise front
+    # How a built-in shape was made: (shape, parameters, normals), so it can be re-tessellated.
+    shape: tuple[str, dict, str] | None = None
 
     @property
     def triangle_count(self) -> int:
@@ -245,7 +247,9 @@ def build_shape(shape: str, params: dict, normals: str = "analytic") -> Mesh:
         n = averaged_normals(p, f)
     elif normals != "analytic":
         raise ShadeError(f"mesh normals must be 'analytic' or 'averaged', got {normals!r}")
-    return make_mesh(p, f, n, source=f"shape {shape}")
+    mesh = make_mesh(p, f, n, source=f"shape {shape}")
+    mesh.shape = (shape, dict(params), normals)
+    return mesh
 
 
 def _check_shape_size(shape: str, params: dict) -> None:

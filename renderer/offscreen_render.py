@@ -22,7 +22,7 @@ def render_array(
     scene: Scene,
     size: tuple[int, int] | None = None,
     model: ShadingModel | None = None,
-    interpolation: Interpolation = Interpolation.PERSPECTIVE,
+    interpolation: Interpolation | None = None,
     msaa: int = 1,
     renderer=None,
 ) -> np.ndarray:

@@ -8,7 +8,7 @@ from renderer import transforms
 from renderer.camera import Camera
 from renderer.errors import ShadeError
 from renderer.lights import MAX_LIGHTS, Light
-from renderer.materials import Material, ShadingModel
+from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.meshes import Mesh
 
 
@@ -21,6 +21,7 @@ class Node:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     material: Material = field(default_factory=Material)
     model: ShadingModel | None = None  # None: the scene's default model
+    interpolation: Interpolation | None = None  # Gouraud's; None: perspective-correct
     parent: "Node | None" = None
     children: list["Node"] = field(default_factory=list)
 

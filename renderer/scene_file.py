@@ -15,7 +15,7 @@ from renderer import transforms
 from renderer.camera import Camera
 from renderer.errors import ShadeError
 from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Material, ShadingModel
+from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.mesh_files import SUFFIXES, load_mesh_file
 from renderer.meshes import SHAPES, build_shape
 from renderer.scene import Node, Scene
@@ -241,6 +241,7 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
         if name in nodes:
             raise t.error("name", f"duplicate node name {name!r}")
         model = t.string("model", None, MODELS)
+        interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
         node = Node(
             name=name,
             mesh=_mesh(t, base, cache),
@@ -249,6 +250,7 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
             scale=t.vector("scale", [1.0, 1.0, 1.0]),
             material=_material(t.table("material")),
             model=ShadingModel(model) if model else None,
+            interpolation=Interpolation(interpolation) if interpolation else None,
         )
         parent = t.string("parent", None)
         t.done()

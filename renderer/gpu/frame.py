@@ -67,6 +67,18 @@ class Renderer:
             self._meshes[key] = (node.mesh, upload(self.device, node.mesh, model, label=node.name))
         return self._meshes[key][1]
 
+    def forget(self, node: Node) -> None:
+        """Release a node's uniform buffers and its mesh's vertex buffers (when replacing a mesh)."""
+        entry = self._nodes.pop(id(node), None)
+        if entry is not None:
+            entry[1].destroy()
+            entry[2].destroy()
+        for key in [k for k in self._meshes if k[0] == id(node.mesh)]:
+            gpu = self._meshes.pop(key)[1]
+            gpu.vertex_buffer.destroy()
+            if gpu.index_buffer is not None:
+                gpu.index_buffer.destroy()
+
     def _node_resources(self, node: Node):
         if id(node) not in self._nodes:
             usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
@@ -135,9 +147,9 @@ class Renderer:
         scene: Scene,
         target: Target,
         model: ShadingModel | None = None,
-        interpolation: Interpolation = Interpolation.PERSPECTIVE,
+        interpolation: Interpolation | None = None,
     ) -> FrameStats:
-        """Encode and submit one frame. ``model`` overrides every node's and the scene's model."""
+        """Encode and submit one frame. ``model`` and ``interpolation`` override every node's."""
         stats = FrameStats()
         w, h = target.size
         stats.uniform_bytes += self._write_frame(scene, w / h)
@@ -146,7 +158,8 @@ class Renderer:
         for node, world in scene.drawables():
             node_model = model or node.model or scene.model
             stats.uniform_bytes += self._write_node(node, world, origin)
-            draws.append((node, node_model, self.gpu_mesh(node, node_model)))
+            node_interpolation = interpolation or node.interpolation or Interpolation.PERSPECTIVE
+            draws.append((node, node_model, node_interpolation, self.gpu_mesh(node, node_model)))
 
         encoder = self.device.create_command_encoder(label="frame encoder")
         bg = scene.background
@@ -167,9 +180,9 @@ class Renderer:
             label="frame pass", color_attachments=[colour], depth_stencil_attachment=depth
         )
         rp.set_bind_group(0, self.frame_group)
-        for node, node_model, mesh in draws:
+        for node, node_model, node_interpolation, mesh in draws:
             key = PipelineKey(
-                node_model, interpolation, target.color_format, target.sample_count, self.reversed_z
+                node_model, node_interpolation, target.color_format, target.sample_count, self.reversed_z
             )
             rp.set_pipeline(self.pipelines.get(key))
             rp.set_bind_group(1, self._node_resources(node)[2])

@@ -45,6 +45,15 @@ class Offscreen:
             resolve_view=self.resolve.create_view() if self.resolve else None,
         )
 
+    def sync(self) -> None:
+        """Wait for the GPU to finish the last frame by reading back one texel (wgpu-py 0.32's
+        ``on_submitted_work_done_sync`` does not wait; a mapped readback does)."""
+        self.device.queue.read_texture(
+            {"texture": self.resolve or self.color, "mip_level": 0, "origin": (0, 0, 0)},
+            {"offset": 0, "bytes_per_row": 256},
+            (1, 1, 1),
+        )
+
     def read(self) -> np.ndarray:
         """The last frame as float32 (H, W, 4), row 0 at the top; waits for the GPU to finish."""
         w, h = self.size

@@ -1,0 +1,116 @@
+"""Error-versus-time scatter plots on log axes, drawn with Pillow (no plotting dependency).
+
+One panel per surface; one colour per model variant; the Pareto front (nothing both faster and more
+accurate) joined by a black line, its points ringed.
+"""
+
+import math
+from pathlib import Path
+
+from PIL import Image, ImageDraw, ImageFont
+
+COLOURS = {
+    "flat": (214, 96, 77),
+    "gouraud": (67, 147, 195),
+    "gouraud-linear": (146, 197, 222),
+    "phong": (77, 172, 38),
+}
+PANEL_W, PANEL_H = 460, 400
+MARGIN_L, MARGIN_R, MARGIN_T, MARGIN_B = 62, 14, 30, 48
+
+
+def _font(size: int):
+    return ImageFont.load_default(size=size)
+
+
+def _decades(lo: float, hi: float) -> list[float]:
+    return [10.0**e for e in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)]
+
+
+def _label(v: float) -> str:
+    e = round(math.log10(v))
+    return f"{v:g}" if -2 <= e <= 3 else f"1e{e}"
+
+
+def _panel(draw: ImageDraw.ImageDraw, x0: int, title: str, points: list[dict], time_key: str) -> None:
+    font, small = _font(14), _font(11)
+    xs = [p[time_key] for p in points]
+    ys = [p["rmse"] for p in points]
+    xlo, xhi = min(xs) / 1.3, max(xs) * 1.3
+    ylo, yhi = min(ys) / 1.5, max(ys) * 1.5
+    lx0, lx1 = math.log10(xlo), math.log10(xhi)
+    ly0, ly1 = math.log10(ylo), math.log10(yhi)
+    left, right = x0 + MARGIN_L, x0 + PANEL_W - MARGIN_R
+    top, bottom = MARGIN_T, PANEL_H - MARGIN_B
+
+    def to_px(x: float, y: float) -> tuple[float, float]:
+        u = (math.log10(x) - lx0) / (lx1 - lx0)
+        v = (math.log10(y) - ly0) / (ly1 - ly0)
+        return left + u * (right - left), bottom - v * (bottom - top)
+
+    draw.rectangle([left, top, right, bottom], outline=(0, 0, 0))
+    for d in _decades(xlo, xhi):
+        for m in (1, 2, 5):
+            x = d * m
+            if xlo <= x <= xhi:
+                px, _ = to_px(x, ylo)
+                draw.line([px, top, px, bottom], fill=(225, 225, 225) if m > 1 else (200, 200, 200))
+                if m in (1, 2, 5):
+                    draw.text((px, bottom + 4), _label(x), fill=(0, 0, 0), font=small, anchor="ma")
+    for d in _decades(ylo, yhi):
+        if ylo <= d <= yhi:
+            _, py = to_px(xlo, d)
+            draw.line([left, py, right, py], fill=(200, 200, 200))
+            draw.text((left - 4, py), _label(d), fill=(0, 0, 0), font=small, anchor="rm")
+    draw.rectangle([left, top, right, bottom], outline=(0, 0, 0))
+    draw.text(((left + right) / 2, 6), title, fill=(0, 0, 0), font=font, anchor="ma")
+    draw.text(
+        ((left + right) / 2, PANEL_H - 18),
+        f"{time_key.replace('_ms', '')} time per frame (ms, log)",
+        fill=(0, 0, 0),
+        font=small,
+        anchor="ma",
+    )
+    front = sorted((p for p in points if p["pareto"]), key=lambda p: p[time_key])
+    if len(front) > 1:
+        draw.line([to_px(p[time_key], p["rmse"]) for p in front], fill=(0, 0, 0), width=2)
+    for p in points:
+        px, py = to_px(p[time_key], p["rmse"])
+        colour = COLOURS.get(p["variant"], (120, 120, 120))
+        r = 4 if p["normals"] != "averaged" else 3
+        if p["normals"] == "averaged":
+            draw.rectangle([px - r, py - r, px + r, py + r], outline=colour, width=2)
+        else:
+            draw.ellipse([px - r, py - r, px + r, py + r], fill=colour)
+        if p["pareto"]:
+            draw.ellipse([px - 7, py - 7, px + 7, py + 7], outline=(0, 0, 0))
+
+
+def pareto_plot(results: list[dict], path: Path, time_key: str = "render_ms", note: str = "") -> None:
+    """Write the plot of ``results`` (dicts as in accuracy.Result) to ``path`` (PNG)."""
+    surfaces = list(dict.fromkeys(r["surface"] for r in results))
+    legend_h = 46
+    img = Image.new("RGB", (PANEL_W * len(surfaces), PANEL_H + legend_h), (255, 255, 255))
+    draw = ImageDraw.Draw(img)
+    for i, surface in enumerate(surfaces):
+        _panel(
+            draw,
+            i * PANEL_W,
+            f"{surface}: RMSE (linear RGB, log) vs time",
+            [r for r in results if r["surface"] == surface],
+            time_key,
+        )
+    font = _font(12)
+    x, y = 12, PANEL_H + 6
+    for name, colour in COLOURS.items():
+        draw.ellipse([x, y + 2, x + 9, y + 11], fill=colour)
+        draw.text((x + 14, y), name, fill=(0, 0, 0), font=font)
+        x += 24 + int(draw.textlength(name, font=font))
+    draw.rectangle([x, y + 2, x + 8, y + 10], outline=(90, 90, 90), width=2)
+    draw.text((x + 14, y), "averaged normals (dots: analytic or face)", fill=(0, 0, 0), font=font)
+    x += 290
+    draw.ellipse([x, y - 1, x + 14, y + 13], outline=(0, 0, 0))
+    draw.text((x + 20, y), "Pareto front", fill=(0, 0, 0), font=font)
+    if note:
+        draw.text((12, PANEL_H + 26), note, fill=(80, 80, 80), font=font)
+    img.save(path)
