@@ -95,6 +95,19 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--background", type=_rgb, metavar="R,G,B", help="linear background colour")
     r.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
     r.add_argument(
+        "--normals",
+        choices=["auto", "file", "averaged", "area", "angle", "flat"],
+        default="auto",
+        help="vertex normals of a mesh-file INPUT: auto (default) uses the file's own if valid, else area-"
+        "weighted with a 60° crease; file insists on them; the others compute them",
+    )
+    r.add_argument(
+        "--crease",
+        type=float,
+        metavar="DEG",
+        help="split vertices where faces meet at more than DEG degrees (mesh-file INPUT)",
+    )
+    r.add_argument(
         "--error-budget",
         type=float,
         metavar="E",
@@ -148,10 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument(
         "--normals",
-        type=_choices(["analytic", "averaged"]),
+        type=_choices(["analytic", "averaged", "area", "angle"]),
         default=["analytic", "averaged"],
         metavar="LIST",
-        help="comma-separated, of analytic,averaged",
+        help="comma-separated, of analytic,averaged,area,angle (default analytic,averaged)",
     )
     a.add_argument("--max-triangles", type=int, default=200_000, help="skip finer tessellations")
     a.add_argument("--repeats", type=int, default=7, help="timed frames per configuration (default 7)")
@@ -176,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def load_input(path: Path | None):
+def load_input(path: Path | None, normals: str = "auto", crease: float | None = None):
     from renderer import scene_file
     from renderer.mesh_files import SUFFIXES
 
@@ -185,7 +198,9 @@ def load_input(path: Path | None):
     if path.suffix.lower() == ".toml":
         return scene_file.load_scene_file(path)
     if path.suffix.lower() in SUFFIXES:
-        return scene_file.scene_for_mesh(path)
+        if crease is not None and not 0 < crease <= 180:
+            raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
+        return scene_file.scene_for_mesh(path, normals, crease)
     if not path.exists():
         raise ShadeError(f"{path}: no such file")
     raise ShadeError(f"{path}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
@@ -199,7 +214,9 @@ def cmd_render(args) -> int:
     for out in (args.output, args.float_out):
         if out is not None:
             image_io.check_writable(out)
-    scene = load_input(args.input)
+    scene = load_input(args.input, args.normals, args.crease)
+    for note in scene.notes:
+        print(f"shade: note: {note}", file=sys.stderr)
     if args.background is not None:
         scene.background = args.background
     size = args.size or scene.size

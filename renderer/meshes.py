@@ -1,15 +1,23 @@
 """Triangle meshes as float64 NumPy arrays: validation, vertex normals, and the built-in shapes.
 
-Vertex normals come two ways, as in the course: ``analytic`` from the surface equation, or
-``averaged``, the mean of the unit normals of the faces around a vertex. Averaging is done with
-NumPy scatter-adds (``np.bincount``); trimesh's fallback is a Python loop without scipy (minutes at 300k).
+Built-in shapes get vertex normals two ways, as in the course: ``analytic`` from the surface equation,
+or computed from the faces (``averaged`` and the other methods of ``renderer.normals``). Computing is done
+with NumPy scatter-adds (``np.bincount``); trimesh's fallback is a Python loop without scipy (minutes at
+300k triangles).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from renderer import normals as normals_module
 from renderer.errors import ShadeError
+from renderer.normals import area_weighted_normals, averaged_normals, face_normals
+
+__all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "face_normals", "make_mesh"]
+
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 @dataclass
@@ -34,64 +42,13 @@ def validate(positions: np.ndarray, faces: np.ndarray, source: str) -> None:
     bad = np.flatnonzero(~np.isfinite(positions).all(axis=1))
     if len(bad):
         raise ShadeError(f"{source}: vertex position {bad[0]} is not finite ({len(bad)} such vertices)")
+    # The GPU gets float32: anything past its range would become ±Inf there.
+    huge = np.flatnonzero((np.abs(positions) > FLOAT32_MAX).any(axis=1))
+    if len(huge):
+        raise ShadeError(f"{source}: vertex position {huge[0]} is beyond the float32 range (±3.4e38)")
     out = np.flatnonzero(((faces < 0) | (faces >= len(positions))).any(axis=1))
     if len(out):
         raise ShadeError(f"{source}: face {out[0]} has a vertex index out of range 0..{len(positions) - 1}")
-
-
-def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit geometric normals (CCW front) and twice the areas; zero-area faces get a zero normal."""
-    p0, p1, p2 = (positions[faces[:, i]] for i in range(3))
-    cross = np.cross(p1 - p0, p2 - p0)
-    length = np.linalg.norm(cross, axis=1)
-    unit = np.zeros_like(cross)
-    ok = length > 0.0
-    unit[ok] = cross[ok] / length[ok, None]
-    return unit, length
-
-
-def averaged_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Mean of the unit normals of the faces sharing each vertex *position* (seams are welded first).
-
-    Zero-area faces carry no direction and are left out; a vertex touched only by them gets +Z so the
-    result stays finite (its faces cover no pixel anyway).
-    """
-    unique, weld = np.unique(positions, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
-    unit, _ = face_normals(positions, faces)
-    corner_ids = weld[faces].reshape(-1)
-    corner_normals = np.repeat(unit, 3, axis=0)
-    summed = np.stack(
-        [np.bincount(corner_ids, weights=corner_normals[:, k], minlength=len(unique)) for k in range(3)],
-        axis=1,
-    )
-    return _normalize_or(summed, np.array([0.0, 0.0, 1.0]))[weld]
-
-
-def area_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Sum of the faces' cross products (each face weighted by its area) around each vertex position.
-
-    Robust where the uniform mean is not: a 1e-6 sliver or a zero-area face has a cross product of
-    almost or exactly zero, so its ill-defined direction cannot pull the vertex normal around.
-    """
-    unique, weld = np.unique(positions, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
-    p0, p1, p2 = (positions[faces[:, i]] for i in range(3))
-    cross = np.cross(p1 - p0, p2 - p0)
-    corner_ids = weld[faces].reshape(-1)
-    weighted = np.repeat(cross, 3, axis=0)
-    summed = np.stack(
-        [np.bincount(corner_ids, weights=weighted[:, k], minlength=len(unique)) for k in range(3)], axis=1
-    )
-    return _normalize_or(summed, np.array([0.0, 0.0, 1.0]))[weld]
-
-
-def _normalize_or(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1)
-    out = np.tile(fallback, (len(v), 1)).astype(np.float64)
-    ok = length > 1e-300
-    out[ok] = v[ok] / length[ok, None]
-    return out
 
 
 def make_mesh(positions, faces, normals: np.ndarray | None, source: str) -> Mesh:
@@ -236,17 +193,20 @@ SHAPES = {
 MAX_SHAPE_TRIANGLES = 20_000_000
 
 
-def build_shape(shape: str, params: dict, normals: str = "analytic") -> Mesh:
-    """A built-in shape with ``analytic`` (surface equation) or ``averaged`` (face mean) vertex normals."""
+SHAPE_NORMALS = ("analytic", *normals_module.METHODS)
+
+
+def build_shape(shape: str, params: dict, normals: str = "analytic", crease: float | None = None) -> Mesh:
+    """A built-in shape with ``analytic`` (surface equation) or computed vertex normals (see normals.py)."""
     if shape not in SHAPES:
         raise ShadeError(f"unknown shape {shape!r}; built-in shapes: {', '.join(SHAPES)}")
     fn, _ = SHAPES[shape]
     _check_shape_size(shape, params)
     p, f, n = fn(**params)
-    if normals == "averaged":
-        n = averaged_normals(p, f)
-    elif normals != "analytic":
-        raise ShadeError(f"mesh normals must be 'analytic' or 'averaged', got {normals!r}")
+    if normals not in SHAPE_NORMALS:
+        raise ShadeError(f"mesh normals must be one of {', '.join(SHAPE_NORMALS)}, got {normals!r}")
+    if normals != "analytic":
+        p, f, n = normals_module.compute(p, f, normals, crease)
     mesh = make_mesh(p, f, n, source=f"shape {shape}")
     mesh.shape = (shape, dict(params), normals)
     return mesh

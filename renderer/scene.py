@@ -24,6 +24,8 @@ class Node:
     interpolation: Interpolation | None = None  # Gouraud's; None: perspective-correct
     parent: "Node | None" = None
     children: list["Node"] = field(default_factory=list)
+    # A local transform given as a matrix (a glTF node's); replaces translate/rotate/scale when set.
+    matrix: np.ndarray | None = None
 
     def add(self, child: "Node") -> "Node":
         child.parent = self
@@ -31,6 +33,8 @@ class Node:
         return child
 
     def parent_from_model(self) -> np.ndarray:
+        if self.matrix is not None:
+            return self.matrix
         return transforms.trs(self.translate, self.rotate, self.scale)
 
     def world_from_model(self) -> np.ndarray:
@@ -48,6 +52,7 @@ class Scene:
     model: ShadingModel = ShadingModel.PHONG
     size: tuple[int, int] = (512, 512)
     roots: list[Node] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
 
     def add(self, node: Node) -> Node:
         self.roots.append(node)
@@ -71,6 +76,20 @@ class Scene:
                 out.append((node, world))
             stack.extend((child, world) for child in reversed(node.children))
         return out
+
+    def attach_file(self, node: Node, mesh_file) -> None:
+        """Hang a loaded file's node tree under ``node`` (a single untransformed mesh goes on it directly)."""
+        self.notes += mesh_file.notes
+        file_nodes = mesh_file.nodes
+        if len(file_nodes) == 1 and np.array_equal(file_nodes[0].matrix, np.eye(4)):
+            node.mesh = file_nodes[0].mesh
+            return
+        made: list[Node] = []
+        for fn in file_nodes:
+            child = Node(f"{node.name}/{fn.name}", fn.mesh, material=node.material, model=node.model,
+                         interpolation=node.interpolation, matrix=fn.matrix)  # fmt: skip
+            (node if fn.parent is None else made[fn.parent]).add(child)
+            made.append(child)
 
     def validate(self) -> None:
         if len(self.lights) > MAX_LIGHTS:

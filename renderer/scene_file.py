@@ -16,10 +16,12 @@ from renderer.camera import Camera
 from renderer.errors import ShadeError
 from renderer.lights import DirectionalLight, PointLight
 from renderer.materials import Interpolation, Material, ShadingModel
-from renderer.mesh_files import SUFFIXES, load_mesh_file
-from renderer.meshes import SHAPES, build_shape
+from renderer.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
+from renderer.meshes import SHAPE_NORMALS, SHAPES, build_shape
 from renderer.scene import Node, Scene
 
+COORD_MAX = 1e30  # positions, directions, scales: far inside float32 once made camera-relative
+COLOUR_MAX = 1e6  # colours, intensities and shininess
 MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
 
 
@@ -44,10 +46,14 @@ class _Table:
         self.seen.add(key)
         return self.data.get(key, default)
 
-    def number(self, key: str, default: float, positive: bool = False, min_value=None) -> float:
+    def number(
+        self, key: str, default: float, positive: bool = False, min_value=None, max_value: float = COORD_MAX
+    ) -> float:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise self.error(key, f"expected a finite number, got {value!r}")
+        if abs(value) > max_value:
+            raise self.error(key, f"must be at most {max_value:g} in magnitude, got {value!r}")
         if positive and not value > 0:
             raise self.error(key, f"must be positive, got {value!r}")
         if min_value is not None and value < min_value:
@@ -60,7 +66,9 @@ class _Table:
             raise self.error(key, f"expected an integer, got {value!r}")
         return value
 
-    def vector(self, key: str, default, length: int = 3) -> tuple[float, ...]:
+    def vector(self, key: str, default, length: int = 3, colour: bool = False) -> tuple[float, ...]:
+        """``length`` finite numbers; coordinates within ±1e30, colours within [0, 1e6] (so products
+        in the float32 shader cannot overflow to Inf, nor Inf·0 make a NaN)."""
         value = self.raw(key, default)
         ok = isinstance(value, list | tuple) and len(value) == length
         if ok:
@@ -69,6 +77,9 @@ class _Table:
             )
         if not ok:
             raise self.error(key, f"expected {length} finite numbers, got {value!r}")
+        lo, hi = (0.0, COLOUR_MAX) if colour else (-COORD_MAX, COORD_MAX)
+        if not all(lo <= x <= hi for x in value):
+            raise self.error(key, f"each value must be in [{lo:g}, {hi:g}], got {list(value)}")
         return tuple(float(x) for x in value)
 
     def string(self, key: str, default: str | None, choices=None) -> str | None:
@@ -145,10 +156,10 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
             raise top.error("size", str(exc)) from None
         scene.size = (size[0], size[1])
     scene.model = ShadingModel(top.string("model", "phong", MODELS))
-    scene.background = top.vector("background", [0.0, 0.0, 0.0])
+    scene.background = top.vector("background", [0.0, 0.0, 0.0], colour=True)
     scene.camera = _camera(top.table("camera"))
     ambient = top.table("ambient")
-    scene.ambient = ambient.vector("color", [0.1, 0.1, 0.1])
+    scene.ambient = ambient.vector("color", [0.1, 0.1, 0.1], colour=True)
     ambient.done()
     scene.lights = [_light(t) for t in top.array_of_tables("lights")]
     _nodes(top.array_of_tables("nodes"), scene, base)
@@ -177,7 +188,7 @@ def _camera(t: _Table) -> Camera:
 
 def _light(t: _Table):
     kind = t.string("type", "point", ["point", "directional"])
-    color = t.vector("color", [1.0, 1.0, 1.0])
+    color = t.vector("color", [1.0, 1.0, 1.0], colour=True)
     if kind == "point":
         attenuation = t.vector("attenuation", [1.0, 0.0, 0.0])
         if min(attenuation) < 0 or sum(attenuation) <= 0:
@@ -194,57 +205,64 @@ def _light(t: _Table):
 
 def _material(t: _Table) -> Material:
     m = Material(
-        emissive=t.vector("emissive", [0.0, 0.0, 0.0]),
-        ambient=t.vector("ambient", [1.0, 1.0, 1.0]),
-        diffuse=t.vector("diffuse", [0.7, 0.3, 0.2]),
-        specular=t.vector("specular", [0.5, 0.5, 0.5]),
-        shininess=t.number("shininess", 32.0, min_value=0.0),
+        emissive=t.vector("emissive", [0.0, 0.0, 0.0], colour=True),
+        ambient=t.vector("ambient", [1.0, 1.0, 1.0], colour=True),
+        diffuse=t.vector("diffuse", [0.7, 0.3, 0.2], colour=True),
+        specular=t.vector("specular", [0.5, 0.5, 0.5], colour=True),
+        shininess=t.number("shininess", 32.0, min_value=0.0, max_value=COLOUR_MAX),
     )
     t.done()
     return m
 
 
-def _mesh(t: _Table, base: Path, cache: dict):
+def _mesh(t: _Table, base: Path):
+    """A built-in shape's Mesh, a file's MeshFile, or None; file options are node keys."""
     value = t.raw("mesh")
+    if isinstance(value, str):
+        normals = t.string("normals", "auto", list(FILE_NORMALS))
+        crease = t.number("crease", 180.0, positive=True) if t.has("crease") else None
+        if crease is not None and crease > 180:
+            raise t.error("crease", f"must be in (0, 180] degrees, got {crease:g}")
+        try:
+            return load_mesh_file((base / value).resolve(), normals, crease)
+        except ShadeError as exc:
+            raise t.error("mesh", str(exc)) from None
+    for key in ("normals", "crease"):
+        if t.has(key):
+            raise t.error(key, "only for mesh files; for a built-in shape set it inside mesh = { ... }")
     if value is None:
         return None
-    if isinstance(value, str):
-        path = (base / value).resolve()
-        if path not in cache:
-            try:
-                cache[path] = load_mesh_file(path)
-            except ShadeError as exc:
-                raise t.error("mesh", str(exc)) from None
-        return cache[path]
     m = _Table(value, t._path("mesh"), t.origin)
     shape = m.string("shape", None, list(SHAPES))
     if shape is None:
         raise m.error(
             "shape", f"missing; one of {', '.join(SHAPES)} (or mesh = 'file' with {sorted(SUFFIXES)})"
         )
-    normals = m.string("normals", "analytic", ["analytic", "averaged"])
+    normals = m.string("normals", "analytic", list(SHAPE_NORMALS))
+    crease = m.number("crease", 180.0, positive=True) if m.has("crease") else None
     params = {}
     for key, kind in SHAPES[shape][1].items():
         if m.has(key):
             params[key] = m.integer(key, 0) if kind is int else m.number(key, 1.0, positive=True)
     m.done()
     try:
-        return build_shape(shape, params, normals)
+        return build_shape(shape, params, normals, crease)
     except ShadeError as exc:
         raise t.error("mesh", str(exc)) from None
 
 
 def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
-    nodes, parents, cache = {}, {}, {}
+    nodes, parents = {}, {}
     for t in tables:
         name = t.string("name", f"node{len(nodes)}")
         if name in nodes:
             raise t.error("name", f"duplicate node name {name!r}")
         model = t.string("model", None, MODELS)
         interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
+        mesh = _mesh(t, base)
         node = Node(
             name=name,
-            mesh=_mesh(t, base, cache),
+            mesh=mesh if not isinstance(mesh, MeshFile) else None,
             translate=t.vector("translate", [0.0, 0.0, 0.0]),
             rotate=t.vector("rotate", [0.0, 0.0, 0.0]),
             scale=t.vector("scale", [1.0, 1.0, 1.0]),
@@ -252,6 +270,8 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
             model=ShadingModel(model) if model else None,
             interpolation=Interpolation(interpolation) if interpolation else None,
         )
+        if isinstance(mesh, MeshFile):
+            scene.attach_file(node, mesh)
         parent = t.string("parent", None)
         t.done()
         nodes[name], parents[name] = node, (parent, t)
@@ -271,17 +291,14 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
             cur = cur.parent
 
 
-def scene_for_mesh(path: Path, material: Material | None = None) -> Scene:
-    """A mesh file framed by a default camera, with a key light from the upper left and an ambient term."""
-    mesh = load_mesh_file(Path(path))
+def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = None) -> Scene:
+    """A mesh file (with its node hierarchy) framed by a default camera, a key light and an ambient term."""
+    mesh_file = load_mesh_file(Path(path), normals, crease)
     scene = Scene()
-    scene.add(
-        Node(
-            name=Path(path).stem,
-            mesh=mesh,
-            material=material or Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3, 0.3, 0.3)),
-        )
+    root = scene.add(
+        Node(name=Path(path).stem, material=Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3,) * 3))
     )
+    scene.attach_file(root, mesh_file)
     frame(scene)
     scene.lights = [DirectionalLight(direction=(0.5, -0.6, -1.0))]
     scene.validate()
@@ -302,6 +319,10 @@ def frame(scene: Scene) -> None:
     dist = radius / math.sin(math.radians(fov) / 2.0) * 1.05
     direction = np.array([0.35, 0.3, 1.0]) / np.linalg.norm([0.35, 0.3, 1.0])
     scene.camera = Camera(
-        eye=tuple(centre + direction * dist), target=tuple(centre), up=(0.0, 1.0, 0.0), fov_y=fov,
-        near=max(dist - radius, dist * 1e-3) * 0.5, far=(dist + radius) * 2.0,
-    )  # fmt: skip
+        eye=tuple(centre + direction * dist),
+        target=tuple(centre),
+        up=(0.0, 1.0, 0.0),
+        fov_y=fov,
+        near=max(dist - radius, dist * 1e-3) * 0.5,
+        far=(dist + radius) * 2.0,
+    )

@@ -42,7 +42,12 @@ def look_at(eye, target, up) -> np.ndarray:
     """``view_from_world`` for a camera at ``eye`` looking at ``target``; view space looks along −Z."""
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     forward = target - eye
-    dist = np.linalg.norm(forward)
+    if not (np.isfinite(eye).all() and np.isfinite(target).all() and np.isfinite(up).all()):
+        raise ShadeError("camera: eye, target and up must be finite")
+    with np.errstate(over="ignore"):
+        dist = np.linalg.norm(forward)
+    if not np.isfinite(dist):
+        raise ShadeError("camera: eye and target are too far apart for float64")
     if not dist > 0.0:
         raise ShadeError("camera: eye and target are the same point")
     forward /= dist
@@ -60,10 +65,10 @@ def look_at(eye, target, up) -> np.ndarray:
 
 def perspective_reversed_z(fov_y_degrees: float, aspect: float, near: float, far: float) -> np.ndarray:
     """``clip_from_view``: view z = −near maps to depth 1, z = −far to depth 0 (depth test ``greater``)."""
-    if not (0.0 < fov_y_degrees < 180.0):
-        raise ShadeError(f"camera: fov_y must be in (0, 180) degrees, got {fov_y_degrees}")
-    if not (0.0 < near < far and np.isfinite(far)):
-        raise ShadeError(f"camera: need 0 < near < far (finite), got near={near}, far={far}")
+    if not (0.01 <= fov_y_degrees <= 179.0):
+        raise ShadeError(f"camera: fov_y must be in [0.01, 179] degrees, got {fov_y_degrees}")
+    if not (0.0 < near < far and np.isfinite(far) and far / near < 1e15):
+        raise ShadeError(f"camera: need 0 < near < far, far/near < 1e15, got near={near}, far={far}")
     f = 1.0 / np.tan(np.radians(fov_y_degrees) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0] = f / aspect

@@ -13,7 +13,7 @@ from PIL import Image
 from renderer.image_io import to_8bit
 from renderer.materials import ShadingModel
 from renderer.offscreen_render import render_array
-from renderer.scene_file import load_default_scene, load_scene_file
+from renderer.scene_file import load_default_scene, load_scene_file, scene_for_mesh
 
 HERE = Path(__file__).parent
 GOLDENS = HERE / "goldens"
@@ -21,9 +21,16 @@ GOLDENS = HERE / "goldens"
 MAX_LEVEL_DIFF = 3  # 8-bit sRGB levels, anywhere not excused below
 MAX_BAD_FRACTION = 0.002  # share of pixels allowed beyond MAX_LEVEL_DIFF (edge pixels)
 
+SHARED_MESHES = HERE.parent.parent / "shared" / "meshes"
 SCENES = {
     "default": (lambda: load_default_scene(), (192, 96)),
     "torus_cube": (lambda: load_scene_file(HERE / "scenes" / "torus_cube.toml"), (128, 128)),
+    "spot": (lambda: scene_for_mesh(HERE.parent / "meshes" / "spot.obj"), (128, 96)),
+    "featuretype_crease30": (
+        lambda: scene_for_mesh(HERE.parent / "meshes" / "featuretype.STL", "area", 30.0),
+        (128, 96),
+    ),
+    "truck": (lambda: scene_for_mesh(SHARED_MESHES / "CesiumMilkTruck.glb"), (128, 96)),
 }
 
 

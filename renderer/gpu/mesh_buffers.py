@@ -43,11 +43,14 @@ class GpuMesh:
 
 def flat_vertices(mesh: Mesh) -> np.ndarray:
     """(3·m, 9) float32: per corner its position, its triangle's centroid and unit geometric normal."""
-    corners = mesh.positions[mesh.faces]  # (m, 3, 3)
-    centroid = corners.mean(axis=1)
-    normal, _ = face_normals(mesh.positions, mesh.faces)
-    per_face = np.concatenate([centroid, normal], axis=1)[:, None, :].repeat(3, axis=1)
-    return np.concatenate([corners, per_face], axis=2).reshape(-1, 9).astype(np.float32)
+    m = len(mesh.faces)
+    out = np.empty((m, 3, 9), dtype=np.float32)  # filled in place: no float64 copy of the whole buffer
+    corners = mesh.positions[mesh.faces]  # (m, 3, 3) float64, for an exact centroid
+    out[:, :, 0:3] = corners
+    out[:, :, 3:6] = corners.mean(axis=1)[:, None, :]
+    del corners
+    out[:, :, 6:9] = face_normals(mesh.positions, mesh.faces)[0][:, None, :]
+    return out.reshape(-1, 9)
 
 
 def upload(device, mesh: Mesh, model: ShadingModel, label: str) -> GpuMesh:
