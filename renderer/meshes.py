@@ -7,12 +7,13 @@ with NumPy scatter-adds (``np.bincount``); trimesh's fallback is a Python loop w
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from renderer import normals as normals_module
 from renderer.errors import ShadeError
-from renderer.normals import area_weighted_normals, averaged_normals, face_normals
+from renderer.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
 
 __all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "face_normals", "make_mesh"]
 
@@ -31,6 +32,24 @@ class Mesh:
     @property
     def triangle_count(self) -> int:
         return len(self.faces)
+
+    @cached_property
+    def closed(self) -> bool:
+        """Watertight and consistently oriented: every directed edge (welded by position) appears once and
+        its reverse once. Only then is back-face culling invisible from outside."""
+        _, inverse = unique_rows(self.positions)
+        f = inverse[self.faces]
+        directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        forward = directed[:, 0] * (len(self.positions) + 1) + directed[:, 1]
+        backward = directed[:, 1] * (len(self.positions) + 1) + directed[:, 0]
+        uniq, counts = np.unique(forward, return_counts=True)
+        return bool((counts == 1).all() and np.array_equal(uniq, np.unique(backward)))
+
+    @cached_property
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """Model-space centre (of the box) and radius of a sphere holding every vertex."""
+        centre = (self.positions.min(axis=0) + self.positions.max(axis=0)) / 2.0
+        return centre, float(np.linalg.norm(self.positions - centre, axis=1).max())
 
 
 def validate(positions: np.ndarray, faces: np.ndarray, source: str) -> None:

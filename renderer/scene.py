@@ -12,6 +12,12 @@ from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.meshes import Mesh
 
 
+_TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
+
+# How many world matrices were (re)computed: tests use it to prove static subtrees are not recomputed.
+WORLD_MATRIX_UPDATES = [0]
+
+
 @dataclass(eq=False)
 class Node:
     name: str
@@ -26,6 +32,13 @@ class Node:
     children: list["Node"] = field(default_factory=list)
     # A local transform given as a matrix (a glTF node's); replaces translate/rotate/scale when set.
     matrix: np.ndarray | None = None
+
+    def __setattr__(self, name, value):
+        # A changed local transform (or parent) invalidates this node's cached world matrix and, through
+        # the version chain, its subtree's; nothing else is recomputed (Scene.drawables).
+        if name in _TRANSFORM_FIELDS:
+            object.__setattr__(self, "_version", getattr(self, "_version", 0) + 1)
+        object.__setattr__(self, name, value)
 
     def add(self, child: "Node") -> "Node":
         child.parent = self
@@ -67,14 +80,22 @@ class Scene:
             stack.extend(reversed(node.children))
 
     def drawables(self) -> list[tuple[Node, np.ndarray]]:
-        """(node, world_from_model) for every node with a mesh, each world matrix computed once."""
-        out, stack = [], [(root, np.eye(4)) for root in reversed(self.roots)]
+        """(node, world_from_model) for every node with a mesh. World matrices are cached per node and
+        recomputed only where the node or one of its ancestors changed (a version chain as cache key)."""
+        out, stack = [], [(root, np.eye(4), ()) for root in reversed(self.roots)]
         while stack:
-            node, world_from_parent = stack.pop()
-            world = world_from_parent @ node.parent_from_model()
+            node, world_from_parent, parent_key = stack.pop()
+            key = (*parent_key, id(node), node._version)
+            cached = node.__dict__.get("_world")
+            if cached is not None and cached[0] == key:
+                world = cached[1]
+            else:
+                world = world_from_parent @ node.parent_from_model()
+                object.__setattr__(node, "_world", (key, world))
+                WORLD_MATRIX_UPDATES[0] += 1
             if node.mesh is not None:
                 out.append((node, world))
-            stack.extend((child, world) for child in reversed(node.children))
+            stack.extend((child, world, key) for child in reversed(node.children))
         return out
 
     def attach_file(self, node: Node, mesh_file) -> None:

@@ -84,6 +84,13 @@ class Struct:
         return np.zeros((), dtype=self.dtype)
 
 
+def split(v) -> tuple[np.ndarray, np.ndarray]:
+    """float64 → (high, low) float32 parts with high + low ≈ v to about 2⁻⁴⁸ relative."""
+    v = np.asarray(v, dtype=np.float64)
+    high = v.astype(np.float32)
+    return high, (v - high.astype(np.float64)).astype(np.float32)
+
+
 def mat(m: np.ndarray) -> np.ndarray:
     """A float64 row-major 4×4 as WGSL stores mat4x4f: column-major, float32."""
     return np.ascontiguousarray(np.asarray(m, dtype=np.float64).T, dtype=np.float32)
@@ -98,6 +105,9 @@ CAMERA = Struct(
         # xyz: the eye in the shader's space: the origin when rendering camera-relative (the default);
         # the absolute eye only in the naive world-space mode kept to measure what camera-relative fixes.
         Field("eye", "vec4f"),
+        # The eye's world position as float32 high + low parts (relative-to-eye rendering: see MODEL).
+        Field("eye_high", "vec4f"),
+        Field("eye_low", "vec4f"),
     ],
 )
 
@@ -122,8 +132,13 @@ LIGHTS = Struct(
 MODEL = Struct(
     "Model",
     [
-        Field("rel_from_model", "mat4x4f"),  # world_from_model with the eye subtracted in float64
+        # world_from_model without its translation, which travels as float32 high + low parts: the
+        # shader forms (t_high − eye_high) + (t_low − eye_low), nearly float64-exact, so a node's block
+        # does not change when only the camera moves (it is uploaded once, not every frame).
+        Field("linear_from_model", "mat4x4f"),
         Field("normal_from_model", "mat4x4f"),  # inverse-transpose of the 3×3, in a mat4 to avoid padding
+        Field("translation_high", "vec4f"),
+        Field("translation_low", "vec4f"),
     ],
 )
 

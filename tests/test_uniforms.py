@@ -19,11 +19,16 @@ def test_offsets_follow_wgsl_rules_on_awkward_types():
 
 
 def test_project_structs_have_no_padding_surprises():
-    assert uniforms.CAMERA.offsets == {"clip_from_rel": 0, "eye": 64}
+    assert uniforms.CAMERA.offsets == {"clip_from_rel": 0, "eye": 64, "eye_high": 80, "eye_low": 96}
     assert uniforms.LIGHT.size == 48
     assert uniforms.LIGHTS.offsets == {"ambient": 0, "lights": 16}
     assert uniforms.LIGHTS.size == 16 + 48 * uniforms.MAX_LIGHTS
-    assert uniforms.MODEL.offsets == {"rel_from_model": 0, "normal_from_model": 64}
+    assert uniforms.MODEL.offsets == {
+        "linear_from_model": 0,
+        "normal_from_model": 64,
+        "translation_high": 128,
+        "translation_low": 144,
+    }
     assert uniforms.MATERIAL.size == 64
     for s in uniforms.ALL:
         assert s.size % 16 == 0

@@ -6,10 +6,14 @@
 @group(1) @binding(0) var<uniform> u_model: Model;
 @group(1) @binding(1) var<uniform> u_material: Material;
 
-// Positions are eye-relative: the CPU subtracted the eye in float64, so the eye is the origin here.
-// (u_camera.eye says where the eye is, for the naive world-space mode used to measure the difference.)
+// Positions are eye-relative: world − eye, so the eye is the origin here. The node's translation and
+// the eye arrive as float32 high + low parts; subtracting high from high first is exact for nearby
+// values (Sterbenz), so a scene at 1e7 keeps float32 precision near the camera. (u_camera.eye says
+// where the eye is, for the naive world-space mode used to measure the difference.)
 fn rel_position(position: vec3f) -> vec3f {
-    return (u_model.rel_from_model * vec4f(position, 1.0)).xyz;
+    let offset = (u_model.translation_high.xyz - u_camera.eye_high.xyz)
+        + (u_model.translation_low.xyz - u_camera.eye_low.xyz);
+    return (u_model.linear_from_model * vec4f(position, 0.0)).xyz + offset;
 }
 
 fn world_normal(normal: vec3f) -> vec3f {

@@ -27,36 +27,59 @@ fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
     return normalize(v / m);
 }
 
+// What a scene does not need is switched off per pipeline with override constants (the renderer passes
+// the same values to the vertex and the fragment stage). Each default keeps the full equation, so a
+// pipeline built without constants computes everything; the terms left out are exactly zero or one in
+// the scenes that switch them off, so the image is the same.
+override HAS_EMISSIVE: bool = true;  // false: ke = 0 for this node
+override HAS_SPECULAR: bool = true;  // false: ks = 0 for this node
+override HAS_ATTENUATION: bool = true;  // false: every point light has (c0, c1, c2) = (1, 0, 0)
+override HAS_POINT_LIGHTS: bool = true;
+override HAS_DIRECTIONAL_LIGHTS: bool = true;
+override LIGHT_COUNT: u32 = 0u;  // > 0: a fixed loop bound the compiler can unroll; 0: read u_lights
+
 // p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
 // length, or zero where it is undefined.
 fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
     let v = safe_normalize(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
     let n = safe_normalize(n_in, v);  // an undefined normal faces the viewer
-    var colour = u_material.emissive.rgb + u_lights.ambient.rgb * u_material.ambient.rgb;
-    let count = min(u32(u_lights.ambient.w), MAX_LIGHTS);
+    var colour = u_lights.ambient.rgb * u_material.ambient.rgb;
+    if HAS_EMISSIVE {
+        colour = u_material.emissive.rgb + colour;
+    }
+    var count = LIGHT_COUNT;
+    if LIGHT_COUNT == 0u {
+        count = min(u32(u_lights.ambient.w), MAX_LIGHTS);
+    }
     let shininess = u_material.specular.w;
     for (var i = 0u; i < count; i++) {
         let light = u_lights.lights[i];
+        var is_point = HAS_POINT_LIGHTS;
+        if HAS_POINT_LIGHTS && HAS_DIRECTIONAL_LIGHTS {
+            is_point = light.position_or_direction.w > 0.5;
+        }
         var l: vec3f;
         var fatt = 1.0;
-        if light.position_or_direction.w > 0.5 {
+        if is_point {
             let to_light = light.position_or_direction.xyz - p;
-            let d = length(to_light);
             l = safe_normalize(to_light, n);  // a light exactly at the point shines head-on
-            let c = light.attenuation.xyz;
-            fatt = min(1.0, 1.0 / (c.x + c.y * d + c.z * d * d));  // 1/0 = inf → 1
+            if HAS_ATTENUATION {
+                let d = length(to_light);
+                let c = light.attenuation.xyz;
+                fatt = min(1.0, 1.0 / (c.x + c.y * d + c.z * d * d));  // 1/0 = inf → 1
+            }
         } else {
             l = -safe_normalize(light.position_or_direction.xyz, -n);
         }
-        let h = safe_normalize(l + v, n);  // L = −V: H undefined, take N
         let n_dot_l = dot(n, l);
-        var specular = 0.0;
-        if n_dot_l > 0.0 {
+        var reflected = u_material.diffuse.rgb * max(n_dot_l, 0.0);
+        if HAS_SPECULAR && n_dot_l > 0.0 {
+            let h = safe_normalize(l + v, n);  // L = −V: H undefined, take N
             // 0⁰ is defined as 1 (pow(0, 0) is 0 on lavapipe at run time).
-            specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
+            let specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
+            reflected += u_material.specular.rgb * specular;
         }
-        colour += fatt * light.color.rgb
-            * (u_material.diffuse.rgb * max(n_dot_l, 0.0) + u_material.specular.rgb * specular);
+        colour += fatt * light.color.rgb * reflected;
     }
     return colour;
 }

@@ -33,7 +33,14 @@ def get_device():
         adapter = None
     if adapter is None:
         raise ShadeError(NO_ADAPTER_HINT)
-    return adapter.request_device_sync(label="shade device")
+    # Ask for the adapter's own buffer limits (WebGPU's defaults stop at 256 MiB, a 2.5M-triangle flat
+    # mesh) and for pipeline statistics where available (tests count invocations with them).
+    wanted = ("max-buffer-size", "max-storage-buffer-binding-size")
+    limits = {k: adapter.limits[k] for k in wanted if k in adapter.limits}
+    features = [f for f in ("pipeline-statistics-query",) if f in adapter.features]
+    return adapter.request_device_sync(
+        label="shade device", required_features=features, required_limits=limits
+    )
 
 
 def adapter_summary() -> str:

@@ -1,6 +1,7 @@
 """Draw a scene into any colour/depth target: the one render function the offscreen command and the
-window share. Uniforms are written from the scene graph each frame; GPU objects are cached per mesh,
-per node and per pipeline key.
+window share. It does only what the frame needs: uniform blocks are written only when their bytes change,
+pipelines are specialised to the terms the scene uses (override constants), nodes outside the view are
+not drawn, closed meshes are back-face culled, and GPU objects are cached per mesh, node and pipeline key.
 """
 
 from dataclasses import dataclass
@@ -8,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from renderer import transforms, uniforms
+from renderer import specialize, transforms, uniforms
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.lights import PointLight
@@ -31,19 +32,37 @@ class Target:
 @dataclass
 class FrameStats:
     draws: int = 0
+    culled: int = 0  # nodes outside the view, not drawn
     triangles: int = 0
-    uniform_bytes: int = 0
+    uniform_bytes: int = 0  # written this frame
+    uniform_writes: int = 0
+    pipelines_created: int = 0
+
+
+def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
+    """(6, 4) inward planes (n, d), |n| = 1, from a reversed-Z projection (Gribb & Hartmann)."""
+    r = clip_from_rel
+    planes = np.stack([r[3] + r[0], r[3] - r[0], r[3] + r[1], r[3] - r[1], r[2], r[3] - r[2]])
+    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
 
 
 class Renderer:
-    """Draws scenes. The two switches exist to *measure* the stability fixes, and stay on otherwise:
-    ``camera_relative=False`` uploads float32 world coordinates (the naive way) and ``reversed_z=False``
-    uses the conventional depth mapping.
+    """Draws scenes. Switches exist to *measure* what the fixes and skips buy, and stay on otherwise:
+    ``camera_relative=False`` uploads float32 world coordinates (the naive way), ``reversed_z=False`` uses
+    the conventional depth mapping, ``specialize=False`` evaluates every term, ``cull=False`` draws all.
     """
 
-    def __init__(self, device, camera_relative: bool = True, reversed_z: bool = True):
+    def __init__(
+        self,
+        device,
+        camera_relative: bool = True,
+        reversed_z: bool = True,
+        specialize: bool = True,
+        cull: bool = True,
+    ):
         self.device = device
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
+        self.specialize, self.cull = specialize, cull
         self.pipelines = Pipelines(device)
         usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
         self.camera_buffer = device.create_buffer(label="u_camera", size=uniforms.CAMERA.size, usage=usage)
@@ -58,6 +77,7 @@ class Renderer:
         )
         self._meshes: dict[tuple[int, ShadingModel], tuple[object, GpuMesh]] = {}
         self._nodes: dict[int, tuple[Node, object, object, object]] = {}
+        self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
@@ -71,13 +91,13 @@ class Renderer:
         """Release a node's uniform buffers and its mesh's vertex buffers (when replacing a mesh)."""
         entry = self._nodes.pop(id(node), None)
         if entry is not None:
-            entry[1].destroy()
-            entry[2].destroy()
+            for buffer in entry[1:3]:
+                self._written.pop(id(buffer), None)
+                buffer.destroy()
         for key in [k for k in self._meshes if k[0] == id(node.mesh)]:
             gpu = self._meshes.pop(key)[1]
             gpu.vertex_buffer.destroy()
-            if gpu.index_buffer is not None:
-                gpu.index_buffer.destroy()
+            gpu.index_buffer.destroy()
 
     def _node_resources(self, node: Node):
         if id(node) not in self._nodes:
@@ -99,23 +119,32 @@ class Renderer:
             self._nodes[id(node)] = (node, mb, mat, group)
         return self._nodes[id(node)][1:]
 
-    # --- uniforms -------------------------------------------------------------------------------------
+    # --- uniforms: written only when their bytes change ----------------------------------------------
 
-    def _write(self, buffer, value: np.ndarray) -> int:
-        self.device.queue.write_buffer(buffer, 0, value.tobytes())
-        return value.nbytes
+    def _write(self, buffer, value: np.ndarray, stats: FrameStats) -> None:
+        data = value.tobytes()
+        if self._written.get(id(buffer)) == data:
+            return
+        self.device.queue.write_buffer(buffer, 0, data)
+        self._written[id(buffer)] = data
+        stats.uniform_bytes += len(data)
+        stats.uniform_writes += 1
 
     def _origin(self, scene: Scene) -> np.ndarray:
-        """What the CPU subtracts from every position before the float32 cast: the eye, or nothing."""
+        """What positions are taken relative to before they become float32: the eye, or nothing."""
         return np.asarray(scene.camera.eye, dtype=np.float64) * (1.0 if self.camera_relative else 0.0)
 
-    def _write_frame(self, scene: Scene, aspect: float) -> int:
+    def _clip_from_rel(self, scene: Scene, aspect: float) -> np.ndarray:
+        eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - self._origin(scene)
+        return scene.camera.clip_from_rel(aspect, self.reversed_z) @ transforms.translate(-eye_in_shader)
+
+    def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats) -> None:
         origin = self._origin(scene)
-        eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - origin  # zero, camera-relative
         cam = uniforms.CAMERA.zeros()
-        clip_from_eye_rel = scene.camera.clip_from_rel(aspect, self.reversed_z)
-        cam["clip_from_rel"] = uniforms.mat(clip_from_eye_rel @ transforms.translate(-eye_in_shader))
-        cam["eye"] = (*eye_in_shader, 1.0)
+        cam["clip_from_rel"] = uniforms.mat(clip_from_rel)
+        cam["eye"] = (*(np.asarray(scene.camera.eye, dtype=np.float64) - origin), 1.0)
+        high, low = uniforms.split(origin)
+        cam["eye_high"], cam["eye_low"] = (*high, 0.0), (*low, 0.0)
         lights = uniforms.LIGHTS.zeros()
         lights["ambient"] = (*scene.ambient, len(scene.lights))
         for i, light in enumerate(scene.lights):
@@ -127,18 +156,48 @@ class Renderer:
             else:
                 slot["position_or_direction"] = (*light.direction, 0.0)
             slot["color"] = (*light.color, 0.0)
-        return self._write(self.camera_buffer, cam) + self._write(self.lights_buffer, lights)
+        self._write(self.camera_buffer, cam, stats)
+        self._write(self.lights_buffer, lights, stats)
 
-    def _write_node(self, node: Node, world_from_model: np.ndarray, origin: np.ndarray) -> int:
+    def _write_node(self, node: Node, world_from_model: np.ndarray, stats: FrameStats) -> None:
         model_buffer, material_buffer, _ = self._node_resources(node)
         m = uniforms.MODEL.zeros()
-        m["rel_from_model"] = uniforms.mat(transforms.translate(-origin) @ world_from_model)
+        linear = world_from_model.copy()
+        linear[:3, 3] = 0.0
+        m["linear_from_model"] = uniforms.mat(linear)
         m["normal_from_model"] = uniforms.mat(transforms.normal_from_model(world_from_model))
+        high, low = uniforms.split(world_from_model[:3, 3])
+        if not self.camera_relative:
+            low = np.zeros(3, dtype=np.float32)  # the naive way: a plain float32 world translation
+        m["translation_high"], m["translation_low"] = (*high, 1.0), (*low, 0.0)
         mat = uniforms.MATERIAL.zeros()
         k = node.material
         mat["emissive"], mat["ambient"] = (*k.emissive, 0.0), (*k.ambient, 0.0)
         mat["diffuse"], mat["specular"] = (*k.diffuse, 0.0), (*k.specular, k.shininess)
-        return self._write(model_buffer, m) + self._write(material_buffer, mat)
+        self._write(model_buffer, m, stats)
+        self._write(material_buffer, mat, stats)
+
+    # --- what to draw ---------------------------------------------------------------------------------
+
+    def _visible(self, node: Node, world: np.ndarray, origin: np.ndarray, planes: np.ndarray) -> bool:
+        centre, radius = node.mesh.bounding_sphere
+        c = transforms.transform_points(world, centre[None])[0] - origin
+        r = radius * np.linalg.norm(world[:3, :3], ord=2)  # the largest stretch of the transform
+        return bool((planes[:, :3] @ c + planes[:, 3] >= -r).all())
+
+    def _pipeline_key(self, node, model, interpolation, target, world, frame_constants) -> PipelineKey:
+        constants = {}
+        if self.specialize:
+            constants = {**frame_constants, **specialize.node_constants(node.material)}
+        cull = "none"
+        front = "ccw"
+        if self.cull and node.mesh.closed:
+            cull = "back"
+            front = "ccw" if np.linalg.det(world[:3, :3]) > 0 else "cw"  # a mirror flips the winding
+        return PipelineKey(
+            model, interpolation, target.color_format, target.sample_count, self.reversed_z,
+            tuple(sorted(constants.items())), cull, front,
+        )  # fmt: skip
 
     # --- the frame ------------------------------------------------------------------------------------
 
@@ -148,18 +207,29 @@ class Renderer:
         target: Target,
         model: ShadingModel | None = None,
         interpolation: Interpolation | None = None,
+        statistics=None,
     ) -> FrameStats:
-        """Encode and submit one frame. ``model`` and ``interpolation`` override every node's."""
+        """Encode and submit one frame. ``model`` and ``interpolation`` override every node's.
+        ``statistics``: a PipelineStatistics to record vertex/clipper/fragment invocation counts into."""
         stats = FrameStats()
         w, h = target.size
-        stats.uniform_bytes += self._write_frame(scene, w / h)
+        clip_from_rel = self._clip_from_rel(scene, w / h)
+        self._write_frame(scene, clip_from_rel, stats)
         origin = self._origin(scene)
+        planes = frustum_planes(clip_from_rel)
+        frame_constants = specialize.frame_constants(scene) if self.specialize else {}
+        created = self.pipelines.created
         draws = []
         for node, world in scene.drawables():
+            if self.cull and not self._visible(node, world, origin, planes):
+                stats.culled += 1
+                continue
             node_model = model or node.model or scene.model
-            stats.uniform_bytes += self._write_node(node, world, origin)
             node_interpolation = interpolation or node.interpolation or Interpolation.PERSPECTIVE
-            draws.append((node, node_model, node_interpolation, self.gpu_mesh(node, node_model)))
+            self._write_node(node, world, stats)
+            key = self._pipeline_key(node, node_model, node_interpolation, target, world, frame_constants)
+            draws.append((node, self.pipelines.get(key), self.gpu_mesh(node, node_model)))
+        stats.pipelines_created = self.pipelines.created - created
 
         encoder = self.device.create_command_encoder(label="frame encoder")
         bg = scene.background
@@ -179,21 +249,21 @@ class Renderer:
         rp = encoder.begin_render_pass(
             label="frame pass", color_attachments=[colour], depth_stencil_attachment=depth
         )
+        if statistics is not None:
+            statistics.begin(rp)
         rp.set_bind_group(0, self.frame_group)
-        for node, node_model, node_interpolation, mesh in draws:
-            key = PipelineKey(
-                node_model, node_interpolation, target.color_format, target.sample_count, self.reversed_z
-            )
-            rp.set_pipeline(self.pipelines.get(key))
+        for node, pipeline, mesh in draws:
+            rp.set_pipeline(pipeline)
             rp.set_bind_group(1, self._node_resources(node)[2])
             rp.set_vertex_buffer(0, mesh.vertex_buffer)
-            if mesh.index_buffer is None:
-                rp.draw(mesh.count)
-            else:
-                rp.set_index_buffer(mesh.index_buffer, wgpu.IndexFormat.uint32)
-                rp.draw_indexed(mesh.count)
+            rp.set_index_buffer(mesh.index_buffer, wgpu.IndexFormat.uint32)
+            rp.draw_indexed(mesh.count)
             stats.draws += 1
             stats.triangles += node.mesh.triangle_count
+        if statistics is not None:
+            statistics.end(rp)
         rp.end()
+        if statistics is not None:
+            statistics.resolve(encoder)
         self.device.queue.submit([encoder.finish()])
         return stats

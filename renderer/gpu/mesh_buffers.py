@@ -1,8 +1,11 @@
-"""Vertex and index buffers for a mesh, in the layout each shading model reads.
+"""Vertex and index buffers for a mesh, holding only what each shading model reads.
 
-Smooth models (Gouraud, Phong) read position + vertex normal through an index buffer. Flat reads, per
-triangle corner, the position plus the triangle's centroid and geometric normal (computed in float64),
-so every vertex of a triangle evaluates exactly the same colour.
+Smooth models (Gouraud, Phong): position + vertex normal, indexed. Flat: no vertex normals; instead each
+triangle's centroid and geometric normal (float64), stored on the triangle's *provoking* vertex — the
+first index, whose output @interpolate(flat) hands to every fragment. Each triangle gets a distinct
+provoking vertex where the mesh allows it (a greedy matching, vectorised in rounds); only the rest are
+duplicated. A closed mesh has about twice as many triangles as vertices, so about half need a
+duplicate: ~F vertices instead of the naive 3F, and ~F vertex-shader invocations instead of 3F.
 """
 
 from dataclasses import dataclass
@@ -10,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
+from renderer.errors import ShadeError
 from renderer.materials import ShadingModel
 from renderer.meshes import Mesh, face_normals
 
@@ -36,31 +40,69 @@ FLAT_LAYOUT = {
 @dataclass
 class GpuMesh:
     vertex_buffer: object
-    index_buffer: object | None  # None: draw non-indexed
-    count: int  # indices (or vertices) to draw
+    index_buffer: object
+    count: int  # indices to draw
+    vertices: int  # vertices uploaded
     bytes_uploaded: int
 
 
-def flat_vertices(mesh: Mesh) -> np.ndarray:
-    """(3·m, 9) float32: per corner its position, its triangle's centroid and unit geometric normal."""
-    m = len(mesh.faces)
-    out = np.empty((m, 3, 9), dtype=np.float32)  # filled in place: no float64 copy of the whole buffer
-    corners = mesh.positions[mesh.faces]  # (m, 3, 3) float64, for an exact centroid
-    out[:, :, 0:3] = corners
-    out[:, :, 3:6] = corners.mean(axis=1)[:, None, :]
-    del corners
-    out[:, :, 6:9] = face_normals(mesh.positions, mesh.faces)[0][:, None, :]
-    return out.reshape(-1, 9)
+def provoking_assignment(faces: np.ndarray, vertex_count: int) -> np.ndarray:
+    """For each face, which corner (0..2) provokes it, or −1 where all its corners are taken.
+
+    Greedy rounds: every unassigned face proposes its k-th corner; of the faces proposing one free
+    vertex, the first wins it. Vectorised, so a million faces take a fraction of a second.
+    """
+    corner = np.full(len(faces), -1)
+    used = np.zeros(vertex_count, dtype=bool)
+    for _ in range(2):
+        for k in range(3):
+            open_faces = np.flatnonzero(corner < 0)
+            candidates = faces[open_faces, k]
+            free = ~used[candidates]
+            open_faces, candidates = open_faces[free], candidates[free]
+            won, first = np.unique(candidates, return_index=True)
+            corner[open_faces[first]] = k
+            used[won] = True
+    return corner
+
+
+def flat_buffers(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (n, 9) float32: position, centroid, normal; indices (m, 3) uint32, provoking first)."""
+    faces, m = mesh.faces, len(mesh.faces)
+    corner = provoking_assignment(faces, len(mesh.positions))
+    spare = np.flatnonzero(corner < 0)
+    # Faces left without a vertex of their own provoke a copy of their first corner.
+    provoking = np.where(corner >= 0, faces[np.arange(m), np.maximum(corner, 0)], 0)
+    provoking[spare] = len(mesh.positions) + np.arange(len(spare))
+    positions = np.concatenate([mesh.positions, mesh.positions[faces[spare, 0]]])
+    corner = np.maximum(corner, 0)
+    # Rotate each face's corners so the provoking one comes first (a rotation keeps the winding).
+    order = (corner[:, None] + np.arange(3)[None, :]) % 3
+    rotated = np.take_along_axis(faces, order, axis=1)
+    rotated[:, 0] = provoking
+    out = np.zeros((len(positions), 9), dtype=np.float32)
+    out[:, 0:3] = positions
+    tri = positions[rotated]
+    out[provoking, 3:6] = tri.mean(axis=1)
+    out[provoking, 6:9] = face_normals(positions, rotated)[0]
+    return out, rotated.astype(np.uint32)
 
 
 def upload(device, mesh: Mesh, model: ShadingModel, label: str) -> GpuMesh:
-    usage = wgpu.BufferUsage.VERTEX
     if model is ShadingModel.FLAT:
-        data = flat_vertices(mesh)
-        vb = device.create_buffer_with_data(label=f"{label} flat vertices", data=data, usage=usage)
-        return GpuMesh(vb, None, len(data), data.nbytes)
-    vertices = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
-    indices = mesh.faces.astype(np.uint32).reshape(-1)
-    vb = device.create_buffer_with_data(label=f"{label} vertices", data=vertices, usage=usage)
+        vertices, indices = flat_buffers(mesh)
+        label = f"{label} flat"
+    else:
+        vertices = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
+        indices = mesh.faces.astype(np.uint32)
+    limit = device.limits["max-buffer-size"]
+    if max(vertices.nbytes, indices.nbytes) > limit:
+        raise ShadeError(
+            f"{label}: a {max(vertices.nbytes, indices.nbytes) / 2**20:.0f} MiB buffer exceeds this device's "
+            f"max-buffer-size of {limit / 2**20:.0f} MiB; split the mesh into several nodes"
+        )
+    vb = device.create_buffer_with_data(
+        label=f"{label} vertices", data=vertices, usage=wgpu.BufferUsage.VERTEX
+    )
     ib = device.create_buffer_with_data(label=f"{label} indices", data=indices, usage=wgpu.BufferUsage.INDEX)
-    return GpuMesh(vb, ib, len(indices), vertices.nbytes + indices.nbytes)
+    return GpuMesh(vb, ib, indices.size, len(vertices), vertices.nbytes + indices.nbytes)

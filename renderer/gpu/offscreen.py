@@ -19,6 +19,7 @@ class Offscreen:
         if not (1 <= w <= limit and 1 <= h <= limit):
             raise ShadeError(f"size {w}x{h} is out of range: this device allows 1..{limit} per side")
         self.device, self.size, self.msaa = device, size, msaa
+        self._readback = None
         self.format = "rgba32float" if msaa == 1 else "rgba16float"
         usage = wgpu.TextureUsage.RENDER_ATTACHMENT
         extent = (w, h, 1)
@@ -55,14 +56,30 @@ class Offscreen:
         )
 
     def read(self) -> np.ndarray:
-        """The last frame as float32 (H, W, 4), row 0 at the top; waits for the GPU to finish."""
+        """The last frame as float32 (H, W, 4), row 0 at the top; waits for the GPU to finish.
+
+        One MAP_READ buffer is made per target and reused every frame (queue.read_texture would make
+        a new staging buffer each call); rows are padded to WebGPU's 256-byte alignment.
+        """
         w, h = self.size
         texel = 16 if self.format == "rgba32float" else 8
-        source = self.resolve or self.color
-        data = self.device.queue.read_texture(
-            {"texture": source, "mip_level": 0, "origin": (0, 0, 0)},
-            {"offset": 0, "bytes_per_row": w * texel},
+        row = (w * texel + 255) // 256 * 256
+        if self._readback is None:
+            self._readback = self.device.create_buffer(
+                label=f"readback {w}x{h}", size=row * h,
+                usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST,
+            )  # fmt: skip
+        encoder = self.device.create_command_encoder(label="readback")
+        encoder.copy_texture_to_buffer(
+            {"texture": self.resolve or self.color, "mip_level": 0, "origin": (0, 0, 0)},
+            {"buffer": self._readback, "offset": 0, "bytes_per_row": row, "rows_per_image": h},
             (w, h, 1),
         )
-        dtype = np.float32 if texel == 16 else np.float16
-        return np.frombuffer(data, dtype=dtype).reshape(h, w, 4).astype(np.float32)
+        self.device.queue.submit([encoder.finish()])
+        self._readback.map_sync(wgpu.MapMode.READ)
+        try:
+            data = np.frombuffer(self._readback.read_mapped(copy=False), dtype=np.uint8).reshape(h, row)
+            dtype = np.float32 if texel == 16 else np.float16
+            return data[:, : w * texel].copy().view(dtype).reshape(h, w, 4).astype(np.float32)
+        finally:
+            self._readback.unmap()

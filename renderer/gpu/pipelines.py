@@ -18,6 +18,9 @@ class PipelineKey:
     color_format: str
     sample_count: int
     reversed_z: bool = True
+    constants: tuple[tuple[str, float], ...] = ()  # WGSL override values; () = the full equation
+    cull_mode: str = "none"
+    front_face: str = "ccw"
 
 
 class Pipelines:
@@ -35,6 +38,7 @@ class Pipelines:
         )
         self._modules: dict[ShadingModel, object] = {}
         self._pipelines: dict[PipelineKey, object] = {}
+        self.created = 0  # pipelines built so far (each key once)
 
     def module(self, model: ShadingModel):
         if model not in self._modules:
@@ -46,6 +50,7 @@ class Pipelines:
     def get(self, key: PipelineKey):
         if key not in self._pipelines:
             self._pipelines[key] = self._create(key)
+            self.created += 1
         return self._pipelines[key]
 
     def _create(self, key: PipelineKey):
@@ -55,17 +60,24 @@ class Pipelines:
         layout = FLAT_LAYOUT if key.model is ShadingModel.FLAT else SMOOTH_LAYOUT
         label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
         label += "" if key.reversed_z else "/standard-z"
+        label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
         return self.device.create_render_pipeline(
             label=label,
             layout=self.layout,
-            vertex={"module": module, "entry_point": vs, "buffers": [layout]},
+            # The same override values go to both stages: a constant given to one stage only leaves the
+            # other at its default.
+            vertex={
+                "module": module,
+                "entry_point": vs,
+                "buffers": [layout],
+                "constants": dict(key.constants),
+            },
             primitive={
                 "topology": wgpu.PrimitiveTopology.triangle_list,
-                "front_face": wgpu.FrontFace.ccw,
-                # No culling yet: mirrored transforms flip winding and open meshes show back faces.
-                "cull_mode": wgpu.CullMode.none,
+                "front_face": key.front_face,
+                "cull_mode": key.cull_mode,
             },
             depth_stencil={
                 "format": DEPTH_FORMAT,
@@ -73,5 +85,10 @@ class Pipelines:
                 "depth_compare": compare,
             },
             multisample={"count": key.sample_count},
-            fragment={"module": module, "entry_point": fs, "targets": [{"format": key.color_format}]},
+            fragment={
+                "module": module,
+                "entry_point": fs,
+                "targets": [{"format": key.color_format}],
+                "constants": dict(key.constants),
+            },
         )
