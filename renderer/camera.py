@@ -23,8 +23,8 @@ class Camera:
         project = transforms.perspective_reversed_z if reversed_z else transforms.perspective_standard_z
         return project(self.fov_y, aspect, self.near, self.far)
 
-    def clip_from_world(self, aspect: float) -> np.ndarray:
-        return self.clip_from_view(aspect) @ self.view_from_world()
+    def clip_from_world(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
+        return self.clip_from_view(aspect, reversed_z) @ self.view_from_world()
 
     def clip_from_rel(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
         """Projection of *eye-relative* world space (world minus eye): the rotation part of the view only.

@@ -114,7 +114,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="for built-in spheres and tori, pick the cheapest model and tessellation whose RMSE measured by "
         "shade bench accuracy (on its reference view) is at most E, and say what was picked",
     )
+    r.add_argument("--timings", action="store_true", help="print where the time went, stage by stage")
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+
+    t = sub.add_parser(
+        "turntable",
+        help="render frames orbiting the camera around its target, as numbered PNGs",
+        description="Render --frames images of INPUT (as for render) with the camera turned about the "
+        "target's vertical axis by 360°/frames each, written as OUTDIR/frame_0000.png …; PNG encoding "
+        "overlaps the next frame's rendering.",
+    )
+    t.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
+    t.add_argument("-o", "--output", type=Path, default=Path("turntable"), help="output folder")
+    t.add_argument("--frames", type=int, default=120, help="number of frames (default 120)")
+    t.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the scene's)")
+    t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
+    t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
     bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser, required=True)
@@ -130,6 +145,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
     f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
+
+    sp = bsub.add_parser(
+        "speed",
+        help="warm frame times per model and size, cold start, peak memory (and peers)",
+        description="Median and IQR of warm frames (render + rgba32float readback to NumPy) of an icosphere "
+        "with smooth normals under one point light — 1,280, 20,480 and 327,680 triangles at 512x512 and "
+        "1920x1080 — for each model; the cold start of shade render (process start to PNG, default scene, "
+        "512x512) and its peak RSS. --peers runs the same scenes through moderngl (pip install "
+        "'shade[peers]') in separate processes and prints the ratios.",
+    )
+    sp.add_argument("--peers", action="store_true", help="also measure moderngl, when installed")
+    sp.add_argument("--repeats", type=int, default=20, help="timed frames per configuration (default 20)")
+    sp.add_argument("--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 5 repeats")
+    sp.add_argument(
+        "--models",
+        type=_choices(["flat", "gouraud", "phong"]),
+        default=["flat", "gouraud", "phong"],
+        metavar="LIST",
+        help="comma-separated, of flat,gouraud,phong",
+    )
+    sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     a = bsub.add_parser(
         "accuracy",
@@ -207,14 +243,21 @@ def load_input(path: Path | None, normals: str = "auto", crease: float | None = 
 
 
 def cmd_render(args) -> int:
-    from renderer import image_io
-    from renderer.offscreen_render import render_array
-
     start = time.perf_counter()
+    stages = []
+
+    def stage(name: str) -> None:
+        stages.append((name, time.perf_counter()))
+
+    from renderer import image_io
+    from renderer.offscreen_render import get_renderer, render_array
+
+    stage("imports")
     for out in (args.output, args.float_out):
         if out is not None:
             image_io.check_writable(out)
     scene = load_input(args.input, args.normals, args.crease)
+    stage("scene")
     for note in scene.notes:
         print(f"shade: note: {note}", file=sys.stderr)
     if args.background is not None:
@@ -228,13 +271,22 @@ def cmd_render(args) -> int:
             if not args.quiet:
                 print(line)
     interpolation = Interpolation(args.interpolation) if args.interpolation else None
+    get_renderer()
+    stage("adapter + device")
     image = render_array(scene, size, model, interpolation, args.msaa)
+    stage("first frame (pipelines, upload, draw, readback)")
     bad = int((~(image == image)).any(axis=2).sum() + (abs(image) == float("inf")).any(axis=2).sum())
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     image_io.save_png(args.output, image, encode_srgb=not args.linear_png)
     if args.float_out is not None:
         image_io.save_npy(args.float_out, image)
+    stage("encode and write")
+    if args.timings:
+        previous = start
+        for name, t in stages:
+            print(f"  {name:<50} {1e3 * (t - previous):7.1f} ms", file=sys.stderr)
+            previous = t
     if not args.quiet:
         nodes = [n for n, _ in scene.drawables()]
         tris = sum(n.mesh.triangle_count for n in nodes)
@@ -252,9 +304,30 @@ def progress(message: str) -> None:
         print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)
 
 
+def cmd_turntable(args) -> int:
+    from renderer.turntable import turntable
+
+    if not 1 <= args.frames <= 100_000:
+        raise ShadeError(f"--frames must be 1..100000, got {args.frames}")
+    if args.output.exists() and not args.output.is_dir():
+        raise ShadeError(f"{args.output}: exists and is not a folder")
+    scene = load_input(args.input)
+    size = args.size or scene.size
+    model = ShadingModel(args.model) if args.model else None
+    fps = turntable(scene, args.output, args.frames, size, model, not args.no_overlap, progress)
+    progress("")
+    print(
+        f"{args.output}/frame_0000.png … frame_{args.frames - 1:04d}.png: {size[0]}x{size[1]}, "
+        f"{fps:.1f} frames/s"
+    )
+    return 0
+
+
 def cmd_bench(args) -> int:
     if args.bench == "accuracy":
         return cmd_bench_accuracy(args)
+    if args.bench == "speed":
+        return cmd_bench_speed(args)
     from renderer.bench import bench_frame
 
     if args.repeats < 1:
@@ -265,6 +338,44 @@ def cmd_bench(args) -> int:
         f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
         f"first frame {r['first_frame_s']:.2f} s"
     )
+    return 0
+
+
+def cmd_bench_speed(args) -> int:
+    import json
+
+    from renderer import bench_speed
+
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
+    if args.quick:
+        configs, args.repeats = [(s, (512, 512)) for s in (3, 5)], 5
+    models = [ShadingModel(m) for m in args.models]
+    result = bench_speed.run(models, configs, args.repeats, args.peers, progress)
+    progress("")
+    m = result["machine"]
+    print(
+        f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; "
+        f"median of {args.repeats} warm frames, render + float readback"
+    )
+    for line in bench_speed.table(result["warm"], result["moderngl"]):
+        print(line)
+    cold = result["cold"]
+    print(
+        f"cold shade render (default scene, 512x512, process start to PNG): median {cold['median_s']:.2f} s "
+        f"of {len(cold['runs'])}, peak RSS {cold['peak_rss_mib']:.0f} MiB"
+    )
+    peer = result["moderngl"]
+    if args.peers and peer is None:
+        print("moderngl is not installed (pip install 'shade[peers]'): no peer figures")
+    elif peer:
+        print(
+            f"moderngl ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
+            f"{peer['cold_peak_rss_mib']:.0f} MiB cold, {peer['warm_peak_rss_mib']:.0f} MiB warm sweep"
+        )
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1))
     return 0
 
 
@@ -348,7 +459,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        commands = {"render": cmd_render, "bench": cmd_bench, "stress": cmd_stress}
+        commands = {
+            "render": cmd_render,
+            "bench": cmd_bench,
+            "stress": cmd_stress,
+            "turntable": cmd_turntable,
+        }
         return commands[args.command](args)
     except ShadeError as exc:
         print(f"shade: error: {exc}", file=sys.stderr)

@@ -11,7 +11,6 @@ from renderer.lights import MAX_LIGHTS, Light
 from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.meshes import Mesh
 
-
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
 
 # How many world matrices were (re)computed: tests use it to prove static subtrees are not recomputed.

@@ -24,9 +24,3 @@ def node_constants(material: Material) -> dict[str, float]:
         "HAS_EMISSIVE": float(any(c != 0.0 for c in material.emissive)),
         "HAS_SPECULAR": float(any(c != 0.0 for c in material.specular)),
     }
-
-
-def full_constants() -> dict[str, float]:
-    """Everything on: the unspecialised equation (for measuring what specialisation saves)."""
-    return {"HAS_POINT_LIGHTS": 1.0, "HAS_DIRECTIONAL_LIGHTS": 1.0, "HAS_ATTENUATION": 1.0, "LIGHT_COUNT": 0.0,
-            "HAS_EMISSIVE": 1.0, "HAS_SPECULAR": 1.0}  # fmt: skip

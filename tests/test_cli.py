@@ -153,3 +153,25 @@ def test_bench_frame_prints_a_median(tmp_path):
     r = shade("bench", "frame", "--subdivisions", "2", "--size", "64x64", "--repeats", "3")
     assert r.returncode == 0, r.stderr
     assert "phong 320 triangles 64x64: median" in r.stdout
+
+
+def test_bench_speed_quick_prints_medians_and_cold_start():
+    r = shade("bench", "speed", "--quick", "--models", "phong")
+    assert r.returncode == 0, r.stderr
+    rows = [ln for ln in r.stdout.splitlines() if ln.startswith("phong")]
+    assert len(rows) == 2 and all(float(ln.split()[3]) > 0 for ln in rows)
+    assert "cold shade render" in r.stdout and "peak RSS" in r.stdout
+
+
+def test_turntable_writes_numbered_frames_that_differ(tmp_path):
+    r = shade("turntable", "--frames", "4", "--size", "64x32", "-o", tmp_path / "tt")
+    assert r.returncode == 0, r.stderr
+    frames = sorted((tmp_path / "tt").glob("frame_*.png"))
+    assert [f.name for f in frames] == [f"frame_{i:04d}.png" for i in range(4)]
+    a, b = (np.asarray(Image.open(f)) for f in frames[:2])
+    assert (a != b).any()
+
+
+def test_render_timings_name_the_stages(tmp_path):
+    r = shade("render", "--size", "32x16", "--timings", "-q", "-o", tmp_path / "t.png")
+    assert r.returncode == 0 and "adapter + device" in r.stderr and "first frame" in r.stderr

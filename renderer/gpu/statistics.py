@@ -24,12 +24,14 @@ class PipelineStatistics:
         from wgpu.backends.wgpu_native import extras
 
         self.device = device
-        self.query_set = extras.create_statistics_query_set(device, label="frame statistics", count=1,
-                                                            statistics=NAMES)  # fmt: skip
+        self.query_set = extras.create_statistics_query_set(
+            device, label="frame statistics", count=1, statistics=NAMES
+        )
         self.buffer = device.create_buffer(
-            label="frame statistics", size=8 * len(NAMES),
+            label="frame statistics",
+            size=8 * len(NAMES),
             usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC,
-        )  # fmt: skip
+        )
 
     def begin(self, render_pass) -> None:
         # extras.begin_pipeline_statistics_query() prints its arguments in wgpu-py 0.32; call past it.

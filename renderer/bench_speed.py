@@ -1,0 +1,165 @@
+"""``shade bench speed``: warm frame times (render + float readback to NumPy) of an icosphere with smooth
+normals under one point light, for each model at the issue's sizes; the cold start of ``shade render``;
+peak memory; and, with ``--peers``, the same scenes through moderngl in separate processes, so the ratios
+come from one run on one machine.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from renderer.camera import Camera
+from renderer.lights import PointLight
+from renderer.materials import Material
+from renderer.meshes import build_shape
+from renderer.scene import Node, Scene
+
+SUBDIVISIONS = (3, 5, 7)  # 1,280, 20,480 and 327,680 triangles
+SIZES = ((512, 512), (1920, 1080))
+
+
+def icosphere_scene(subdivisions: int) -> Scene:
+    scene = Scene(
+        camera=Camera(eye=(0.0, 0.0, 3.2)),
+        lights=[PointLight(position=(3.0, 3.0, 3.0))],
+        ambient=(0.1, 0.1, 0.1),
+    )
+    scene.add(Node("sphere", build_shape("icosphere", {"subdivisions": subdivisions}), material=Material()))
+    return scene
+
+
+def _quartiles(samples) -> tuple[float, float]:
+    q = np.percentile(samples, [25, 50, 75]) * 1e3
+    return float(q[1]), float(q[2] - q[0])
+
+
+def warm(configs, models, repeats: int, progress) -> list[dict]:
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.offscreen_render import get_renderer
+
+    renderer = get_renderer()
+    out, total, done = [], len(configs) * len(models), 0
+    for subdivisions, size in configs:
+        scene = icosphere_scene(subdivisions)
+        target = Offscreen(renderer.device, size)
+        for model in models:
+            done += 1
+            progress(
+                f"[{done}/{total}] {model.value} {scene.roots[0].mesh.triangle_count:,} triangles {size}"
+            )
+            for _ in range(3):
+                renderer.render(scene, target.target, model=model)
+                target.read()
+            times = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                renderer.render(scene, target.target, model=model)
+                target.read()
+                times.append(time.perf_counter() - t)
+            median, iqr = _quartiles(times)
+            out.append(
+                {
+                    "model": model.value,
+                    "subdivisions": subdivisions,
+                    "size": list(size),
+                    "triangles": scene.roots[0].mesh.triangle_count,
+                    "median_ms": median,
+                    "iqr_ms": iqr,
+                }
+            )
+        renderer.forget(scene.roots[0])
+    return out
+
+
+def _timed_child(cmd: list[str]) -> tuple[float, float, str]:
+    """(wall seconds, peak RSS MiB, stdout) of one child process."""
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t
+    stdout = proc.stdout.read()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cmd[0]} failed: {proc.stderr.read().strip().splitlines()[-1:]}")
+    return wall, usage.ru_maxrss / 1024.0, stdout
+
+
+def cold_start(tmp: str, runs: int = 3) -> dict:
+    """``shade render`` of the default scene at 512×512, process start to PNG."""
+    walls, peaks = [], []
+    for i in range(runs):
+        w, p, _ = _timed_child(
+            [
+                sys.executable,
+                "-m",
+                "renderer",
+                "render",
+                "--size",
+                "512x512",
+                "-q",
+                "-o",
+                os.path.join(tmp, f"cold{i}.png"),
+            ]
+        )
+        walls.append(w)
+        peaks.append(p)
+    return {"median_s": float(np.median(walls)), "runs": walls, "peak_rss_mib": max(peaks)}
+
+
+def peer_moderngl(configs, repeats: int, tmp: str) -> dict | None:
+    try:
+        import moderngl  # noqa: F401
+    except ImportError:
+        return None
+    script = [sys.executable, "-m", "renderer.peers.moderngl_peer"]
+    spec = json.dumps([[s, w, h] for s, (w, h) in configs])
+    _, warm_rss, stdout = _timed_child([*script, "warm", spec, str(repeats)])
+    result = json.loads(stdout)
+    colds, rss = [], []
+    for i in range(3):
+        wall, peak, _ = _timed_child([*script, "cold", os.path.join(tmp, f"mgl{i}.png")])
+        colds.append(wall)
+        rss.append(peak)
+    result.update(
+        cold_median_s=float(np.median(colds)), cold_peak_rss_mib=max(rss), warm_peak_rss_mib=warm_rss
+    )
+    return result
+
+
+def table(ours: list[dict], peer: dict | None) -> list[str]:
+    peer_ms = {}
+    if peer:
+        peer_ms = {(r["subdivisions"], tuple(r["size"])): r["median_ms"] for r in peer["results"]}
+    lines = [
+        f"{'model':<8} {'triangles':>9} {'size':>9} {'median ms':>10} {'IQR':>6}"
+        + (f" {'moderngl ms':>11} {'ratio':>6}" if peer else "")
+    ]
+    for r in ours:
+        size = tuple(r["size"])
+        line = f"{r['model']:<8} {r['triangles']:>9,} {size[0]}x{size[1]:<4} "
+        line += f"{r['median_ms']:>10.2f} {r['iqr_ms']:>6.2f}"
+        if peer:
+            m = peer_ms.get((r["subdivisions"], size))
+            line += f" {m:>11.2f} {r['median_ms'] / m:>6.2f}" if m else ""
+        lines.append(line)
+    return lines
+
+
+def run(models, configs, repeats: int, peers: bool, progress) -> dict:
+    import tempfile
+
+    from renderer.accuracy_report import machine
+
+    with tempfile.TemporaryDirectory() as tmp:
+        progress("cold start: 3 runs of shade render")
+        cold = cold_start(tmp)
+        ours = warm(configs, models, repeats, progress)
+        peer = None
+        if peers:
+            progress("moderngl peer")
+            peer = peer_moderngl(configs, repeats, tmp)
+    return {"machine": machine(), "repeats": repeats, "cold": cold, "warm": ours, "moderngl": peer}
