@@ -52,6 +52,9 @@ def _msaa(text: str) -> int:
     return int(text)
 
 
+DEMO_KEYS = """keys: 1 2 3 flat / Gouraud / Phong · C side by side · L animate the light · + - tessellation
+      I Gouraud perspective/linear · W wireframe · S screenshot · H key help · Esc quit
+mouse: drag to orbit · scroll to zoom · right-drag or shift-drag to pan"""
 STUDY_NAMES = ["sphere", "torus", "ellipsoid"]
 VARIANT_NAMES = ["flat", "gouraud", "gouraud-linear", "phong"]
 
@@ -130,6 +133,23 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the scene's)")
     t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
     t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
+
+    d = sub.add_parser(
+        "demo",
+        help="a window showing the three models live (GLFW)",
+        description="Open a window on INPUT (as for render; default: the built-in scene) drawn live by "
+        "the same renderer as shade render.\n\n" + DEMO_KEYS,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    d.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
+    d.add_argument(
+        "--size", type=_size, default=(960, 540), metavar="WxH", help="window size (default 960x540)"
+    )
+    d.add_argument(
+        "--script",
+        metavar="ACTIONS",
+        help="scripted input, e.g. 'key:2, orbit:30,0, zoom:0.8, resize:640x360, screenshot:a.png, quit'",
+    )
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
     bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser, required=True)
@@ -304,6 +324,13 @@ def progress(message: str) -> None:
         print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)
 
 
+def cmd_demo(args) -> int:
+    from renderer.demo import run_demo
+
+    scene = load_input(args.input)
+    return run_demo(scene, args.size, args.script)
+
+
 def cmd_turntable(args) -> int:
     from renderer.turntable import turntable
 
@@ -464,6 +491,7 @@ def main(argv: list[str] | None = None) -> int:
             "bench": cmd_bench,
             "stress": cmd_stress,
             "turntable": cmd_turntable,
+            "demo": cmd_demo,
         }
         return commands[args.command](args)
     except ShadeError as exc:

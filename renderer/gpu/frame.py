@@ -87,6 +87,19 @@ class Renderer:
             self._meshes[key] = (node.mesh, upload(self.device, node.mesh, model, label=node.name))
         return self._meshes[key][1]
 
+    def edge_buffer(self, node: Node):
+        """(index buffer, count) of the mesh's unique edges, as line-list pairs."""
+        key = (id(node.mesh), "edges")
+        if key not in self._meshes:
+            f = node.mesh.faces
+            edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+            edges = np.unique(edges, axis=0).astype(np.uint32)
+            buf = self.device.create_buffer_with_data(
+                label=f"{node.name} edges", data=edges, usage=wgpu.BufferUsage.INDEX
+            )
+            self._meshes[key] = (node.mesh, (buf, edges.size))
+        return self._meshes[key][1]
+
     def forget(self, node: Node) -> None:
         """Release a node's uniform buffers and its mesh's vertex buffers (when replacing a mesh)."""
         entry = self._nodes.pop(id(node), None)
@@ -96,6 +109,9 @@ class Renderer:
                 buffer.destroy()
         for key in [k for k in self._meshes if k[0] == id(node.mesh)]:
             gpu = self._meshes.pop(key)[1]
+            if key[1] == "edges":
+                gpu[0].destroy()
+                continue
             gpu.vertex_buffer.destroy()
             gpu.index_buffer.destroy()
 
@@ -208,12 +224,18 @@ class Renderer:
         model: ShadingModel | None = None,
         interpolation: Interpolation | None = None,
         statistics=None,
+        viewport: tuple[int, int, int, int] | None = None,
+        clear: bool = True,
+        wireframe: bool = False,
     ) -> FrameStats:
         """Encode and submit one frame. ``model`` and ``interpolation`` override every node's.
-        ``statistics``: a PipelineStatistics to record vertex/clipper/fragment invocation counts into."""
+        ``statistics``: a PipelineStatistics to record vertex/clipper/fragment invocation counts into.
+        ``viewport`` (x, y, w, h) draws into part of the target (``clear=False`` keeps what is there, for
+        side-by-side views); ``wireframe`` overlays every mesh edge."""
         stats = FrameStats()
         w, h = target.size
-        clip_from_rel = self._clip_from_rel(scene, w / h)
+        vx, vy, vw, vh = viewport or (0, 0, w, h)
+        clip_from_rel = self._clip_from_rel(scene, vw / vh)
         self._write_frame(scene, clip_from_rel, stats)
         origin = self._origin(scene)
         planes = frustum_planes(clip_from_rel)
@@ -237,13 +259,13 @@ class Renderer:
             "view": target.color_view,
             "resolve_target": target.resolve_view,
             "clear_value": (bg[0], bg[1], bg[2], 0.0),  # alpha 0: no coverage
-            "load_op": wgpu.LoadOp.clear,
+            "load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
             "store_op": wgpu.StoreOp.store,
         }
         depth = {
             "view": target.depth_view,
             "depth_clear_value": 0.0 if self.reversed_z else 1.0,  # the far plane
-            "depth_load_op": wgpu.LoadOp.clear,
+            "depth_load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
             "depth_store_op": wgpu.StoreOp.store,
         }
         rp = encoder.begin_render_pass(
@@ -251,6 +273,8 @@ class Renderer:
         )
         if statistics is not None:
             statistics.begin(rp)
+        rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
+        rp.set_scissor_rect(vx, vy, vw, vh)
         rp.set_bind_group(0, self.frame_group)
         for node, pipeline, mesh in draws:
             rp.set_pipeline(pipeline)
@@ -260,6 +284,14 @@ class Renderer:
             rp.draw_indexed(mesh.count)
             stats.draws += 1
             stats.triangles += node.mesh.triangle_count
+        if wireframe:
+            rp.set_pipeline(self.pipelines.wireframe(target.color_format, target.sample_count))
+            for node, _, _ in draws:
+                edges = self.edge_buffer(node)
+                rp.set_bind_group(1, self._node_resources(node)[2])
+                rp.set_vertex_buffer(0, self.gpu_mesh(node, ShadingModel.PHONG).vertex_buffer)
+                rp.set_index_buffer(edges[0], wgpu.IndexFormat.uint32)
+                rp.draw_indexed(edges[1])
         if statistics is not None:
             statistics.end(rp)
         rp.end()

@@ -9,6 +9,8 @@ from renderer.materials import Interpolation, ShadingModel
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"
+# The smooth vertex buffer read for its positions only (the wireframe overlay).
+POSITION_ONLY_LAYOUT = {**SMOOTH_LAYOUT, "attributes": SMOOTH_LAYOUT["attributes"][:1]}
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,27 @@ class Pipelines:
     def get(self, key: PipelineKey):
         if key not in self._pipelines:
             self._pipelines[key] = self._create(key)
+            self.created += 1
+        return self._pipelines[key]
+
+    def wireframe(self, color_format: str, sample_count: int):
+        """The line pipeline of the wireframe overlay (positions only, same bind groups)."""
+        key = ("wireframe", color_format, sample_count)
+        if key not in self._pipelines:
+            module = self.device.create_shader_module(label="wireframe.wgsl", code=load_wgsl("wireframe"))
+            self._pipelines[key] = self.device.create_render_pipeline(
+                label=f"wireframe/{color_format}/x{sample_count}",
+                layout=self.layout,
+                vertex={"module": module, "entry_point": "vs_main", "buffers": [POSITION_ONLY_LAYOUT]},
+                primitive={"topology": wgpu.PrimitiveTopology.line_list},
+                depth_stencil={
+                    "format": DEPTH_FORMAT,
+                    "depth_write_enabled": False,
+                    "depth_compare": wgpu.CompareFunction.greater_equal,
+                },
+                multisample={"count": sample_count},
+                fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": color_format}]},
+            )
             self.created += 1
         return self._pipelines[key]
 

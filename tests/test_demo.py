@@ -1,0 +1,162 @@
+"""The windowed demo under Xvfb: the window shows what the offscreen renderer draws, the keys work,
+resizing and minimising do not crash, and without a display it says so in one line."""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from renderer import orbit
+from renderer.camera import Camera
+from renderer.demo import Demo, parse_script
+from renderer.errors import ShadeError
+from renderer.materials import ShadingModel
+from renderer.scene_file import load_default_scene
+
+SIZE = "320x180"
+
+
+@pytest.fixture(scope="module")
+def display():
+    """A private Xvfb server (installed by ./bootstrap.sh test), or the one in $SHADE_TEST_DISPLAY."""
+    if os.environ.get("SHADE_TEST_DISPLAY"):
+        yield os.environ["SHADE_TEST_DISPLAY"]
+        return
+    if shutil.which("Xvfb") is None:
+        pytest.fail("Xvfb is not installed: apt-get install xvfb (./bootstrap.sh test does it as root)")
+    for n in range(91, 120):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
+            break
+    proc = subprocess.Popen(
+        ["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    for _ in range(100):
+        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            break
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def demo(display, script, *args, env_extra=None):
+    env = {**os.environ, "DISPLAY": display, **(env_extra or {})}
+    return subprocess.run(
+        [sys.executable, "-m", "renderer", "demo", "--size", SIZE, *args, "--script", script],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+
+
+def _img(path):
+    return np.asarray(Image.open(path).convert("RGB")).astype(int)
+
+
+def test_window_matches_the_offscreen_render(display, tmp_path):
+    shot, ref = tmp_path / "window.png", tmp_path / "offscreen.png"
+    r = demo(display, f"key:3, screenshot:{shot}, quit")
+    assert r.returncode == 0, r.stderr
+    r2 = subprocess.run(
+        [sys.executable, "-m", "renderer", "render", "--model", "phong", "--size", SIZE, "-o", str(ref)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r2.returncode == 0, r2.stderr
+    a, b = _img(shot), _img(ref)
+    assert a.shape == b.shape == (180, 320, 3)
+    diff = np.abs(a - b).max(axis=2)
+    # The window's sRGB surface encodes in hardware, the PNG in NumPy: at most a level of rounding.
+    assert (diff <= 1).mean() > 0.999 and diff.max() <= 2, f"max {diff.max()}"
+
+
+def test_keys_change_the_picture_and_side_by_side_shows_three_models(display, tmp_path):
+    shots = {k: tmp_path / f"{k}.png" for k in ("flat", "phong", "compare", "orbit", "wire")}
+    script = (
+        f"key:1, screenshot:{shots['flat']}, key:3, screenshot:{shots['phong']}, key:c, "
+        f"screenshot:{shots['compare']}, key:c, orbit:40,15, screenshot:{shots['orbit']}, key:w, "
+        f"screenshot:{shots['wire']}, quit"
+    )
+    r = demo(display, script)
+    assert r.returncode == 0, r.stderr
+    img = {k: _img(p) for k, p in shots.items()}
+    assert np.abs(img["flat"] - img["phong"]).max() > 30
+    assert np.abs(img["phong"] - img["orbit"]).mean() > 3
+    edges = np.abs(img["wire"] - img["orbit"]).max(axis=2) > 40  # the overlay's dark lines
+    assert edges.sum() > 300 and (img["wire"][edges] <= img["orbit"][edges]).all()
+    w = img["compare"].shape[1] // 3
+    thirds = [img["compare"][:, i * w : (i + 1) * w] for i in range(3)]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.abs(thirds[i] - thirds[j]).max() > 20, f"panels {i} and {j} look the same"
+
+
+def test_resize_and_minimise_do_not_crash(display, tmp_path):
+    shot = tmp_path / "after.png"
+    r = demo(display, f"resize:200x120, wait:2, resize:0x0, wait:2, resize:400x200, screenshot:{shot}, quit")
+    assert r.returncode == 0, r.stderr
+    assert Image.open(shot).size == (400, 200)
+
+
+def test_tessellation_keys_rebuild_builtin_shapes(display, tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    r = demo(display, f"key:1, screenshot:{a}, key:+, key:+, screenshot:{b}, quit")
+    assert r.returncode == 0, r.stderr
+    # Finer spheres: the flat facets get smaller, so the image has many more distinct colours.
+    assert len(np.unique(_img(b).reshape(-1, 3), axis=0)) > len(np.unique(_img(a).reshape(-1, 3), axis=0))
+
+
+def test_without_a_display_it_says_so_in_one_line():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run(
+        [sys.executable, "-m", "renderer", "demo", "--script", "quit"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "no display" in r.stderr
+    assert "shade render" in r.stderr
+
+
+def test_bad_scripts_are_one_line_errors():
+    with pytest.raises(ShadeError, match="unknown action 'jump'"):
+        parse_script("key:1, jump:3")
+    with pytest.raises(ShadeError, match="orbit needs two numbers"):
+        parse_script("orbit:30")
+    assert parse_script("orbit:30,0, quit") == [("orbit", "30,0"), ("quit", "")]
+
+
+def test_keys_set_state_and_unknown_keys_do_nothing():
+    d = Demo(load_default_scene())
+    d.dirty = False
+    d.press("2")
+    assert d.model is ShadingModel.GOURAUD and d.dirty
+    d.dirty = False
+    d.press("x")
+    assert not d.dirty  # nothing changed: nothing will be redrawn
+    d.press("c")
+    d.press("i")
+    assert d.compare and d.interpolation.value == "linear"
+
+
+def test_orbit_zoom_pan_keep_the_camera_sane():
+    cam = Camera(eye=(0, 1, 5), target=(0, 0, 0))
+    r0 = np.linalg.norm(np.subtract(cam.eye, cam.target))
+    turned = orbit.orbit(cam, 90, 30)
+    assert np.linalg.norm(np.subtract(turned.eye, turned.target)) == pytest.approx(r0)
+    top = orbit.orbit(cam, 0, 500)  # clamped short of the pole: up never parallel to the view
+    top.view_from_world()
+    assert orbit.zoom(cam, 0.5).eye[2] == pytest.approx(2.5)
+    moved = orbit.pan(cam, 0.1, 0)
+    np.testing.assert_allclose(np.subtract(moved.eye, cam.eye), np.subtract(moved.target, cam.target))
