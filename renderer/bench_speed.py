@@ -75,35 +75,46 @@ def warm(configs, models, repeats: int, progress) -> list[dict]:
     return out
 
 
+def peak_rss_mib() -> float:
+    """This process's own peak resident memory. VmHWM belongs to the address space made at exec; the
+    rusage figure would also count the parent's memory copied at fork (a Linux quirk)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# `shade render` in a child that reports its own peak memory on its last line.
+_RENDER_CHILD = (
+    "import sys; from renderer.cli import main; rc = main(sys.argv[1:]); "
+    "from renderer.bench_speed import peak_rss_mib; print('peak', peak_rss_mib()); sys.exit(rc)"
+)
+
+
 def _timed_child(cmd: list[str]) -> tuple[float, float, str]:
-    """(wall seconds, peak RSS MiB, stdout) of one child process."""
+    """(wall seconds, the child's own peak RSS in MiB from its last output line, the rest of stdout)."""
     t = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(proc.pid, 0)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     wall = time.perf_counter() - t
-    stdout = proc.stdout.read()
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{cmd[0]} failed: {proc.stderr.read().strip().splitlines()[-1:]}")
-    return wall, usage.ru_maxrss / 1024.0, stdout
+    if r.returncode != 0:
+        raise RuntimeError(f"{cmd[:3]} failed: {r.stderr.strip().splitlines()[-1:]}")
+    *body, last = r.stdout.strip().splitlines()
+    return wall, float(last.split()[-1]), "\n".join(body)
 
 
 def cold_start(tmp: str, runs: int = 3) -> dict:
     """``shade render`` of the default scene at 512×512, process start to PNG."""
     walls, peaks = [], []
     for i in range(runs):
+        out = os.path.join(tmp, f"cold{i}.png")
         w, p, _ = _timed_child(
-            [
-                sys.executable,
-                "-m",
-                "renderer",
-                "render",
-                "--size",
-                "512x512",
-                "-q",
-                "-o",
-                os.path.join(tmp, f"cold{i}.png"),
-            ]
+            [sys.executable, "-c", _RENDER_CHILD, "render", "--size", "512x512", "-q", "-o", out]
         )
         walls.append(w)
         peaks.append(p)

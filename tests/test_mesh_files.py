@@ -117,10 +117,10 @@ def test_a_million_triangles_render_with_bounded_memory(tmp_path):
     )
     out = tmp_path / "big.npy"
     code = (
-        "import resource, sys; from renderer.cli import main; "
+        "import sys; from renderer.cli import main; from renderer.bench_speed import peak_rss_mib; "
         f"rc = main(['render', {str(scene)!r}, '-o', {str(tmp_path / 'big.png')!r}, '--size', '256x256', "
         f"'--float-out', {str(out)!r}, '--model', 'flat']); "
-        "print('peak_rss_mib', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(rc)"
+        "print('peak_rss_mib', peak_rss_mib()); sys.exit(rc)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

@@ -96,6 +96,9 @@ def main(argv):
         for obj in (vao, vbo, ibo, fbo):
             obj.release()
     print(json.dumps(out))
+    from renderer.bench_speed import peak_rss_mib
+
+    print("peak", peak_rss_mib())
 
 
 if __name__ == "__main__":
