@@ -46,6 +46,18 @@ def _rgb(text: str) -> tuple[float, float, float]:
     return values
 
 
+def _rect(text: str) -> tuple[int, int, int, int]:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4 or min(values) < 0 or values[2] == 0 or values[3] == 0:
+        raise argparse.ArgumentTypeError(
+            f"expected X,Y,W,H (non-negative integers, W and H > 0), got {text!r}"
+        )
+    return values
+
+
 def _msaa(text: str) -> int:
     if text not in ("1", "4"):
         raise argparse.ArgumentTypeError(f"must be 1 or 4, got {text!r}")
@@ -118,6 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
         "shade bench accuracy (on its reference view) is at most E, and say what was picked",
     )
     r.add_argument("--timings", action="store_true", help="print where the time went, stage by stage")
+    r.add_argument(
+        "--error-map",
+        type=Path,
+        metavar="FILE.png",
+        help="also write |image − reference| (Phong on 16× finer built-in shapes), colour-mapped",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
     t = sub.add_parser(
@@ -133,6 +151,21 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the scene's)")
     t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
     t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
+
+    c = sub.add_parser(
+        "compare",
+        help="a contact sheet: flat | Gouraud | Phong, their error maps, RMSE, edge visibility",
+        description="Render INPUT (as for render) with each model and write a sheet: the three images in a "
+        "row titled with RMSE against a reference (Phong on 16x finer built-in shapes; file meshes as they "
+        "are), edge visibility (mean intensity jump and gradient jump across visible mesh edges: the Mach-"
+        "band trigger) and frame time; under them the error maps on one shared scale.",
+    )
+    c.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
+    c.add_argument("-o", "--output", type=Path, default=Path("compare.png"), help="PNG (default compare.png)")
+    c.add_argument("--size", type=_size, metavar="WxH", help="size of each panel (default 320 wide)")
+    c.add_argument(
+        "--zoom", type=_rect, metavar="X,Y,W,H", help="also show this region of each panel magnified"
+    )
 
     d = sub.add_parser(
         "demo",
@@ -273,7 +306,7 @@ def cmd_render(args) -> int:
     from renderer.offscreen_render import get_renderer, render_array
 
     stage("imports")
-    for out in (args.output, args.float_out):
+    for out in (args.output, args.float_out, args.error_map):
         if out is not None:
             image_io.check_writable(out)
     scene = load_input(args.input, args.normals, args.crease)
@@ -301,6 +334,12 @@ def cmd_render(args) -> int:
     image_io.save_png(args.output, image, encode_srgb=not args.linear_png)
     if args.float_out is not None:
         image_io.save_npy(args.float_out, image)
+    if args.error_map is not None:
+        from renderer.compare import single_error_map
+
+        rmse = single_error_map(image, scene, size, args.error_map)
+        if not args.quiet:
+            print(f"{args.error_map}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
     stage("encode and write")
     if args.timings:
         previous = start
@@ -322,6 +361,28 @@ def progress(message: str) -> None:
     """A status line on a terminal's stderr, rewritten in place; nothing when stderr is a file or pipe."""
     if sys.stderr.isatty():
         print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)
+
+
+def cmd_compare(args) -> int:
+    from renderer.compare import contact_sheet
+    from renderer.image_io import check_writable
+
+    check_writable(args.output)
+    scene = load_input(args.input)
+    # Panels keep the scene's aspect ratio, 320 pixels wide unless --size says otherwise.
+    size = args.size or (320, max(1, round(320 * scene.size[1] / scene.size[0])))
+    if args.zoom and (args.zoom[0] + args.zoom[2] > size[0] or args.zoom[1] + args.zoom[3] > size[1]):
+        raise ShadeError(f"--zoom {','.join(map(str, args.zoom))} lies outside the {size[0]}x{size[1]} panel")
+    data = contact_sheet(scene, size, args.output, args.zoom)
+    for model, d in data.items():
+        e = d["edges"].summary()
+        print(
+            f"{model.value:<8} RMSE {d['rmse']:.2e}  edges {e['edges']:>4}: intensity jump mean "
+            f"{e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, gradient jump mean "
+            f"{e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  {d['ms']:.1f} ms"
+        )
+    print(f"wrote {args.output}")
+    return 0
 
 
 def cmd_demo(args) -> int:
@@ -492,6 +553,7 @@ def main(argv: list[str] | None = None) -> int:
             "stress": cmd_stress,
             "turntable": cmd_turntable,
             "demo": cmd_demo,
+            "compare": cmd_compare,
         }
         return commands[args.command](args)
     except ShadeError as exc:

@@ -19,17 +19,11 @@ from renderer import orbit as orbit_math
 from renderer.errors import ShadeError
 from renderer.lights import PointLight
 from renderer.materials import Interpolation, ShadingModel
-from renderer.meshes import build_shape
+from renderer.meshes import retessellated
 from renderer.scene import Scene
 
 MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
 SURFACE_FORMAT = "bgra8unorm-srgb"  # the window shows sRGB, like the PNGs
-# Segment counts that + and - double or halve, with the shapes' defaults.
-SEGMENTS = {
-    "uv_sphere": {"segments": 32, "rings": 16},
-    "torus": {"major_segments": 48, "minor_segments": 24},
-    "plane": {"segments": 1},
-}
 
 
 def present_info(glfw, window) -> dict:
@@ -266,15 +260,8 @@ class Demo:
         for node in self.scene.walk():
             if node.mesh is None or node.mesh.shape is None:
                 continue
-            shape, params, normals = node.mesh.shape
-            params = dict(params)
-            if shape == "icosphere":
-                params["subdivisions"] = max(0, min(7, params.get("subdivisions", 3) + step))
-            for key, default in SEGMENTS.get(shape, {}).items():
-                v = params.get(key, default)
-                params[key] = max(1 if shape == "plane" else 3, min(4096, v * 2 if step > 0 else v // 2))
             try:
-                mesh = build_shape(shape, params, normals)
+                mesh = retessellated(node.mesh, step)
             except ShadeError as exc:
                 self.out(f"tessellation: {exc}")
                 continue

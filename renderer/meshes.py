@@ -208,6 +208,29 @@ SHAPES = {
     "plane": (plane, {"segments": int}),
 }
 
+# The segment counts of each shape (with their defaults), which re-tessellation doubles or halves.
+SEGMENT_PARAMS = {
+    "uv_sphere": {"segments": 32, "rings": 16},
+    "torus": {"major_segments": 48, "minor_segments": 24},
+    "plane": {"segments": 1},
+}
+
+
+def retessellated(mesh: Mesh, step: int) -> Mesh | None:
+    """The same built-in shape with 4^step times the triangles (icosphere subdivisions + step, segment
+    counts × 2^step), within sane bounds; None for meshes that are not built-in shapes."""
+    if mesh.shape is None:
+        return None
+    shape, params, normals = mesh.shape
+    params = dict(params)
+    if shape == "icosphere":
+        params["subdivisions"] = max(0, min(7, params.get("subdivisions", 3) + step))
+    for key, default in SEGMENT_PARAMS.get(shape, {}).items():
+        value = params.get(key, default) * 2.0**step
+        params[key] = int(max(1 if shape == "plane" else 3, min(4096, round(value))))
+    return build_shape(shape, params, normals)
+
+
 # Guards against a typo making a shape of billions of triangles: past this the user must load a file.
 MAX_SHAPE_TRIANGLES = 20_000_000
 

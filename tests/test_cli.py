@@ -38,8 +38,22 @@ def test_render_without_arguments_writes_the_default_scene(tmp_path):
 
 def test_mesh_file_is_framed_with_options(tmp_path):
     out = tmp_path / "spot.png"
-    r = shade("render", ROOT / "meshes" / "spot.obj", "-o", out, "--size", "160x120", "--model", "gouraud",
-              "--background", "0,0,1", "--float-out", tmp_path / "spot.npy", "--msaa", "4")  # fmt: skip
+    r = shade(
+        "render",
+        ROOT / "meshes" / "spot.obj",
+        "-o",
+        out,
+        "--size",
+        "160x120",
+        "--model",
+        "gouraud",
+        "--background",
+        "0,0,1",
+        "--float-out",
+        tmp_path / "spot.npy",
+        "--msaa",
+        "4",
+    )
     assert r.returncode == 0, r.stderr
     f = np.load(tmp_path / "spot.npy")
     assert f.shape == (120, 160, 4)
@@ -74,7 +88,7 @@ def test_linear_png_is_not_srgb(tmp_path):
         (["render", "README.md"], "not a scene (.toml) or mesh file"),
         (["paint"], "invalid choice: 'paint'"),
     ],
-)  # fmt: skip
+)
 def test_errors_are_one_line(tmp_path, args, message):
     (tmp_path / "README.md").write_text("hello")
     r = shade(*args, cwd=tmp_path)
@@ -92,12 +106,16 @@ def test_errors_are_one_line(tmp_path, args, message):
         ("empty.obj", b"", "file is empty"),
         ("text.stl", b"this is not a mesh at all\n" * 4, "no triangles found"),
         ("short.stl", b"\0" * 80 + b"\xff\x00\x00\x00" + b"\0" * 60, "cannot read mesh"),
-        ("points.ply", b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-                       b"property float z\nend_header\n0 0 0\n1 1 1\n", "no triangles"),
+        (
+            "points.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+            b"property float z\nend_header\n0 0 0\n1 1 1\n",
+            "no triangles",
+        ),
         ("nan.obj", b"v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "vertex position 2 is not finite"),
-        ("bad.toml", b'[camera]\nfov = 3\n', "camera.fov: unknown key"),
+        ("bad.toml", b"[camera]\nfov = 3\n", "camera.fov: unknown key"),
     ],
-)  # fmt: skip
+)
 def test_bad_files_are_one_line_errors(tmp_path, name, content, message):
     path = tmp_path / name
     path.write_bytes(content)
@@ -119,8 +137,12 @@ def test_readme_commands_work(tmp_path):
     ci = (ROOT / ".ci" / "run").read_text()
     assert "./bootstrap.sh test" in ci  # CI runs exactly the README's test command
     out = tmp_path / "readme.png"
-    r = subprocess.run([str(ROOT / "bootstrap.sh"), "render", "-o", str(out), "--size", "64x32"],
-                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    r = subprocess.run(
+        [str(ROOT / "bootstrap.sh"), "render", "-o", str(out), "--size", "64x32"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     assert Image.open(out).size == (64, 32)
 
@@ -175,3 +197,36 @@ def test_turntable_writes_numbered_frames_that_differ(tmp_path):
 def test_render_timings_name_the_stages(tmp_path):
     r = shade("render", "--size", "32x16", "--timings", "-q", "-o", tmp_path / "t.png")
     assert r.returncode == 0 and "adapter + device" in r.stderr and "first frame" in r.stderr
+
+
+def test_compare_writes_a_sheet_and_prints_the_figures(tmp_path):
+    out = tmp_path / "sheet.png"
+    r = shade("compare", "--size", "160x80", "--zoom", "40,20,30,20", "-o", out)
+    assert r.returncode == 0, r.stderr
+    lines = {
+        ln.split()[0]: ln for ln in r.stdout.splitlines() if ln.split() and ln.split()[0] in ("flat", "phong")
+    }
+    assert "RMSE" in lines["flat"] and "gradient jump" in lines["phong"]
+    w, h = Image.open(out).size
+    assert w > 3 * 160 and h > 3 * 80  # three panels across, images + error maps + zoom down
+
+
+def test_error_map_option(tmp_path):
+    r = shade(
+        "render",
+        "--size",
+        "96x48",
+        "--model",
+        "flat",
+        "-o",
+        tmp_path / "r.png",
+        "--error-map",
+        tmp_path / "e.png",
+    )
+    assert r.returncode == 0, r.stderr
+    assert "RMSE" in r.stdout and Image.open(tmp_path / "e.png").size == (96, 48 + 34)
+
+
+def test_compare_zoom_outside_the_panel_is_an_error():
+    r = shade("compare", "--size", "64x32", "--zoom", "60,20,30,20")
+    assert r.returncode == 1 and "lies outside the 64x32 panel" in r.stderr

@@ -1,0 +1,145 @@
+"""The course's claims about the three models (../shared/seed/), each measured on linear float output.
+
+Figures measured on lavapipe are in the README's "Seeing the models" section.
+"""
+
+import numpy as np
+import pytest
+
+from renderer import reference, transforms
+from renderer.analytic import Surface, exact_image
+from renderer.camera import Camera
+from renderer.lights import DirectionalLight, PointLight
+from renderer.materials import Material, ShadingModel
+from renderer.meshes import build_shape
+from renderer.offscreen_render import render_array
+from renderer.raster_reference import rasterize
+from renderer.scene import Node, Scene
+from renderer.seeing import edge_visibility, highlight_capture
+
+SIZE = (256, 256)
+MATERIAL = Material(
+    ambient=(1.0, 1.0, 1.0), diffuse=(0.6, 0.45, 0.35), specular=(0.5, 0.5, 0.5), shininess=16.0
+)
+
+
+def _scene(mesh, lights=None, eye=(0.0, 0.5, 3.2), material=MATERIAL):
+    scene = Scene(
+        camera=Camera(eye=eye, near=0.5, far=20.0),
+        lights=lights or [PointLight((2.0, 2.0, 3.0))],
+        ambient=(0.05, 0.05, 0.05),
+    )
+    scene.add(Node("mesh", mesh, material=material))
+    return scene
+
+
+def _raster(scene):
+    node, world = scene.drawables()[0]
+    p = transforms.transform_points(world, node.mesh.positions)[node.mesh.faces]
+    clip = np.concatenate([p, np.ones((*p.shape[:2], 1))], -1) @ scene.camera.clip_from_world(1.0).T
+    return rasterize(clip, SIZE), p
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    scene = _scene(build_shape("icosphere", {"subdivisions": 2}))
+    images = {m: render_array(scene, SIZE, model=m) for m in ShadingModel}
+    edges = {m: edge_visibility(scene, images[m]) for m in ShadingModel}
+    return scene, images, edges
+
+
+def test_1_flat_one_colour_per_triangle_and_facets_visible(coarse):
+    scene, images, edges = coarse
+    r, _ = _raster(scene)
+    img = images[ShadingModel.FLAT]
+    inside = (r.tri >= 0) & (r.margin >= 0.75)
+    for t in np.unique(r.tri[inside]):
+        px = img[inside & (r.tri == t)][:, :3]
+        assert (px == px[0]).all()
+    e = edges[ShadingModel.FLAT]
+    assert e.edges > 100
+    # Adjacent faces with other orientations differ, except where both face away from the light and
+    # show the same ambient term (measured: 84 % of visible edges jump by more than 1e-3).
+    assert (e.intensity_jump > 1e-3).mean() > 0.75
+    assert e.gradient_jump.max() < 1e-9  # and each face is constant
+
+
+def test_2_gouraud_interior_never_exceeds_its_vertex_colours(coarse):
+    scene, images, _ = coarse
+    node, world = scene.drawables()[0]
+    r, p = _raster(scene)
+    n = node.mesh.normals @ transforms.normal_from_model(world)[:3, :3].T
+    vertex_colours = reference.shade(
+        p, n[node.mesh.faces], scene.camera.eye, MATERIAL, scene.lights, scene.ambient
+    )
+    inside = (r.tri >= 0) & (r.margin >= 1.0)
+    tri = r.tri[inside]
+    px = images[ShadingModel.GOURAUD][inside][:, :3]
+    assert (px <= vertex_colours[tri].max(axis=1) + 1e-5).all()
+    assert (px >= vertex_colours[tri].min(axis=1) - 1e-5).all()
+
+
+def test_3_gouraud_is_continuous_across_edges_but_its_gradient_jumps(coarse):
+    _, _, edges = coarse
+    g, f = edges[ShadingModel.GOURAUD], edges[ShadingModel.FLAT]
+    assert np.percentile(g.intensity_jump, 95) < 1e-3 < np.percentile(f.intensity_jump, 50)
+    assert g.gradient_jump.mean() > 1e-3  # C0 but not C1: the Mach-band trigger
+
+
+def test_4_phong_renders_a_highlight_inside_a_large_triangle_where_gouraud_misses_it():
+    mesh = build_shape("icosphere", {"subdivisions": 1})
+    c = mesh.positions[mesh.faces[0]].mean(axis=0)
+    d = c / np.linalg.norm(c)
+    # Viewer and light both along the face's centroid direction: H = N at the centroid.
+    eye = tuple(d * 3.5)
+    specular_only = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=64.0)
+    scene = _scene(mesh, [DirectionalLight(tuple(-d))], eye=eye, material=specular_only)
+    scene.ambient = (0.0, 0.0, 0.0)
+    exact = exact_image(
+        Surface("sphere", np.eye(4), "sphere"),
+        scene.camera,
+        SIZE,
+        specular_only,
+        scene.lights,
+        (0, 0, 0),
+        (0, 0, 0),
+    )
+    phong = highlight_capture(render_array(scene, SIZE, model=ShadingModel.PHONG), exact)
+    gouraud = highlight_capture(render_array(scene, SIZE, model=ShadingModel.GOURAUD), exact)
+    assert phong > 0.97 and gouraud < 0.2, (phong, gouraud)
+
+
+def test_5_phong_edges_are_less_visible_than_gouraud_at_equal_tessellation(coarse):
+    _, _, edges = coarse
+    ratio = edges[ShadingModel.GOURAUD].gradient_jump.mean() / edges[ShadingModel.PHONG].gradient_jump.mean()
+    assert ratio >= 1.5, f"Gouraud/Phong gradient-jump ratio {ratio:.2f}"
+
+
+def test_6_lambert_is_adequate_for_polyhedra():
+    """On a cube, with the course's assumptions (light at infinity, no specular), flat equals Phong with
+    face normals; a local light and a highlight break the equality (the assumptions matter)."""
+    cube = build_shape("cube", {})
+    matte = Material(diffuse=(0.7, 0.5, 0.3), specular=(0, 0, 0))
+    scene = _scene(cube, [DirectionalLight((-0.4, -1.0, -0.6))], eye=(2.5, 2.0, 4.0), material=matte)
+    r, _ = _raster(scene)
+    inside = (r.tri >= 0) & (r.margin >= 1.0)
+    flat, phong = (render_array(scene, SIZE, model=m) for m in (ShadingModel.FLAT, ShadingModel.PHONG))
+    assert np.abs(flat - phong)[inside].max() < 1e-6
+    local = _scene(cube, [PointLight((1.5, 1.8, 1.6))], eye=(2.5, 2.0, 4.0))
+    flat, phong = (render_array(local, SIZE, model=m) for m in (ShadingModel.FLAT, ShadingModel.PHONG))
+    assert np.abs(flat - phong)[inside].max() > 0.05
+
+
+def test_7_the_two_lambert_implementations_differ_under_a_local_light():
+    """Course slide 1: the face normal copied to all three vertices, colour per vertex and interpolated
+    (normals = "flat" with Gouraud); slide 2: flat varyings. Only the second is one colour per face."""
+    near_light = [PointLight((0.9, 0.9, 1.4), attenuation=(1.0, 0.3, 0.3))]
+    copied = _scene(build_shape("icosphere", {"subdivisions": 2}, "flat"), near_light)
+    varyings = _scene(build_shape("icosphere", {"subdivisions": 2}), near_light)
+    a = render_array(copied, SIZE, model=ShadingModel.GOURAUD)
+    b = render_array(varyings, SIZE, model=ShadingModel.FLAT)
+    r, _ = _raster(varyings)
+    inside = (r.tri >= 0) & (r.margin >= 1.0)
+    spread_a = max(np.ptp(a[inside & (r.tri == t)][:, :3], axis=0).max() for t in np.unique(r.tri[inside]))
+    spread_b = max(np.ptp(b[inside & (r.tri == t)][:, :3], axis=0).max() for t in np.unique(r.tri[inside]))
+    assert spread_b == 0.0 and spread_a > 0.01, (spread_a, spread_b)
