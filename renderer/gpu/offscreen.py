@@ -80,6 +80,6 @@ class Offscreen:
         try:
             data = np.frombuffer(self._readback.read_mapped(copy=False), dtype=np.uint8).reshape(h, row)
             dtype = np.float32 if texel == 16 else np.float16
-            return data[:, : w * texel].copy().view(dtype).reshape(h, w, 4).astype(np.float32)
+            return data[:, : w * texel].copy().view(dtype).reshape(h, w, 4).astype(np.float32, copy=False)
         finally:
             self._readback.unmap()
