@@ -3,17 +3,8 @@
 import statistics
 import time
 
-from renderer.camera import Camera
-from renderer.lights import PointLight
-from renderer.materials import Material, ShadingModel
-from renderer.meshes import build_shape
-from renderer.scene import Node, Scene
-
-
-def icosphere_scene(subdivisions: int) -> Scene:
-    scene = Scene(camera=Camera(eye=(0.0, 0.0, 3.2)), lights=[PointLight(position=(3.0, 3.0, 3.0))])
-    scene.add(Node("sphere", build_shape("icosphere", {"subdivisions": subdivisions}), material=Material()))
-    return scene
+from renderer.bench_speed import icosphere_scene
+from renderer.materials import ShadingModel
 
 
 def bench_frame(

@@ -1,7 +1,8 @@
 """``shade bench speed``: warm frame times (render + float readback to NumPy) of an icosphere with smooth
 normals under one point light, for each model at the issue's sizes; the cold start of ``shade render``;
 peak memory; and, with ``--peers``, the same scenes through moderngl in separate processes, so the ratios
-come from one run on one machine.
+come from one run on one machine. With ``--peers`` the same scenes also run through moderngl and pygfx
+(each when installed: ``pip install '.[peers]'``), each in its own processes.
 """
 
 import json
@@ -121,18 +122,22 @@ def cold_start(tmp: str, runs: int = 3) -> dict:
     return {"median_s": float(np.median(walls)), "runs": walls, "peak_rss_mib": max(peaks)}
 
 
-def peer_moderngl(configs, repeats: int, tmp: str) -> dict | None:
-    try:
-        import moderngl  # noqa: F401
-    except ImportError:
+PEERS = {"moderngl": "moderngl", "pygfx": "pygfx"}  # peer name → the package it needs
+
+
+def run_peer(name: str, configs, repeats: int, tmp: str) -> dict | None:
+    """The peer's warm figures and cold start, each from its own process; None when not installed."""
+    import importlib.util
+
+    if importlib.util.find_spec(PEERS[name]) is None:
         return None
-    script = [sys.executable, "-m", "renderer.peers.moderngl_peer"]
+    script = [sys.executable, "-m", f"renderer.peers.{name}_peer"]
     spec = json.dumps([[s, w, h] for s, (w, h) in configs])
     _, warm_rss, stdout = _timed_child([*script, "warm", spec, str(repeats)])
     result = json.loads(stdout)
     colds, rss = [], []
     for i in range(3):
-        wall, peak, _ = _timed_child([*script, "cold", os.path.join(tmp, f"mgl{i}.png")])
+        wall, peak, _ = _timed_child([*script, "cold", os.path.join(tmp, f"{name}{i}.png")])
         colds.append(wall)
         rss.append(peak)
     result.update(
@@ -141,21 +146,23 @@ def peer_moderngl(configs, repeats: int, tmp: str) -> dict | None:
     return result
 
 
-def table(ours: list[dict], peer: dict | None) -> list[str]:
-    peer_ms = {}
-    if peer:
-        peer_ms = {(r["subdivisions"], tuple(r["size"])): r["median_ms"] for r in peer["results"]}
-    lines = [
-        f"{'model':<8} {'triangles':>9} {'size':>9} {'median ms':>10} {'IQR':>6}"
-        + (f" {'moderngl ms':>11} {'ratio':>6}" if peer else "")
-    ]
+def table(ours: list[dict], peers: dict) -> list[str]:
+    """Our medians, and for each peer present its median and our ratio to it (< 1: shade is faster)."""
+    present = {name: p for name, p in peers.items() if p}
+    medians = {
+        name: {(r["subdivisions"], tuple(r["size"])): r["median_ms"] for r in p["results"]}
+        for name, p in present.items()
+    }
+    head = f"{'model':<8} {'triangles':>9} {'size':>9} {'median ms':>10} {'IQR':>6}"
+    head += "".join(f" {name + ' ms':>12} {'ratio':>6}" for name in present)
+    lines = [head]
     for r in ours:
         size = tuple(r["size"])
         line = f"{r['model']:<8} {r['triangles']:>9,} {size[0]}x{size[1]:<4} "
         line += f"{r['median_ms']:>10.2f} {r['iqr_ms']:>6.2f}"
-        if peer:
-            m = peer_ms.get((r["subdivisions"], size))
-            line += f" {m:>11.2f} {r['median_ms'] / m:>6.2f}" if m else ""
+        for name in present:
+            m = medians[name].get((r["subdivisions"], size))
+            line += f" {m:>12.2f} {r['median_ms'] / m:>6.2f}" if m else ""
         lines.append(line)
     return lines
 
@@ -169,8 +176,15 @@ def run(models, configs, repeats: int, peers: bool, progress) -> dict:
         progress("cold start: 3 runs of shade render")
         cold = cold_start(tmp)
         ours = warm(configs, models, repeats, progress)
-        peer = None
-        if peers:
-            progress("moderngl peer")
-            peer = peer_moderngl(configs, repeats, tmp)
-    return {"machine": machine(), "repeats": repeats, "cold": cold, "warm": ours, "moderngl": peer}
+        found = {}
+        for name in PEERS if peers else ():
+            progress(f"{name} peer")
+            found[name] = run_peer(name, configs, repeats, tmp)
+    return {
+        "machine": machine(),
+        "repeats": repeats,
+        "cold": cold,
+        "warm": ours,
+        "peers": found,
+        "warm_peak_rss_mib": peak_rss_mib(),
+    }

@@ -205,10 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Median and IQR of warm frames (render + rgba32float readback to NumPy) of an icosphere "
         "with smooth normals under one point light — 1,280, 20,480 and 327,680 triangles at 512x512 and "
         "1920x1080 — for each model; the cold start of shade render (process start to PNG, default scene, "
-        "512x512) and its peak RSS. --peers runs the same scenes through moderngl (pip install "
-        "'shade[peers]') in separate processes and prints the ratios.",
+        "512x512) and its peak RSS. --peers runs the same scenes through moderngl and pygfx (pip install "
+        "'.[peers]') in separate processes and prints the ratios.",
     )
-    sp.add_argument("--peers", action="store_true", help="also measure moderngl, when installed")
+    sp.add_argument("--peers", action="store_true", help="also measure moderngl and pygfx, when installed")
     sp.add_argument("--repeats", type=int, default=20, help="timed frames per configuration (default 20)")
     sp.add_argument("--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 5 repeats")
     sp.add_argument(
@@ -219,6 +219,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated, of flat,gouraud,phong",
     )
     sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
+    bsub.add_parser(
+        "highlights",
+        help="highlight capture per model against the exact sphere, by shininess and tessellation",
+        description="Peak rendered highlight over the exact peak (1 = fully captured) for flat, Gouraud and "
+        "Phong, for shininess 8…512 and icosphere subdivisions 1…4, with the highlight centred between "
+        "the vertices of the coarsest sphere.",
+    )
 
     a = bsub.add_parser(
         "accuracy",
@@ -416,6 +424,16 @@ def cmd_bench(args) -> int:
         return cmd_bench_accuracy(args)
     if args.bench == "speed":
         return cmd_bench_speed(args)
+    if args.bench == "highlights":
+        from renderer.seeing import highlight_sweep
+
+        print(
+            f"{'shininess':>9} {'triangles':>9} {'flat':>7} {'gouraud':>8} {'phong':>7}   (peak / exact peak)"
+        )
+        for r in highlight_sweep():
+            row = f"{r['shininess']:>9g} {r['triangles']:>9,} {r['flat']:>7.3f} {r['gouraud']:>8.3f}"
+            print(f"{row} {r['phong']:>7.3f}")
+        return 0
     from renderer.bench import bench_frame
 
     if args.repeats < 1:
@@ -447,21 +465,22 @@ def cmd_bench_speed(args) -> int:
         f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; "
         f"median of {args.repeats} warm frames, render + float readback"
     )
-    for line in bench_speed.table(result["warm"], result["moderngl"]):
+    for line in bench_speed.table(result["warm"], result["peers"]):
         print(line)
     cold = result["cold"]
     print(
         f"cold shade render (default scene, 512x512, process start to PNG): median {cold['median_s']:.2f} s "
         f"of {len(cold['runs'])}, peak RSS {cold['peak_rss_mib']:.0f} MiB"
     )
-    peer = result["moderngl"]
-    if args.peers and peer is None:
-        print("moderngl is not installed (pip install 'shade[peers]'): no peer figures")
-    elif peer:
-        print(
-            f"moderngl ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
-            f"{peer['cold_peak_rss_mib']:.0f} MiB cold, {peer['warm_peak_rss_mib']:.0f} MiB warm sweep"
-        )
+    print(f"peak RSS of this process after the warm sweep: {result['warm_peak_rss_mib']:.0f} MiB")
+    for name, peer in result["peers"].items():
+        if peer is None:
+            print(f"{name} is not installed (pip install '.[peers]'): no {name} figures")
+        else:
+            print(
+                f"{name} ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
+                f"{peer['cold_peak_rss_mib']:.0f} MiB cold, {peer['warm_peak_rss_mib']:.0f} MiB warm sweep"
+            )
     if args.json:
         args.json.write_text(json.dumps(result, indent=1))
     return 0

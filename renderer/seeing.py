@@ -146,3 +146,46 @@ def error_map(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
     both = (image[..., 3] > 0) & (reference[..., 3] > 0)
     err = np.abs(image[..., :3].astype(np.float64) - reference[..., :3]).max(axis=-1)
     return np.where(both, err, np.nan)
+
+
+def highlight_sweep(
+    shininess=(8.0, 32.0, 128.0, 512.0), subdivisions=(1, 2, 3, 4), size=(192, 192)
+) -> list[dict]:
+    """Highlight capture of each model against the exact sphere, as a function of shininess and
+    tessellation. The light and the viewer look along the centroid of one face of the coarsest sphere,
+    so the exact highlight sits between vertices there (the case the course warns about)."""
+    from renderer.analytic import Surface, exact_image
+    from renderer.camera import Camera
+    from renderer.lights import DirectionalLight
+    from renderer.materials import Material, ShadingModel
+    from renderer.meshes import build_shape
+    from renderer.offscreen_render import render_array
+    from renderer.scene import Node
+
+    coarse = build_shape("icosphere", {"subdivisions": 0})
+    c = coarse.positions[coarse.faces[0]].mean(axis=0)
+    d = c / np.linalg.norm(c)
+    out = []
+    for n in shininess:
+        material = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=n)
+        scene = Scene(
+            camera=Camera(eye=tuple(d * 3.5), near=0.5, far=10.0),
+            lights=[DirectionalLight(tuple(-d))],
+            ambient=(0.0, 0.0, 0.0),
+        )
+        exact = exact_image(
+            Surface("sphere", np.eye(4), "sphere"),
+            scene.camera,
+            size,
+            material,
+            scene.lights,
+            (0, 0, 0),
+            (0, 0, 0),
+        )
+        for s in subdivisions:
+            scene.roots = [Node("sphere", build_shape("icosphere", {"subdivisions": s}), material=material)]
+            row = {"shininess": n, "subdivisions": s, "triangles": 20 * 4**s}
+            for model in ShadingModel:
+                row[model.value] = highlight_capture(render_array(scene, size, model=model), exact)
+            out.append(row)
+    return out

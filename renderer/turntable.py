@@ -5,27 +5,13 @@ renders, so the CPU cores llvmpipe does not use are not idle. Frames are numbere
 atomically: an interrupted run leaves only whole frames.
 """
 
-import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 from renderer import image_io
-from renderer.camera import Camera
+from renderer.orbit import orbit
 from renderer.scene import Scene
-
-
-def orbit(camera: Camera, angle_degrees: float) -> Camera:
-    """The camera turned about the target's vertical axis (world +Y) by the angle."""
-    eye, target = np.asarray(camera.eye, float), np.asarray(camera.target, float)
-    a = math.radians(angle_degrees)
-    d = eye - target
-    rotated = np.array(
-        [d[0] * math.cos(a) + d[2] * math.sin(a), d[1], -d[0] * math.sin(a) + d[2] * math.cos(a)]
-    )
-    return Camera(tuple(target + rotated), camera.target, camera.up, camera.fov_y, camera.near, camera.far)
 
 
 def turntable(
@@ -46,7 +32,7 @@ def turntable(
     t0 = time.perf_counter()
     with ThreadPoolExecutor(max_workers=1) as pool:
         for i in range(frames):
-            scene.camera = orbit(start_camera, 360.0 * i / frames)
+            scene.camera = orbit(start_camera, 360.0 * i / frames, 0.0)
             image = render_array(scene, size, model=model)
             path = out_dir / f"frame_{i:04d}.png"
             if overlap:

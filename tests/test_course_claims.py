@@ -143,3 +143,13 @@ def test_7_the_two_lambert_implementations_differ_under_a_local_light():
     spread_a = max(np.ptp(a[inside & (r.tri == t)][:, :3], axis=0).max() for t in np.unique(r.tri[inside]))
     spread_b = max(np.ptp(b[inside & (r.tri == t)][:, :3], axis=0).max() for t in np.unique(r.tri[inside]))
     assert spread_b == 0.0 and spread_a > 0.01, (spread_a, spread_b)
+
+
+def test_gouraud_highlight_capture_falls_with_shininess_and_rises_with_tessellation():
+    from renderer.seeing import highlight_sweep
+
+    rows = highlight_sweep(shininess=(8.0, 128.0), subdivisions=(1, 3), size=(96, 96))
+    cap = {(r["shininess"], r["subdivisions"]): r for r in rows}
+    assert cap[(8.0, 1)]["gouraud"] > cap[(128.0, 1)]["gouraud"]  # sharper highlights are missed more
+    assert cap[(128.0, 3)]["gouraud"] > cap[(128.0, 1)]["gouraud"]  # finer meshes catch more of them
+    assert min(r["phong"] for r in rows) > 0.99  # Phong catches every one

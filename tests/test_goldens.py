@@ -21,7 +21,6 @@ GOLDENS = HERE / "goldens"
 MAX_LEVEL_DIFF = 3  # 8-bit sRGB levels, anywhere not excused below
 MAX_BAD_FRACTION = 0.002  # share of pixels allowed beyond MAX_LEVEL_DIFF (edge pixels)
 
-SHARED_MESHES = HERE.parent.parent / "shared" / "meshes"
 SCENES = {
     "default": (lambda: load_default_scene(), (192, 96)),
     "torus_cube": (lambda: load_scene_file(HERE / "scenes" / "torus_cube.toml"), (128, 128)),
@@ -30,7 +29,7 @@ SCENES = {
         lambda: scene_for_mesh(HERE.parent / "meshes" / "featuretype.STL", "area", 30.0),
         (128, 96),
     ),
-    "truck": (lambda: scene_for_mesh(SHARED_MESHES / "CesiumMilkTruck.glb"), (128, 96)),
+    "truck": (lambda: scene_for_mesh(HERE.parent / "meshes" / "CesiumMilkTruck.glb"), (128, 96)),
 }
 
 
