@@ -81,6 +81,7 @@ class Demo:
         self.light_angle = 0.0
         self._drag = None
         self._shift = False
+        self._pending_screenshot: Path | None = None
 
     # --- window ---------------------------------------------------------------------------------------
 
@@ -351,7 +352,6 @@ class Demo:
 
     def run(self) -> None:
         self.open()
-        self._pending_screenshot = None
         glfw = self.glfw
         try:
             self._title()

@@ -36,7 +36,12 @@ def render_array(
     size = size or scene.size
     key = ("offscreen", size, msaa)
     if key not in _cache:
+        # Keep the few most recent targets only: a 1080p float target with its readback is ~75 MiB.
+        old = [k for k in _cache if k[0] == "offscreen"]
+        for k in old[: max(0, len(old) - 3)]:
+            _cache.pop(k).destroy()
         _cache[key] = Offscreen(renderer.device, size, msaa)
-    target = _cache[key]
+    target = _cache.pop(key)
+    _cache[key] = target  # most recently used last
     renderer.render(scene, target.target, model=model, interpolation=interpolation)
     return target.read()

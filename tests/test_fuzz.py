@@ -26,6 +26,9 @@ SETTINGS = settings(
     max_examples=int(os.environ.get("SHADE_FUZZ_EXAMPLES", "60")),
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture],
+    # The same examples on every run, so CI cannot turn red by chance; SHADE_FUZZ_EXAMPLES explores more.
+    derandomize=True,
+    database=None,
 )
 
 

@@ -46,6 +46,13 @@ class Offscreen:
             resolve_view=self.resolve.create_view() if self.resolve else None,
         )
 
+    def destroy(self) -> None:
+        for texture in (self.color, self.resolve, self.depth):
+            if texture is not None:
+                texture.destroy()
+        if self._readback is not None:
+            self._readback.destroy()
+
     def sync(self) -> None:
         """Wait for the GPU to finish the last frame by reading back one texel (wgpu-py 0.32's
         ``on_submitted_work_done_sync`` does not wait; a mapped readback does)."""
