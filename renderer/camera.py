@@ -29,8 +29,9 @@ class Camera:
     def clip_from_rel(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
         """Projection of *eye-relative* world space (world minus eye): the rotation part of the view only.
 
-        The GPU never sees absolute world coordinates: positions are made relative to the eye in float64
-        on the CPU, so a scene far from the origin keeps full float32 precision near the camera.
+        The GPU works in this space: positions arrive relative to the eye (wgsl/bindings.wgsl forms the
+        difference from float32 high + low parts), so a scene far from the origin keeps full float32
+        precision near the camera.
         """
         view_from_rel = self.view_from_world() @ transforms.translate(self.eye)
         return self.clip_from_view(aspect, reversed_z) @ view_from_rel

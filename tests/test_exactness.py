@@ -17,7 +17,7 @@ from renderer.raster_reference import rasterize
 from renderer.scene import Node, Scene
 
 SIZE = (160, 120)
-TOL = 1e-5  # float32 arithmetic on colours of order 1; measured max 1.8e-6 (Phong) on lavapipe
+TOL = 1e-5  # float32 arithmetic on colours of order 1; measured max 1.9e-6 (Phong) on lavapipe
 
 
 def _scene() -> Scene:
