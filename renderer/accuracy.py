@@ -20,7 +20,7 @@ from renderer.analytic import Surface, exact_image
 from renderer.camera import Camera
 from renderer.lights import DirectionalLight, PointLight
 from renderer.materials import Interpolation, Material, ShadingModel
-from renderer.meshes import build_shape
+from renderer.meshes import build_shape, triangle_count
 from renderer.scene import Node, Scene
 
 VARIANTS = {
@@ -195,7 +195,7 @@ class Sweep:
             study = STUDIES[surface]
             for shape, levels in study.families:
                 for level, params in enumerate(levels):
-                    if build_shape_triangles(shape, params) > self.max_triangles:
+                    if triangle_count(shape, params) > self.max_triangles:
                         continue
                     for normals in self.normals:
                         variants = [
@@ -206,14 +206,6 @@ class Sweep:
 
     def count(self) -> int:
         return sum(len(c[-1]) for c in self.configurations())
-
-
-def build_shape_triangles(shape: str, params: dict) -> int:
-    return {
-        "icosphere": lambda: 20 * 4 ** params["subdivisions"],
-        "uv_sphere": lambda: 2 * params["segments"] * (params["rings"] - 1),
-        "torus": lambda: 2 * params["major_segments"] * params["minor_segments"],
-    }[shape]()
 
 
 def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
@@ -255,7 +247,7 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
                 variant=variant,
                 normals="face" if flat else normals,
                 triangles=node.mesh.triangle_count,
-                vertices=3 * node.mesh.triangle_count if flat else len(node.mesh.positions),
+                vertices=gpu_mesh.vertices,
                 bytes_uploaded=gpu_mesh.bytes_uploaded,
                 edge=edge,
                 **error_metrics(image, exact[surface]),

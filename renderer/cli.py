@@ -290,10 +290,14 @@ def load_input(path: Path | None, normals: str = "auto", crease: float | None = 
     from renderer import scene_file
     from renderer.mesh_files import SUFFIXES
 
-    if path is None:
-        return scene_file.load_default_scene()
-    if path.suffix.lower() == ".toml":
-        return scene_file.load_scene_file(path)
+    if path is None or path.suffix.lower() == ".toml":
+        scene = scene_file.load_default_scene() if path is None else scene_file.load_scene_file(path)
+        if normals != "auto" or crease is not None:
+            scene.notes.append(
+                "--normals and --crease apply to a mesh-file INPUT; in a scene file set "
+                "normals and crease per node"
+            )
+        return scene
     if path.suffix.lower() in SUFFIXES:
         if crease is not None and not 0 < crease <= 180:
             raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
@@ -345,7 +349,7 @@ def cmd_render(args) -> int:
     if args.error_map is not None:
         from renderer.compare import single_error_map
 
-        rmse = single_error_map(image, scene, size, args.error_map)
+        rmse = single_error_map(image, scene, size, args.error_map, args.msaa)
         if not args.quiet:
             print(f"{args.error_map}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
     stage("encode and write")
@@ -407,6 +411,7 @@ def cmd_turntable(args) -> int:
         raise ShadeError(f"--frames must be 1..100000, got {args.frames}")
     if args.output.exists() and not args.output.is_dir():
         raise ShadeError(f"{args.output}: exists and is not a folder")
+    args.output.mkdir(parents=True, exist_ok=True)
     scene = load_input(args.input)
     size = args.size or scene.size
     model = ShadingModel(args.model) if args.model else None
@@ -454,6 +459,10 @@ def cmd_bench_speed(args) -> int:
 
     if args.repeats < 1:
         raise ShadeError("--repeats must be at least 1")
+    if args.json:
+        from renderer.image_io import check_writable
+
+        check_writable(args.json)  # before the benchmark, not after it
     configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
     if args.quick:
         configs, args.repeats = [(s, (512, 512)) for s in (3, 5)], 5
@@ -490,7 +499,7 @@ def cmd_bench_accuracy(args) -> int:
     import shutil
     from importlib import resources
 
-    from renderer import accuracy, accuracy_report
+    from renderer import accuracy, accuracy_report, image_io
 
     if args.quick:
         args.size, args.max_triangles, args.repeats = (256, 256), min(args.max_triangles, 20_480), 3
@@ -498,6 +507,8 @@ def cmd_bench_accuracy(args) -> int:
         raise ShadeError("--repeats must be at least 1")
     if args.output.exists() and not args.output.is_dir():
         raise ShadeError(f"{args.output}: exists and is not a folder")
+    args.output.mkdir(parents=True, exist_ok=True)  # before the sweep: fail now, not after minutes
+    image_io.check_writable(args.output / "accuracy.json")
     sweep = accuracy.Sweep(
         size=args.size,
         surfaces=args.surfaces,
@@ -577,6 +588,10 @@ def main(argv: list[str] | None = None) -> int:
         return commands[args.command](args)
     except ShadeError as exc:
         print(f"shade: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a file or folder the OS refused: one line, like every other error
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"shade: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("shade: interrupted", file=sys.stderr)

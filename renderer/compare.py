@@ -121,11 +121,12 @@ def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int
     return data
 
 
-def single_error_map(image: np.ndarray, scene: Scene, size, path: Path) -> float:
-    """Write |image − reference| with a scale bar; returns the RMSE."""
+def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: int = 1) -> float:
+    """Write |image − reference| with a scale bar (the reference drawn with the same MSAA, so edges
+    compare like with like); returns the RMSE."""
     from renderer.offscreen_render import render_array
 
-    reference = render_array(refined(scene), size, model=ShadingModel.PHONG)
+    reference = render_array(refined(scene), size, model=ShadingModel.PHONG, msaa=msaa)
     err = seeing.error_map(image, reference)
     vmax = float(np.nanpercentile(err, 99.5)) if np.isfinite(err).any() else 1e-6
     w, h = size

@@ -17,7 +17,7 @@ import numpy as np
 
 from renderer import orbit as orbit_math
 from renderer.errors import ShadeError
-from renderer.lights import PointLight
+from renderer.lights import MAX_LIGHTS, PointLight
 from renderer.materials import Interpolation, ShadingModel
 from renderer.meshes import retessellated
 from renderer.scene import Scene
@@ -160,14 +160,13 @@ class Demo:
                     wireframe=self.wireframe,
                 )
         else:
-            stats = self.renderer.render(
+            self.renderer.render(
                 self.scene,
                 target,
                 model=self.model,
                 interpolation=self.interpolation,
                 wireframe=self.wireframe,
             )
-            self._triangles = stats.triangles
         if screenshot is not None:
             self._save(texture, screenshot)
         self.context.present()
@@ -242,7 +241,7 @@ class Demo:
             self.interpolation = Interpolation.PERSPECTIVE if linear else Interpolation.LINEAR
         elif k == "w":
             self.wireframe = not self.wireframe
-        elif key in "+=-_":
+        elif key in ("+", "=", "-", "_"):
             self.tessellate(+1 if key in "+=" else -1)
         elif k == "s":
             self._pending_screenshot = Path(f"shade-{time.strftime('%Y%m%d-%H%M%S')}.png")
@@ -315,8 +314,10 @@ class Demo:
         lights = [light for light in self.scene.lights if isinstance(light, PointLight)]
         if lights:
             lights[0].position = tuple(position)
-        else:
+        elif len(self.scene.lights) < MAX_LIGHTS:
             self.scene.lights.append(PointLight(tuple(position)))
+        else:  # eight directional lights already: nothing to animate
+            self.animate = False
         self.dirty = True
 
     def _run_script_step(self) -> None:

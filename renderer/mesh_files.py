@@ -143,6 +143,11 @@ def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFil
         length = np.linalg.norm(stored, axis=1)
         bad = np.flatnonzero(~(np.isfinite(length) & (length > 1e-12)))
         if not len(bad):
+            if crease is not None:
+                out.notes.append(
+                    f"{source}: uses the normals stored in the file, so the crease is not applied "
+                    "(normals = 'area' recomputes them with it)"
+                )
             return Mesh(positions, stored / length[:, None], faces)
         if normals == "file":
             raise ShadeError(f"{source}: stored vertex normal {bad[0]} is zero or not finite")

@@ -26,8 +26,8 @@ class Mesh:
     positions: np.ndarray  # (n, 3) float64
     normals: np.ndarray  # (n, 3) float64, unit length
     faces: np.ndarray  # (m, 3) int64, counter-clockwise front
-    # How a built-in shape was made: (shape, parameters, normals), so it can be re-tessellated.
-    shape: tuple[str, dict, str] | None = None
+    # How a built-in shape was made: (shape, parameters, normals, crease), so it can be re-tessellated.
+    shape: tuple[str, dict, str, float | None] | None = None
 
     @property
     def triangle_count(self) -> int:
@@ -221,14 +221,14 @@ def retessellated(mesh: Mesh, step: int) -> Mesh | None:
     counts × 2^step), within sane bounds; None for meshes that are not built-in shapes."""
     if mesh.shape is None:
         return None
-    shape, params, normals = mesh.shape
+    shape, params, normals, crease = mesh.shape
     params = dict(params)
     if shape == "icosphere":
         params["subdivisions"] = max(0, min(7, params.get("subdivisions", 3) + step))
     for key, default in SEGMENT_PARAMS.get(shape, {}).items():
         value = params.get(key, default) * 2.0**step
         params[key] = int(max(1 if shape == "plane" else 3, min(4096, round(value))))
-    return build_shape(shape, params, normals)
+    return build_shape(shape, params, normals, crease)
 
 
 # Guards against a typo making a shape of billions of triangles: past this the user must load a file.
@@ -250,7 +250,7 @@ def build_shape(shape: str, params: dict, normals: str = "analytic", crease: flo
     if normals != "analytic":
         p, f, n = normals_module.compute(p, f, normals, crease)
     mesh = make_mesh(p, f, n, source=f"shape {shape}")
-    mesh.shape = (shape, dict(params), normals)
+    mesh.shape = (shape, dict(params), normals, crease)
     return mesh
 
 
@@ -264,14 +264,21 @@ def _check_shape_size(shape: str, params: dict) -> None:
             raise ShadeError(f"shape {shape}: {key} = {value} is too small")
         if key.endswith("radius") and not (value > 0 and np.isfinite(value)):
             raise ShadeError(f"shape {shape}: {key} must be positive, got {value}")
-    estimate = {
-        "icosphere": lambda: 20 * 4 ** params.get("subdivisions", 3),
-        "uv_sphere": lambda: 2 * params.get("segments", 32) * params.get("rings", 16),
-        "torus": lambda: 2 * params.get("major_segments", 48) * params.get("minor_segments", 24),
-        "plane": lambda: 2 * params.get("segments", 1) ** 2,
-        "cube": lambda: 12,
-    }[shape]()
+    if params.get("subdivisions", 0) > 12:  # before 4^s: a huge exponent would hang the estimate itself
+        raise ShadeError(f"shape {shape}: subdivisions = {params['subdivisions']} is more than 12")
+    estimate = triangle_count(shape, params)
     if estimate > MAX_SHAPE_TRIANGLES:
         raise ShadeError(
             f"shape {shape}: {estimate:,} triangles is more than the {MAX_SHAPE_TRIANGLES:,} allowed"
         )
+
+
+def triangle_count(shape: str, params: dict) -> int:
+    """How many triangles ``build_shape(shape, params)`` makes, without making them."""
+    return {
+        "icosphere": lambda: 20 * 4 ** params.get("subdivisions", 3),
+        "uv_sphere": lambda: 2 * params.get("segments", 32) * (params.get("rings", 16) - 1),
+        "torus": lambda: 2 * params.get("major_segments", 48) * params.get("minor_segments", 24),
+        "plane": lambda: 2 * params.get("segments", 1) ** 2,
+        "cube": lambda: 12,
+    }[shape]()

@@ -157,11 +157,11 @@ def compute(
     positions: np.ndarray, faces: np.ndarray, method: str, crease_degrees: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(positions, faces, normals) for ``method``, split along creases sharper than ``crease_degrees``."""
+    if crease_degrees is not None and not 0.0 < crease_degrees <= 180.0:
+        raise ShadeError(f"crease must be in (0, 180] degrees, got {crease_degrees:g}")
     if method == "flat":
         return flat_split(positions, faces)
     if crease_degrees is None or crease_degrees >= 180.0:
         welded, wfaces, _ = weld(positions, faces)
         return welded, wfaces, smooth_normals(welded, wfaces, method)
-    if not crease_degrees > 0.0:
-        raise ShadeError(f"crease must be in (0, 180] degrees, got {crease_degrees}")
     return creased_normals(positions, faces, method, crease_degrees)

@@ -36,9 +36,9 @@ def render_array(
     size = size or scene.size
     key = ("offscreen", size, msaa)
     if key not in _cache:
-        # Keep the few most recent targets only: a 1080p float target with its readback is ~75 MiB.
+        # Keep the three most recent targets only: a 1080p float target with its readback is ~75 MiB.
         old = [k for k in _cache if k[0] == "offscreen"]
-        for k in old[: max(0, len(old) - 3)]:
+        for k in old[: max(0, len(old) - 2)]:
             _cache.pop(k).destroy()
         _cache[key] = Offscreen(renderer.device, size, msaa)
     target = _cache.pop(key)

@@ -7,17 +7,25 @@ import numpy as np
 from renderer.camera import Camera
 
 
+def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
+    """Rodrigues' rotation of v about the unit axis."""
+    a = math.radians(degrees)
+    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * np.dot(axis, v) * (1 - math.cos(a))
+
+
 def orbit(camera: Camera, yaw_degrees: float, pitch_degrees: float) -> Camera:
-    """Turn the eye about the target: yaw about world +Y, pitch about the camera's right axis, with the
-    pitch kept short of the poles so ``up`` never becomes parallel to the view direction."""
+    """Turn the eye about the target: yaw about the camera's ``up``, pitch about its right axis, the
+    pitch kept at least 1° from ``up`` and from its opposite so the view never becomes degenerate."""
     eye, target = np.asarray(camera.eye, float), np.asarray(camera.target, float)
-    d = eye - target
+    up = np.asarray(camera.up, float) / np.linalg.norm(camera.up)
+    d = _rotate(eye - target, up, yaw_degrees)
     r = float(np.linalg.norm(d))
-    yaw = math.atan2(d[0], d[2]) + math.radians(yaw_degrees)
-    pitch = math.asin(max(-1.0, min(1.0, d[1] / r))) + math.radians(pitch_degrees)
-    pitch = max(-math.radians(89.0), min(math.radians(89.0), pitch))
-    d = r * np.array([math.cos(pitch) * math.sin(yaw), math.sin(pitch), math.cos(pitch) * math.cos(yaw)])
-    return Camera(tuple(target + d), camera.target, (0.0, 1.0, 0.0), camera.fov_y, camera.near, camera.far)
+    elevation = math.degrees(math.asin(max(-1.0, min(1.0, float(np.dot(d, up)) / r))))
+    pitch = max(-89.0 - elevation, min(89.0 - elevation, pitch_degrees))
+    right = np.cross(d, up)
+    if np.linalg.norm(right) > 1e-12:
+        d = _rotate(d, right / np.linalg.norm(right), pitch)
+    return Camera(tuple(target + d), camera.target, camera.up, camera.fov_y, camera.near, camera.far)
 
 
 def zoom(camera: Camera, factor: float) -> Camera:

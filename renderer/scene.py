@@ -49,11 +49,6 @@ class Node:
             return self.matrix
         return transforms.trs(self.translate, self.rotate, self.scale)
 
-    def world_from_model(self) -> np.ndarray:
-        """World transform = parent's world × own local, in float64."""
-        local = self.parent_from_model()
-        return local if self.parent is None else self.parent.world_from_model() @ local
-
 
 @dataclass(eq=False)
 class Scene:

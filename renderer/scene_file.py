@@ -135,6 +135,8 @@ def load_scene_file(path: Path) -> Scene:
         raise ShadeError(f"{path}: TOML syntax error: {exc}") from None
     except UnicodeDecodeError:
         raise ShadeError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise ShadeError(f"{path}: cannot read ({exc.strerror})") from None
     return scene_from_dict(data, origin=str(path), base=path.parent)
 
 

@@ -158,7 +158,7 @@ def highlight_sweep(
     from renderer.camera import Camera
     from renderer.lights import DirectionalLight
     from renderer.materials import Material, ShadingModel
-    from renderer.meshes import build_shape
+    from renderer.meshes import build_shape, triangle_count
     from renderer.offscreen_render import render_array
     from renderer.scene import Node
 
@@ -184,7 +184,8 @@ def highlight_sweep(
         )
         for s in subdivisions:
             scene.roots = [Node("sphere", build_shape("icosphere", {"subdivisions": s}), material=material)]
-            row = {"shininess": n, "subdivisions": s, "triangles": 20 * 4**s}
+            tris = triangle_count("icosphere", {"subdivisions": s})
+            row = {"shininess": n, "subdivisions": s, "triangles": tris}
             for model in ShadingModel:
                 row[model.value] = highlight_capture(render_array(scene, size, model=model), exact)
             out.append(row)

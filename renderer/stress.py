@@ -66,13 +66,10 @@ def _max_diff(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> f
 
 
 def _common_interior(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pixels covered in both images whose 8 neighbours are covered too (excludes silhouette pixels)."""
-    m = (a[..., 3] == 1) & (b[..., 3] == 1)
-    inner = m.copy()
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            inner &= np.roll(np.roll(m, dy, 0), dx, 1)
-    return inner
+    """Pixels covered in both images, eroded by one pixel (silhouette pixels left out)."""
+    from renderer.accuracy import erode
+
+    return erode((a[..., 3] == 1) & (b[..., 3] == 1))
 
 
 def _rmse(a, b, mask) -> float:

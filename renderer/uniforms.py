@@ -155,6 +155,30 @@ MATERIAL = Struct(
 ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
 
 
+def pack_lights(lights, ambient, origin) -> np.ndarray:
+    """The Lights block; point lights are made relative to ``origin`` (the eye) in float64 first."""
+    from renderer.lights import PointLight
+
+    block = LIGHTS.zeros()
+    block["ambient"] = (*ambient, len(lights))
+    for i, light in enumerate(lights):
+        slot = block["lights"][i]
+        if isinstance(light, PointLight):
+            slot["position_or_direction"] = (*(np.asarray(light.position, dtype=np.float64) - origin), 1.0)
+            slot["attenuation"] = (*light.attenuation, 0.0)
+        else:
+            slot["position_or_direction"] = (*light.direction, 0.0)
+        slot["color"] = (*light.color, 0.0)
+    return block
+
+
+def pack_material(material) -> np.ndarray:
+    block = MATERIAL.zeros()
+    block["emissive"], block["ambient"] = (*material.emissive, 0.0), (*material.ambient, 0.0)
+    block["diffuse"], block["specular"] = (*material.diffuse, 0.0), (*material.specular, material.shininess)
+    return block
+
+
 def wgsl_source() -> str:
     """The generated ``#include <uniforms>``: constants and structs, in dependency order."""
     head = f"// Generated from renderer/uniforms.py: do not edit.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"

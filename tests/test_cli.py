@@ -230,3 +230,17 @@ def test_error_map_option(tmp_path):
 def test_compare_zoom_outside_the_panel_is_an_error():
     r = shade("compare", "--size", "64x32", "--zoom", "60,20,30,20")
     assert r.returncode == 1 and "lies outside the 64x32 panel" in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["turntable", "--frames", "2", "-o", "/proc/shade-test/out"], "shade: error: /proc/shade-test"),
+        (["bench", "speed", "--json", "/nonexistent-dir/x.json"], "does not exist"),
+    ],
+)
+def test_unwritable_outputs_fail_up_front_in_one_line(args, message):
+    r = shade(*args)
+    assert r.returncode == 1 and r.stderr.startswith("shade: error: ") and message in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

@@ -160,3 +160,11 @@ def test_orbit_zoom_pan_keep_the_camera_sane():
     assert orbit.zoom(cam, 0.5).eye[2] == pytest.approx(2.5)
     moved = orbit.pan(cam, 0.1, 0)
     np.testing.assert_allclose(np.subtract(moved.eye, cam.eye), np.subtract(moved.target, cam.target))
+
+
+def test_orbit_turns_about_the_cameras_own_up():
+    cam = Camera(eye=(5.0, 0.0, 0.0), target=(0, 0, 0), up=(0.0, 0.0, 1.0))
+    turned = orbit.orbit(cam, 90.0, 0.0)
+    np.testing.assert_allclose(turned.eye, (0.0, 5.0, 0.0), atol=1e-12)  # about +Z, not +Y
+    assert turned.up == cam.up
+    np.testing.assert_allclose(orbit.orbit(cam, 0.0, 0.0).eye, cam.eye, atol=1e-12)

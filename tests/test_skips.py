@@ -12,7 +12,7 @@ from renderer.gpu.mesh_buffers import flat_buffers
 from renderer.gpu.offscreen import Offscreen
 from renderer.gpu.statistics import PipelineStatistics
 from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Material, ShadingModel
+from renderer.materials import Interpolation, Material, ShadingModel
 from renderer.meshes import build_shape
 from renderer.offscreen_render import get_renderer
 from renderer.scene import Node, Scene
@@ -40,8 +40,13 @@ def _matte_scene():
     scene = Scene(
         camera=Camera(eye=(0, 0.5, 4)), lights=[DirectionalLight((0.3, -1, -0.5))], ambient=(0.1,) * 3
     )
-    scene.add(Node("matte", build_shape("icosphere", {"subdivisions": 3}),
-                   material=Material(specular=(0, 0, 0), emissive=(0, 0, 0))))  # fmt: skip
+    scene.add(
+        Node(
+            "matte",
+            build_shape("icosphere", {"subdivisions": 3}),
+            material=Material(specular=(0, 0, 0), emissive=(0, 0, 0)),
+        )
+    )
     return scene
 
 
@@ -169,3 +174,34 @@ def test_readback_buffer_and_bind_groups_are_reused(device, target):
         r.render(scene, target.target)
         target.read()
     assert target._readback is buffer and r._nodes == groups
+
+
+def test_gpu_objects_are_released_with_their_nodes_and_meshes(device, target):
+    import gc
+
+    r = Renderer(device)
+    scene = _matte_scene()
+    r.render(scene, target.target)
+    assert len(r._nodes) == 1 and len(r._meshes) == 1
+    scene.roots.clear()
+    del scene
+    gc.collect()
+    assert r._nodes == {} and r._meshes == {}
+
+
+def test_linear_interpolation_adds_no_pipelines_for_flat_and_phong(device, target):
+    scene = _matte_scene()
+    r = Renderer(device)
+    for model in (ShadingModel.FLAT, ShadingModel.PHONG):
+        r.render(scene, target.target, model=model)
+        assert (
+            r.render(scene, target.target, model=model, interpolation=Interpolation.LINEAR).pipelines_created
+            == 0
+        )
+    r.render(scene, target.target, model=ShadingModel.GOURAUD)
+    assert (
+        r.render(
+            scene, target.target, model=ShadingModel.GOURAUD, interpolation=Interpolation.LINEAR
+        ).pipelines_created
+        == 1
+    )

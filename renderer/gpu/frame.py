@@ -4,6 +4,7 @@ pipelines are specialised to the terms the scene uses (override constants), node
 not drawn, closed meshes are back-face culled, and GPU objects are cached per mesh, node and pipeline key.
 """
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,6 @@ import wgpu
 from renderer import specialize, transforms, uniforms
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
-from renderer.lights import PointLight
 from renderer.materials import Interpolation, ShadingModel
 from renderer.scene import Node, Scene
 
@@ -75,17 +75,41 @@ class Renderer:
                 {"binding": 1, "resource": {"buffer": self.lights_buffer}},
             ],
         )
-        self._meshes: dict[tuple[int, ShadingModel], tuple[object, GpuMesh]] = {}
-        self._nodes: dict[int, tuple[Node, object, object, object]] = {}
+        self._meshes: dict[tuple, object] = {}  # (id(mesh), kind) → GpuMesh, or edges' (buffer, count)
+        self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
+        self._watched: set[int] = set()
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
+    # GPU objects are cached by the id() of their node or mesh, and released when that object is
+    # garbage-collected (weakref.finalize), so an id is never reused for a stale entry and long runs
+    # (the demo, the test suite, compare's refined copies) do not keep every mesh ever drawn.
+
+    def _watch(self, obj) -> None:
+        if id(obj) not in self._watched:
+            self._watched.add(id(obj))
+            # Not at interpreter exit: the device may be gone by then, and the process frees everything.
+            weakref.finalize(obj, self._release, id(obj)).atexit = False
+
+    def _release(self, oid: int) -> None:
+        self._watched.discard(oid)
+        entry = self._nodes.pop(oid, None)
+        if entry is not None:
+            for buffer in entry[:2]:
+                self._written.pop(id(buffer), None)
+                buffer.destroy()
+        for key in [k for k in self._meshes if k[0] == oid]:
+            gpu = self._meshes.pop(key)
+            for buffer in (gpu[0],) if key[1] == "edges" else (gpu.vertex_buffer, gpu.index_buffer):
+                buffer.destroy()
+
     def gpu_mesh(self, node: Node, model: ShadingModel) -> GpuMesh:
         key = (id(node.mesh), ShadingModel.FLAT if model is ShadingModel.FLAT else ShadingModel.PHONG)
-        if key not in self._meshes:  # the mesh is kept alive beside its buffers so its id stays unique
-            self._meshes[key] = (node.mesh, upload(self.device, node.mesh, model, label=node.name))
-        return self._meshes[key][1]
+        if key not in self._meshes:
+            self._meshes[key] = upload(self.device, node.mesh, model, label=node.name)
+            self._watch(node.mesh)
+        return self._meshes[key]
 
     def edge_buffer(self, node: Node):
         """(index buffer, count) of the mesh's unique edges, as line-list pairs."""
@@ -97,23 +121,15 @@ class Renderer:
             buf = self.device.create_buffer_with_data(
                 label=f"{node.name} edges", data=edges, usage=wgpu.BufferUsage.INDEX
             )
-            self._meshes[key] = (node.mesh, (buf, edges.size))
-        return self._meshes[key][1]
+            self._meshes[key] = (buf, edges.size)
+            self._watch(node.mesh)
+        return self._meshes[key]
 
     def forget(self, node: Node) -> None:
-        """Release a node's uniform buffers and its mesh's vertex buffers (when replacing a mesh)."""
-        entry = self._nodes.pop(id(node), None)
-        if entry is not None:
-            for buffer in entry[1:3]:
-                self._written.pop(id(buffer), None)
-                buffer.destroy()
-        for key in [k for k in self._meshes if k[0] == id(node.mesh)]:
-            gpu = self._meshes.pop(key)[1]
-            if key[1] == "edges":
-                gpu[0].destroy()
-                continue
-            gpu.vertex_buffer.destroy()
-            gpu.index_buffer.destroy()
+        """Release a node's uniform buffers and its mesh's buffers now (when replacing its mesh)."""
+        self._release(id(node))
+        if node.mesh is not None:
+            self._release(id(node.mesh))
 
     def _node_resources(self, node: Node):
         if id(node) not in self._nodes:
@@ -132,8 +148,9 @@ class Renderer:
                     {"binding": 1, "resource": {"buffer": mat}},
                 ],
             )
-            self._nodes[id(node)] = (node, mb, mat, group)
-        return self._nodes[id(node)][1:]
+            self._nodes[id(node)] = (mb, mat, group)
+            self._watch(node)
+        return self._nodes[id(node)]
 
     # --- uniforms: written only when their bytes change ----------------------------------------------
 
@@ -161,17 +178,7 @@ class Renderer:
         cam["eye"] = (*(np.asarray(scene.camera.eye, dtype=np.float64) - origin), 1.0)
         high, low = uniforms.split(origin)
         cam["eye_high"], cam["eye_low"] = (*high, 0.0), (*low, 0.0)
-        lights = uniforms.LIGHTS.zeros()
-        lights["ambient"] = (*scene.ambient, len(scene.lights))
-        for i, light in enumerate(scene.lights):
-            slot = lights["lights"][i]
-            if isinstance(light, PointLight):
-                # Eye-relative in float64 before the cast, like every position the GPU sees.
-                slot["position_or_direction"] = (*(np.asarray(light.position) - origin), 1.0)
-                slot["attenuation"] = (*light.attenuation, 0.0)
-            else:
-                slot["position_or_direction"] = (*light.direction, 0.0)
-            slot["color"] = (*light.color, 0.0)
+        lights = uniforms.pack_lights(scene.lights, scene.ambient, origin)
         self._write(self.camera_buffer, cam, stats)
         self._write(self.lights_buffer, lights, stats)
 
@@ -186,12 +193,8 @@ class Renderer:
         if not self.camera_relative:
             low = np.zeros(3, dtype=np.float32)  # the naive way: a plain float32 world translation
         m["translation_high"], m["translation_low"] = (*high, 1.0), (*low, 0.0)
-        mat = uniforms.MATERIAL.zeros()
-        k = node.material
-        mat["emissive"], mat["ambient"] = (*k.emissive, 0.0), (*k.ambient, 0.0)
-        mat["diffuse"], mat["specular"] = (*k.diffuse, 0.0), (*k.specular, k.shininess)
         self._write(model_buffer, m, stats)
-        self._write(material_buffer, mat, stats)
+        self._write(material_buffer, uniforms.pack_material(node.material), stats)
 
     # --- what to draw ---------------------------------------------------------------------------------
 
@@ -248,6 +251,8 @@ class Renderer:
                 continue
             node_model = model or node.model or scene.model
             node_interpolation = interpolation or node.interpolation or Interpolation.PERSPECTIVE
+            if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
+                node_interpolation = Interpolation.PERSPECTIVE
             self._write_node(node, world, stats)
             key = self._pipeline_key(node, node_model, node_interpolation, target, world, frame_constants)
             draws.append((node, self.pipelines.get(key), self.gpu_mesh(node, node_model)))

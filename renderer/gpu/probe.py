@@ -9,7 +9,6 @@ import numpy as np
 import wgpu
 
 from renderer import uniforms
-from renderer.lights import DirectionalLight, PointLight
 from renderer.materials import Material
 from renderer.wgsl import load_wgsl
 
@@ -48,19 +47,8 @@ def evaluate_lighting(
     data[:, 0:3], data[:, 4:7] = p, n
     cam = uniforms.CAMERA.zeros()
     cam["eye"] = (*eye, 1.0)
-    lit = uniforms.LIGHTS.zeros()
-    lit["ambient"] = (*ambient, len(lights))
-    for i, light in enumerate(lights):
-        slot = lit["lights"][i]
-        if isinstance(light, PointLight):
-            slot["position_or_direction"] = (*light.position, 1.0)
-            slot["attenuation"] = (*light.attenuation, 0.0)
-        elif isinstance(light, DirectionalLight):
-            slot["position_or_direction"] = (*light.direction, 0.0)
-        slot["color"] = (*light.color, 0.0)
-    mat = uniforms.MATERIAL.zeros()
-    mat["emissive"], mat["ambient"] = (*material.emissive, 0), (*material.ambient, 0)
-    mat["diffuse"], mat["specular"] = (*material.diffuse, 0), (*material.specular, material.shininess)
+    lit = uniforms.pack_lights(lights, ambient, np.zeros(3))
+    mat = uniforms.pack_material(material)
 
     pipeline = _pipeline(device)
     u, s = wgpu.BufferUsage.UNIFORM, wgpu.BufferUsage.STORAGE
