@@ -34,3 +34,54 @@ def bench_frame(
         "repeats": repeats,
     }
     return result
+
+
+def bench_skips(
+    repeats: int = 30, size=(1920, 1080), progress=lambda msg: None
+) -> list[tuple[str, float, float]]:
+    """What two skips save, as (case, with the skip ms, without ms) medians of synchronised frames:
+    pipeline specialisation (a 20,480-triangle Phong sphere under one directional light, with and without
+    specular) and culling (the same sphere plus two copies behind the camera and off to the side)."""
+    from renderer.camera import Camera
+    from renderer.gpu.frame import Renderer
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.lights import DirectionalLight
+    from renderer.materials import Material
+    from renderer.meshes import build_shape
+    from renderer.offscreen_render import get_renderer
+    from renderer.scene import Node, Scene
+
+    device = get_renderer().device
+    target = Offscreen(device, size)
+    mesh = build_shape("icosphere", {"subdivisions": 5})
+
+    def scene(ks, extra=False):
+        s = Scene(camera=Camera(eye=(0.0, 0.0, 3.2)), lights=[DirectionalLight((0.3, -1.0, -0.5))])
+        s.add(Node("sphere", mesh, material=Material(specular=ks)))
+        if extra:
+            s.add(Node("behind", mesh, translate=(0, 0, 8)))
+            s.add(Node("aside", mesh, translate=(30, 0, 0)))
+        return s
+
+    def median_ms(renderer, s):
+        for _ in range(3):
+            renderer.render(s, target.target, model=ShadingModel.PHONG)
+            target.sync()
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            renderer.render(s, target.target, model=ShadingModel.PHONG)
+            target.sync()
+            times.append(time.perf_counter() - t)
+        return 1e3 * statistics.median(times)
+
+    cases = [
+        ("specialised pipeline, ks = 0", scene((0, 0, 0)), {"specialize": False}),
+        ("specialised pipeline, ks = 0.5", scene((0.5, 0.5, 0.5)), {"specialize": False}),
+        ("frustum + back-face culling", scene((0.5, 0.5, 0.5), extra=True), {"cull": False}),
+    ]
+    out = []
+    for i, (name, s, off) in enumerate(cases):
+        progress(f"[{i + 1}/{len(cases)}] {name}")
+        out.append((name, median_ms(Renderer(device), s), median_ms(Renderer(device, **off), s)))
+    return out

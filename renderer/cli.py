@@ -221,6 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     bsub.add_parser(
+        "skips",
+        help="what pipeline specialisation and culling save, side by side",
+        description="Median frame time (GPU synchronised) of a 20,480-triangle Phong sphere at 1920x1080 "
+        "with each skip on and off in the same run: override-constant specialisation (with and without "
+        "specular) and frustum + back-face culling.",
+    )
+    bsub.add_parser(
         "highlights",
         help="highlight capture per model against the exact sphere, by shininess and tessellation",
         description="Peak rendered highlight over the exact peak (1 = fully captured) for flat, Gouraud and "
@@ -429,6 +436,15 @@ def cmd_bench(args) -> int:
         return cmd_bench_accuracy(args)
     if args.bench == "speed":
         return cmd_bench_speed(args)
+    if args.bench == "skips":
+        from renderer.bench import bench_skips
+
+        rows = bench_skips(progress=progress)
+        progress("")
+        print(f"{'skip':<34} {'on ms':>8} {'off ms':>8} {'on/off':>7}")
+        for name, on, off in rows:
+            print(f"{name:<34} {on:>8.2f} {off:>8.2f} {on / off:>7.2f}")
+        return 0
     if args.bench == "highlights":
         from renderer.seeing import highlight_sweep
 
