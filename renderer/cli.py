@@ -605,6 +605,11 @@ def main(argv: list[str] | None = None) -> int:
     except ShadeError as exc:
         print(f"shade: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # the reader went away (| head): stop quietly, as other command-line tools do
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except OSError as exc:  # a file or folder the OS refused: one line, like every other error
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"shade: error: {where}{exc.strerror or exc}", file=sys.stderr)

@@ -148,40 +148,44 @@ def error_map(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.where(both, err, np.nan)
 
 
+def centred_highlight(mesh, shininess: float, size) -> tuple[Scene, np.ndarray]:
+    """A specular-only scene whose exact highlight is centred on face 0 of ``mesh`` (viewer and light
+    along that face's centroid direction, so H = N there), and the exact image of the unit sphere."""
+    from renderer.analytic import Surface, exact_image
+    from renderer.camera import Camera
+    from renderer.lights import DirectionalLight
+    from renderer.materials import Material
+    from renderer.scene import Node
+
+    c = mesh.positions[mesh.faces[0]].mean(axis=0)
+    d = c / np.linalg.norm(c)
+    material = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=shininess)
+    scene = Scene(
+        camera=Camera(eye=tuple(d * 3.5), near=0.5, far=10.0),
+        lights=[DirectionalLight(tuple(-d))],
+        ambient=(0.0, 0.0, 0.0),
+    )
+    scene.add(Node("sphere", mesh, material=material))
+    sphere = Surface("sphere", np.eye(4), "sphere")
+    return scene, exact_image(sphere, scene.camera, size, material, scene.lights, (0, 0, 0), (0, 0, 0))
+
+
 def highlight_sweep(
     shininess=(8.0, 32.0, 128.0, 512.0), subdivisions=(1, 2, 3, 4), size=(192, 192)
 ) -> list[dict]:
     """Highlight capture of each model against the exact sphere, as a function of shininess and
     tessellation. The light and the viewer look along the centroid of one face of the coarsest sphere,
     so the exact highlight sits between vertices there (the case the course warns about)."""
-    from renderer.analytic import Surface, exact_image
-    from renderer.camera import Camera
-    from renderer.lights import DirectionalLight
-    from renderer.materials import Material, ShadingModel
+    from renderer.materials import ShadingModel
     from renderer.meshes import build_shape, triangle_count
     from renderer.offscreen_render import render_array
     from renderer.scene import Node
 
     coarse = build_shape("icosphere", {"subdivisions": 0})
-    c = coarse.positions[coarse.faces[0]].mean(axis=0)
-    d = c / np.linalg.norm(c)
     out = []
     for n in shininess:
-        material = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=n)
-        scene = Scene(
-            camera=Camera(eye=tuple(d * 3.5), near=0.5, far=10.0),
-            lights=[DirectionalLight(tuple(-d))],
-            ambient=(0.0, 0.0, 0.0),
-        )
-        exact = exact_image(
-            Surface("sphere", np.eye(4), "sphere"),
-            scene.camera,
-            size,
-            material,
-            scene.lights,
-            (0, 0, 0),
-            (0, 0, 0),
-        )
+        scene, exact = centred_highlight(coarse, n, size)
+        material = scene.roots[0].material
         for s in subdivisions:
             scene.roots = [Node("sphere", build_shape("icosphere", {"subdivisions": s}), material=material)]
             tris = triangle_count("icosphere", {"subdivisions": s})

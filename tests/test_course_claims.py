@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from renderer import reference, transforms
-from renderer.analytic import Surface, exact_image
 from renderer.camera import Camera
 from renderer.lights import DirectionalLight, PointLight
 from renderer.materials import Material, ShadingModel
@@ -15,7 +14,7 @@ from renderer.meshes import build_shape
 from renderer.offscreen_render import render_array
 from renderer.raster_reference import rasterize
 from renderer.scene import Node, Scene
-from renderer.seeing import edge_visibility, highlight_capture
+from renderer.seeing import centred_highlight, edge_visibility, highlight_capture
 
 SIZE = (256, 256)
 MATERIAL = Material(
@@ -87,23 +86,8 @@ def test_3_gouraud_is_continuous_across_edges_but_its_gradient_jumps(coarse):
 
 
 def test_4_phong_renders_a_highlight_inside_a_large_triangle_where_gouraud_misses_it():
-    mesh = build_shape("icosphere", {"subdivisions": 1})
-    c = mesh.positions[mesh.faces[0]].mean(axis=0)
-    d = c / np.linalg.norm(c)
-    # Viewer and light both along the face's centroid direction: H = N at the centroid.
-    eye = tuple(d * 3.5)
-    specular_only = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=64.0)
-    scene = _scene(mesh, [DirectionalLight(tuple(-d))], eye=eye, material=specular_only)
-    scene.ambient = (0.0, 0.0, 0.0)
-    exact = exact_image(
-        Surface("sphere", np.eye(4), "sphere"),
-        scene.camera,
-        SIZE,
-        specular_only,
-        scene.lights,
-        (0, 0, 0),
-        (0, 0, 0),
-    )
+    # Viewer and light both along a face's centroid direction of an 80-triangle sphere: H = N there.
+    scene, exact = centred_highlight(build_shape("icosphere", {"subdivisions": 1}), 64.0, SIZE)
     phong = highlight_capture(render_array(scene, SIZE, model=ShadingModel.PHONG), exact)
     gouraud = highlight_capture(render_array(scene, SIZE, model=ShadingModel.GOURAUD), exact)
     assert phong > 0.97 and gouraud < 0.2, (phong, gouraud)

@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from renderer.peers import time_frames
+
 VERTEX = """
 #version 330
 uniform mat4 clip_from_world;
@@ -82,17 +84,7 @@ def main(argv):
             Image.fromarray((rgb * 255).astype("u1")).save(argv[1])
             out["cold_s"] = time.perf_counter() - t0
             break
-        for _ in range(3):
-            frame()
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            frame()
-            times.append(time.perf_counter() - t)
-        q = np.percentile(times, [25, 50, 75]) * 1e3
-        out["results"].append(
-            {"subdivisions": subdivisions, "size": [w, h], "median_ms": q[1], "iqr_ms": q[2] - q[0]}
-        )
+        out["results"].append({"subdivisions": subdivisions, "size": [w, h], **time_frames(frame, repeats)})
         for obj in (vao, vbo, ibo, fbo):
             obj.release()
     print(json.dumps(out))

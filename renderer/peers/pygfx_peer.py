@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from renderer.peers import time_frames
+
 
 def main(argv):
     t0 = time.perf_counter()
@@ -49,17 +51,7 @@ def main(argv):
             Image.fromarray(frame()[..., :3]).save(argv[1])
             out["cold_s"] = time.perf_counter() - t0
             break
-        for _ in range(3):
-            frame()
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            frame()
-            times.append(time.perf_counter() - t)
-        q = np.percentile(times, [25, 50, 75]) * 1e3
-        out["results"].append(
-            {"subdivisions": subdivisions, "size": [w, h], "median_ms": q[1], "iqr_ms": q[2] - q[0]}
-        )
+        out["results"].append({"subdivisions": subdivisions, "size": [w, h], **time_frames(frame, repeats)})
     print(json.dumps(out))
     from renderer.bench_speed import peak_rss_mib
 
