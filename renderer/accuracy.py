@@ -10,12 +10,11 @@ the GPU synchronised by a readback before the clock is read: ``render_ms`` waits
 
 import math
 import statistics
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from renderer import transforms
+from renderer import timing, transforms
 from renderer.analytic import Surface, exact_image
 from renderer.camera import Camera
 from renderer.lights import DirectionalLight, PointLight
@@ -156,29 +155,22 @@ def mean_edge_length(mesh, world_from_model: np.ndarray) -> float:
     return float(np.linalg.norm(e, axis=1).mean())
 
 
-def _median_iqr(samples: list[float]) -> tuple[float, float]:
-    q = np.percentile(samples, [25, 50, 75])
-    return 1e3 * float(q[1]), 1e3 * float(q[2] - q[0])
-
-
 def time_frames(renderer, scene, offscreen, model, interpolation, repeats: int) -> tuple:
     """(render median, IQR, readback median, IQR) in ms, and the last float image."""
-    for _ in range(2):  # warm-up: pipeline creation, upload, driver caches
+    images = []
+
+    def render_only():
         renderer.render(scene, offscreen.target, model=model, interpolation=interpolation)
         offscreen.sync()
-    render, readback = [], []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+
+    def with_readback():
         renderer.render(scene, offscreen.target, model=model, interpolation=interpolation)
-        offscreen.sync()
-        render.append(time.perf_counter() - t0)
-    image = None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        renderer.render(scene, offscreen.target, model=model, interpolation=interpolation)
-        image = offscreen.read()
-        readback.append(time.perf_counter() - t0)
-    return (*_median_iqr(render), *_median_iqr(readback), image)
+        images[:] = [offscreen.read()]
+
+    # Two untimed frames first: pipeline creation, upload, driver caches.
+    render = timing.time_frames(render_only, repeats, warmup=2)
+    readback = timing.time_frames(with_readback, repeats, warmup=0)
+    return render["median_ms"], render["iqr_ms"], readback["median_ms"], readback["iqr_ms"], images[0]
 
 
 @dataclass

@@ -1,10 +1,10 @@
 """``shade bench frame``: warm frame time of one icosphere scene, render + float readback, as medians."""
 
-import statistics
 import time
 
 from renderer.bench_speed import icosphere_scene
 from renderer.materials import ShadingModel
+from renderer.timing import time_frames
 
 
 def bench_frame(
@@ -16,24 +16,19 @@ def bench_frame(
     scene = icosphere_scene(subdivisions)
     render_array(scene, size, model=model)  # first frame: device, pipeline, upload
     first = time.perf_counter() - t0
-    times = []
-    for i in range(repeats):
-        t = time.perf_counter()
-        render_array(scene, size, model=model)  # the readback maps the texture: GPU work is finished
-        times.append(time.perf_counter() - t)
-        progress(f"frame {i + 1}/{repeats}")
+    # The readback maps the texture, so each timed frame includes finishing the GPU work.
+    t = time_frames(lambda: render_array(scene, size, model=model), repeats, warmup=0, progress=progress)
     progress("")
-    result = {
+    return {
         "triangles": scene.roots[0].mesh.triangle_count,
         "size": f"{size[0]}x{size[1]}",
         "model": model.value,
         "first_frame_s": first,
-        "median_ms": 1e3 * statistics.median(times),
-        "min_ms": 1e3 * min(times),
-        "max_ms": 1e3 * max(times),
+        "median_ms": t["median_ms"],
+        "min_ms": t["min_ms"],
+        "max_ms": t["max_ms"],
         "repeats": repeats,
     }
-    return result
 
 
 def bench_skips(
@@ -64,16 +59,11 @@ def bench_skips(
         return s
 
     def median_ms(renderer, s):
-        for _ in range(3):
+        def frame():
             renderer.render(s, target.target, model=ShadingModel.PHONG)
             target.sync()
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            renderer.render(s, target.target, model=ShadingModel.PHONG)
-            target.sync()
-            times.append(time.perf_counter() - t)
-        return 1e3 * statistics.median(times)
+
+        return time_frames(frame, repeats)["median_ms"]
 
     cases = [
         ("specialised pipeline, ks = 0", scene((0, 0, 0)), {"specialize": False}),

@@ -18,6 +18,7 @@ from renderer.lights import PointLight
 from renderer.materials import Material
 from renderer.meshes import build_shape
 from renderer.scene import Node, Scene
+from renderer.timing import time_frames
 
 SUBDIVISIONS = (3, 5, 7)  # 1,280, 20,480 and 327,680 triangles
 SIZES = ((512, 512), (1920, 1080))
@@ -31,11 +32,6 @@ def icosphere_scene(subdivisions: int) -> Scene:
     )
     scene.add(Node("sphere", build_shape("icosphere", {"subdivisions": subdivisions}), material=Material()))
     return scene
-
-
-def _quartiles(samples) -> tuple[float, float]:
-    q = np.percentile(samples, [25, 50, 75]) * 1e3
-    return float(q[1]), float(q[2] - q[0])
 
 
 def warm(configs, models, repeats: int, progress) -> list[dict]:
@@ -52,16 +48,13 @@ def warm(configs, models, repeats: int, progress) -> list[dict]:
             progress(
                 f"[{done}/{total}] {model.value} {scene.roots[0].mesh.triangle_count:,} triangles {size}"
             )
-            for _ in range(3):
+
+            def frame(model=model, scene=scene, target=target):
                 renderer.render(scene, target.target, model=model)
                 target.read()
-            times = []
-            for _ in range(repeats):
-                t = time.perf_counter()
-                renderer.render(scene, target.target, model=model)
-                target.read()
-                times.append(time.perf_counter() - t)
-            median, iqr = _quartiles(times)
+
+            t = time_frames(frame, repeats)
+            median, iqr = t["median_ms"], t["iqr_ms"]
             out.append(
                 {
                     "model": model.value,

@@ -5,8 +5,6 @@ subdivisions, segment counts ×4: 16× the triangles); meshes from files stay as
 reference is Phong on the same mesh. Error maps share one colour scale per sheet, so the panels compare.
 """
 
-import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +15,7 @@ from renderer.image_io import to_8bit
 from renderer.materials import ShadingModel
 from renderer.meshes import retessellated
 from renderer.scene import Scene
+from renderer.timing import time_frames
 
 # Anchors of a dark-to-bright perceptual map (inferno-like), for |error|.
 _ANCHORS = np.array([[0, 0, 4], [87, 16, 110], [188, 55, 84], [249, 142, 9], [252, 255, 164]], dtype=float)
@@ -46,12 +45,14 @@ def refined(scene: Scene) -> Scene:
 def _median_frame_ms(scene, size, model, repeats=5) -> float:
     from renderer.offscreen_render import render_array
 
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        render_array(scene, size, model=model)
-        times.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(times))
+    return time_frames(lambda: render_array(scene, size, model=model), repeats, warmup=0)["median_ms"]
+
+
+def _against(image: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, float]:
+    """The error map and the RMSE over the pixels both cover."""
+    err = seeing.error_map(image, reference)
+    d = (image[..., :3] - reference[..., :3])[~np.isnan(err)]
+    return err, float(np.sqrt(np.mean(d**2))) if d.size else 0.0
 
 
 def panels(scene: Scene, size) -> dict:
@@ -62,13 +63,11 @@ def panels(scene: Scene, size) -> dict:
     out = {}
     for model in ShadingModel:
         img = render_array(scene, size, model=model)
-        err = seeing.error_map(img, reference)
-        covered = ~np.isnan(err)
-        diff = (img[..., :3] - reference[..., :3])[covered]
+        err, rmse = _against(img, reference)
         out[model] = {
             "image": img,
             "error": err,
-            "rmse": float(np.sqrt(np.mean(diff**2))) if diff.size else 0.0,
+            "rmse": rmse,
             "edges": seeing.edge_visibility(scene, img),
             "ms": _median_frame_ms(scene, size, model),
         }
@@ -127,13 +126,11 @@ def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: in
     from renderer.offscreen_render import render_array
 
     reference = render_array(refined(scene), size, model=ShadingModel.PHONG, msaa=msaa)
-    err = seeing.error_map(image, reference)
+    err, rmse = _against(image, reference)
     vmax = float(np.nanpercentile(err, 99.5)) if np.isfinite(err).any() else 1e-6
     w, h = size
     out = Image.new("RGB", (w, h + 34), (255, 255, 255))
     out.paste(Image.fromarray(colormap(err, vmax or 1e-6)), (0, 0))
     out.paste(_scale_bar(w, vmax or 1e-6), (0, h))
     out.save(path)
-    covered = ~np.isnan(err)
-    d = (image[..., :3] - reference[..., :3])[covered]
-    return float(math.sqrt(np.mean(d**2))) if d.size else 0.0
+    return rmse

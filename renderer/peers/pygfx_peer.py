@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from renderer.peers import time_frames
+from renderer.timing import time_frames
 
 
 def main(argv):
