@@ -7,7 +7,7 @@ from functools import cache
 from renderer.errors import ShadeError
 
 NO_ADAPTER_HINT = (
-    "no GPU adapter found: install a Vulkan driver (for a CPU-only machine: "
+    "no Vulkan adapter found: install a Vulkan driver (for a CPU-only machine: "
     "apt-get install mesa-vulkan-drivers), or run ./bootstrap.sh render, which installs it as root"
 )
 
@@ -21,18 +21,29 @@ def _quiet_wsi() -> None:
         os.environ["XDG_RUNTIME_DIR"] = path
 
 
+def _vulkan_adapter(wgpu):
+    # Vulkan only: without a Vulkan driver wgpu-native quietly falls back to its OpenGL backend (Mesa's
+    # llvmpipe through EGL), whose downlevel limits refuse rgba32float render targets and storage
+    # buffers in vertex shaders. Better one clear line than a renderer that half works.
+    try:
+        adapters = wgpu.gpu.enumerate_adapters_sync()
+    except Exception:  # wgpu raises RuntimeError with a long backend log when no driver exists
+        adapters = []
+    vulkan = [a for a in adapters if a.info.get("backend_type") == "Vulkan"]
+    if not vulkan:
+        others = ", ".join(f"{a.info.get('device')} via {a.info.get('backend_type')}" for a in adapters)
+        raise ShadeError(NO_ADAPTER_HINT + (f" (found only: {others})" if others else ""))
+    # Prefer a real GPU over a software one when both exist.
+    return min(vulkan, key=lambda a: a.info.get("adapter_type") == "CPU")
+
+
 @cache
 def get_device():
     """The process's device (created on first use). Raises ShadeError when no adapter is available."""
     _quiet_wsi()
     import wgpu
 
-    try:
-        adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
-    except Exception:  # wgpu raises RuntimeError with a long backend log when no driver exists
-        adapter = None
-    if adapter is None:
-        raise ShadeError(NO_ADAPTER_HINT)
+    adapter = _vulkan_adapter(wgpu)
     # Ask for the adapter's own buffer limits (WebGPU's defaults stop at 256 MiB, a 2.5M-triangle flat
     # mesh) and for pipeline statistics where available (tests count invocations with them).
     wanted = ("max-buffer-size", "max-storage-buffer-binding-size")
