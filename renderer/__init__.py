@@ -1,7 +1,9 @@
 """shade: flat, Gouraud and Phong shading on wgpu.
 
-The scene side (scene, camera, lights, materials, meshes) is plain Python and NumPy; everything that
-touches wgpu lives in ``renderer.gpu``.
+Role folders, each importing only those before it (``tests/test_layering.py`` enforces it):
+``scene`` (plain Python and NumPy), ``io`` (files), ``shading`` (the CPU half of the WGSL contract),
+``oracle`` (float64 references), ``gpu`` (the only one importing wgpu), ``measure`` (metrics and
+benchmarks), ``app`` (the command line, the demo, the turntable).
 """
 
 __version__ = "0.1.0"

@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer import accuracy, reference, transforms
-from renderer.analytic import Surface, _torus_sdf, camera_rays, exact_image, intersect
-from renderer.camera import Camera
-from renderer.meshes import build_shape
-from renderer.raster_reference import rasterize
+from renderer.measure import accuracy
+from renderer.oracle import reference
+from renderer.oracle.analytic import Surface, _torus_sdf, camera_rays, exact_image, intersect
+from renderer.oracle.raster_reference import rasterize
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.meshes import build_shape
 
 SPHERE = Surface("sphere", np.eye(4), "sphere")
 
@@ -171,9 +173,9 @@ def test_bad_sweep_options_are_one_line(tmp_path):
 
 
 def test_error_budget_picks_the_cheapest_measured_configuration(tmp_path):
-    from renderer.accuracy_report import load_table
-    from renderer.budget import apply_error_budget
-    from renderer.scene_file import load_default_scene
+    from renderer.io.scene_file import load_default_scene
+    from renderer.measure.budget import apply_error_budget
+    from renderer.measure.report import load_table
 
     table = load_table()["results"]
     scene = load_default_scene()

@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT
 from PIL import Image
 
-from renderer.image_io import to_8bit
+from renderer.io.image_io import to_8bit
 
 
 def shade(*args, cwd=None):

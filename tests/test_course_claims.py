@@ -6,15 +6,16 @@ Figures measured on lavapipe are in the README's "Seeing the models" section.
 import numpy as np
 import pytest
 
-from renderer import reference, transforms
-from renderer.camera import Camera
-from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Material, ShadingModel
-from renderer.meshes import build_shape
-from renderer.offscreen_render import render_array
-from renderer.raster_reference import rasterize
-from renderer.scene import Node, Scene
-from renderer.seeing import centred_highlight, edge_visibility, highlight_capture
+from renderer.gpu.offscreen_render import render_array
+from renderer.measure.seeing import centred_highlight, edge_visibility, highlight_capture
+from renderer.oracle import reference
+from renderer.oracle.raster_reference import rasterize
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Material, ShadingModel
+from renderer.scene.meshes import build_shape
+from renderer.scene.scene import Node, Scene
 
 SIZE = (256, 256)
 MATERIAL = Material(
@@ -130,7 +131,7 @@ def test_7_the_two_lambert_implementations_differ_under_a_local_light():
 
 
 def test_gouraud_highlight_capture_falls_with_shininess_and_rises_with_tessellation():
-    from renderer.seeing import highlight_sweep
+    from renderer.measure.seeing import highlight_sweep
 
     rows = highlight_sweep(shininess=(8.0, 128.0), subdivisions=(1, 3), size=(96, 96))
     cap = {(r["shininess"], r["subdivisions"]): r for r in rows}

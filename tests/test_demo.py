@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer import orbit
-from renderer.camera import Camera
-from renderer.demo import Demo, parse_script
+from renderer.app.demo import Demo, parse_script
 from renderer.errors import ShadeError
-from renderer.materials import ShadingModel
-from renderer.scene_file import load_default_scene
+from renderer.io.scene_file import load_default_scene
+from renderer.scene import orbit
+from renderer.scene.camera import Camera
+from renderer.scene.materials import ShadingModel
 
 SIZE = "320x180"
 

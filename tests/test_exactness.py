@@ -1,20 +1,22 @@
 """The GPU computes exactly the lighting equation where each model says it should (float32 tolerance).
 
-Reference: float64 NumPy (renderer.reference) over an independent float64 rasterizer (raster_reference),
-compared on the rgba32float output at every pixel centre at least one pixel inside its triangle.
+Reference: float64 NumPy (renderer.oracle.reference) over an independent float64 rasterizer
+(raster_reference), compared on the rgba32float output at every pixel centre at least one pixel
+inside its triangle.
 """
 
 import numpy as np
 import pytest
 
-from renderer import reference, transforms
-from renderer.camera import Camera
-from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Interpolation, Material, ShadingModel
-from renderer.meshes import build_shape, make_mesh
-from renderer.offscreen_render import render_array
-from renderer.raster_reference import rasterize
-from renderer.scene import Node, Scene
+from renderer.gpu.offscreen_render import render_array
+from renderer.oracle import reference
+from renderer.oracle.raster_reference import rasterize
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.meshes import build_shape, make_mesh
+from renderer.scene.scene import Node, Scene
 
 SIZE = (160, 120)
 TOL = 1e-5  # float32 arithmetic on colours of order 1; measured max 1.9e-6 (Phong) on lavapipe

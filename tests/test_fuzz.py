@@ -11,8 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from renderer.errors import ShadeError
-from renderer.offscreen_render import render_array
-from renderer.scene_file import scene_for_mesh, scene_from_dict
+from renderer.gpu.offscreen_render import render_array
+from renderer.io.scene_file import scene_for_mesh, scene_from_dict
 
 OBJ = (
     b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0.5\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\n"

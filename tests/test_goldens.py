@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.image_io import to_8bit
-from renderer.materials import ShadingModel
-from renderer.offscreen_render import render_array
-from renderer.scene_file import load_default_scene, load_scene_file, scene_for_mesh
+from renderer.gpu.offscreen_render import render_array
+from renderer.io.image_io import to_8bit
+from renderer.io.scene_file import load_default_scene, load_scene_file, scene_for_mesh
+from renderer.scene.materials import ShadingModel
 
 HERE = Path(__file__).parent
 GOLDENS = HERE / "goldens"

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from conftest import ROOT, SHARED
 
-from renderer import mesh_files
 from renderer.errors import ShadeError
-from renderer.materials import ShadingModel
-from renderer.offscreen_render import get_renderer, render_array
-from renderer.scene_file import scene_for_mesh
+from renderer.gpu.offscreen_render import get_renderer, render_array
+from renderer.io import mesh_files
+from renderer.io.scene_file import scene_for_mesh
+from renderer.scene.materials import ShadingModel
 
 MESHES = SHARED / "meshes"
 ALL = ["spot.obj", "featuretype.STL", "groups.obj", "CesiumMilkTruck.glb", "skull.obj"]
@@ -72,7 +72,7 @@ def test_crease_keeps_cad_edges_sharp():
     path = ROOT / "meshes" / "featuretype.STL"
     creased = mesh_files.load_mesh_file(path, normals="area", crease=30.0).meshes()[0]
     smooth = mesh_files.load_mesh_file(path, normals="area").meshes()[0]
-    from renderer.normals import face_normals
+    from renderer.scene.normals import face_normals
 
     def worst_corner_angle(mesh):
         fn, _ = face_normals(mesh.positions, mesh.faces)
@@ -117,7 +117,8 @@ def test_a_million_triangles_render_with_bounded_memory(tmp_path):
     )
     out = tmp_path / "big.npy"
     code = (
-        "import sys; from renderer.cli import main; from renderer.bench_speed import peak_rss_mib; "
+        "import sys; from renderer.app.cli import main; "
+        "from renderer.measure.bench_speed import peak_rss_mib; "
         f"rc = main(['render', {str(scene)!r}, '-o', {str(tmp_path / 'big.png')!r}, '--size', '256x256', "
         f"'--float-out', {str(out)!r}, '--model', 'flat']); "
         "print('peak_rss_mib', peak_rss_mib()); sys.exit(rc)"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from renderer.errors import ShadeError
-from renderer.meshes import SHAPES, averaged_normals, build_shape, face_normals, make_mesh
+from renderer.scene.meshes import SHAPES, averaged_normals, build_shape, face_normals, make_mesh
 
 CLOSED = {"icosphere": {"subdivisions": 2}, "uv_sphere": {"segments": 12, "rings": 7},
           "torus": {"major_segments": 16, "minor_segments": 8}, "cube": {}}  # fmt: skip
@@ -70,7 +70,7 @@ def test_averaged_normals_weld_seams_and_ignore_degenerate_faces():
 
 
 def test_averaged_normals_are_fast_on_a_large_mesh():
-    from renderer.meshes import icosphere
+    from renderer.scene.meshes import icosphere
 
     p, f, _ = icosphere(7)  # 327,680 triangles: trimesh's pure-Python fallback took 464 s here
     start = time.perf_counter()

@@ -5,11 +5,11 @@ import textwrap
 import numpy as np
 import pytest
 
-from renderer import transforms
 from renderer.errors import ShadeError
-from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import ShadingModel
-from renderer.scene_file import load_default_scene, load_scene_file, parse_size
+from renderer.io.scene_file import load_default_scene, load_scene_file, parse_size
+from renderer.scene import transforms
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import ShadingModel
 
 FULL = """
 size = [320, 200]

@@ -4,19 +4,19 @@ recomputed, vertices uploaded and shaded, draws and invocations culled, buffers 
 import numpy as np
 import pytest
 
-from renderer import scene as scene_module
-from renderer import uniforms
-from renderer.camera import Camera
 from renderer.gpu.frame import Renderer
 from renderer.gpu.mesh_buffers import flat_buffers
 from renderer.gpu.offscreen import Offscreen
+from renderer.gpu.offscreen_render import get_renderer
 from renderer.gpu.statistics import PipelineStatistics
-from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Interpolation, Material, ShadingModel
-from renderer.meshes import build_shape
-from renderer.offscreen_render import get_renderer
-from renderer.scene import Node, Scene
-from renderer.scene_file import load_default_scene
+from renderer.io.scene_file import load_default_scene
+from renderer.scene import scene as scene_module
+from renderer.scene.camera import Camera
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.meshes import build_shape
+from renderer.scene.scene import Node, Scene
+from renderer.shading import uniforms
 
 SIZE = (128, 96)
 

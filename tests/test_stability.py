@@ -6,11 +6,12 @@ meets its documented fallbacks on hostile inputs.
 import numpy as np
 import pytest
 
-from renderer import reference, stress
 from renderer.gpu.device import get_device
 from renderer.gpu.probe import evaluate_lighting
-from renderer.lights import DirectionalLight, PointLight
-from renderer.materials import Material
+from renderer.measure import stress
+from renderer.oracle import reference
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Material
 
 _results: dict = {}
 

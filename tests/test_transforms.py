@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from renderer import transforms
-from renderer.camera import Camera
 from renderer.errors import ShadeError
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
 
 
 def _apply(m, p):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from renderer import uniforms
-from renderer.uniforms import Field, Struct
+from renderer.shading import uniforms
+from renderer.shading.uniforms import Field, Struct
 
 
 def test_offsets_follow_wgsl_rules_on_awkward_types():

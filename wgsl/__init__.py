@@ -14,7 +14,7 @@ _INCLUDE = re.compile(r"^\s*#include\s+<([A-Za-z0-9_]+)>\s*$")
 
 
 def _generated() -> dict:
-    from renderer import uniforms  # deferred: renderer.uniforms imports nothing from here, but keep it lazy
+    from renderer.shading import uniforms
 
     return {"uniforms": uniforms.wgsl_source}
 

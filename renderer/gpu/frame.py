@@ -10,11 +10,12 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from renderer import specialize, transforms, uniforms
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
-from renderer.materials import Interpolation, ShadingModel
-from renderer.scene import Node, Scene
+from renderer.scene import transforms
+from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.scene import Node, Scene
+from renderer.shading import specialize, uniforms
 
 
 @dataclass

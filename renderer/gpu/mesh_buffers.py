@@ -14,8 +14,8 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
-from renderer.materials import ShadingModel
-from renderer.meshes import Mesh, face_normals
+from renderer.scene.materials import ShadingModel
+from renderer.scene.meshes import Mesh, face_normals
 
 SMOOTH_LAYOUT = {
     "array_stride": 24,

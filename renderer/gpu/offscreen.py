@@ -8,6 +8,7 @@ import wgpu
 from renderer.errors import ShadeError
 from renderer.gpu.frame import Target
 from renderer.gpu.pipelines import DEPTH_FORMAT
+from renderer.gpu.readback import Readback
 
 
 class Offscreen:
@@ -66,27 +67,11 @@ class Offscreen:
         """The last frame as float32 (H, W, 4), row 0 at the top; waits for the GPU to finish.
 
         One MAP_READ buffer is made per target and reused every frame (queue.read_texture would make
-        a new staging buffer each call); rows are padded to WebGPU's 256-byte alignment.
+        a new staging buffer each call).
         """
-        w, h = self.size
         texel = 16 if self.format == "rgba32float" else 8
-        row = (w * texel + 255) // 256 * 256
         if self._readback is None:
-            self._readback = self.device.create_buffer(
-                label=f"readback {w}x{h}", size=row * h,
-                usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST,
-            )  # fmt: skip
-        encoder = self.device.create_command_encoder(label="readback")
-        encoder.copy_texture_to_buffer(
-            {"texture": self.resolve or self.color, "mip_level": 0, "origin": (0, 0, 0)},
-            {"buffer": self._readback, "offset": 0, "bytes_per_row": row, "rows_per_image": h},
-            (w, h, 1),
-        )
-        self.device.queue.submit([encoder.finish()])
-        self._readback.map_sync(wgpu.MapMode.READ)
-        try:
-            data = np.frombuffer(self._readback.read_mapped(copy=False), dtype=np.uint8).reshape(h, row)
-            dtype = np.float32 if texel == 16 else np.float16
-            return data[:, : w * texel].copy().view(dtype).reshape(h, w, 4).astype(np.float32, copy=False)
-        finally:
-            self._readback.unmap()
+            w, h = self.size
+            self._readback = Readback(self.device, self.size, texel, f"readback {w}x{h}")
+        data = self._readback.read(self.resolve or self.color, np.float32 if texel == 16 else np.float16)
+        return data.astype(np.float32, copy=False)

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import wgpu
 
 from renderer.gpu.mesh_buffers import FLAT_LAYOUT, SMOOTH_LAYOUT
-from renderer.materials import Interpolation, ShadingModel
+from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"

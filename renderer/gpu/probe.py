@@ -8,8 +8,8 @@ gives 0 on lavapipe). Note: compute shaders keep denormals, fragment shaders flu
 import numpy as np
 import wgpu
 
-from renderer import uniforms
-from renderer.materials import Material
+from renderer.scene.materials import Material
+from renderer.shading import uniforms
 from renderer.wgsl import load_wgsl
 
 _PROBE = """

@@ -1,0 +1,40 @@
+"""The ``shade`` command line: one module per command (``add_parser(sub)`` and ``run(args)``); this module
+builds the parser and turns every error into one line. The work happens in the other packages."""
+
+import sys
+
+from renderer.app.cli import bench, common, compare, demo, render, stress, turntable
+
+COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (render, compare, demo, turntable, bench, stress)}
+
+
+def build_parser() -> common.Parser:
+    parser = common.Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=common.Parser)
+    for module in COMMANDS.values():
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return COMMANDS[args.command].run(args)
+    except common.ShadeError as exc:
+        print(f"shade: error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # the reader went away (| head): stop quietly, as other command-line tools do
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as exc:  # a file or folder the OS refused: one line, like every other error
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"shade: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("shade: interrupted", file=sys.stderr)

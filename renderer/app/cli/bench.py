@@ -1,0 +1,236 @@
+"""``shade bench frame|speed|skips|highlights|accuracy``: benchmarks that print figures."""
+
+from pathlib import Path
+
+from renderer.app.cli import common
+from renderer.errors import ShadeError
+from renderer.scene.materials import ShadingModel
+
+STUDY_NAMES = ["sphere", "torus", "ellipsoid"]
+VARIANT_NAMES = ["flat", "gouraud", "gouraud-linear", "phong"]
+
+
+def add_parser(sub) -> None:
+    b = sub.add_parser("bench", help="benchmarks that print figures")
+    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=common.Parser, required=True)
+    f = bsub.add_parser(
+        "frame",
+        help="warm frame time (render + float readback) of an icosphere",
+        description="Median, min and max wall time of warm frames of one icosphere under one point light, "
+        "including the rgba32float readback (which also waits for the GPU), after one untimed first frame.",
+    )
+    f.add_argument("--subdivisions", type=int, default=6, help="icosphere subdivisions (6: 81,920 triangles)")
+    f.add_argument(
+        "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
+    f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
+
+    sp = bsub.add_parser(
+        "speed",
+        help="warm frame times per model and size, cold start, peak memory (and peers)",
+        description="Median and IQR of warm frames (render + rgba32float readback to NumPy) of an icosphere "
+        "with smooth normals under one point light — 1,280, 20,480 and 327,680 triangles at 512x512 and "
+        "1920x1080 — for each model; the cold start of shade render (process start to PNG, default scene, "
+        "512x512) and its peak RSS. --peers runs the same scenes through moderngl and pygfx (pip install "
+        "'.[peers]') in separate processes and prints the ratios.",
+    )
+    sp.add_argument("--peers", action="store_true", help="also measure moderngl and pygfx, when installed")
+    sp.add_argument("--repeats", type=int, default=20, help="timed frames per configuration (default 20)")
+    sp.add_argument("--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 5 repeats")
+    sp.add_argument(
+        "--models",
+        type=common.choices(["flat", "gouraud", "phong"]),
+        default=["flat", "gouraud", "phong"],
+        metavar="LIST",
+        help="comma-separated, of flat,gouraud,phong",
+    )
+    sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
+    bsub.add_parser(
+        "skips",
+        help="what pipeline specialisation and culling save, side by side",
+        description="Median frame time (GPU synchronised) of a 20,480-triangle Phong sphere at 1920x1080 "
+        "with each skip on and off in the same run: override-constant specialisation (with and without "
+        "specular) and frustum + back-face culling.",
+    )
+    bsub.add_parser(
+        "highlights",
+        help="highlight capture per model against the exact sphere, by shininess and tessellation",
+        description="Peak rendered highlight over the exact peak (1 = fully captured) for flat, Gouraud and "
+        "Phong, for shininess 8…512 and icosphere subdivisions 1…4, with the highlight centred between "
+        "the vertices of the coarsest sphere.",
+    )
+
+    a = bsub.add_parser(
+        "accuracy",
+        help="error against exact images versus run time, per model and tessellation",
+        description="Sweep model × interpolation (flat, gouraud, gouraud-linear, phong) × surface (sphere, "
+        "torus, ellipsoid) × tessellation × vertex normals (analytic, averaged). Errors are linear RGB on "
+        "rgba32float readback against float64 ray-cast exact images, over the pixels both cover (eroded by "
+        "one pixel); times are medians of warm frames, render-only (GPU synchronised by a one-texel read) "
+        "and with the full float readback. Writes accuracy.csv, accuracy.json and accuracy.png (error vs "
+        "time, log axes, Pareto front) to the output folder.",
+    )
+    a.add_argument("-o", "--output", type=Path, default=Path("bench-accuracy"), help="output folder")
+    a.add_argument(
+        "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    a.add_argument(
+        "--surfaces",
+        type=common.choices(list(STUDY_NAMES)),
+        default=list(STUDY_NAMES),
+        metavar="LIST",
+        help=f"comma-separated, of {','.join(STUDY_NAMES)}",
+    )
+    a.add_argument(
+        "--models",
+        type=common.choices(VARIANT_NAMES),
+        default=VARIANT_NAMES,
+        metavar="LIST",
+        help=f"comma-separated, of {','.join(VARIANT_NAMES)}",
+    )
+    a.add_argument(
+        "--normals",
+        type=common.choices(["analytic", "averaged", "area", "angle"]),
+        default=["analytic", "averaged"],
+        metavar="LIST",
+        help="comma-separated, of analytic,averaged,area,angle (default analytic,averaged)",
+    )
+    a.add_argument("--max-triangles", type=int, default=200_000, help="skip finer tessellations")
+    a.add_argument("--repeats", type=int, default=7, help="timed frames per configuration (default 7)")
+    a.add_argument(
+        "--quick", action="store_true", help="256x256, up to 20,480 triangles, 3 repeats: under a minute"
+    )
+    a.add_argument(
+        "--save-table",
+        action="store_true",
+        help="also store the results as the table --error-budget chooses from",
+    )
+
+
+def run(args) -> int:
+    if args.bench == "accuracy":
+        return run_accuracy(args)
+    if args.bench == "speed":
+        return run_speed(args)
+    if args.bench == "skips":
+        from renderer.measure.bench import bench_skips
+
+        rows = bench_skips(progress=common.progress)
+        common.progress("")
+        print(f"{'skip':<34} {'on ms':>8} {'off ms':>8} {'on/off':>7}")
+        for name, on, off in rows:
+            print(f"{name:<34} {on:>8.2f} {off:>8.2f} {on / off:>7.2f}")
+        return 0
+    if args.bench == "highlights":
+        from renderer.measure.seeing import highlight_sweep
+
+        print(
+            f"{'shininess':>9} {'triangles':>9} {'flat':>7} {'gouraud':>8} {'phong':>7}   (peak / exact peak)"
+        )
+        for r in highlight_sweep():
+            row = f"{r['shininess']:>9g} {r['triangles']:>9,} {r['flat']:>7.3f} {r['gouraud']:>8.3f}"
+            print(f"{row} {r['phong']:>7.3f}")
+        return 0
+    from renderer.measure.bench import bench_frame
+
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress)
+    print(
+        f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
+        f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
+        f"first frame {r['first_frame_s']:.2f} s"
+    )
+    return 0
+
+
+def run_speed(args) -> int:
+    import json
+
+    from renderer.measure import bench_speed
+
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    if args.json:
+        from renderer.io.image_io import check_writable
+
+        check_writable(args.json)  # before the benchmark, not after it
+    configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
+    if args.quick:
+        configs, args.repeats = [(s, (512, 512)) for s in (3, 5)], 5
+    models = [ShadingModel(m) for m in args.models]
+    result = bench_speed.run(models, configs, args.repeats, args.peers, common.progress)
+    common.progress("")
+    m = result["machine"]
+    print(
+        f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; "
+        f"median of {args.repeats} warm frames, render + float readback"
+    )
+    for line in bench_speed.table(result["warm"], result["peers"]):
+        print(line)
+    cold = result["cold"]
+    print(
+        f"cold shade render (default scene, 512x512, process start to PNG): median {cold['median_s']:.2f} s "
+        f"of {len(cold['runs'])}, peak RSS {cold['peak_rss_mib']:.0f} MiB"
+    )
+    print(f"peak RSS of this process after the warm sweep: {result['warm_peak_rss_mib']:.0f} MiB")
+    for name, peer in result["peers"].items():
+        if peer is None:
+            print(f"{name} is not installed (pip install '.[peers]'): no {name} figures")
+        else:
+            print(
+                f"{name} ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
+                f"{peer['cold_peak_rss_mib']:.0f} MiB cold, {peer['warm_peak_rss_mib']:.0f} MiB warm sweep"
+            )
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1))
+    return 0
+
+
+def run_accuracy(args) -> int:
+    import shutil
+    from importlib import resources
+
+    from renderer.io import image_io
+    from renderer.measure import accuracy, report
+
+    if args.quick:
+        args.size, args.max_triangles, args.repeats = (256, 256), min(args.max_triangles, 20_480), 3
+    if args.repeats < 1:
+        raise ShadeError("--repeats must be at least 1")
+    if args.output.exists() and not args.output.is_dir():
+        raise ShadeError(f"{args.output}: exists and is not a folder")
+    args.output.mkdir(parents=True, exist_ok=True)  # before the sweep: fail now, not after minutes
+    image_io.check_writable(args.output / "accuracy.json")
+    sweep = accuracy.Sweep(
+        size=args.size,
+        surfaces=args.surfaces,
+        variants=args.models,
+        normals=args.normals,
+        max_triangles=args.max_triangles,
+        repeats=args.repeats,
+    )
+    total = sweep.count()
+    if total == 0:
+        raise ShadeError("the sweep is empty: nothing is at or below --max-triangles")
+    print(f"{total} configurations at {args.size[0]}x{args.size[1]}, {args.repeats} timed frames each")
+    print(report.HEADER)
+
+    def on_result(r, i, n):
+        common.progress("")
+        print(report.table_row(r), flush=True)
+        common.progress(f"[{'#' * (30 * i // n):<30}] {i}/{n}")
+
+    results = accuracy.run_sweep(sweep, on_result)
+    common.progress("")
+    for line in report.summary_lines(results):
+        print(line)
+    paths = report.write_outputs(results, args.output, report.metadata(args.size, args.repeats))
+    print("(* = on the Pareto front)  wrote " + ", ".join(str(p) for p in paths.values()))
+    if args.save_table:
+        target = Path(str(resources.files("renderer.io.data").joinpath(report.TABLE)))
+        shutil.copyfile(paths["json"], target)
+        print(f"saved as the --error-budget table: {target}")
+    return 0

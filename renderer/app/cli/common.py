@@ -1,0 +1,87 @@
+"""What every command shares: the one-line-error parser, argument validators, input loading, progress."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from renderer.errors import ShadeError
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, not argparse's usage block
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def size(text: str) -> tuple[int, int]:
+    from renderer.io.scene_file import parse_size
+
+    try:
+        return parse_size(text)
+    except ShadeError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def rgb(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(v == v and abs(v) != float("inf") for v in values):
+        raise argparse.ArgumentTypeError(f"expected R,G,B (three finite numbers), got {text!r}")
+    return values
+
+
+def rect(text: str) -> tuple[int, int, int, int]:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4 or min(values) < 0 or values[2] == 0 or values[3] == 0:
+        raise argparse.ArgumentTypeError(
+            f"expected X,Y,W,H (non-negative integers, W and H > 0), got {text!r}"
+        )
+    return values
+
+
+def msaa(text: str) -> int:
+    if text not in ("1", "4"):
+        raise argparse.ArgumentTypeError(f"must be 1 or 4, got {text!r}")
+    return int(text)
+
+
+def choices(allowed: list[str]):
+    def parse(text: str) -> list[str]:
+        items = [t.strip() for t in text.split(",") if t.strip()]
+        bad = [t for t in items if t not in allowed]
+        if bad or not items:
+            raise argparse.ArgumentTypeError(f"{bad[0] if bad else text!r}: choose from {','.join(allowed)}")
+        return items
+
+    return parse
+
+
+def load_input(path: Path | None, normals: str = "auto", crease: float | None = None):
+    from renderer.io import scene_file
+    from renderer.io.mesh_files import SUFFIXES
+
+    if path is None or path.suffix.lower() == ".toml":
+        scene = scene_file.load_default_scene() if path is None else scene_file.load_scene_file(path)
+        if normals != "auto" or crease is not None:
+            scene.notes.append(
+                "--normals and --crease apply to a mesh-file INPUT; in a scene file set "
+                "normals and crease per node"
+            )
+        return scene
+    if path.suffix.lower() in SUFFIXES:
+        if crease is not None and not 0 < crease <= 180:
+            raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
+        return scene_file.scene_for_mesh(path, normals, crease)
+    if not path.exists():
+        raise ShadeError(f"{path}: no such file")
+    raise ShadeError(f"{path}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
+
+
+def progress(message: str) -> None:
+    """A status line on a terminal's stderr, rewritten in place; nothing when stderr is a file or pipe."""
+    if sys.stderr.isatty():
+        print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)

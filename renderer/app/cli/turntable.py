@@ -1,0 +1,43 @@
+"""``shade turntable``: frames orbiting the camera, as numbered PNGs."""
+
+from pathlib import Path
+
+from renderer.app.cli import common
+from renderer.errors import ShadeError
+from renderer.scene.materials import ShadingModel
+
+
+def add_parser(sub) -> None:
+    t = sub.add_parser(
+        "turntable",
+        help="render frames orbiting the camera around its target, as numbered PNGs",
+        description="Render --frames images of INPUT (as for render) with the camera turned about the "
+        "target's vertical axis by 360°/frames each, written as OUTDIR/frame_0000.png …; PNG encoding "
+        "overlaps the next frame's rendering.",
+    )
+    t.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
+    t.add_argument("-o", "--output", type=Path, default=Path("turntable"), help="output folder")
+    t.add_argument("--frames", type=int, default=120, help="number of frames (default 120)")
+    t.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: the scene's)")
+    t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
+    t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
+
+
+def run(args) -> int:
+    from renderer.app.turntable import turntable
+
+    if not 1 <= args.frames <= 100_000:
+        raise ShadeError(f"--frames must be 1..100000, got {args.frames}")
+    if args.output.exists() and not args.output.is_dir():
+        raise ShadeError(f"{args.output}: exists and is not a folder")
+    args.output.mkdir(parents=True, exist_ok=True)
+    scene = common.load_input(args.input)
+    size = args.size or scene.size
+    model = ShadingModel(args.model) if args.model else None
+    fps = turntable(scene, args.output, args.frames, size, model, not args.no_overlap, common.progress)
+    common.progress("")
+    print(
+        f"{args.output}/frame_0000.png … frame_{args.frames - 1:04d}.png: {size[0]}x{size[1]}, "
+        f"{fps:.1f} frames/s"
+    )
+    return 0

@@ -1,0 +1,328 @@
+"""``shade demo``: a GLFW window showing the three models live, drawn by the same ``Renderer`` as the
+offscreen command into the window's wgpu surface (sRGB), redrawn only when something changed.
+
+Scripted input (``--script``) drives the same handlers as the keyboard and mouse, for tests under Xvfb
+and for reproducible screenshots: ``key:2, orbit:30,0, zoom:0.8, pan:0.1,0, resize:640x360, wait:2,
+screenshot:out.png, quit``.
+"""
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.scene import orbit as orbit_math
+from renderer.scene.lights import MAX_LIGHTS, PointLight
+from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.meshes import retessellated
+from renderer.scene.scene import Scene
+
+MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
+
+
+def parse_script(text: str) -> list[tuple[str, str]]:
+    """'key:2, orbit:30,0, quit' → [('key', '2'), ('orbit', '30,0'), ('quit', '')]."""
+    actions, parts = [], [p.strip() for p in text.split(",")]
+    i = 0
+    while i < len(parts):
+        if not parts[i]:
+            i += 1
+            continue
+        name, _, arg = parts[i].partition(":")
+        if name in ("orbit", "pan"):  # two numbers: the next part is the second
+            if i + 1 >= len(parts):
+                raise ShadeError(f"--script: {name} needs two numbers, as {name}:30,0")
+            arg = f"{arg},{parts[i + 1]}"
+            i += 1
+        if name not in ("key", "orbit", "zoom", "pan", "resize", "wait", "screenshot", "quit"):
+            raise ShadeError(f"--script: unknown action {name!r}")
+        actions.append((name, arg.strip()))
+        i += 1
+    return actions
+
+
+class Demo:
+    def __init__(self, scene: Scene, size=(960, 540), script: str | None = None, out=print):
+        self.scene, self.out = scene, out
+        self.script = parse_script(script) if script else []
+        self.size = size
+        self.model: ShadingModel | None = None  # None: each node's own
+        self.compare = self.animate = self.wireframe = False
+        self.interpolation = Interpolation.PERSPECTIVE
+        self.dirty, self.running = True, True
+        self.frame_ms = 0.0
+        self.light_angle = 0.0
+        self._drag = None
+        self._shift = False
+        self._pending_screenshot: Path | None = None
+
+    # --- window ---------------------------------------------------------------------------------------
+
+    def open(self) -> None:
+        if sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            raise ShadeError(
+                "no display (DISPLAY is not set): use shade render, or run the demo under xvfb-run"
+            )
+        import glfw
+
+        self.glfw = glfw
+        if not glfw.init():
+            raise ShadeError("cannot open a window (GLFW could not initialise the display); use shade render")
+        glfw.window_hint(glfw.CLIENT_API, glfw.NO_API)  # wgpu draws; GLFW only makes the window
+        self.window = glfw.create_window(self.size[0], self.size[1], "shade", None, None)
+        if not self.window:
+            glfw.terminate()
+            raise ShadeError("cannot create a window on this display; use shade render")
+        from renderer.gpu.offscreen_render import get_renderer
+        from renderer.gpu.surface import WindowTarget
+
+        self.renderer = get_renderer()
+        self.surface = WindowTarget(self.renderer.device, self.window)
+        self._configure()
+        glfw.set_key_callback(self.window, self._on_key)
+        glfw.set_char_callback(self.window, self._on_char)
+        glfw.set_mouse_button_callback(self.window, self._on_button)
+        glfw.set_cursor_pos_callback(self.window, self._on_cursor)
+        glfw.set_scroll_callback(self.window, self._on_scroll)
+        glfw.set_framebuffer_size_callback(self.window, lambda *_: self._configure())
+        glfw.set_window_refresh_callback(self.window, lambda *_: self._mark())
+
+    def _configure(self) -> None:
+        w, h = self.glfw.get_framebuffer_size(self.window)
+        self.fb_size = (w, h)
+        self.dirty = True
+        self.surface.configure((w, h))
+
+    # --- drawing --------------------------------------------------------------------------------------
+
+    def draw(self, screenshot: Path | None = None) -> None:
+        w, h = self.fb_size
+        if w == 0 or h == 0:
+            return
+        t0 = time.perf_counter()
+        target = self.surface.begin()
+        if self.compare:
+            third = w // 3
+            for i, model in enumerate(ShadingModel):
+                self.renderer.render(
+                    self.scene,
+                    target,
+                    model=model,
+                    interpolation=self.interpolation,
+                    viewport=(i * third, 0, third, h),
+                    clear=i == 0,
+                    wireframe=self.wireframe,
+                )
+        else:
+            self.renderer.render(
+                self.scene,
+                target,
+                model=self.model,
+                interpolation=self.interpolation,
+                wireframe=self.wireframe,
+            )
+        if screenshot is not None:
+            self._save(screenshot)
+        self.surface.present()
+        dt = 1e3 * (time.perf_counter() - t0)
+        self.frame_ms = dt if self.frame_ms == 0 else 0.8 * self.frame_ms + 0.2 * dt
+        self.dirty = False
+        self._title()
+
+    def _save(self, path: Path) -> None:
+        """The window's own surface texture (before present) to a PNG."""
+        from PIL import Image
+
+        from renderer.io.image_io import check_writable
+
+        check_writable(path)
+        Image.fromarray(self.surface.screenshot(), "RGB").save(path)
+        self.out(f"screenshot: {path}")
+
+    def _title(self) -> None:
+        label = (
+            "flat | Gouraud | Phong" if self.compare else (self.model.value if self.model else "scene models")
+        )
+        interp = " (linear)" if self.interpolation is Interpolation.LINEAR else ""
+        tris = sum(n.mesh.triangle_count for n, _ in self.scene.drawables())
+        self.glfw.set_window_title(
+            self.window, f"shade — {label}{interp} — {tris:,} triangles — {self.frame_ms:.1f} ms"
+        )
+
+    def _mark(self) -> None:
+        self.dirty = True
+
+    # --- input ----------------------------------------------------------------------------------------
+
+    def _on_key(self, window, key, scancode, action, mods) -> None:
+        glfw = self.glfw
+        self._shift = bool(mods & glfw.MOD_SHIFT)
+        if action != glfw.PRESS:
+            return
+        if key == glfw.KEY_ESCAPE:
+            self.running = False
+
+    def _on_char(self, window, codepoint) -> None:
+        self.press(chr(codepoint))
+
+    def press(self, key: str) -> None:
+        """One key's action (the keyboard and --script both come here)."""
+        k = key.lower()
+        if key in MODELS:
+            self.model, self.compare = MODELS[key], False
+        elif k == "c":
+            self.compare = not self.compare
+        elif k == "l":
+            self.animate = not self.animate
+        elif k == "i":
+            linear = self.interpolation is Interpolation.LINEAR
+            self.interpolation = Interpolation.PERSPECTIVE if linear else Interpolation.LINEAR
+        elif k == "w":
+            self.wireframe = not self.wireframe
+        elif key in ("+", "=", "-", "_"):
+            self.tessellate(+1 if key in "+=" else -1)
+        elif k == "s":
+            self._pending_screenshot = Path(f"shade-{time.strftime('%Y%m%d-%H%M%S')}.png")
+        elif k == "h":
+            from renderer.app.cli import DEMO_KEYS
+
+            self.out(DEMO_KEYS)
+        elif key == "\x1b":
+            self.running = False
+        else:
+            return
+        self.dirty = True
+
+    def tessellate(self, step: int) -> None:
+        """Finer or coarser built-in shapes: icosphere subdivisions ±1, segment counts ×2 or ÷2."""
+        for node in self.scene.walk():
+            if node.mesh is None or node.mesh.shape is None:
+                continue
+            try:
+                mesh = retessellated(node.mesh, step)
+            except ShadeError as exc:
+                self.out(f"tessellation: {exc}")
+                continue
+            self.renderer.forget(node)
+            node.mesh = mesh
+
+    def _on_button(self, window, button, action, mods) -> None:
+        glfw = self.glfw
+        if action == glfw.PRESS:
+            pan = button == glfw.MOUSE_BUTTON_RIGHT or bool(mods & glfw.MOD_SHIFT)
+            self._drag = ("pan" if pan else "orbit", glfw.get_cursor_pos(window))
+        else:
+            self._drag = None
+
+    def _on_cursor(self, window, x, y) -> None:
+        if self._drag is None:
+            return
+        kind, (x0, y0) = self._drag
+        dx, dy = x - x0, y - y0
+        self._drag = (kind, (x, y))
+        h = max(1, self.fb_size[1])
+        if kind == "orbit":
+            self.do_orbit(-dx * 0.4, dy * 0.4)
+        else:
+            self.do_pan(dx / h, dy / h)
+
+    def _on_scroll(self, window, dx, dy) -> None:
+        self.do_zoom(0.9**dy)
+
+    def do_orbit(self, yaw: float, pitch: float) -> None:
+        self.scene.camera = orbit_math.orbit(self.scene.camera, yaw, pitch)
+        self.dirty = True
+
+    def do_zoom(self, factor: float) -> None:
+        self.scene.camera = orbit_math.zoom(self.scene.camera, factor)
+        self.dirty = True
+
+    def do_pan(self, dx: float, dy: float) -> None:
+        self.scene.camera = orbit_math.pan(self.scene.camera, dx, dy)
+        self.dirty = True
+
+    # --- the loop -------------------------------------------------------------------------------------
+
+    def _animate_light(self, dt: float) -> None:
+        self.light_angle += dt * 60.0  # degrees per second
+        lo, hi = self.scene.bounds()
+        centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)), 1e-9)
+        a = math.radians(self.light_angle)
+        position = centre + radius * np.array([math.cos(a), 0.8, math.sin(a)])
+        lights = [light for light in self.scene.lights if isinstance(light, PointLight)]
+        if lights:
+            lights[0].position = tuple(position)
+        elif len(self.scene.lights) < MAX_LIGHTS:
+            self.scene.lights.append(PointLight(tuple(position)))
+        else:  # eight directional lights already: nothing to animate
+            self.animate = False
+        self.dirty = True
+
+    def _run_script_step(self) -> None:
+        name, arg = self.script.pop(0)
+        try:
+            if name == "key":
+                self.press(arg)
+            elif name == "orbit":
+                self.do_orbit(*(float(v) for v in arg.split(",")))
+            elif name == "pan":
+                self.do_pan(*(float(v) for v in arg.split(",")))
+            elif name == "zoom":
+                self.do_zoom(float(arg))
+            elif name == "resize":
+                w, h = (int(v) for v in arg.lower().split("x"))
+                if w == 0 or h == 0:
+                    self.glfw.iconify_window(self.window)
+                else:
+                    self.glfw.restore_window(self.window)
+                    self.glfw.set_window_size(self.window, w, h)
+                for _ in range(20):  # let the server deliver the new framebuffer size
+                    self.glfw.wait_events_timeout(0.02)
+                self._configure()
+            elif name == "wait":
+                for _ in range(int(arg or 1)):
+                    self.draw()
+            elif name == "screenshot":
+                self.draw(screenshot=Path(arg))
+            elif name == "quit":
+                self.running = False
+        except ValueError:
+            raise ShadeError(f"--script: bad argument for {name}: {arg!r}") from None
+
+    def run(self) -> None:
+        self.open()
+        glfw = self.glfw
+        try:
+            self._title()
+            last = time.perf_counter()
+            while self.running and not glfw.window_should_close(self.window):
+                if self.animate:
+                    now = time.perf_counter()
+                    self._animate_light(now - last)
+                    last = now
+                    glfw.poll_events()
+                elif self.script:
+                    glfw.poll_events()
+                else:
+                    glfw.wait_events()  # sleep until input: no redraw of an unchanged scene
+                    last = time.perf_counter()
+                if self.dirty or self._pending_screenshot:
+                    shot, self._pending_screenshot = self._pending_screenshot, None
+                    self.draw(screenshot=shot)
+                if self.script:
+                    self._run_script_step()
+        finally:
+            glfw.destroy_window(self.window)
+            glfw.terminate()
+
+
+def run_demo(scene: Scene, size, script: str | None, out: Callable = print) -> int:
+    Demo(scene, size, script, out).run()
+    return 0

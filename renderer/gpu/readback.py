@@ -1,0 +1,43 @@
+"""The one texture-to-NumPy readback: a reusable MAP_READ buffer, WebGPU's 256-byte row padding, and the
+view of the mapped bytes as the texture's texel type. The offscreen target and the window use it."""
+
+import numpy as np
+import wgpu
+
+ROW_ALIGNMENT = 256  # WebGPU: bytes_per_row of a texture-to-buffer copy is a multiple of 256
+
+
+def padded_row(width: int, texel_bytes: int) -> int:
+    return (width * texel_bytes + ROW_ALIGNMENT - 1) // ROW_ALIGNMENT * ROW_ALIGNMENT
+
+
+class Readback:
+    """Copies a whole 2-D texture into one MAP_READ buffer (made once, reused every frame) and returns it
+    as an (H, W, C) array of ``dtype``; rows come out top first, as WebGPU stores them."""
+
+    def __init__(self, device, size: tuple[int, int], texel_bytes: int, label: str):
+        self.device, self.size, self.texel_bytes = device, size, texel_bytes
+        self.row = padded_row(size[0], texel_bytes)
+        self.buffer = device.create_buffer(
+            label=label, size=self.row * size[1], usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
+        )
+
+    def read(self, texture, dtype, channels: int = 4) -> np.ndarray:
+        w, h = self.size
+        encoder = self.device.create_command_encoder(label=f"{self.buffer.label} copy")
+        encoder.copy_texture_to_buffer(
+            {"texture": texture, "mip_level": 0, "origin": (0, 0, 0)},
+            {"buffer": self.buffer, "offset": 0, "bytes_per_row": self.row, "rows_per_image": h},
+            (w, h, 1),
+        )
+        self.device.queue.submit([encoder.finish()])
+        self.buffer.map_sync(wgpu.MapMode.READ)
+        try:
+            data = np.frombuffer(self.buffer.read_mapped(copy=False), dtype=np.uint8).reshape(h, self.row)
+            # One copy out of the mapped memory (it is gone after unmap), viewed as the texel type.
+            return data[:, : w * self.texel_bytes].copy().view(dtype).reshape(h, w, channels)
+        finally:
+            self.buffer.unmap()
+
+    def destroy(self) -> None:
+        self.buffer.destroy()

@@ -1,0 +1,330 @@
+"""Scene files (TOML) and mesh files turned into a ``Scene``; every key is checked, unknown keys named.
+
+The key names are documented in the README ("Scene file"). Errors name the key path, for example
+``scene.toml: nodes[1].material.shinyness: unknown key``.
+"""
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, build_shape
+from renderer.scene.scene import Node, Scene
+
+COORD_MAX = 1e30  # positions, directions, scales: far inside float32 once made camera-relative
+COLOUR_MAX = 1e6  # colours, intensities and shininess
+MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
+
+
+class _Table:
+    """A TOML table read key by key; ``done()`` fails on whatever key was not read."""
+
+    def __init__(self, data, where: str, origin: str):
+        if not isinstance(data, dict):
+            raise ShadeError(f"{origin}: {where or 'scene'}: expected a table, got {type(data).__name__}")
+        self.data, self.where, self.origin, self.seen = data, where, origin, set()
+
+    def _path(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def error(self, key: str, message: str) -> ShadeError:
+        return ShadeError(f"{self.origin}: {self._path(key)}: {message}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default=None):
+        self.seen.add(key)
+        return self.data.get(key, default)
+
+    def number(
+        self, key: str, default: float, positive: bool = False, min_value=None, max_value: float = COORD_MAX
+    ) -> float:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise self.error(key, f"expected a finite number, got {value!r}")
+        if abs(value) > max_value:
+            raise self.error(key, f"must be at most {max_value:g} in magnitude, got {value!r}")
+        if positive and not value > 0:
+            raise self.error(key, f"must be positive, got {value!r}")
+        if min_value is not None and value < min_value:
+            raise self.error(key, f"must be at least {min_value}, got {value!r}")
+        return float(value)
+
+    def integer(self, key: str, default: int) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {value!r}")
+        return value
+
+    def vector(self, key: str, default, length: int = 3, colour: bool = False) -> tuple[float, ...]:
+        """``length`` finite numbers; coordinates within ±1e30, colours within [0, 1e6] (so products
+        in the float32 shader cannot overflow to Inf, nor Inf·0 make a NaN)."""
+        value = self.raw(key, default)
+        ok = isinstance(value, list | tuple) and len(value) == length
+        if ok:
+            ok = all(
+                not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x) for x in value
+            )
+        if not ok:
+            raise self.error(key, f"expected {length} finite numbers, got {value!r}")
+        lo, hi = (0.0, COLOUR_MAX) if colour else (-COORD_MAX, COORD_MAX)
+        if not all(lo <= x <= hi for x in value):
+            raise self.error(key, f"each value must be in [{lo:g}, {hi:g}], got {list(value)}")
+        return tuple(float(x) for x in value)
+
+    def string(self, key: str, default: str | None, choices=None) -> str | None:
+        value = self.raw(key, default)
+        if value is None and default is None:
+            return None
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise self.error(key, f"must be one of {', '.join(choices)}; got {value!r}")
+        return value
+
+    def table(self, key: str) -> "_Table":
+        return _Table(self.raw(key, {}), self._path(key), self.origin)
+
+    def array_of_tables(self, key: str) -> list["_Table"]:
+        value = self.raw(key, [])
+        if not isinstance(value, list):
+            raise self.error(key, "expected an array of tables ([[...]])")
+        return [_Table(item, f"{self._path(key)}[{i}]", self.origin) for i, item in enumerate(value)]
+
+    def done(self) -> None:
+        unknown = [k for k in self.data if k not in self.seen]
+        if unknown:
+            raise self.error(unknown[0], "unknown key")
+
+
+MODELS = [m.value for m in ShadingModel]
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'WxH' → (W, H), each 1..MAX_SIZE."""
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise ShadeError(f"size must look like 512x512, got {text!r}")
+    w, h = (int(p) for p in parts)
+    check_size(w, h)
+    return w, h
+
+
+def check_size(w: int, h: int, maximum: int = MAX_SIZE) -> None:
+    if not (1 <= w <= maximum and 1 <= h <= maximum):
+        raise ShadeError(f"size {w}x{h} is out of range: each side must be 1..{maximum}")
+
+
+def load_scene_file(path: Path) -> Scene:
+    path = Path(path)
+    if not path.is_file():
+        raise ShadeError(f"{path}: no such file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ShadeError(f"{path}: TOML syntax error: {exc}") from None
+    except UnicodeDecodeError:
+        raise ShadeError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise ShadeError(f"{path}: cannot read ({exc.strerror})") from None
+    return scene_from_dict(data, origin=str(path), base=path.parent)
+
+
+def load_default_scene() -> Scene:
+    text = resources.files("renderer.io.scenes").joinpath("default.toml").read_text(encoding="utf-8")
+    return scene_from_dict(tomllib.loads(text), origin="default scene", base=Path.cwd())
+
+
+def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
+    top = _Table(data, "", origin)
+    scene = Scene()
+    if top.has("size"):
+        size = top.raw("size")
+        if not (isinstance(size, list) and len(size) == 2 and all(type(v) is int for v in size)):
+            raise top.error("size", f"expected [width, height] integers, got {size!r}")
+        try:
+            check_size(*size)
+        except ShadeError as exc:
+            raise top.error("size", str(exc)) from None
+        scene.size = (size[0], size[1])
+    scene.model = ShadingModel(top.string("model", "phong", MODELS))
+    scene.background = top.vector("background", [0.0, 0.0, 0.0], colour=True)
+    scene.camera = _camera(top.table("camera"))
+    ambient = top.table("ambient")
+    scene.ambient = ambient.vector("color", [0.1, 0.1, 0.1], colour=True)
+    ambient.done()
+    scene.lights = [_light(t) for t in top.array_of_tables("lights")]
+    _nodes(top.array_of_tables("nodes"), scene, base)
+    top.done()
+    scene.validate()
+    return scene
+
+
+def _camera(t: _Table) -> Camera:
+    cam = Camera(
+        eye=t.vector("eye", [0.0, 0.0, 4.0]),
+        target=t.vector("target", [0.0, 0.0, 0.0]),
+        up=t.vector("up", [0.0, 1.0, 0.0]),
+        fov_y=t.number("fov_y", 40.0, positive=True),
+        near=t.number("near", 0.1, positive=True),
+        far=t.number("far", 100.0, positive=True),
+    )
+    t.done()
+    try:  # fail at load, naming the camera, rather than at the first frame
+        cam.view_from_world()
+        cam.clip_from_view(1.0)
+    except ShadeError as exc:
+        raise ShadeError(f"{t.origin}: {exc}") from None
+    return cam
+
+
+def _light(t: _Table):
+    kind = t.string("type", "point", ["point", "directional"])
+    color = t.vector("color", [1.0, 1.0, 1.0], colour=True)
+    if kind == "point":
+        attenuation = t.vector("attenuation", [1.0, 0.0, 0.0])
+        if min(attenuation) < 0 or sum(attenuation) <= 0:
+            raise t.error("attenuation", f"c0, c1, c2 must be ≥ 0 and not all 0, got {list(attenuation)}")
+        light = PointLight(t.vector("position", None), color, attenuation)
+    else:
+        direction = t.vector("direction", None)
+        if not np.linalg.norm(direction) > 0:
+            raise t.error("direction", "must not be the zero vector")
+        light = DirectionalLight(direction, color)
+    t.done()
+    return light
+
+
+def _material(t: _Table) -> Material:
+    m = Material(
+        emissive=t.vector("emissive", [0.0, 0.0, 0.0], colour=True),
+        ambient=t.vector("ambient", [1.0, 1.0, 1.0], colour=True),
+        diffuse=t.vector("diffuse", [0.7, 0.3, 0.2], colour=True),
+        specular=t.vector("specular", [0.5, 0.5, 0.5], colour=True),
+        shininess=t.number("shininess", 32.0, min_value=0.0, max_value=COLOUR_MAX),
+    )
+    t.done()
+    return m
+
+
+def _mesh(t: _Table, base: Path):
+    """A built-in shape's Mesh, a file's MeshFile, or None; file options are node keys."""
+    value = t.raw("mesh")
+    if isinstance(value, str):
+        normals = t.string("normals", "auto", list(FILE_NORMALS))
+        crease = t.number("crease", 180.0, positive=True) if t.has("crease") else None
+        if crease is not None and crease > 180:
+            raise t.error("crease", f"must be in (0, 180] degrees, got {crease:g}")
+        try:
+            return load_mesh_file((base / value).resolve(), normals, crease)
+        except ShadeError as exc:
+            raise t.error("mesh", str(exc)) from None
+    for key in ("normals", "crease"):
+        if t.has(key):
+            raise t.error(key, "only for mesh files; for a built-in shape set it inside mesh = { ... }")
+    if value is None:
+        return None
+    m = _Table(value, t._path("mesh"), t.origin)
+    shape = m.string("shape", None, list(SHAPES))
+    if shape is None:
+        raise m.error(
+            "shape", f"missing; one of {', '.join(SHAPES)} (or mesh = 'file' with {sorted(SUFFIXES)})"
+        )
+    normals = m.string("normals", "analytic", list(SHAPE_NORMALS))
+    crease = m.number("crease", 180.0, positive=True) if m.has("crease") else None
+    params = {}
+    for key, kind in SHAPES[shape][1].items():
+        if m.has(key):
+            params[key] = m.integer(key, 0) if kind is int else m.number(key, 1.0, positive=True)
+    m.done()
+    try:
+        return build_shape(shape, params, normals, crease)
+    except ShadeError as exc:
+        raise t.error("mesh", str(exc)) from None
+
+
+def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
+    nodes, parents = {}, {}
+    for t in tables:
+        name = t.string("name", f"node{len(nodes)}")
+        if name in nodes:
+            raise t.error("name", f"duplicate node name {name!r}")
+        model = t.string("model", None, MODELS)
+        interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
+        mesh = _mesh(t, base)
+        node = Node(
+            name=name,
+            mesh=mesh if not isinstance(mesh, MeshFile) else None,
+            translate=t.vector("translate", [0.0, 0.0, 0.0]),
+            rotate=t.vector("rotate", [0.0, 0.0, 0.0]),
+            scale=t.vector("scale", [1.0, 1.0, 1.0]),
+            material=_material(t.table("material")),
+            model=ShadingModel(model) if model else None,
+            interpolation=Interpolation(interpolation) if interpolation else None,
+        )
+        if isinstance(mesh, MeshFile):
+            scene.attach_file(node, mesh)
+        parent = t.string("parent", None)
+        t.done()
+        nodes[name], parents[name] = node, (parent, t)
+    for name, (parent, t) in parents.items():
+        if parent is None:
+            scene.add(nodes[name])
+        elif parent not in nodes:
+            raise t.error("parent", f"no node named {parent!r}")
+        else:
+            nodes[parent].add(nodes[name])
+    for name in nodes:  # a cycle has no root, so walking up from any of its nodes never ends
+        seen, cur = set(), nodes[name]
+        while cur is not None:
+            if cur.name in seen:
+                raise ShadeError(f"{tables[0].origin}: nodes: parent cycle through {cur.name!r}")
+            seen.add(cur.name)
+            cur = cur.parent
+
+
+def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = None) -> Scene:
+    """A mesh file (with its node hierarchy) framed by a default camera, a key light and an ambient term."""
+    mesh_file = load_mesh_file(Path(path), normals, crease)
+    scene = Scene()
+    root = scene.add(
+        Node(name=Path(path).stem, material=Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3,) * 3))
+    )
+    scene.attach_file(root, mesh_file)
+    frame(scene)
+    scene.lights = [DirectionalLight(direction=(0.5, -0.6, -1.0))]
+    scene.validate()
+    return scene
+
+
+def frame(scene: Scene) -> None:
+    """Point the camera at the scene's bounding sphere so it fills most of the view, at any scale."""
+    lo, hi = scene.bounds()
+    centre = (lo + hi) / 2.0
+    # The sphere around the box centre that holds every vertex: tighter than the box's own sphere.
+    radius = max(
+        float(np.linalg.norm(transforms.transform_points(world, node.mesh.positions) - centre, axis=1).max())
+        for node, world in scene.drawables()
+    )
+    radius = max(radius, 1e-12 * max(1.0, float(np.abs(centre).max())))
+    fov = scene.camera.fov_y
+    dist = radius / math.sin(math.radians(fov) / 2.0) * 1.05
+    direction = np.array([0.35, 0.3, 1.0]) / np.linalg.norm([0.35, 0.3, 1.0])
+    scene.camera = Camera(
+        eye=tuple(centre + direction * dist),
+        target=tuple(centre),
+        up=(0.0, 1.0, 0.0),
+        fov_y=fov,
+        near=max(dist - radius, dist * 1e-3) * 0.5,
+        far=(dist + radius) * 2.0,
+    )

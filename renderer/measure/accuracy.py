@@ -1,0 +1,305 @@
+"""Run time against error: sweep model × interpolation × surface × tessellation × normals against the
+exact images of ``renderer.oracle.analytic``, and summarise (Pareto fronts, convergence orders, budgets).
+
+Errors are measured in linear RGB on rgba32float readback, over the pixels both the mesh and the exact
+surface cover, eroded by one pixel so silhouette pixels (where the two disagree on coverage) are left
+out; those are counted separately as the coverage mismatch. Times are medians over repeated warm frames,
+the GPU synchronised by a readback before the clock is read: ``render_ms`` waits by reading one texel,
+``readback_ms`` reads the whole float image.
+"""
+
+import math
+import statistics
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from renderer.measure import timing
+from renderer.oracle.analytic import Surface, exact_image
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.meshes import build_shape, triangle_count
+from renderer.scene.scene import Node, Scene
+
+VARIANTS = {
+    "flat": (ShadingModel.FLAT, Interpolation.PERSPECTIVE),
+    "gouraud": (ShadingModel.GOURAUD, Interpolation.PERSPECTIVE),
+    "gouraud-linear": (ShadingModel.GOURAUD, Interpolation.LINEAR),
+    "phong": (ShadingModel.PHONG, Interpolation.PERSPECTIVE),
+}
+NORMALS = ("analytic", "averaged")
+TARGETS = (1e-2, 3e-3, 1e-3, 3e-4)
+
+
+@dataclass
+class Study:
+    """One analytic surface, how to tessellate it, and how it is placed (the node's rotate and scale)."""
+
+    name: str
+    kind: str  # the analytic surface in model space: "sphere" or "torus"
+    families: list[tuple[str, list[dict]]]  # (shape, parameter sets from coarse to fine)
+    bounding_radius: float
+    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    @property
+    def surface(self) -> Surface:
+        return Surface(self.name, transforms.trs((0, 0, 0), self.rotate, self.scale), self.kind)
+
+
+STUDIES = {
+    "sphere": Study(
+        "sphere",
+        "sphere",
+        [
+            ("icosphere", [{"subdivisions": s} for s in range(1, 7)]),
+            ("uv_sphere", [{"segments": n, "rings": n // 2} for n in (12, 24, 48, 96, 192)]),
+        ],
+        1.0,
+    ),
+    "torus": Study(
+        "torus",
+        "torus",
+        [("torus", [{"major_segments": 2 * k, "minor_segments": k} for k in (6, 12, 24, 48, 96, 192)])],
+        1.35,
+        rotate=(35.0, 0.0, 0.0),
+    ),
+    # A sphere under a non-uniform scale: its curvature varies over the surface.
+    "ellipsoid": Study(
+        "ellipsoid",
+        "sphere",
+        [("icosphere", [{"subdivisions": s} for s in range(1, 7)])],
+        1.3,
+        rotate=(20.0, 30.0, 0.0),
+        scale=(1.3, 0.8, 1.0),
+    ),
+}
+
+MATERIAL = Material(
+    ambient=(1.0, 1.0, 1.0), diffuse=(0.6, 0.45, 0.35), specular=(0.5, 0.5, 0.5), shininess=32.0
+)
+LIGHTS = [
+    PointLight(position=(2.5, 2.5, 3.5), attenuation=(1.0, 0.02, 0.005)),
+    DirectionalLight(direction=(1.0, 0.3, -0.5), color=(0.15, 0.15, 0.2)),
+]
+AMBIENT = (0.08, 0.08, 0.08)
+
+
+def study_camera(study: Study) -> Camera:
+    direction = np.array([0.0, 0.25, 1.0]) / np.linalg.norm([0.0, 0.25, 1.0])
+    dist = study.bounding_radius / math.sin(math.radians(20.0)) * 1.1
+    return Camera(eye=tuple(direction * dist), target=(0.0, 0.0, 0.0), fov_y=40.0, near=0.5, far=20.0)
+
+
+def study_scene(study: Study, shape: str, params: dict, normals: str) -> Scene:
+    scene = Scene(camera=study_camera(study), lights=list(LIGHTS), ambient=AMBIENT)
+    mesh = build_shape(shape, params, normals)
+    scene.add(Node(study.name, mesh, rotate=study.rotate, scale=study.scale, material=MATERIAL))
+    return scene
+
+
+@dataclass
+class Result:
+    surface: str
+    shape: str
+    params: str
+    level: int
+    variant: str
+    normals: str
+    triangles: int
+    vertices: int
+    bytes_uploaded: int
+    edge: float  # mean edge length, world units
+    rmse: float
+    max_error: float
+    p99: float
+    psnr_db: float  # peak 1.0 (linear)
+    coverage_mismatch: int
+    pixels: int
+    render_ms: float
+    render_iqr_ms: float
+    readback_ms: float
+    readback_iqr_ms: float
+    pareto: bool = False
+
+
+def erode(mask: np.ndarray) -> np.ndarray:
+    out = mask.copy()
+    out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = False
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            out &= np.roll(np.roll(mask, dy, 0), dx, 1)
+    return out
+
+
+def error_metrics(image: np.ndarray, exact: np.ndarray) -> dict:
+    covered, truth = image[..., 3] == 1.0, exact[..., 3] == 1.0
+    common = erode(covered & truth)
+    d = np.abs(image[..., :3].astype(np.float64) - exact[..., :3])[common]
+    rmse = float(np.sqrt(np.mean(d**2))) if d.size else float("nan")
+    return {
+        "rmse": rmse,
+        "max_error": float(d.max()) if d.size else float("nan"),
+        "p99": float(np.percentile(d, 99)) if d.size else float("nan"),
+        "psnr_db": 20.0 * math.log10(1.0 / rmse) if rmse > 0 else float("inf"),
+        "coverage_mismatch": int((covered != truth).sum()),
+        "pixels": int(common.sum()),
+    }
+
+
+def mean_edge_length(mesh, world_from_model: np.ndarray) -> float:
+    p = transforms.transform_points(world_from_model, mesh.positions)
+    f = mesh.faces
+    e = np.concatenate([p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 1]], p[f[:, 0]] - p[f[:, 2]]])
+    return float(np.linalg.norm(e, axis=1).mean())
+
+
+def time_frames(renderer, scene, offscreen, model, interpolation, repeats: int) -> tuple:
+    """(render median, IQR, readback median, IQR) in ms, and the last float image."""
+    images = []
+
+    def render_only():
+        renderer.render(scene, offscreen.target, model=model, interpolation=interpolation)
+        offscreen.sync()
+
+    def with_readback():
+        renderer.render(scene, offscreen.target, model=model, interpolation=interpolation)
+        images[:] = [offscreen.read()]
+
+    # Two untimed frames first: pipeline creation, upload, driver caches.
+    render = timing.time_frames(render_only, repeats, warmup=2)
+    readback = timing.time_frames(with_readback, repeats, warmup=0)
+    return render["median_ms"], render["iqr_ms"], readback["median_ms"], readback["iqr_ms"], images[0]
+
+
+@dataclass
+class Sweep:
+    size: tuple[int, int] = (512, 512)
+    surfaces: list[str] = field(default_factory=lambda: list(STUDIES))
+    variants: list[str] = field(default_factory=lambda: list(VARIANTS))
+    normals: list[str] = field(default_factory=lambda: list(NORMALS))
+    max_triangles: int = 200_000
+    repeats: int = 7
+
+    def configurations(self):
+        for surface in self.surfaces:
+            study = STUDIES[surface]
+            for shape, levels in study.families:
+                for level, params in enumerate(levels):
+                    if triangle_count(shape, params) > self.max_triangles:
+                        continue
+                    for normals in self.normals:
+                        variants = [
+                            v for v in self.variants if not (v == "flat" and normals != self.normals[0])
+                        ]
+                        if variants:
+                            yield surface, shape, level, params, normals, variants
+
+    def count(self) -> int:
+        return sum(len(c[-1]) for c in self.configurations())
+
+
+def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.gpu.offscreen_render import get_renderer
+
+    renderer = get_renderer()
+    offscreen = Offscreen(renderer.device, sweep.size, 1)
+    exact = {
+        s: exact_image(
+            STUDIES[s].surface,
+            study_camera(STUDIES[s]),
+            sweep.size,
+            MATERIAL,
+            LIGHTS,
+            AMBIENT,
+            (0.0, 0.0, 0.0),
+        )
+        for s in sweep.surfaces
+    }
+    results, total = [], sweep.count()
+    for surface, shape, level, params, normals, variants in sweep.configurations():
+        study = STUDIES[surface]
+        scene = study_scene(study, shape, params, normals)
+        node = scene.roots[0]
+        edge = mean_edge_length(node.mesh, study.surface.world_from_model)
+        for variant in variants:
+            model, interpolation = VARIANTS[variant]
+            r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
+                renderer, scene, offscreen, model, interpolation, sweep.repeats
+            )
+            gpu_mesh = renderer.gpu_mesh(node, model)
+            flat = model is ShadingModel.FLAT
+            result = Result(
+                surface=surface,
+                shape=shape,
+                params=" ".join(f"{k}={v}" for k, v in params.items()),
+                level=level,
+                variant=variant,
+                normals="face" if flat else normals,
+                triangles=node.mesh.triangle_count,
+                vertices=gpu_mesh.vertices,
+                bytes_uploaded=gpu_mesh.bytes_uploaded,
+                edge=edge,
+                **error_metrics(image, exact[surface]),
+                render_ms=r_ms,
+                render_iqr_ms=r_iqr,
+                readback_ms=rb_ms,
+                readback_iqr_ms=rb_iqr,
+            )
+            results.append(result)
+            on_result(result, len(results), total)
+        renderer.forget(node)  # the next tessellation replaces this one: free its buffers
+    mark_pareto(results)
+    return results
+
+
+def mark_pareto(results: list[Result]) -> None:
+    """Per surface: a configuration is on the front when nothing is both faster and more accurate."""
+    for surface in {r.surface for r in results}:
+        best = math.inf
+        for r in sorted((r for r in results if r.surface == surface), key=lambda r: (r.render_ms, r.rmse)):
+            r.pareto = r.rmse < best
+            best = min(best, r.rmse)
+
+
+def cheapest(results: list[Result], surface: str, target: float) -> Result | None:
+    ok = [r for r in results if r.surface == surface and r.rmse <= target]
+    return min(ok, key=lambda r: r.render_ms) if ok else None
+
+
+def convergence_orders(results: list[Result], normals: str = "analytic") -> dict:
+    """Slope of log(RMSE) against log(mean edge length), per surface, tessellation family and variant."""
+    out = {}
+    keys = {(r.surface, r.shape, r.variant) for r in results}
+    for surface, shape, variant in sorted(keys):
+        want = "face" if variant == "flat" else normals
+        rs = sorted(
+            (
+                r
+                for r in results
+                if (r.surface, r.shape, r.variant, r.normals) == (surface, shape, variant, want)
+            ),
+            key=lambda r: r.edge,
+        )
+        if len(rs) >= 3:
+            slope = np.polyfit(np.log([r.edge for r in rs]), np.log([r.rmse for r in rs]), 1)[0]
+            out[f"{surface}/{shape}/{variant}"] = float(slope)
+    return out
+
+
+def normals_effect(results: list[Result]) -> dict:
+    """Median over tessellations of RMSE(averaged) / RMSE(analytic), per surface and variant."""
+    pairs: dict = {}
+    index = {(r.surface, r.shape, r.level, r.variant, r.normals): r for r in results}
+    for (surface, shape, level, variant, normals), r in index.items():
+        if normals == "averaged" and (surface, shape, level, variant, "analytic") in index:
+            ref = index[(surface, shape, level, variant, "analytic")]
+            pairs.setdefault(f"{surface}/{variant}", []).append(r.rmse / ref.rmse)
+    return {k: float(statistics.median(v)) for k, v in sorted(pairs.items())}
+
+
+def as_dicts(results: list[Result]) -> list[dict]:
+    return [asdict(r) for r in results]

@@ -1,0 +1,136 @@
+"""``shade compare`` and ``shade render --error-map``: contact sheets and error maps.
+
+The reference is Phong on finer tessellations of the scene's built-in shapes (icosphere +2
+subdivisions, segment counts ×4: 16× the triangles); meshes from files stay as they are, so for them the
+reference is Phong on the same mesh. Error maps share one colour scale per sheet, so the panels compare.
+"""
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from renderer.io.image_io import to_8bit
+from renderer.measure import seeing
+from renderer.measure.timing import time_frames
+from renderer.scene.materials import ShadingModel
+from renderer.scene.meshes import retessellated
+from renderer.scene.scene import Scene
+
+# Anchors of a dark-to-bright perceptual map (inferno-like), for |error|.
+_ANCHORS = np.array([[0, 0, 4], [87, 16, 110], [188, 55, 84], [249, 142, 9], [252, 255, 164]], dtype=float)
+
+
+def colormap(values: np.ndarray, vmax: float) -> np.ndarray:
+    """(H, W) errors → (H, W, 3) uint8; NaN (uncovered) is grey."""
+    t = np.clip(np.nan_to_num(values, nan=0.0) / max(vmax, 1e-30), 0.0, 1.0) * (len(_ANCHORS) - 1)
+    i = np.minimum(t.astype(int), len(_ANCHORS) - 2)
+    f = (t - i)[..., None]
+    rgb = _ANCHORS[i] * (1 - f) + _ANCHORS[i + 1] * f
+    rgb[np.isnan(values)] = (60, 60, 60)
+    return rgb.astype(np.uint8)
+
+
+def refined(scene: Scene) -> Scene:
+    """A copy of the scene with its built-in shapes tessellated 16× finer (the error maps' reference)."""
+    import copy
+
+    fine = copy.deepcopy(scene)
+    for node in fine.walk():
+        if node.mesh is not None and node.mesh.shape is not None:
+            node.mesh = retessellated(node.mesh, 2)
+    return fine
+
+
+def _median_frame_ms(scene, size, model, repeats=5) -> float:
+    from renderer.gpu.offscreen_render import render_array
+
+    return time_frames(lambda: render_array(scene, size, model=model), repeats, warmup=0)["median_ms"]
+
+
+def _against(image: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, float]:
+    """The error map and the RMSE over the pixels both cover."""
+    err = seeing.error_map(image, reference)
+    d = (image[..., :3] - reference[..., :3])[~np.isnan(err)]
+    return err, float(np.sqrt(np.mean(d**2))) if d.size else 0.0
+
+
+def panels(scene: Scene, size) -> dict:
+    """Per model: image, error map vs the refined Phong reference, RMSE, edge report, frame time."""
+    from renderer.gpu.offscreen_render import render_array
+
+    reference = render_array(refined(scene), size, model=ShadingModel.PHONG)
+    out = {}
+    for model in ShadingModel:
+        img = render_array(scene, size, model=model)
+        err, rmse = _against(img, reference)
+        out[model] = {
+            "image": img,
+            "error": err,
+            "rmse": rmse,
+            "edges": seeing.edge_visibility(scene, img),
+            "ms": _median_frame_ms(scene, size, model),
+        }
+    return out
+
+
+def _font(size):
+    return ImageFont.load_default(size=size)
+
+
+def _scale_bar(width: int, vmax: float) -> Image.Image:
+    bar = Image.new("RGB", (width, 34), (255, 255, 255))
+    ramp = colormap(np.tile(np.linspace(0, vmax, width - 20), (10, 1)), vmax)
+    bar.paste(Image.fromarray(ramp), (10, 4))
+    d = ImageDraw.Draw(bar)
+    font = _font(11)
+    d.text((10, 16), "0", fill=(0, 0, 0), font=font)
+    d.text((width - 10, 16), f"{vmax:.2g} (max |error|, linear RGB)", fill=(0, 0, 0), font=font, anchor="ra")
+    return bar
+
+
+def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int] | None = None) -> dict:
+    data = panels(scene, size)
+    w, h = size
+    vmax = max(float(np.nanpercentile(d["error"], 99.5)) if np.isfinite(d["error"]).any() else 0.0
+               for d in data.values()) or 1e-6  # fmt: skip
+    title_h, pad = 34, 6
+    rows = 3 if zoom else 2
+    sheet = Image.new("RGB", (3 * w + 4 * pad, rows * (h + title_h) + 40 + pad), (255, 255, 255))
+    draw = ImageDraw.Draw(sheet)
+    font = _font(12)
+    for i, (model, d) in enumerate(data.items()):
+        x = pad + i * (w + pad)
+        e = d["edges"].summary()
+        title = f"{model.value}: RMSE {d['rmse']:.2e}, {d['ms']:.1f} ms"
+        sub = f"edges: jump {e['intensity_jump']['mean']:.1e}, gradient jump {e['gradient_jump']['mean']:.1e}"
+        draw.text((x, 2), title, fill=(0, 0, 0), font=font)
+        draw.text((x, 17), sub, fill=(70, 70, 70), font=_font(11))
+        sheet.paste(Image.fromarray(to_8bit(d["image"])), (x, title_h))
+        draw.text((x, title_h + h + 4), f"|{model.value} - reference|", fill=(0, 0, 0), font=font)
+        sheet.paste(Image.fromarray(colormap(d["error"], vmax)), (x, 2 * title_h + h))
+        if zoom:
+            zx, zy, zw, zh = zoom
+            crop = Image.fromarray(to_8bit(d["image"])).crop((zx, zy, zx + zw, zy + zh))
+            k = max(1, min(w // max(zw, 1), h // max(zh, 1)))
+            draw.text((x, 2 * (title_h + h) + 4), f"zoom x{k} at {zx},{zy}", fill=(0, 0, 0), font=font)
+            sheet.paste(crop.resize((zw * k, zh * k), Image.NEAREST), (x, 3 * title_h + 2 * h))
+    sheet.paste(_scale_bar(min(3 * w, 420), vmax), (pad, rows * (h + title_h) + 4))
+    sheet.save(path)
+    return data
+
+
+def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: int = 1) -> float:
+    """Write |image − reference| with a scale bar (the reference drawn with the same MSAA, so edges
+    compare like with like); returns the RMSE."""
+    from renderer.gpu.offscreen_render import render_array
+
+    reference = render_array(refined(scene), size, model=ShadingModel.PHONG, msaa=msaa)
+    err, rmse = _against(image, reference)
+    vmax = float(np.nanpercentile(err, 99.5)) if np.isfinite(err).any() else 1e-6
+    w, h = size
+    out = Image.new("RGB", (w, h + 34), (255, 255, 255))
+    out.paste(Image.fromarray(colormap(err, vmax or 1e-6)), (0, 0))
+    out.paste(_scale_bar(w, vmax or 1e-6), (0, h))
+    out.save(path)
+    return rmse

@@ -1,0 +1,130 @@
+"""Outputs of ``shade bench accuracy``: the terminal table, CSV, JSON (with a summary) and the plot;
+and the measured table that ``shade render --error-budget`` chooses from.
+"""
+
+import csv
+import json
+import platform
+from dataclasses import fields
+from datetime import UTC, datetime
+from importlib import resources
+from pathlib import Path
+
+from renderer.errors import ShadeError
+from renderer.measure.accuracy import TARGETS, Result, as_dicts, cheapest, convergence_orders, normals_effect
+
+HEADER = (
+    f"{'surface':<9} {'shape':<9} {'params':<34} {'variant':<14} {'normals':<8} {'tris':>7} {'rmse':>9} "
+    f"{'max':>8} {'p99':>8} {'psnr':>6} {'cov':>5} {'render ms':>12} {'+readback':>9}"
+)
+
+
+def table_row(r: Result) -> str:
+    star = "*" if r.pareto else " "
+    return (
+        f"{r.surface:<9} {r.shape:<9} {r.params:<34} {r.variant:<14} {r.normals:<8} {r.triangles:>7} "
+        f"{r.rmse:>9.2e} {r.max_error:>8.1e} {r.p99:>8.1e} {r.psnr_db:>6.1f} {r.coverage_mismatch:>5} "
+        f"{r.render_ms:>6.2f}±{r.render_iqr_ms:<5.2f} {r.readback_ms:>8.2f}{star}"
+    )
+
+
+def machine() -> dict:
+    from importlib.metadata import version
+
+    from renderer.gpu.device import adapter_summary
+
+    return {
+        "adapter": adapter_summary(),
+        "wgpu": version("wgpu"),
+        "python": platform.python_version(),
+        "cpu_count": __import__("os").cpu_count(),
+        "platform": platform.platform(),
+    }
+
+
+def summary(results: list[Result]) -> dict:
+    surfaces = list(dict.fromkeys(r.surface for r in results))
+    budget = {}
+    for s in surfaces:
+        budget[s] = {}
+        for target in TARGETS:
+            r = cheapest(results, s, target)
+            budget[s][f"{target:g}"] = (
+                None
+                if r is None
+                else {
+                    "variant": r.variant,
+                    "shape": r.shape,
+                    "params": r.params,
+                    "normals": r.normals,
+                    "triangles": r.triangles,
+                    "rmse": r.rmse,
+                    "render_ms": r.render_ms,
+                }
+            )
+    return {
+        "convergence_order_analytic": convergence_orders(results, "analytic"),
+        "convergence_order_averaged": convergence_orders(results, "averaged"),
+        "averaged_over_analytic_rmse": normals_effect(results),
+        "cheapest_for_target": budget,
+    }
+
+
+def summary_lines(results: list[Result]) -> list[str]:
+    s = summary(results)
+    lines = ["", "Convergence order (slope of log RMSE vs log mean edge length, analytic normals):"]
+    lines += [f"  {k:<40} {v:5.2f}" for k, v in s["convergence_order_analytic"].items()]
+    lines += ["", "Cheapest configuration (render time) reaching each RMSE:"]
+    for surface, targets in s["cheapest_for_target"].items():
+        for target, c in targets.items():
+            what = "none measured"
+            if c is not None:
+                what = f"{c['variant']:<14} {c['shape']} {c['params']} ({c['normals']}), "
+                what += f"{c['triangles']:,} triangles, RMSE {c['rmse']:.2e}, {c['render_ms']:.2f} ms"
+            lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
+    lines += ["", "RMSE with averaged normals / with analytic normals (median over tessellations):"]
+    lines += [f"  {k:<40} {v:5.3f}" for k, v in s["averaged_over_analytic_rmse"].items()]
+    return lines
+
+
+def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str, Path]:
+    from renderer.measure.plot import pareto_plot
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {k: out_dir / f"accuracy.{k}" for k in ("csv", "json", "png")}
+    with open(paths["csv"], "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[fl.name for fl in fields(Result)])
+        w.writeheader()
+        w.writerows(as_dicts(results))
+    doc = {"meta": meta, "summary": summary(results), "results": as_dicts(results)}
+    paths["json"].write_text(json.dumps(doc, indent=1))
+    note = f"{meta['size']}, {meta['machine']['adapter']}, median of {meta['repeats']} frames"
+    pareto_plot(as_dicts(results), paths["png"], note=note)
+    return paths
+
+
+def metadata(size, repeats) -> dict:
+    return {
+        "size": f"{size[0]}x{size[1]}",
+        "repeats": repeats,
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": machine(),
+    }
+
+
+# --- the measured table behind --error-budget -------------------------------------------------------
+
+TABLE = "accuracy.json"
+
+
+def load_table(path: Path | None = None) -> dict:
+    try:
+        if path is None:
+            text = resources.files("renderer.io.data").joinpath(TABLE).read_text()
+        else:
+            text = Path(path).read_text()
+        return json.loads(text)
+    except (OSError, ValueError) as exc:
+        raise ShadeError(
+            f"cannot read the accuracy table ({exc}); run shade bench accuracy --save-table"
+        ) from None

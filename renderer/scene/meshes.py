@@ -1,0 +1,284 @@
+"""Triangle meshes as float64 NumPy arrays: validation, vertex normals, and the built-in shapes.
+
+Built-in shapes get vertex normals two ways, as in the course: ``analytic`` from the surface equation,
+or computed from the faces (``averaged`` and the other methods of ``renderer.scene.normals``).
+Computing is done with NumPy scatter-adds (``np.bincount``); trimesh's fallback is a Python loop
+without scipy (minutes at 300k triangles).
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.scene import normals as normals_module
+from renderer.scene.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
+
+__all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "face_normals", "make_mesh"]
+
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+@dataclass
+class Mesh:
+    positions: np.ndarray  # (n, 3) float64
+    normals: np.ndarray  # (n, 3) float64, unit length
+    faces: np.ndarray  # (m, 3) int64, counter-clockwise front
+    # How a built-in shape was made: (shape, parameters, normals, crease), so it can be re-tessellated.
+    shape: tuple[str, dict, str, float | None] | None = None
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.faces)
+
+    @cached_property
+    def closed(self) -> bool:
+        """Watertight and consistently oriented: every directed edge (welded by position) appears once and
+        its reverse once. Only then is back-face culling invisible from outside."""
+        _, inverse = unique_rows(self.positions)
+        f = inverse[self.faces]
+        directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        forward = directed[:, 0] * (len(self.positions) + 1) + directed[:, 1]
+        backward = directed[:, 1] * (len(self.positions) + 1) + directed[:, 0]
+        uniq, counts = np.unique(forward, return_counts=True)
+        return bool((counts == 1).all() and np.array_equal(uniq, np.unique(backward)))
+
+    @cached_property
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """Model-space centre (of the box) and radius of a sphere holding every vertex."""
+        centre = (self.positions.min(axis=0) + self.positions.max(axis=0)) / 2.0
+        return centre, float(np.linalg.norm(self.positions - centre, axis=1).max())
+
+
+def validate(positions: np.ndarray, faces: np.ndarray, source: str) -> None:
+    """Reject what would otherwise be dropped silently by the GPU: NaN/Inf, bad indices, no triangles."""
+    if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
+        raise ShadeError(f"{source}: no vertex positions")
+    if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
+        raise ShadeError(f"{source}: no triangles (a point cloud or an empty mesh?)")
+    bad = np.flatnonzero(~np.isfinite(positions).all(axis=1))
+    if len(bad):
+        raise ShadeError(f"{source}: vertex position {bad[0]} is not finite ({len(bad)} such vertices)")
+    # The GPU gets float32: anything past its range would become ±Inf there.
+    huge = np.flatnonzero((np.abs(positions) > FLOAT32_MAX).any(axis=1))
+    if len(huge):
+        raise ShadeError(f"{source}: vertex position {huge[0]} is beyond the float32 range (±3.4e38)")
+    out = np.flatnonzero(((faces < 0) | (faces >= len(positions))).any(axis=1))
+    if len(out):
+        raise ShadeError(f"{source}: face {out[0]} has a vertex index out of range 0..{len(positions) - 1}")
+
+
+def make_mesh(positions, faces, normals: np.ndarray | None, source: str) -> Mesh:
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    validate(positions, faces, source)
+    if normals is None:
+        normals = averaged_normals(positions, faces)
+    return Mesh(positions, np.ascontiguousarray(normals, dtype=np.float64), faces)
+
+
+# --- built-in shapes --------------------------------------------------------------------------------
+
+
+def _subdivide(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split each triangle into four at its edge midpoints (midpoints shared between neighbours)."""
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    edges.sort(axis=1)
+    unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    mid = (positions[unique[:, 0]] + positions[unique[:, 1]]) / 2.0
+    mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+    m = len(faces)
+    a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+    ab, bc, ca = (inverse[k * m : (k + 1) * m] + len(positions) for k in range(3))
+    new_faces = np.concatenate(
+        [np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))]
+    )
+    return np.concatenate([positions, mid]), new_faces
+
+
+def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit sphere from a subdivided icosahedron: 20·4^s triangles. Returns positions, faces, normals."""
+    t = (1.0 + 5.0**0.5) / 2.0
+    p = np.array(
+        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+        dtype=np.float64,
+    )  # fmt: skip
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    f = np.array(
+        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]],
+        dtype=np.int64,
+    )  # fmt: skip
+    for _ in range(subdivisions):
+        p, f = _subdivide(p, f)
+    return p, f, p.copy()
+
+
+def _grid_faces(rows: int, cols: int, wrap_cols: bool) -> np.ndarray:
+    """Two CCW triangles per cell of a (rows+1) × cols(+1) vertex grid, u along columns."""
+    stride = cols if wrap_cols else cols + 1
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    j1 = (j + 1) % cols if wrap_cols else j + 1
+    v00, v01 = i * stride + j, i * stride + j1
+    v10, v11 = (i + 1) * stride + j, (i + 1) * stride + j1
+    tri_a = np.stack([v00, v10, v11], axis=-1).reshape(-1, 3)
+    tri_b = np.stack([v00, v11, v01], axis=-1).reshape(-1, 3)
+    return np.concatenate([tri_a, tri_b]).astype(np.int64)
+
+
+def uv_sphere(segments: int = 32, rings: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit latitude/longitude sphere; the poles are single vertices with triangle fans."""
+    theta = np.linspace(0.0, np.pi, rings + 1)[1:-1]  # polar angle, poles excluded
+    phi = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], axis=-1).reshape(-1, 3)
+    north, south = len(ring), len(ring) + 1
+    p = np.concatenate([ring, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]])
+    body = _grid_faces(rings - 2, segments, wrap_cols=True)
+    j = np.arange(segments)
+    top = np.stack([np.full(segments, north), j, (j + 1) % segments], axis=1)
+    last = (rings - 2) * segments
+    bottom = np.stack([np.full(segments, south), last + (j + 1) % segments, last + j], axis=1)
+    return p, np.concatenate([top, body, bottom]).astype(np.int64), p.copy()
+
+
+def torus(
+    major_segments: int = 48, minor_segments: int = 24, major_radius: float = 1.0, minor_radius: float = 0.35
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Torus around the Y axis; the analytic normal points away from the tube's centre circle."""
+    u = np.linspace(0.0, 2.0 * np.pi, major_segments, endpoint=False)
+    v = np.linspace(0.0, 2.0 * np.pi, minor_segments, endpoint=False)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    centre = np.stack([np.sin(uu), np.zeros_like(uu), np.cos(uu)], axis=-1) * major_radius
+    n = np.stack([np.sin(uu) * np.cos(vv), np.sin(vv), np.cos(uu) * np.cos(vv)], axis=-1)
+    p = (centre + minor_radius * n).reshape(-1, 3)
+    # Rows run around the major circle and wrap; _grid_faces wraps columns only, so wrap rows by hand.
+    i, j = np.meshgrid(np.arange(major_segments), np.arange(minor_segments), indexing="ij")
+    i1, j1 = (i + 1) % major_segments, (j + 1) % minor_segments
+    v00, v01 = i * minor_segments + j, i * minor_segments + j1
+    v10, v11 = i1 * minor_segments + j, i1 * minor_segments + j1
+    f = np.concatenate(
+        [np.stack([v00, v10, v11], -1).reshape(-1, 3), np.stack([v00, v11, v01], -1).reshape(-1, 3)]
+    )
+    return p, f.astype(np.int64), n.reshape(-1, 3)
+
+
+def cube() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cube [-1, 1]³ with four vertices per face, so each face has its own (exact) normal."""
+    ps, fs, ns = [], [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            a, b = np.zeros(3), np.zeros(3)
+            a[(axis + 1) % 3], b[(axis + 2) % 3] = 1.0, 1.0
+            if sign < 0:
+                a, b = b, a  # keep the corners counter-clockwise seen from outside
+            corners = [n - a - b, n + a - b, n + a + b, n - a + b]
+            base = len(ps)
+            ps += corners
+            ns += [n] * 4
+            fs += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    return np.array(ps), np.array(fs, dtype=np.int64), np.array(ns)
+
+
+def plane(segments: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Square [-1, 1]² in the XZ plane, facing +Y."""
+    t = np.linspace(-1.0, 1.0, segments + 1)
+    zz, xx = np.meshgrid(t, t, indexing="ij")
+    p = np.stack([xx, np.zeros_like(xx), zz], axis=-1).reshape(-1, 3)
+    f = _grid_faces(segments, segments, wrap_cols=False)
+    # With u = x along columns and v = z along rows, _grid_faces' winding is CCW seen from +Y.
+    return p, f, np.tile([0.0, 1.0, 0.0], (len(p), 1))
+
+
+SHAPES = {
+    "icosphere": (icosphere, {"subdivisions": int}),
+    "uv_sphere": (uv_sphere, {"segments": int, "rings": int}),
+    "torus": (
+        torus,
+        {"major_segments": int, "minor_segments": int, "major_radius": float, "minor_radius": float},
+    ),
+    "cube": (cube, {}),
+    "plane": (plane, {"segments": int}),
+}
+
+# The segment counts of each shape (with their defaults), which re-tessellation doubles or halves.
+SEGMENT_PARAMS = {
+    "uv_sphere": {"segments": 32, "rings": 16},
+    "torus": {"major_segments": 48, "minor_segments": 24},
+    "plane": {"segments": 1},
+}
+
+
+def retessellated(mesh: Mesh, step: int) -> Mesh | None:
+    """The same built-in shape with 4^step times the triangles (icosphere subdivisions + step, segment
+    counts × 2^step), within sane bounds; None for meshes that are not built-in shapes."""
+    if mesh.shape is None:
+        return None
+    shape, params, normals, crease = mesh.shape
+    params = dict(params)
+    if shape == "icosphere":
+        params["subdivisions"] = max(0, min(7, params.get("subdivisions", 3) + step))
+    for key, default in SEGMENT_PARAMS.get(shape, {}).items():
+        value = params.get(key, default) * 2.0**step
+        params[key] = int(max(1 if shape == "plane" else 3, min(4096, round(value))))
+    return build_shape(shape, params, normals, crease)
+
+
+# Guards against a typo making a shape of billions of triangles: past this the user must load a file.
+MAX_SHAPE_TRIANGLES = 20_000_000
+
+
+SHAPE_NORMALS = ("analytic", *normals_module.METHODS)
+
+
+def build_shape(shape: str, params: dict, normals: str = "analytic", crease: float | None = None) -> Mesh:
+    """A built-in shape with ``analytic`` (surface equation) or computed vertex normals (see normals.py)."""
+    if shape not in SHAPES:
+        raise ShadeError(f"unknown shape {shape!r}; built-in shapes: {', '.join(SHAPES)}")
+    fn, _ = SHAPES[shape]
+    _check_shape_size(shape, params)
+    p, f, n = fn(**params)
+    if normals not in SHAPE_NORMALS:
+        raise ShadeError(f"mesh normals must be one of {', '.join(SHAPE_NORMALS)}, got {normals!r}")
+    if normals != "analytic":
+        p, f, n = normals_module.compute(p, f, normals, crease)
+    mesh = make_mesh(p, f, n, source=f"shape {shape}")
+    mesh.shape = (shape, dict(params), normals, crease)
+    return mesh
+
+
+def _check_shape_size(shape: str, params: dict) -> None:
+    for key, value in params.items():
+        if (
+            key.endswith(("segments", "rings", "subdivisions"))
+            and value < (0 if key == "subdivisions" else 3)
+            and not (shape == "plane" and value >= 1)
+        ):
+            raise ShadeError(f"shape {shape}: {key} = {value} is too small")
+        if key.endswith("radius") and not (value > 0 and np.isfinite(value)):
+            raise ShadeError(f"shape {shape}: {key} must be positive, got {value}")
+    if params.get("subdivisions", 0) > 12:  # before 4^s: a huge exponent would hang the estimate itself
+        raise ShadeError(f"shape {shape}: subdivisions = {params['subdivisions']} is more than 12")
+    estimate = triangle_count(shape, params)
+    if estimate > MAX_SHAPE_TRIANGLES:
+        raise ShadeError(
+            f"shape {shape}: {estimate:,} triangles is more than the {MAX_SHAPE_TRIANGLES:,} allowed"
+        )
+
+
+def triangle_count(shape: str, params: dict) -> int:
+    """How many triangles ``build_shape(shape, params)`` makes, without making them."""
+    return {
+        "icosphere": lambda: 20 * 4 ** params.get("subdivisions", 3),
+        "uv_sphere": lambda: 2 * params.get("segments", 32) * (params.get("rings", 16) - 1),
+        "torus": lambda: 2 * params.get("major_segments", 48) * params.get("minor_segments", 24),
+        "plane": lambda: 2 * params.get("segments", 1) ** 2,
+        "cube": lambda: 12,
+    }[shape]()

@@ -1,0 +1,124 @@
+"""The scene graph: nodes with local transforms and children, plus camera, lights and ambient (no GPU)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.scene import transforms
+from renderer.scene.camera import Camera
+from renderer.scene.lights import MAX_LIGHTS, Light
+from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.meshes import Mesh
+
+_TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
+
+# How many world matrices were (re)computed: tests use it to prove static subtrees are not recomputed.
+WORLD_MATRIX_UPDATES = [0]
+
+
+@dataclass(eq=False)
+class Node:
+    name: str
+    mesh: Mesh | None = None  # a node may only group children
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)  # XYZ Euler degrees
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    material: Material = field(default_factory=Material)
+    model: ShadingModel | None = None  # None: the scene's default model
+    interpolation: Interpolation | None = None  # Gouraud's; None: perspective-correct
+    parent: "Node | None" = None
+    children: list["Node"] = field(default_factory=list)
+    # A local transform given as a matrix (a glTF node's); replaces translate/rotate/scale when set.
+    matrix: np.ndarray | None = None
+
+    def __setattr__(self, name, value):
+        # A changed local transform (or parent) invalidates this node's cached world matrix and, through
+        # the version chain, its subtree's; nothing else is recomputed (Scene.drawables).
+        if name in _TRANSFORM_FIELDS:
+            object.__setattr__(self, "_version", getattr(self, "_version", 0) + 1)
+        object.__setattr__(self, name, value)
+
+    def add(self, child: "Node") -> "Node":
+        child.parent = self
+        self.children.append(child)
+        return child
+
+    def parent_from_model(self) -> np.ndarray:
+        if self.matrix is not None:
+            return self.matrix
+        return transforms.trs(self.translate, self.rotate, self.scale)
+
+
+@dataclass(eq=False)
+class Scene:
+    camera: Camera = field(default_factory=Camera)
+    lights: list[Light] = field(default_factory=list)
+    ambient: tuple[float, float, float] = (0.1, 0.1, 0.1)  # Ia
+    background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    model: ShadingModel = ShadingModel.PHONG
+    size: tuple[int, int] = (512, 512)
+    roots: list[Node] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
+
+    def add(self, node: Node) -> Node:
+        self.roots.append(node)
+        return node
+
+    def walk(self):
+        """All nodes, parents before children."""
+        stack = list(reversed(self.roots))
+        while stack:
+            node = stack.pop()
+            yield node
+            stack.extend(reversed(node.children))
+
+    def drawables(self) -> list[tuple[Node, np.ndarray]]:
+        """(node, world_from_model) for every node with a mesh. World matrices are cached per node and
+        recomputed only where the node or one of its ancestors changed (a version chain as cache key)."""
+        out, stack = [], [(root, np.eye(4), ()) for root in reversed(self.roots)]
+        while stack:
+            node, world_from_parent, parent_key = stack.pop()
+            key = (*parent_key, id(node), node._version)
+            cached = node.__dict__.get("_world")
+            if cached is not None and cached[0] == key:
+                world = cached[1]
+            else:
+                world = world_from_parent @ node.parent_from_model()
+                object.__setattr__(node, "_world", (key, world))
+                WORLD_MATRIX_UPDATES[0] += 1
+            if node.mesh is not None:
+                out.append((node, world))
+            stack.extend((child, world, key) for child in reversed(node.children))
+        return out
+
+    def attach_file(self, node: Node, mesh_file) -> None:
+        """Hang a loaded file's node tree under ``node`` (a single untransformed mesh goes on it directly)."""
+        self.notes += mesh_file.notes
+        file_nodes = mesh_file.nodes
+        if len(file_nodes) == 1 and np.array_equal(file_nodes[0].matrix, np.eye(4)):
+            node.mesh = file_nodes[0].mesh
+            return
+        made: list[Node] = []
+        for fn in file_nodes:
+            child = Node(f"{node.name}/{fn.name}", fn.mesh, material=node.material, model=node.model,
+                         interpolation=node.interpolation, matrix=fn.matrix)  # fmt: skip
+            (node if fn.parent is None else made[fn.parent]).add(child)
+            made.append(child)
+
+    def validate(self) -> None:
+        if len(self.lights) > MAX_LIGHTS:
+            raise ShadeError(f"scene has {len(self.lights)} lights; at most {MAX_LIGHTS} are supported")
+        for node, world in self.drawables():
+            try:
+                transforms.normal_from_model(world)
+            except ShadeError as exc:
+                raise ShadeError(f"node {node.name!r}: {exc}") from None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of all meshes (float64)."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for node, world in self.drawables():
+            p = transforms.transform_points(world, node.mesh.positions)
+            lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+        return lo, hi

@@ -1,0 +1,185 @@
+"""Every uniform struct, declared once: WGSL text and NumPy packing are both derived from here.
+
+Layout follows the WGSL spec's alignment rules (§ memory layout: align/size per type; a struct's
+alignment is its largest member's, its size rounded up to that; array stride = roundUp(align, size)).
+Only ``vec4f`` and ``mat4x4f`` are used in practice, with scalars packed into ``.w``, so no padding
+fields appear; the rules are implemented in general so the tests can check them on awkward types too.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from renderer.scene.lights import MAX_LIGHTS
+
+# (size, align, numpy dtype of one element, element shape) for each WGSL host-shareable type we use.
+_TYPES = {
+    "f32": (4, 4, "<f4", ()),
+    "u32": (4, 4, "<u4", ()),
+    "vec2f": (8, 8, "<f4", (2,)),
+    "vec3f": (12, 16, "<f4", (3,)),
+    "vec4f": (16, 16, "<f4", (4,)),
+    "mat4x4f": (64, 16, "<f4", (4, 4)),
+}
+
+
+def _round_up(align: int, n: int) -> int:
+    return (n + align - 1) // align * align
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str
+    type: "str | Struct"
+    count: int | None = None  # an array of this many elements
+
+    def size_align(self) -> tuple[int, int]:
+        size, align = self.type.size_align() if isinstance(self.type, Struct) else _TYPES[self.type][:2]
+        if self.count is None:
+            return size, align
+        return _round_up(align, size) * self.count, align
+
+    def wgsl_type(self) -> str:
+        base = self.type.name if isinstance(self.type, Struct) else self.type
+        return base if self.count is None else f"array<{base}, {self.count}>"
+
+    def numpy_format(self):
+        if isinstance(self.type, Struct):
+            fmt = (self.type.dtype, ())
+        else:
+            fmt = (np.dtype(_TYPES[self.type][2]), _TYPES[self.type][3])
+        return (fmt[0], (self.count, *fmt[1])) if self.count is not None else fmt
+
+
+class Struct:
+    def __init__(self, name: str, fields: list[Field]):
+        self.name, self.fields = name, fields
+        self.offsets: dict[str, int] = {}
+        offset, align = 0, 0
+        for f in fields:
+            f_size, f_align = f.size_align()
+            offset = _round_up(f_align, offset)
+            self.offsets[f.name] = offset
+            offset += f_size
+            align = max(align, f_align)
+        self.align = align
+        self.size = _round_up(align, offset)
+        self.dtype = np.dtype(
+            {
+                "names": [f.name for f in fields],
+                "formats": [np.dtype(f.numpy_format()) for f in fields],
+                "offsets": [self.offsets[f.name] for f in fields],
+                "itemsize": self.size,
+            }
+        )
+
+    def size_align(self) -> tuple[int, int]:
+        return self.size, self.align
+
+    def wgsl(self) -> str:
+        body = "\n".join(f"    {f.name}: {f.wgsl_type()}," for f in self.fields)
+        return f"struct {self.name} {{\n{body}\n}};\n"
+
+    def zeros(self) -> np.ndarray:
+        return np.zeros((), dtype=self.dtype)
+
+
+def split(v) -> tuple[np.ndarray, np.ndarray]:
+    """float64 → (high, low) float32 parts with high + low ≈ v to about 2⁻⁴⁸ relative."""
+    v = np.asarray(v, dtype=np.float64)
+    high = v.astype(np.float32)
+    return high, (v - high.astype(np.float64)).astype(np.float32)
+
+
+def mat(m: np.ndarray) -> np.ndarray:
+    """A float64 row-major 4×4 as WGSL stores mat4x4f: column-major, float32."""
+    return np.ascontiguousarray(np.asarray(m, dtype=np.float64).T, dtype=np.float32)
+
+
+# --- the structs the shaders use ---------------------------------------------------------------------
+
+CAMERA = Struct(
+    "Camera",
+    [
+        Field("clip_from_rel", "mat4x4f"),
+        # xyz: the eye in the shader's space: the origin when rendering camera-relative (the default);
+        # the absolute eye only in the naive world-space mode kept to measure what camera-relative fixes.
+        Field("eye", "vec4f"),
+        # The eye's world position as float32 high + low parts (relative-to-eye rendering: see MODEL).
+        Field("eye_high", "vec4f"),
+        Field("eye_low", "vec4f"),
+    ],
+)
+
+LIGHT = Struct(
+    "Light",
+    [
+        # xyz: position relative to the eye (w = 1) or travel direction (w = 0)
+        Field("position_or_direction", "vec4f"),
+        Field("color", "vec4f"),  # rgb: Is
+        Field("attenuation", "vec4f"),  # xyz: c0, c1, c2
+    ],
+)
+
+LIGHTS = Struct(
+    "Lights",
+    [
+        Field("ambient", "vec4f"),  # rgb: Ia, w: number of lights in use
+        Field("lights", LIGHT, MAX_LIGHTS),
+    ],
+)
+
+MODEL = Struct(
+    "Model",
+    [
+        # world_from_model without its translation, which travels as float32 high + low parts: the
+        # shader forms (t_high − eye_high) + (t_low − eye_low), nearly float64-exact, so a node's block
+        # does not change when only the camera moves (it is uploaded once, not every frame).
+        Field("linear_from_model", "mat4x4f"),
+        Field("normal_from_model", "mat4x4f"),  # inverse-transpose of the 3×3, in a mat4 to avoid padding
+        Field("translation_high", "vec4f"),
+        Field("translation_low", "vec4f"),
+    ],
+)
+
+MATERIAL = Struct(
+    "Material",
+    [
+        Field("emissive", "vec4f"),  # ke
+        Field("ambient", "vec4f"),  # ka
+        Field("diffuse", "vec4f"),  # kd
+        Field("specular", "vec4f"),  # rgb: ks, w: shininess n
+    ],
+)
+
+ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
+
+
+def pack_lights(lights, ambient, origin) -> np.ndarray:
+    """The Lights block; point lights are made relative to ``origin`` (the eye) in float64 first."""
+    from renderer.scene.lights import PointLight
+
+    block = LIGHTS.zeros()
+    block["ambient"] = (*ambient, len(lights))
+    for i, light in enumerate(lights):
+        slot = block["lights"][i]
+        if isinstance(light, PointLight):
+            slot["position_or_direction"] = (*(np.asarray(light.position, dtype=np.float64) - origin), 1.0)
+            slot["attenuation"] = (*light.attenuation, 0.0)
+        else:
+            slot["position_or_direction"] = (*light.direction, 0.0)
+        slot["color"] = (*light.color, 0.0)
+    return block
+
+
+def pack_material(material) -> np.ndarray:
+    block = MATERIAL.zeros()
+    block["emissive"], block["ambient"] = (*material.emissive, 0.0), (*material.ambient, 0.0)
+    block["diffuse"], block["specular"] = (*material.diffuse, 0.0), (*material.specular, material.shininess)
+    return block
+
+
+def wgsl_source() -> str:
+    """The generated ``#include <uniforms>``: constants and structs, in dependency order."""
+    head = f"// Generated from renderer/uniforms.py: do not edit.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"
+    return head + "\n".join(s.wgsl() for s in ALL)
