@@ -48,11 +48,11 @@ def test_gltf_keeps_its_hierarchy_and_shares_the_wheel_mesh():
     assert wheels[0][0].parent.matrix[0, 3] == pytest.approx(-1.352, abs=1e-3)
     assert abs(wheels[0][1][0, 3] - wheels[1][1][0, 3]) > 2.5
     from renderer.gpu.frame import Renderer
+    from renderer.gpu.offscreen import Offscreen
 
-    renderer = Renderer(get_renderer().device)
-    render_array(scene, (64, 48), model=ShadingModel.PHONG, renderer=renderer)
-    assert len(renderer._meshes) == 4  # uploaded once per mesh, not per instance
-    assert len(renderer._nodes) == 5
+    stats = Renderer(get_renderer().device).render(scene, Offscreen(get_renderer().device, (64, 48)).target)
+    assert (stats.draws, stats.meshes_uploaded, stats.meshes_held) == (5, 4, 4)  # once per mesh, not instance
+    assert stats.nodes_created == stats.nodes_held == 5
 
 
 def test_stored_normals_are_used_and_missing_ones_computed():

@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 
 from renderer.gpu.frame import Renderer
-from renderer.gpu.mesh_buffers import flat_buffers
+from renderer.gpu.mesh_buffers import VertexLayout, flat_buffers
 from renderer.gpu.offscreen import Offscreen
 from renderer.gpu.offscreen_render import get_renderer
 from renderer.gpu.statistics import PipelineStatistics
 from renderer.io.scene_file import load_default_scene
-from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.lights import DirectionalLight, PointLight
 from renderer.scene.materials import Interpolation, Material, ShadingModel
@@ -56,12 +55,13 @@ def test_specialised_pipelines_drop_unused_terms_and_draw_the_same_image(device,
     for model in ShadingModel:
         stats, a = _frame(special, scene, target, model=model)
         assert stats.pipelines_created == 1
-        _, b = _frame(full, scene, target, model=model)
+        (key,) = stats.pipeline_keys
+        c = dict(key.constants)
+        assert c["HAS_SPECULAR"] == 0 and c["HAS_EMISSIVE"] == 0
+        assert c["HAS_POINT_LIGHTS"] == 0 and c["LIGHT_COUNT"] == 1
+        unspecialised, b = _frame(full, scene, target, model=model)
+        assert unspecialised.pipeline_keys[0].constants == ()  # the full equation
         assert np.abs(a - b).max() <= 1e-6
-    constants = {dict(k.constants)["HAS_SPECULAR"] for k in special.pipelines._pipelines}
-    assert constants == {0.0}
-    c = dict(next(iter(special.pipelines._pipelines)).constants)
-    assert c["HAS_EMISSIVE"] == 0 and c["HAS_POINT_LIGHTS"] == 0 and c["LIGHT_COUNT"] == 1
     # Built lazily, once: a second frame creates nothing.
     assert special.render(scene, target.target).pipelines_created == 0
 
@@ -90,15 +90,28 @@ def test_world_matrices_are_recomputed_only_for_changed_subtrees():
     child = root.add(Node("child", build_shape("cube", {})))
     child.add(Node("grandchild", build_shape("cube", {})))
     scene.add(Node("other", build_shape("cube", {})))
-    counter = scene_module.WORLD_MATRIX_UPDATES
     scene.drawables()
-    start = counter[0]
+    assert scene.world_matrix_updates == 4  # the first walk computes every node's
     scene.drawables()
-    assert counter[0] == start  # nothing changed
+    assert scene.world_matrix_updates == 4  # nothing changed
     child.rotate = (0.0, 30.0, 0.0)
     worlds = dict((n.name, w) for n, w in scene.drawables())
-    assert counter[0] == start + 2  # child and grandchild, not root or other
+    assert scene.world_matrix_updates == 6  # child and grandchild, not root or other
     np.testing.assert_allclose(worlds["grandchild"], worlds["child"])
+
+
+def test_frame_stats_count_world_matrices_uploads_and_bind_groups(device, target):
+    scene = _matte_scene()
+    scene.add(Node("second", build_shape("cube", {}), translate=(1.0, 0.0, 0.0)))
+    r = Renderer(device)
+    first = r.render(scene, target.target, model=ShadingModel.PHONG)
+    assert (first.world_matrices, first.meshes_uploaded, first.nodes_created) == (2, 2, 2)
+    again = r.render(scene, target.target, model=ShadingModel.GOURAUD)  # same smooth layout
+    assert (again.world_matrices, again.meshes_uploaded, again.nodes_created) == (0, 0, 0)
+    flat = r.render(scene, target.target, model=ShadingModel.FLAT)  # a second layout per mesh
+    assert (flat.meshes_uploaded, flat.meshes_held, flat.nodes_held) == (2, 4, 2)
+    scene.roots[1].translate = (1.5, 0.0, 0.0)
+    assert r.render(scene, target.target).world_matrices == 1
 
 
 def test_flat_uploads_about_one_vertex_per_triangle_not_three(device):
@@ -109,8 +122,8 @@ def test_flat_uploads_about_one_vertex_per_triangle_not_three(device):
     assert len(vertices) <= 1.01 * f < 3 * f
     assert v < len(vertices)
     r = get_renderer()
-    smooth = r.gpu_mesh(Node("s", mesh), ShadingModel.PHONG)
-    flat = r.gpu_mesh(Node("f", mesh), ShadingModel.FLAT)
+    smooth = r.gpu_mesh(Node("s", mesh), VertexLayout.SMOOTH)
+    flat = r.gpu_mesh(Node("f", mesh), VertexLayout.FLAT)
     assert smooth.bytes_uploaded == v * 24 + f * 12  # position + normal, no face data
     assert flat.bytes_uploaded == len(vertices) * 36 + f * 12  # position + face data, no vertex normals
 
@@ -156,24 +169,27 @@ def test_mirrored_closed_mesh_is_culled_with_the_winding_flipped(device, target)
     np.testing.assert_array_equal(a, b)
 
 
-def test_open_meshes_are_not_culled(device):
-    r = Renderer(device)
-    plane = Node("plane", build_shape("plane", {"segments": 2}))
-    assert not plane.mesh.closed and build_shape("torus", {}).closed and build_shape("cube", {}).closed
-    key = r._pipeline_key(plane, ShadingModel.PHONG, None, Offscreen(device, (8, 8)).target, np.eye(4), {})
-    assert key.cull_mode == "none"
+def test_open_meshes_are_not_culled(device, target):
+    scene = _matte_scene()
+    scene.roots[0].rotate = (90.0, 0.0, 0.0)  # the plane faces the camera
+    scene.roots[0].mesh = build_shape("plane", {"segments": 2})
+    assert not scene.roots[0].mesh.closed and build_shape("cube", {}).closed
+    (plane,) = Renderer(device).render(scene, target.target).pipeline_keys
+    scene.roots[0].mesh = build_shape("cube", {})
+    (cube,) = Renderer(device).render(scene, target.target).pipeline_keys
+    assert (plane.cull_mode, cube.cull_mode) == ("none", "back")
 
 
 def test_readback_buffer_and_bind_groups_are_reused(device, target):
     scene = load_default_scene()
     r = Renderer(device)
-    r.render(scene, target.target)
+    first = r.render(scene, target.target)
     target.read()
-    buffer, groups = target._readback, dict(r._nodes)
+    assert first.nodes_created == len(scene.drawables()) and target.readbacks_created == 1
     for _ in range(3):
-        r.render(scene, target.target)
+        assert r.render(scene, target.target).nodes_created == 0
         target.read()
-    assert target._readback is buffer and r._nodes == groups
+    assert target.readbacks_created == 1
 
 
 def test_gpu_objects_are_released_with_their_nodes_and_meshes(device, target):
@@ -181,12 +197,13 @@ def test_gpu_objects_are_released_with_their_nodes_and_meshes(device, target):
 
     r = Renderer(device)
     scene = _matte_scene()
-    r.render(scene, target.target)
-    assert len(r._nodes) == 1 and len(r._meshes) == 1
+    held = r.render(scene, target.target)
+    assert (held.nodes_held, held.meshes_held) == (1, 1)
     scene.roots.clear()
     del scene
     gc.collect()
-    assert r._nodes == {} and r._meshes == {}
+    empty = r.render(Scene(), target.target)
+    assert (empty.nodes_held, empty.meshes_held) == (0, 0)
 
 
 def test_linear_interpolation_adds_no_pipelines_for_flat_and_phong(device, target):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from renderer.gpu.mesh_buffers import GpuMesh, upload
+from renderer.gpu.mesh_buffers import GpuMesh, VertexLayout, upload, vertex_layout
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.scene import transforms
 from renderer.scene.materials import Interpolation, ShadingModel
@@ -32,12 +32,41 @@ class Target:
 
 @dataclass
 class FrameStats:
+    """What one ``Renderer.render`` call did: the public report tests and benchmarks count through."""
+
     draws: int = 0
     culled: int = 0  # nodes outside the view, not drawn
     triangles: int = 0
     uniform_bytes: int = 0  # written this frame
     uniform_writes: int = 0
     pipelines_created: int = 0
+    pipeline_keys: tuple[PipelineKey, ...] = ()  # the pipeline of each draw, in draw order
+    meshes_uploaded: int = 0  # (mesh, vertex layout) copies made this frame
+    nodes_created: int = 0  # nodes given uniform buffers and a bind group this frame
+    world_matrices: int = 0  # world matrices the scene recomputed for this frame
+    meshes_held: int = 0  # after the frame: GPU copies of meshes the renderer keeps (one per layout)
+    nodes_held: int = 0  # after the frame: nodes with uniform buffers and a bind group
+
+
+@dataclass
+class Draw:
+    """One indexed draw, decided by ``_collect`` and issued by ``_encode``."""
+
+    pipeline: object
+    group: object  # the node's bind group (u_model, u_material)
+    vertex_buffer: object
+    index_buffer: object
+    count: int  # indices
+
+
+@dataclass
+class Frame:
+    """Everything a frame's render pass needs, collected before any encoding starts."""
+
+    draws: list[Draw]
+    wireframe: list[Draw]  # line draws of every drawn mesh's edges, over the shaded ones
+    viewport: tuple[int, int, int, int]
+    background: tuple[float, float, float]
 
 
 def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
@@ -76,7 +105,8 @@ class Renderer:
                 {"binding": 1, "resource": {"buffer": self.lights_buffer}},
             ],
         )
-        self._meshes: dict[tuple, object] = {}  # (id(mesh), kind) → GpuMesh, or edges' (buffer, count)
+        self._meshes: dict[tuple[int, VertexLayout], GpuMesh] = {}  # (id(mesh), layout) → its buffers
+        self._edges: dict[int, tuple[object, int]] = {}  # id(mesh) → (line-list index buffer, count)
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
         self._watched: set[int] = set()
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
@@ -102,29 +132,35 @@ class Renderer:
                 buffer.destroy()
         for key in [k for k in self._meshes if k[0] == oid]:
             gpu = self._meshes.pop(key)
-            for buffer in (gpu[0],) if key[1] == "edges" else (gpu.vertex_buffer, gpu.index_buffer):
-                buffer.destroy()
+            gpu.vertex_buffer.destroy()
+            gpu.index_buffer.destroy()
+        edges = self._edges.pop(oid, None)
+        if edges is not None:
+            edges[0].destroy()
 
-    def gpu_mesh(self, node: Node, model: ShadingModel) -> GpuMesh:
-        key = (id(node.mesh), ShadingModel.FLAT if model is ShadingModel.FLAT else ShadingModel.PHONG)
+    def gpu_mesh(self, node: Node, layout: VertexLayout, stats: FrameStats | None = None) -> GpuMesh:
+        """The node's mesh in ``layout`` on the GPU, uploaded on first use (counted in ``stats``)."""
+        key = (id(node.mesh), layout)
         if key not in self._meshes:
-            self._meshes[key] = upload(self.device, node.mesh, model, label=node.name)
+            self._meshes[key] = upload(self.device, node.mesh, layout, label=node.name)
             self._watch(node.mesh)
+            if stats is not None:
+                stats.meshes_uploaded += 1
         return self._meshes[key]
 
-    def edge_buffer(self, node: Node):
+    def edge_buffer(self, node: Node) -> tuple[object, int]:
         """(index buffer, count) of the mesh's unique edges, as line-list pairs."""
-        key = (id(node.mesh), "edges")
-        if key not in self._meshes:
+        key = id(node.mesh)
+        if key not in self._edges:
             f = node.mesh.faces
             edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
             edges = np.unique(edges, axis=0).astype(np.uint32)
             buf = self.device.create_buffer_with_data(
                 label=f"{node.name} edges", data=edges, usage=wgpu.BufferUsage.INDEX
             )
-            self._meshes[key] = (buf, edges.size)
+            self._edges[key] = (buf, edges.size)
             self._watch(node.mesh)
-        return self._meshes[key]
+        return self._edges[key]
 
     def forget(self, node: Node) -> None:
         """Release a node's uniform buffers and its mesh's buffers now (when replacing its mesh)."""
@@ -132,7 +168,7 @@ class Renderer:
         if node.mesh is not None:
             self._release(id(node.mesh))
 
-    def _node_resources(self, node: Node):
+    def _node_resources(self, node: Node, stats: FrameStats | None = None):
         if id(node) not in self._nodes:
             usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
             mb = self.device.create_buffer(
@@ -151,6 +187,8 @@ class Renderer:
             )
             self._nodes[id(node)] = (mb, mat, group)
             self._watch(node)
+            if stats is not None:
+                stats.nodes_created += 1
         return self._nodes[id(node)]
 
     # --- uniforms: written only when their bytes change ----------------------------------------------
@@ -184,7 +222,7 @@ class Renderer:
         self._write(self.lights_buffer, lights, stats)
 
     def _write_node(self, node: Node, world_from_model: np.ndarray, stats: FrameStats) -> None:
-        model_buffer, material_buffer, _ = self._node_resources(node)
+        model_buffer, material_buffer, _ = self._node_resources(node, stats)
         m = uniforms.MODEL.zeros()
         linear = world_from_model.copy()
         linear[:3, 3] = 0.0
@@ -232,20 +270,37 @@ class Renderer:
         clear: bool = True,
         wireframe: bool = False,
     ) -> FrameStats:
-        """Encode and submit one frame. ``model`` and ``interpolation`` override every node's.
-        ``statistics``: a PipelineStatistics to record vertex/clipper/fragment invocation counts into.
-        ``viewport`` (x, y, w, h) draws into part of the target (``clear=False`` keeps what is there, for
-        side-by-side views); ``wireframe`` overlays every mesh edge."""
+        """Encode and submit one frame; returns what it did. ``model`` and ``interpolation`` override
+        every node's. ``statistics``: a PipelineStatistics to record vertex/clipper/fragment invocation
+        counts into. ``viewport`` (x, y, w, h) draws into part of the target (``clear=False`` keeps what
+        is there, for side-by-side views); ``wireframe`` overlays every mesh edge."""
         stats = FrameStats()
         w, h = target.size
-        vx, vy, vw, vh = viewport or (0, 0, w, h)
-        clip_from_rel = self._clip_from_rel(scene, vw / vh)
+        frame = self._collect(scene, target, model, interpolation, viewport or (0, 0, w, h), wireframe, stats)
+        self._encode(frame, target, clear, statistics)
+        stats.meshes_held, stats.nodes_held = len(self._meshes), len(self._nodes)
+        return stats
+
+    def _collect(
+        self,
+        scene: Scene,
+        target: Target,
+        model: ShadingModel | None,
+        interpolation: Interpolation | None,
+        viewport: tuple[int, int, int, int],
+        wireframe: bool,
+        stats: FrameStats,
+    ) -> Frame:
+        """Decide what to draw and get it onto the GPU: cull, write changed uniforms, fetch or build
+        each draw's pipeline and buffers. Nothing is encoded yet."""
+        updates = scene.world_matrix_updates
+        clip_from_rel = self._clip_from_rel(scene, viewport[2] / viewport[3])
         self._write_frame(scene, clip_from_rel, stats)
         origin = self._origin(scene)
         planes = frustum_planes(clip_from_rel)
         frame_constants = specialize.frame_constants(scene) if self.specialize else {}
         created = self.pipelines.created
-        draws = []
+        draws, drawn, keys = [], [], []
         for node, world in scene.drawables():
             if self.cull and not self._visible(node, world, origin, planes):
                 stats.culled += 1
@@ -256,11 +311,30 @@ class Renderer:
                 node_interpolation = Interpolation.PERSPECTIVE
             self._write_node(node, world, stats)
             key = self._pipeline_key(node, node_model, node_interpolation, target, world, frame_constants)
-            draws.append((node, self.pipelines.get(key), self.gpu_mesh(node, node_model)))
+            mesh = self.gpu_mesh(node, vertex_layout(node_model), stats)
+            group = self._node_resources(node)[2]
+            pipeline = self.pipelines.get(key)
+            draws.append(Draw(pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count))
+            drawn.append((node, group))
+            keys.append(key)
+            stats.draws += 1
+            stats.triangles += node.mesh.triangle_count
+        lines = []
+        if wireframe:
+            pipeline = self.pipelines.wireframe(target.color_format, target.sample_count)
+            for node, group in drawn:
+                index_buffer, count = self.edge_buffer(node)
+                positions = self.gpu_mesh(node, VertexLayout.SMOOTH, stats).vertex_buffer
+                lines.append(Draw(pipeline, group, positions, index_buffer, count))
         stats.pipelines_created = self.pipelines.created - created
+        stats.pipeline_keys = tuple(keys)
+        stats.world_matrices = scene.world_matrix_updates - updates
+        return Frame(draws, lines, viewport, scene.background)
 
+    def _encode(self, frame: Frame, target: Target, clear: bool, statistics) -> None:
+        """Record the collected draws into one render pass and submit it."""
         encoder = self.device.create_command_encoder(label="frame encoder")
-        bg = scene.background
+        bg = frame.background
         colour = {
             "view": target.color_view,
             "resolve_target": target.resolve_view,
@@ -279,29 +353,19 @@ class Renderer:
         )
         if statistics is not None:
             statistics.begin(rp)
+        vx, vy, vw, vh = frame.viewport
         rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
         rp.set_scissor_rect(vx, vy, vw, vh)
         rp.set_bind_group(0, self.frame_group)
-        for node, pipeline, mesh in draws:
-            rp.set_pipeline(pipeline)
-            rp.set_bind_group(1, self._node_resources(node)[2])
-            rp.set_vertex_buffer(0, mesh.vertex_buffer)
-            rp.set_index_buffer(mesh.index_buffer, wgpu.IndexFormat.uint32)
-            rp.draw_indexed(mesh.count)
-            stats.draws += 1
-            stats.triangles += node.mesh.triangle_count
-        if wireframe:
-            rp.set_pipeline(self.pipelines.wireframe(target.color_format, target.sample_count))
-            for node, _, _ in draws:
-                edges = self.edge_buffer(node)
-                rp.set_bind_group(1, self._node_resources(node)[2])
-                rp.set_vertex_buffer(0, self.gpu_mesh(node, ShadingModel.PHONG).vertex_buffer)
-                rp.set_index_buffer(edges[0], wgpu.IndexFormat.uint32)
-                rp.draw_indexed(edges[1])
+        for draw in frame.draws + frame.wireframe:
+            rp.set_pipeline(draw.pipeline)
+            rp.set_bind_group(1, draw.group)
+            rp.set_vertex_buffer(0, draw.vertex_buffer)
+            rp.set_index_buffer(draw.index_buffer, wgpu.IndexFormat.uint32)
+            rp.draw_indexed(draw.count)
         if statistics is not None:
             statistics.end(rp)
         rp.end()
         if statistics is not None:
             statistics.resolve(encoder)
         self.device.queue.submit([encoder.finish()])
-        return stats

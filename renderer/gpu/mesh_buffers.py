@@ -9,6 +9,7 @@ duplicate: ~F vertices instead of the naive 3F, and ~F vertex-shader invocations
 """
 
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 import wgpu
@@ -35,6 +36,25 @@ FLAT_LAYOUT = {
         {"shader_location": 2, "offset": 24, "format": "float32x3"},
     ],
 }
+
+
+class VertexLayout(Enum):
+    """What a mesh's vertex buffer holds: the key its GPU copy is cached under. Several shading models
+    read one layout (Gouraud and Phong share SMOOTH), so a mesh is uploaded once per layout, not per
+    model."""
+
+    SMOOTH = "position+normal"
+    FLAT = "position+centroid+face-normal"  # face data on each triangle's provoking vertex
+
+    @property
+    def buffer_layout(self) -> dict:
+        """The wgpu vertex-buffer layout of this layout's buffer."""
+        return FLAT_LAYOUT if self is VertexLayout.FLAT else SMOOTH_LAYOUT
+
+
+def vertex_layout(model: ShadingModel) -> VertexLayout:
+    """The vertex layout a shading model's pipeline reads."""
+    return VertexLayout.FLAT if model is ShadingModel.FLAT else VertexLayout.SMOOTH
 
 
 @dataclass
@@ -88,8 +108,9 @@ def flat_buffers(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     return out, rotated.astype(np.uint32)
 
 
-def upload(device, mesh: Mesh, model: ShadingModel, label: str) -> GpuMesh:
-    if model is ShadingModel.FLAT:
+def upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
+    """Vertex and index buffers of ``mesh`` in ``layout``; a one-line error when they exceed the device."""
+    if layout is VertexLayout.FLAT:
         vertices, indices = flat_buffers(mesh)
         label = f"{label} flat"
     else:

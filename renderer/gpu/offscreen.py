@@ -21,6 +21,7 @@ class Offscreen:
             raise ShadeError(f"size {w}x{h} is out of range: this device allows 1..{limit} per side")
         self.device, self.size, self.msaa = device, size, msaa
         self._readback = None
+        self.readbacks_created = 0  # readback buffers made: one per target, reused every frame
         self.format = "rgba32float" if msaa == 1 else "rgba16float"
         usage = wgpu.TextureUsage.RENDER_ATTACHMENT
         extent = (w, h, 1)
@@ -73,5 +74,6 @@ class Offscreen:
         if self._readback is None:
             w, h = self.size
             self._readback = Readback(self.device, self.size, texel, f"readback {w}x{h}")
+            self.readbacks_created += 1
         data = self._readback.read(self.resolve or self.color, np.float32 if texel == 16 else np.float16)
         return data.astype(np.float32, copy=False)

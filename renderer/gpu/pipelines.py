@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import wgpu
 
-from renderer.gpu.mesh_buffers import FLAT_LAYOUT, SMOOTH_LAYOUT
+from renderer.gpu.mesh_buffers import SMOOTH_LAYOUT, vertex_layout
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.wgsl import load_wgsl
 
@@ -80,7 +80,7 @@ class Pipelines:
         module = self.module(key.model)
         linear = key.model is ShadingModel.GOURAUD and key.interpolation is Interpolation.LINEAR
         vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
-        layout = FLAT_LAYOUT if key.model is ShadingModel.FLAT else SMOOTH_LAYOUT
+        layout = vertex_layout(key.model).buffer_layout
         label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
         label += "" if key.reversed_z else "/standard-z"
         label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"

@@ -202,6 +202,7 @@ class Sweep:
 
 
 def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
+    from renderer.gpu.mesh_buffers import vertex_layout
     from renderer.gpu.offscreen import Offscreen
     from renderer.gpu.offscreen_render import get_renderer
 
@@ -230,7 +231,7 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
             r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
                 renderer, scene, offscreen, model, interpolation, sweep.repeats
             )
-            gpu_mesh = renderer.gpu_mesh(node, model)
+            gpu_mesh = renderer.gpu_mesh(node, vertex_layout(model))
             flat = model is ShadingModel.FLAT
             result = Result(
                 surface=surface,

@@ -13,9 +13,6 @@ from renderer.scene.meshes import Mesh
 
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
 
-# How many world matrices were (re)computed: tests use it to prove static subtrees are not recomputed.
-WORLD_MATRIX_UPDATES = [0]
-
 
 @dataclass(eq=False)
 class Node:
@@ -60,6 +57,8 @@ class Scene:
     size: tuple[int, int] = (512, 512)
     roots: list[Node] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
+    # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
+    world_matrix_updates: int = field(default=0, init=False, repr=False)
 
     def add(self, node: Node) -> Node:
         self.roots.append(node)
@@ -86,7 +85,7 @@ class Scene:
             else:
                 world = world_from_parent @ node.parent_from_model()
                 object.__setattr__(node, "_world", (key, world))
-                WORLD_MATRIX_UPDATES[0] += 1
+                self.world_matrix_updates += 1
             if node.mesh is not None:
                 out.append((node, world))
             stack.extend((child, world, key) for child in reversed(node.children))
