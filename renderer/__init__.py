@@ -6,4 +6,4 @@ Role folders, each importing only those before it (``tests/test_layering.py`` en
 benchmarks), ``app`` (the command line, the demo, the turntable).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

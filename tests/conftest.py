@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SHARED = ROOT.parent / "shared"
+MESHES = ROOT / "meshes"  # everything a test reads is inside the repository
 OUTPUT = ROOT / "tests" / "output"
 
 

@@ -1,4 +1,4 @@
-"""The course's claims about the three models (../shared/seed/), each measured on linear float output.
+"""The course's claims about the three models (the course notes), each measured on linear float output.
 
 Figures measured on lavapipe are in the README's "Seeing the models" section.
 """

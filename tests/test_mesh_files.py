@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT, SHARED
+from conftest import MESHES, ROOT
 
 from renderer.errors import ShadeError
 from renderer.gpu.offscreen_render import get_renderer, render_array
@@ -16,7 +16,6 @@ from renderer.io import mesh_files
 from renderer.io.scene_file import scene_for_mesh
 from renderer.scene.materials import ShadingModel
 
-MESHES = SHARED / "meshes"
 ALL = ["spot.obj", "featuretype.STL", "groups.obj", "CesiumMilkTruck.glb", "skull.obj"]
 
 
@@ -25,7 +24,7 @@ def _angles_deg(a, b):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_every_shared_mesh_renders_with_every_model(name):
+def test_every_shipped_mesh_renders_with_every_model(name):
     scene = scene_for_mesh(MESHES / name)
     for model in ShadingModel:
         img = render_array(scene, (96, 72), model=model)

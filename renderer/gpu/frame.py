@@ -305,8 +305,10 @@ class Renderer:
             if self.cull and not self._visible(node, world, origin, planes):
                 stats.culled += 1
                 continue
-            node_model = model or node.model or scene.model
-            node_interpolation = interpolation or node.interpolation or Interpolation.PERSPECTIVE
+            # Strings work wherever the enums do (model="flat"): the enums are StrEnums, so this is a no-op
+            # for enum values and a lookup (ValueError naming the value) for strings.
+            node_model = ShadingModel(model or node.model or scene.model)
+            node_interpolation = Interpolation(interpolation or node.interpolation or "perspective")
             if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
                 node_interpolation = Interpolation.PERSPECTIVE
             self._write_node(node, world, stats)

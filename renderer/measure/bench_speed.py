@@ -2,7 +2,7 @@
 normals under one point light, for each model at the issue's sizes; the cold start of ``shade render``;
 peak memory; and, with ``--peers``, the same scenes through moderngl in separate processes, so the ratios
 come from one run on one machine. With ``--peers`` the same scenes also run through moderngl and pygfx
-(each when installed: ``pip install '.[peers]'``), each in its own processes.
+(each when installed: ``pip install -e '.[peers]'``), each in its own processes.
 """
 
 import json

@@ -8,8 +8,21 @@ from renderer.app.cli import bench, common, compare, demo, render, stress, turnt
 COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (render, compare, demo, turntable, bench, stress)}
 
 
+def version_line() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from renderer import __version__
+
+    try:
+        wgpu_version = version("wgpu")
+    except PackageNotFoundError:  # a source checkout without wgpu installed: still say shade's own
+        wgpu_version = "not installed"
+    return f"shade {__version__} (wgpu-py {wgpu_version}, Python {sys.version.split()[0]})"
+
+
 def build_parser() -> common.Parser:
     parser = common.Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
+    parser.add_argument("--version", action="version", version=version_line())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=common.Parser)
     for module in COMMANDS.values():
         module.add_parser(sub)

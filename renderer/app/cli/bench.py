@@ -178,7 +178,7 @@ def run_speed(args) -> int:
     print(f"peak RSS of this process after the warm sweep: {result['warm_peak_rss_mib']:.0f} MiB")
     for name, peer in result["peers"].items():
         if peer is None:
-            print(f"{name} is not installed (pip install '.[peers]'): no {name} figures")
+            print(f"{name} is not installed (pip install -e '.[peers]'): no {name} figures")
         else:
             print(
                 f"{name} ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
