@@ -25,7 +25,7 @@ def _tracked_text_files():
 
 
 def test_nothing_refers_to_a_folder_beside_the_clone():
-    # A user's clone has no ../shared: the tests, docs and code must carry everything they use.
+    # A user's clone has no sibling folders: the tests, docs and code must carry everything they use.
     needle = "../" + "shared"  # spelled apart so this file does not match itself
     hits = [name for name, path in _tracked_text_files() if needle in path.read_text(errors="replace")]
     assert not hits, f"files referring to {needle}: {hits}"
