@@ -1,6 +1,7 @@
 """One wgpu adapter and device per process, with a one-line error when no Vulkan driver is present."""
 
 import os
+import sys
 import tempfile
 from functools import cache
 
@@ -19,6 +20,21 @@ def _quiet_wsi() -> None:
         path = os.path.join(tempfile.gettempdir(), f"shade-runtime-{os.getuid()}")
         os.makedirs(path, mode=0o700, exist_ok=True)
         os.environ["XDG_RUNTIME_DIR"] = path
+
+
+def _vulkan_only() -> None:
+    # On Linux shade renders through Vulkan only (lavapipe where there is no GPU), so the instance need not
+    # bring up wgpu's OpenGL/EGL backend as well: that costs ~25 ms of CPU at every start
+    # (docs/cffi-cold-start.md). _vulkan_adapter still checks: elsewhere, or when other code in the
+    # process made the instance first, every backend is enumerated.
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        from wgpu.backends.wgpu_native import extras
+
+        extras.set_instance_extras(backends=["Vulkan"])
+    except Exception:  # the instance exists already (made by other code in this process): keep it
+        pass
 
 
 def _vulkan_adapter(wgpu):
@@ -41,6 +57,7 @@ def _vulkan_adapter(wgpu):
 def get_device():
     """The process's device (created on first use). Raises ShadeError when no adapter is available."""
     _quiet_wsi()
+    _vulkan_only()
     import wgpu
 
     adapter = _vulkan_adapter(wgpu)
