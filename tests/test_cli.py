@@ -182,7 +182,10 @@ def test_bench_speed_quick_prints_medians_and_cold_start():
     assert r.returncode == 0, r.stderr
     rows = [ln for ln in r.stdout.splitlines() if ln.startswith("phong")]
     assert len(rows) == 2 and all(float(ln.split()[3]) > 0 for ln in rows)
-    assert "cold shade render" in r.stdout and "peak RSS" in r.stdout
+    cold = {ln.split("  ")[0].strip(): ln.split() for ln in r.stdout.splitlines() if ln.startswith("shade ")}
+    assert set(cold) == {"shade default scene", "shade icosphere 20,480"}  # --quick: no in-line FFI run
+    assert all(float(row[-1]) > 50 for row in cold.values())  # peak RSS, MiB
+    assert "(median ms): Python start-up" in r.stdout and "wgpu FFI: precompiled" in r.stdout
 
 
 def test_turntable_writes_numbered_frames_that_differ(tmp_path):
@@ -244,3 +247,22 @@ def test_unwritable_outputs_fail_up_front_in_one_line(args, message):
     assert r.returncode == 1 and r.stderr.startswith("shade: error: ") and message in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cold_report_ratios_are_shade_over_the_lean_script():
+    from renderer.measure import bench_cold
+
+    def config(wall, cpu):
+        return {"wall_median_s": wall, "cpu_median_s": cpu, "peak_rss_mib": 100.0, "stages_median_ms": {}}
+
+    result = {
+        "runs": 3,
+        "load_average": (1.0, 1.0, 1.0),
+        "configs": {
+            "shade default scene": {**config(0.2, 0.3), "ffi": None},
+            "moderngl lean 20,480": {**config(0.4, 0.2), "ffi": None},
+        },
+    }
+    rows = {ln[:28].strip(): ln[28:].split() for ln in bench_cold.report(result)[2:4]}
+    assert rows["shade default scene"] == ["0.200", "0.300", "0.50", "1.50", "100"]
+    assert rows["moderngl lean 20,480"] == ["0.400", "0.200", "100"]

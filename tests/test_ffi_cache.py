@@ -26,9 +26,9 @@ RENDER_ALL = textwrap.dedent(
     import sys
     import numpy as np
     from renderer.gpu import ffi_cache
-    from renderer.materials import ShadingModel
-    from renderer.offscreen_render import render_array
-    from renderer.scene_file import load_default_scene, load_scene_file, scene_for_mesh
+    from renderer.scene.materials import ShadingModel
+    from renderer.gpu.offscreen_render import render_array
+    from renderer.io.scene_file import load_default_scene, load_scene_file, scene_for_mesh
 
     root = sys.argv[2]
     scenes = {
@@ -128,7 +128,7 @@ def test_a_damaged_cache_file_is_made_again(tmp_path):
 )
 def test_anything_unexpected_takes_wgpus_normal_path(tmp_path, patch, reason, render):
     """wgpu's backend then has its ordinary in-line FFI (and, after a failed first try, still renders)."""
-    draw = "from renderer.offscreen_render import render_array; from renderer.scene_file import "
+    draw = "from renderer.gpu.offscreen_render import render_array; from renderer.io.scene_file import "
     draw += "load_default_scene; assert render_array(load_default_scene(), (48, 24))[..., 3].any()"
     code = textwrap.dedent(
         f"""
@@ -180,8 +180,8 @@ def test_an_unusable_home_uses_a_private_temporary_cache(tmp_path):
     code = textwrap.dedent(
         """
         from renderer.gpu import ffi_cache
-        from renderer.offscreen_render import render_array
-        from renderer.scene_file import load_default_scene
+        from renderer.gpu.offscreen_render import render_array
+        from renderer.io.scene_file import load_default_scene
         assert render_array(load_default_scene(), (48, 24))[..., 3].any()
         print(ffi_cache.status())
         """

@@ -3,7 +3,7 @@
 import numpy as np
 from PIL import Image
 
-from renderer import image_io
+from renderer.io import image_io
 
 
 def reference_8bit(image: np.ndarray, encode_srgb: bool) -> np.ndarray:

@@ -84,13 +84,6 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-# `shade render` in a child that reports its own peak memory on its last line.
-_RENDER_CHILD = (
-    "import sys; from renderer.app.cli import main; rc = main(sys.argv[1:]); "
-    "from renderer.measure.bench_speed import peak_rss_mib; print('peak', peak_rss_mib()); sys.exit(rc)"
-)
-
-
 def _timed_child(cmd: list[str]) -> tuple[float, float, str]:
     """(wall seconds, the child's own peak RSS in MiB from its last output line, the rest of stdout)."""
     t = time.perf_counter()
@@ -100,19 +93,6 @@ def _timed_child(cmd: list[str]) -> tuple[float, float, str]:
         raise RuntimeError(f"{cmd[:3]} failed: {r.stderr.strip().splitlines()[-1:]}")
     *body, last = r.stdout.strip().splitlines()
     return wall, float(last.split()[-1]), "\n".join(body)
-
-
-def cold_start(tmp: str, runs: int = 3) -> dict:
-    """``shade render`` of the default scene at 512×512, process start to PNG."""
-    walls, peaks = [], []
-    for i in range(runs):
-        out = os.path.join(tmp, f"cold{i}.png")
-        w, p, _ = _timed_child(
-            [sys.executable, "-c", _RENDER_CHILD, "render", "--size", "512x512", "-q", "-o", out]
-        )
-        walls.append(w)
-        peaks.append(p)
-    return {"median_s": float(np.median(walls)), "runs": walls, "peak_rss_mib": max(peaks)}
 
 
 PEERS = {"moderngl": "moderngl", "pygfx": "pygfx"}  # peer name → the package it needs
@@ -160,14 +140,16 @@ def table(ours: list[dict], peers: dict) -> list[str]:
     return lines
 
 
-def run(models, configs, repeats: int, peers: bool, progress) -> dict:
+def run(
+    models, configs, repeats: int, peers: bool, progress, cold_runs: int = 7, inline: bool = True
+) -> dict:
     import tempfile
 
+    from renderer.measure import bench_cold
     from renderer.measure.report import machine
 
     with tempfile.TemporaryDirectory() as tmp:
-        progress("cold start: 3 runs of shade render")
-        cold = cold_start(tmp)
+        cold = bench_cold.run(cold_runs, progress, inline)  # first: before this process holds a device
         ours = warm(configs, models, repeats, progress)
         found = {}
         for name in PEERS if peers else ():

@@ -31,9 +31,19 @@ def add_parser(sub) -> None:
         help="warm frame times per model and size, cold start, peak memory (and peers)",
         description="Median and IQR of warm frames (render + rgba32float readback to NumPy) of an icosphere "
         "with smooth normals under one point light — 1,280, 20,480 and 327,680 triangles at 512x512 and "
-        "1920x1080 — for each model; the cold start of shade render (process start to PNG, default scene, "
-        "512x512) and its peak RSS. --peers runs the same scenes through moderngl and pygfx (pip install "
-        "'.[peers]') in separate processes and prints the ratios.",
+        "1920x1080 — for each model; the cold start of shade render (process start to PNG at 512x512: the "
+        "default scene and a 20,480-triangle icosphere, beside a lean moderngl script rendering the same "
+        "icosphere and shade with wgpu-py's in-line FFI, alternating runs, with the stages of shade's start) "
+        "and its peak RSS. --peers runs the same scenes through moderngl and pygfx (pip install '.[peers]') "
+        "in separate processes and prints the ratios.",
+    )
+    sp.add_argument(
+        "--cold-only",
+        action="store_true",
+        help="only the cold-start comparison (about a minute; no warm frames, no peers' warm sweeps)",
+    )
+    sp.add_argument(
+        "--cold-runs", type=int, default=7, help="timed cold starts per configuration (default 7)"
     )
     sp.add_argument("--peers", action="store_true", help="also measure moderngl and pygfx, when installed")
     sp.add_argument("--repeats", type=int, default=20, help="timed frames per configuration (default 20)")
@@ -153,15 +163,29 @@ def run_speed(args) -> int:
 
     if args.repeats < 1:
         raise ShadeError("--repeats must be at least 1")
+    if args.cold_runs < 1:
+        raise ShadeError("--cold-runs must be at least 1")
     if args.json:
         from renderer.io.image_io import check_writable
 
         check_writable(args.json)  # before the benchmark, not after it
+    if args.cold_only:
+        from renderer.measure import bench_cold
+
+        cold = bench_cold.run(args.cold_runs, common.progress)
+        common.progress("")
+        for line in bench_cold.report(cold):
+            print(line)
+        if args.json:
+            args.json.write_text(json.dumps({"cold": cold}, indent=1))
+        return 0
     configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
     if args.quick:
-        configs, args.repeats = [(s, (512, 512)) for s in (3, 5)], 5
+        configs, args.repeats, args.cold_runs = [(s, (512, 512)) for s in (3, 5)], 5, 1
     models = [ShadingModel(m) for m in args.models]
-    result = bench_speed.run(models, configs, args.repeats, args.peers, common.progress)
+    result = bench_speed.run(
+        models, configs, args.repeats, args.peers, common.progress, args.cold_runs, inline=not args.quick
+    )
     common.progress("")
     m = result["machine"]
     print(
@@ -170,11 +194,10 @@ def run_speed(args) -> int:
     )
     for line in bench_speed.table(result["warm"], result["peers"]):
         print(line)
-    cold = result["cold"]
-    print(
-        f"cold shade render (default scene, 512x512, process start to PNG): median {cold['median_s']:.2f} s "
-        f"of {len(cold['runs'])}, peak RSS {cold['peak_rss_mib']:.0f} MiB"
-    )
+    from renderer.measure import bench_cold
+
+    for line in bench_cold.report(result["cold"]):
+        print(line)
     print(f"peak RSS of this process after the warm sweep: {result['warm_peak_rss_mib']:.0f} MiB")
     for name, peer in result["peers"].items():
         if peer is None:

@@ -133,6 +133,9 @@ def run(args) -> int:
         for name, t in stages:
             print(f"  {name:<50} {1e3 * (t - previous):7.1f} ms", file=sys.stderr)
             previous = t
+        from renderer.gpu import ffi_cache
+
+        print(f"  {ffi_cache.status()}", file=sys.stderr)
     if not args.quiet:
         nodes = [n for n, _ in scene.drawables()]
         tris = sum(n.mesh.triangle_count for n in nodes)
