@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.measure import accuracy
+from renderer.measure import accuracy, metrics
 from renderer.oracle import reference
 from renderer.oracle.analytic import Surface, _torus_sdf, camera_rays, exact_image, intersect
 from renderer.oracle.raster_reference import rasterize
@@ -73,7 +73,7 @@ def test_exact_sphere_image_agrees_with_fine_float64_tessellations():
         tri_p, tri_n = mesh.positions[mesh.faces], mesh.normals[mesh.faces]
         clip = np.concatenate([tri_p, np.ones((*tri_p.shape[:2], 1))], -1) @ cam.clip_from_world(1.0).T
         r = rasterize(clip, size)
-        inside = accuracy.erode((r.tri >= 0) & (exact[..., 3] == 1))
+        inside = metrics.erode((r.tri >= 0) & (exact[..., 3] == 1))
         idx = r.tri[inside]
         b = r.bary_persp[inside]
         p = np.einsum("kc,kcd->kd", b, tri_p[idx])
@@ -123,8 +123,10 @@ def test_metrics_and_pareto_on_synthetic_data():
 
     def r(ms, rmse):
         return accuracy.Result(
-            "s", "x", "", 0, "flat", "face", 1, 1, 1, 1.0, rmse, 0, 0, 0, 0, 1, ms, 0, ms, 0
-        )
+            surface="s", shape="x", params="", level=0, variant="flat", normals="face", triangles=1,
+            vertices=1, bytes_uploaded=1, edge=1.0, rmse=rmse, max_error=0, p99=0, psnr_db=0,
+            coverage_mismatch=0, pixels=1, render_ms=ms, render_iqr_ms=0, readback_ms=ms, readback_iqr_ms=0,
+        )  # fmt: skip
 
     rs = [r(1, 0.1), r(2, 0.2), r(3, 0.05), r(4, 0.05), r(5, 0.01)]
     accuracy.mark_pareto(rs)

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from renderer.measure import timing
+from renderer.measure import metrics, timing
 from renderer.oracle.analytic import Surface, exact_image
 from renderer.scene import transforms
 from renderer.scene.camera import Camera
@@ -125,28 +125,11 @@ class Result:
     pareto: bool = False
 
 
-def erode(mask: np.ndarray) -> np.ndarray:
-    out = mask.copy()
-    out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = False
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            out &= np.roll(np.roll(mask, dy, 0), dx, 1)
-    return out
-
-
 def error_metrics(image: np.ndarray, exact: np.ndarray) -> dict:
-    covered, truth = image[..., 3] == 1.0, exact[..., 3] == 1.0
-    common = erode(covered & truth)
-    d = np.abs(image[..., :3].astype(np.float64) - exact[..., :3])[common]
-    rmse = float(np.sqrt(np.mean(d**2))) if d.size else float("nan")
-    return {
-        "rmse": rmse,
-        "max_error": float(d.max()) if d.size else float("nan"),
-        "p99": float(np.percentile(d, 99)) if d.size else float("nan"),
-        "psnr_db": 20.0 * math.log10(1.0 / rmse) if rmse > 0 else float("inf"),
-        "coverage_mismatch": int((covered != truth).sum()),
-        "pixels": int(common.sum()),
-    }
+    """The metrics module's error statistics over the pixels both cover, eroded by one pixel, and the
+    silhouette disagreement counted apart."""
+    mismatch = int((metrics.covered(image) != metrics.covered(exact)).sum())
+    return {**metrics.error_stats(image, exact, eroded=True), "coverage_mismatch": mismatch}
 
 
 def mean_edge_length(mesh, world_from_model: np.ndarray) -> float:

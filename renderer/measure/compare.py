@@ -11,7 +11,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from renderer.io.image_io import to_8bit
-from renderer.measure import seeing
+from renderer.measure import metrics, seeing
 from renderer.measure.timing import time_frames
 from renderer.scene.materials import ShadingModel
 from renderer.scene.meshes import retessellated
@@ -49,10 +49,8 @@ def _median_frame_ms(scene, size, model, repeats=5) -> float:
 
 
 def _against(image: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, float]:
-    """The error map and the RMSE over the pixels both cover."""
-    err = seeing.error_map(image, reference)
-    d = (image[..., :3] - reference[..., :3])[~np.isnan(err)]
-    return err, float(np.sqrt(np.mean(d**2))) if d.size else 0.0
+    """The error map and the RMSE (metrics' convention: the pixels both cover, not eroded)."""
+    return metrics.error_map(image, reference), metrics.rmse(image, reference)
 
 
 def panels(scene: Scene, size) -> dict:

@@ -141,13 +141,6 @@ def highlight_capture(image: np.ndarray, exact: np.ndarray, mask: np.ndarray | N
     return float(a.max() / b.max())
 
 
-def error_map(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per-pixel max |image − reference| over RGB where both are covered; NaN elsewhere."""
-    both = (image[..., 3] > 0) & (reference[..., 3] > 0)
-    err = np.abs(image[..., :3].astype(np.float64) - reference[..., :3]).max(axis=-1)
-    return np.where(both, err, np.nan)
-
-
 def centred_highlight(mesh, shininess: float, size) -> tuple[Scene, np.ndarray]:
     """A specular-only scene whose exact highlight is centred on face 0 of ``mesh`` (viewer and light
     along that face's centroid direction, so H = N there), and the exact image of the unit sphere."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from renderer.measure import metrics
 from renderer.oracle import reference
 from renderer.scene.camera import Camera
 from renderer.scene.lights import DirectionalLight, PointLight
@@ -49,10 +50,6 @@ def _render(scene: Scene, model=ShadingModel.PHONG, size=SIZE, renderer=None, **
     return render_array(scene, size, model=model, renderer=renderer, **kw)
 
 
-def _nan(*images) -> int:
-    return int(sum((~np.isfinite(im)).any(axis=-1).sum() for im in images))
-
-
 def _ball_scene(mesh: Mesh, offset=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0), material=None) -> Scene:
     o = np.asarray(offset, dtype=np.float64)
     scene = Scene(
@@ -62,26 +59,6 @@ def _ball_scene(mesh: Mesh, offset=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0), mater
     )
     scene.add(Node("ball", mesh, translate=tuple(o), scale=scale, material=material or Material()))
     return scene
-
-
-def _max_diff(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
-    d = np.abs(a[..., :3] - b[..., :3])
-    if mask is not None:
-        d = d[mask]
-    d = np.nan_to_num(d, nan=np.inf)
-    return float(d.max()) if d.size else 0.0
-
-
-def _common_interior(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pixels covered in both images, eroded by one pixel (silhouette pixels left out)."""
-    from renderer.measure.accuracy import erode
-
-    return erode((a[..., 3] == 1) & (b[..., 3] == 1))
-
-
-def _rmse(a, b, mask) -> float:
-    d = (a[..., :3] - b[..., :3])[mask]
-    return float(np.sqrt(np.mean(np.nan_to_num(d, nan=1e3) ** 2))) if d.size else float("inf")
 
 
 # --- cases -------------------------------------------------------------------------------------------
@@ -96,13 +73,13 @@ def case_hostile_normals() -> CaseResult:
     for model in (ShadingModel.GOURAUD, ShadingModel.PHONG):
         ref = _render(_ball_scene(clean), model)
         img = _render(_ball_scene(huge), model)  # must equal unit normals: only the direction counts
-        worst = max(worst, _max_diff(ref, img))
-        nans += _nan(img)
+        worst = max(worst, metrics.max_error(img, ref, metrics.everywhere(ref)))
+        nans += metrics.nonfinite_pixels(img)
         hostile = n.copy()
         hostile[0], hostile[1], hostile[2], hostile[3] = 0.0, np.nan, np.inf, -1e30
         a, b = f[40, 0], f[40, 1]
         hostile[b] = -hostile[a]  # opposite normals across one triangle: the interpolant crosses zero
-        nans += _nan(_render(_ball_scene(Mesh(p, hostile, f)), model))
+        nans += metrics.nonfinite_pixels(_render(_ball_scene(Mesh(p, hostile, f)), model))
     return CaseResult(
         "normals: zero/NaN/Inf/1e20/opposite",
         worst,
@@ -133,12 +110,13 @@ def case_degenerate_triangles() -> CaseResult:
     ref = _render(_ball_scene(clean))
     fixed = _render(_ball_scene(make_mesh(dp, df, area_weighted_normals(dp, df), "degenerate")))
     naive = _render(_ball_scene(make_mesh(dp, df, averaged_normals(dp, df), "degenerate")))
-    after, before = _max_diff(ref, fixed), _max_diff(ref, naive)
+    everywhere = metrics.everywhere(ref)
+    after, before = metrics.max_error(fixed, ref, everywhere), metrics.max_error(naive, ref, everywhere)
     return CaseResult(
         "degenerate triangles (area-weighted normals)",
         after,
         1e-5,
-        _nan(fixed),
+        metrics.nonfinite_pixels(fixed),
         before,
         "before: uniform mean of unit face normals, slivers count fully",
     )
@@ -168,7 +146,7 @@ def case_specular_behind() -> CaseResult:
         "specular with N·L ≤ 0",
         float(np.abs(out[behind]).max()),
         0.0,
-        _nan(out),
+        metrics.nonfinite_pixels(out),
         detail=f"{behind.sum()} points lit from behind ({tempting.sum()} with N·H > 0) must be exactly black",
     )
 
@@ -187,7 +165,7 @@ def case_shininess_extremes() -> CaseResult:
         )
         gpu = _probe(p, n, m, lights)
         ref = reference.shade(p, n, (0, 0, 0), m, lights, (0, 0, 0))
-        worst, nans = max(worst, float(np.abs(gpu - ref).max())), nans + _nan(gpu)
+        worst, nans = max(worst, float(np.abs(gpu - ref).max())), nans + metrics.nonfinite_pixels(gpu)
     # Halfway vectors exactly along N make pow(1, n) = 1 also for n = 1e4, and 0 at N·H = 0.
     return CaseResult("shininess 0 and 1e4", worst, 1e-3, nans, detail="GPU vs float64 reference")
 
@@ -214,7 +192,7 @@ def case_light_at_point() -> CaseResult:
         "light at the point (d = 0), L = −V",
         err,
         1e-6,
-        _nan(out, behind),
+        metrics.nonfinite_pixels(out, behind),
         detail="fallbacks: L = N, fatt = 1; H = N when L = −V",
     )
 
@@ -231,9 +209,10 @@ def case_large_coordinates() -> CaseResult:
     for exponent in (3, 5, 6, 7):
         scene = _ball_scene(mesh, offset=(10.0**exponent, -(10.0**exponent), 10.0**exponent))
         after, before = _render(scene), _render(scene, renderer=naive)
-        nans += _nan(after)
-        e_after = _rmse(ref, after, ref[..., 3] == 1)
-        e_before = _rmse(ref, before, ref[..., 3] == 1)
+        nans += metrics.nonfinite_pixels(after)
+        # Over the reference's coverage alone: a pixel the moved sphere fails to cover is an error.
+        e_after = metrics.rmse(after, ref, metrics.covered(ref))
+        e_before = metrics.rmse(before, ref, metrics.covered(ref))
         worst_after, worst_before = max(worst_after, e_after), max(worst_before, e_before)
         rows.append(f"1e{exponent}: {e_before:.1e} → {e_after:.1e}")
     return CaseResult(
@@ -278,7 +257,7 @@ def case_depth_precision() -> CaseResult:
         "depth: planes 1e-4 apart at 100 (share wrong)",
         share[0],
         0.0,
-        _nan(after),
+        metrics.nonfinite_pixels(after),
         share[1],
         "share of pixels where the far plane shows through",
     )
@@ -292,18 +271,18 @@ def case_transforms() -> CaseResult:
         ref = _render(_ball_scene(mesh), model)
         mirrored = _render(_ball_scene(mesh, scale=(-1.0, 1.0, 1.0)), model)  # the icosphere is x-symmetric
         worst, nans = (
-            max(worst, _max_diff(ref, mirrored, _common_interior(ref, mirrored))),
-            nans + _nan(mirrored),
+            max(worst, metrics.max_error(mirrored, ref, eroded=True)),
+            nans + metrics.nonfinite_pixels(mirrored),
         )
         stretched = _render(_ball_scene(mesh, scale=(1.0, 1.8, 0.6)), model)
-        nans += _nan(stretched)
+        nans += metrics.nonfinite_pixels(stretched)
     sheared = _ball_scene(mesh)
     parent = Node("shear-parent", None, rotate=(0, 0, 30), scale=(1.6, 0.7, 1.0))
     child = sheared.roots.pop()
     child.rotate = (0, 0, -50)  # rotation between non-uniform scales: a sheared world matrix
     parent.add(child)
     sheared.add(parent)
-    nans += _nan(_render(sheared))
+    nans += metrics.nonfinite_pixels(_render(sheared))
     return CaseResult(
         "mirror, non-uniform scale, shear",
         worst,
@@ -328,7 +307,7 @@ def case_bright_lights() -> CaseResult:
         "colour above 1",
         float(wrapped) + (0.0 if ok else 1.0),
         0.0,
-        _nan(img),
+        metrics.nonfinite_pixels(img),
         detail=f"max {img[..., :3].max():.1f}; {over.sum()} channels > 1 all 255 in PNG",
     )
 
@@ -347,7 +326,7 @@ def case_subpixel_triangles() -> CaseResult:
         "sub-pixel triangles (327k in ~50 px)",
         mean_diff,
         2e-3,
-        _nan(a),
+        metrics.nonfinite_pixels(a),
         detail=f"{covered} pixels covered; mean colour vs a 20k-triangle sphere",
     )
 
@@ -378,7 +357,7 @@ def case_near_plane() -> CaseResult:
         "triangle crossing the near plane",
         err,
         1e-6,
-        _nan(img),
+        metrics.nonfinite_pixels(img),
         detail="floor from under the camera to the horizon",
     )
 
@@ -428,7 +407,7 @@ def case_incremental_drift() -> CaseResult:
         "incremental interpolation drift (4096 px)",
         gpu_err,
         1e-5,
-        _nan(img),
+        metrics.nonfinite_pixels(img),
         drift,
         f"before: float32 I += C on the CPU drifts {drift:.1e} (direct {direct:.1e})",
     )

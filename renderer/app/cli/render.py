@@ -91,6 +91,7 @@ def run(args) -> int:
 
     from renderer.gpu.offscreen_render import get_renderer, render_array
     from renderer.io import image_io
+    from renderer.measure import metrics
 
     stage("imports")
     for out in (args.output, args.float_out, args.error_map):
@@ -115,7 +116,7 @@ def run(args) -> int:
     stage("adapter + device")
     image = render_array(scene, size, model, interpolation, args.msaa)
     stage("first frame (pipelines, upload, draw, readback)")
-    bad = int((~(image == image)).any(axis=2).sum() + (abs(image) == float("inf")).any(axis=2).sum())
+    bad = metrics.nonfinite_pixels(image)
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     image_io.save_png(args.output, image, encode_srgb=not args.linear_png)
