@@ -26,3 +26,35 @@ fn vs_main(v: VertexIn) -> VertexOut {
 fn fs_main(in: VertexOut) -> @location(0) vec4f {
     return vec4f(in.colour, 1.0);  // alpha = coverage
 }
+
+// Textured: the same two colours of the equation (the part T multiplies, the part it does not) once per
+// triangle through @interpolate(flat); T, with its perspective-correct uv, per fragment (texturing.wgsl).
+#include <texturing>
+
+struct TexturedVertexIn {
+    @location(0) position: vec3f,
+    @location(1) centroid: vec3f,
+    @location(2) face_normal: vec3f,
+    @location(3) uv: vec2f,
+    @location(4) tint: vec3f,
+}
+
+struct TexturedVertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(flat) modulated: vec3f,
+    @location(1) @interpolate(flat) added: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+}
+
+@vertex
+fn vs_textured(v: TexturedVertexIn) -> TexturedVertexOut {
+    let lit = lighting_terms(rel_position(v.centroid), world_normal(v.face_normal));
+    let clip = u_camera.clip_from_rel * vec4f(rel_position(v.position), 1.0);
+    return TexturedVertexOut(clip, lit.modulated, lit.added, v.uv, v.tint);
+}
+
+@fragment
+fn fs_textured(in: TexturedVertexOut) -> @location(0) vec4f {
+    return textured(in.modulated, in.added, in.uv, in.tint);
+}

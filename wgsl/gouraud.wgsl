@@ -53,3 +53,63 @@ fn vs_linear(v: VertexIn) -> VertexOutLinear {
 fn fs_linear(in: VertexOutLinear) -> @location(0) vec4f {
     return vec4f(in.colour_times_w / in.w, 1.0);
 }
+
+// Textured: the equation still per vertex, but as two interpolated colours — the part T multiplies and
+// the part it does not ("separate specular") — combined with T per fragment (texturing.wgsl). One
+// pre-multiplied colour would blur the texture down to vertex resolution. uv is always perspective-correct.
+#include <texturing>
+
+struct TexturedVertexIn {
+    @location(0) position: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+}
+
+struct TexturedVertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) modulated: vec3f,
+    @location(1) added: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+}
+
+struct TexturedVertexOutLinear {
+    @builtin(position) clip: vec4f,
+    @location(0) modulated_times_w: vec3f,
+    @location(1) added_times_w: vec3f,
+    @location(2) w: f32,
+    @location(3) uv: vec2f,
+    @location(4) tint: vec3f,
+}
+
+fn textured_terms(v: TexturedVertexIn) -> Lit {
+    return lighting_terms(rel_position(v.position), world_normal(v.normal));
+}
+
+fn textured_clip(v: TexturedVertexIn) -> vec4f {
+    return u_camera.clip_from_rel * vec4f(rel_position(v.position), 1.0);
+}
+
+@vertex
+fn vs_textured(v: TexturedVertexIn) -> TexturedVertexOut {
+    let lit = textured_terms(v);
+    return TexturedVertexOut(textured_clip(v), lit.modulated, lit.added, v.uv, v.tint);
+}
+
+@fragment
+fn fs_textured(in: TexturedVertexOut) -> @location(0) vec4f {
+    return textured(in.modulated, in.added, in.uv, in.tint);
+}
+
+@vertex
+fn vs_textured_linear(v: TexturedVertexIn) -> TexturedVertexOutLinear {
+    let clip = textured_clip(v);
+    let lit = textured_terms(v);
+    return TexturedVertexOutLinear(clip, lit.modulated * clip.w, lit.added * clip.w, clip.w, v.uv, v.tint);
+}
+
+@fragment
+fn fs_textured_linear(in: TexturedVertexOutLinear) -> @location(0) vec4f {
+    return textured(in.modulated_times_w / in.w, in.added_times_w / in.w, in.uv, in.tint);
+}

@@ -7,6 +7,13 @@
 //   directional light: L = −normalize(D), fatt = 1
 //
 // The gate [N·L > 0] keeps highlights off the unlit side: a deliberate refinement of the course formula.
+//
+// A texture T multiplies ka and kd only, so textured models need the equation as two colours (README,
+// "Textures"): colour = T · modulated + added, where
+//   modulated = Ia·ka + Σ fatt·Is·kd·max(N·L, 0)                 (what T multiplies)
+//   added     = ke + Σ fatt·Is·ks·max(N·H, 0)^n · [N·L > 0]      (what it does not)
+// lighting_terms() returns both, and the untextured sum in the order untextured pipelines have always
+// added it (the unused parts are dead code there, so untextured images stay bit-identical).
 #include <bindings>
 
 // True when no component is NaN or ±Inf. `x != x` cannot be used: naga emits an ordered compare, which
@@ -38,14 +45,23 @@ override HAS_POINT_LIGHTS: bool = true;
 override HAS_DIRECTIONAL_LIGHTS: bool = true;
 override LIGHT_COUNT: u32 = 0u;  // > 0: a fixed loop bound the compiler can unroll; 0: read u_lights
 
+struct Lit {
+    modulated: vec3f,  // Ia·ka + Σ fatt·Is·kd·max(N·L, 0)
+    added: vec3f,  // ke + Σ fatt·Is·ks·spec
+    total: vec3f,  // modulated + added, summed as ke + Ia·ka + Σ fatt·Is·(kd·max(N·L, 0) + ks·spec)
+}
+
 // p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
 // length, or zero where it is undefined.
-fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
+fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
     let v = safe_normalize(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
     let n = safe_normalize(n_in, v);  // an undefined normal faces the viewer
     var colour = u_lights.ambient.rgb * u_material.ambient.rgb;
+    var modulated = colour;
+    var added = vec3f(0.0);
     if HAS_EMISSIVE {
         colour = u_material.emissive.rgb + colour;
+        added = u_material.emissive.rgb;
     }
     var count = LIGHT_COUNT;
     if LIGHT_COUNT == 0u {
@@ -72,14 +88,25 @@ fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
             l = -safe_normalize(light.position_or_direction.xyz, -n);
         }
         let n_dot_l = dot(n, l);
-        var reflected = u_material.diffuse.rgb * max(n_dot_l, 0.0);
+        let diffuse = u_material.diffuse.rgb * max(n_dot_l, 0.0);
+        var reflected = diffuse;
+        var specular_part = vec3f(0.0);
         if HAS_SPECULAR && n_dot_l > 0.0 {
             let h = safe_normalize(l + v, n);  // L = −V: H undefined, take N
             // 0⁰ is defined as 1 (pow(0, 0) is 0 on lavapipe at run time).
             let specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
-            reflected += u_material.specular.rgb * specular;
+            specular_part = u_material.specular.rgb * specular;
+            reflected += specular_part;
         }
-        colour += fatt * light.color.rgb * reflected;
+        let intensity = fatt * light.color.rgb;
+        colour += intensity * reflected;
+        modulated += intensity * diffuse;
+        added += intensity * specular_part;
     }
-    return colour;
+    return Lit(modulated, added, colour);
+}
+
+// The untextured equation: one colour.
+fn lighting(p: vec3f, n_in: vec3f) -> vec3f {
+    return lighting_terms(p, n_in).total;
 }

@@ -27,3 +27,34 @@ fn vs_main(v: VertexIn) -> VertexOut {
 fn fs_main(in: VertexOut) -> @location(0) vec4f {
     return vec4f(lighting(in.rel_position, in.normal), 1.0);
 }
+
+// Textured: the same, with T sampled per fragment (texturing.wgsl).
+#include <texturing>
+
+struct TexturedVertexIn {
+    @location(0) position: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+}
+
+struct TexturedVertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) rel_position: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+}
+
+@vertex
+fn vs_textured(v: TexturedVertexIn) -> TexturedVertexOut {
+    let p = rel_position(v.position);
+    let n = safe_normalize(world_normal(v.normal), vec3f(0.0));
+    return TexturedVertexOut(u_camera.clip_from_rel * vec4f(p, 1.0), p, n, v.uv, v.tint);
+}
+
+@fragment
+fn fs_textured(in: TexturedVertexOut) -> @location(0) vec4f {
+    let lit = lighting_terms(in.rel_position, in.normal);
+    return textured(lit.modulated, lit.added, in.uv, in.tint);
+}

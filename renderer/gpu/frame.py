@@ -12,10 +12,15 @@ import wgpu
 
 from renderer.gpu.mesh_buffers import GpuMesh, VertexLayout, upload, vertex_layout
 from renderer.gpu.pipelines import PipelineKey, Pipelines
+from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Node, Scene
+from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
+
+# What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
+WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
 
 
 @dataclass
@@ -46,6 +51,8 @@ class FrameStats:
     world_matrices: int = 0  # world matrices the scene recomputed for this frame
     meshes_held: int = 0  # after the frame: GPU copies of meshes the renderer keeps (one per layout)
     nodes_held: int = 0  # after the frame: nodes with uniform buffers and a bind group
+    textured_draws: int = 0  # draws through a textured pipeline (texture bind group 2)
+    textures_held: int = 0  # after the frame: textures uploaded (with their mip chains) and kept
 
 
 @dataclass
@@ -57,6 +64,7 @@ class Draw:
     vertex_buffer: object
     index_buffer: object
     count: int  # indices
+    texture_group: object | None = None  # group 2 (texture + sampler) of a textured pipeline
 
 
 @dataclass
@@ -94,6 +102,7 @@ class Renderer:
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
         self.specialize, self.cull = specialize, cull
         self.pipelines = Pipelines(device)
+        self.textures = GpuTextures(device, self.pipelines.texture_layout)
         usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
         self.camera_buffer = device.create_buffer(label="u_camera", size=uniforms.CAMERA.size, usage=usage)
         self.lights_buffer = device.create_buffer(label="u_lights", size=uniforms.LIGHTS.size, usage=usage)
@@ -243,7 +252,18 @@ class Renderer:
         r = radius * np.linalg.norm(world[:3, :3], ord=2)  # the largest stretch of the transform
         return bool((planes[:, :3] @ c + planes[:, 3] >= -r).all())
 
-    def _pipeline_key(self, node, model, interpolation, target, world, frame_constants) -> PipelineKey:
+    @staticmethod
+    def texture_of(node: Node) -> Texture | None:
+        """What a node's draw samples: its material's texture where the mesh has texture coordinates,
+        white where it has only vertex colours, None (the untextured pipeline) otherwise."""
+        mesh = node.mesh
+        if node.material.texture is not None and mesh.uvs is not None:
+            return node.material.texture
+        return WHITE if mesh.colors is not None else None
+
+    def _pipeline_key(
+        self, node, model, interpolation, target, world, frame_constants, textured: bool = False
+    ) -> PipelineKey:
         constants = {}
         if self.specialize:
             constants = {**frame_constants, **specialize.node_constants(node.material)}
@@ -254,7 +274,7 @@ class Renderer:
             front = "ccw" if np.linalg.det(world[:3, :3]) > 0 else "cw"  # a mirror flips the winding
         return PipelineKey(
             model, interpolation, target.color_format, target.sample_count, self.reversed_z,
-            tuple(sorted(constants.items())), cull, front,
+            tuple(sorted(constants.items())), cull, front, textured,
         )  # fmt: skip
 
     # --- the frame ------------------------------------------------------------------------------------
@@ -279,6 +299,7 @@ class Renderer:
         frame = self._collect(scene, target, model, interpolation, viewport or (0, 0, w, h), wireframe, stats)
         self._encode(frame, target, clear, statistics)
         stats.meshes_held, stats.nodes_held = len(self._meshes), len(self._nodes)
+        stats.textures_held = self.textures.held
         return stats
 
     def _collect(
@@ -312,11 +333,19 @@ class Renderer:
             if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
                 node_interpolation = Interpolation.PERSPECTIVE
             self._write_node(node, world, stats)
-            key = self._pipeline_key(node, node_model, node_interpolation, target, world, frame_constants)
-            mesh = self.gpu_mesh(node, vertex_layout(node_model), stats)
+            texture = self.texture_of(node)
+            textured = texture is not None
+            key = self._pipeline_key(
+                node, node_model, node_interpolation, target, world, frame_constants, textured
+            )
+            mesh = self.gpu_mesh(node, vertex_layout(node_model, textured), stats)
             group = self._node_resources(node)[2]
             pipeline = self.pipelines.get(key)
-            draws.append(Draw(pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count))
+            texture_group = self.textures.bind_group(texture) if textured else None
+            stats.textured_draws += textured
+            draws.append(
+                Draw(pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count, texture_group)
+            )
             drawn.append((node, group))
             keys.append(key)
             stats.draws += 1
@@ -362,6 +391,8 @@ class Renderer:
         for draw in frame.draws + frame.wireframe:
             rp.set_pipeline(draw.pipeline)
             rp.set_bind_group(1, draw.group)
+            if draw.texture_group is not None:
+                rp.set_bind_group(2, draw.texture_group)
             rp.set_vertex_buffer(0, draw.vertex_buffer)
             rp.set_index_buffer(draw.index_buffer, wgpu.IndexFormat.uint32)
             rp.draw_indexed(draw.count)

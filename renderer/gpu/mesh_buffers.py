@@ -6,6 +6,10 @@ first index, whose output @interpolate(flat) hands to every fragment. Each trian
 provoking vertex where the mesh allows it (a greedy matching, vectorised in rounds); only the rest are
 duplicated. A closed mesh has about twice as many triangles as vertices, so about half need a
 duplicate: ~F vertices instead of the naive 3F, and ~F vertex-shader invocations instead of 3F.
+
+Textured draws use their own layouts with two more attributes after those: the texture coordinate
+(float32x2) and the tint, the vertex colour (float32x3, 1 where the mesh has none). Untextured buffers and
+layouts are unchanged.
 """
 
 from dataclasses import dataclass
@@ -38,6 +42,19 @@ FLAT_LAYOUT = {
 }
 
 
+def _textured(layout: dict, first_location: int) -> dict:
+    stride = layout["array_stride"]
+    extra = [
+        {"shader_location": first_location, "offset": stride, "format": "float32x2"},
+        {"shader_location": first_location + 1, "offset": stride + 8, "format": "float32x3"},
+    ]
+    return {**layout, "array_stride": stride + 20, "attributes": [*layout["attributes"], *extra]}
+
+
+SMOOTH_TEXTURED_LAYOUT = _textured(SMOOTH_LAYOUT, 2)
+FLAT_TEXTURED_LAYOUT = _textured(FLAT_LAYOUT, 3)
+
+
 class VertexLayout(Enum):
     """What a mesh's vertex buffer holds: the key its GPU copy is cached under. Several shading models
     read one layout (Gouraud and Phong share SMOOTH), so a mesh is uploaded once per layout, not per
@@ -45,16 +62,33 @@ class VertexLayout(Enum):
 
     SMOOTH = "position+normal"
     FLAT = "position+centroid+face-normal"  # face data on each triangle's provoking vertex
+    SMOOTH_TEXTURED = "position+normal+uv+tint"
+    FLAT_TEXTURED = "position+centroid+face-normal+uv+tint"
 
     @property
     def buffer_layout(self) -> dict:
         """The wgpu vertex-buffer layout of this layout's buffer."""
-        return FLAT_LAYOUT if self is VertexLayout.FLAT else SMOOTH_LAYOUT
+        return {
+            VertexLayout.SMOOTH: SMOOTH_LAYOUT,
+            VertexLayout.FLAT: FLAT_LAYOUT,
+            VertexLayout.SMOOTH_TEXTURED: SMOOTH_TEXTURED_LAYOUT,
+            VertexLayout.FLAT_TEXTURED: FLAT_TEXTURED_LAYOUT,
+        }[self]
+
+    @property
+    def flat(self) -> bool:
+        return self in (VertexLayout.FLAT, VertexLayout.FLAT_TEXTURED)
+
+    @property
+    def textured(self) -> bool:
+        return self in (VertexLayout.SMOOTH_TEXTURED, VertexLayout.FLAT_TEXTURED)
 
 
-def vertex_layout(model: ShadingModel) -> VertexLayout:
-    """The vertex layout a shading model's pipeline reads."""
-    return VertexLayout.FLAT if model is ShadingModel.FLAT else VertexLayout.SMOOTH
+def vertex_layout(model: ShadingModel, textured: bool = False) -> VertexLayout:
+    """The vertex layout a shading model's pipeline reads (its textured variant's with ``textured``)."""
+    if model is ShadingModel.FLAT:
+        return VertexLayout.FLAT_TEXTURED if textured else VertexLayout.FLAT
+    return VertexLayout.SMOOTH_TEXTURED if textured else VertexLayout.SMOOTH
 
 
 @dataclass
@@ -86,8 +120,9 @@ def provoking_assignment(faces: np.ndarray, vertex_count: int) -> np.ndarray:
     return corner
 
 
-def flat_buffers(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (n, 9) float32: position, centroid, normal; indices (m, 3) uint32, provoking first)."""
+def flat_buffers(mesh: Mesh, textured: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (n, 9) float32: position, centroid, normal [, uv, tint: (n, 14)]; indices (m, 3) uint32,
+    provoking first)."""
     faces, m = mesh.faces, len(mesh.faces)
     corner = provoking_assignment(faces, len(mesh.positions))
     spare = np.flatnonzero(corner < 0)
@@ -100,22 +135,39 @@ def flat_buffers(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     order = (corner[:, None] + np.arange(3)[None, :]) % 3
     rotated = np.take_along_axis(faces, order, axis=1)
     rotated[:, 0] = provoking
-    out = np.zeros((len(positions), 9), dtype=np.float32)
+    out = np.zeros((len(positions), 14 if textured else 9), dtype=np.float32)
     out[:, 0:3] = positions
     tri = positions[rotated]
     out[provoking, 3:6] = tri.mean(axis=1)
     out[provoking, 6:9] = face_normals(positions, rotated)[0]
+    if textured:
+        source = np.concatenate([np.arange(len(mesh.positions)), faces[spare, 0]])  # copies' originals
+        out[:, 9:14] = texture_attributes(mesh)[source]
     return out, rotated.astype(np.uint32)
+
+
+def texture_attributes(mesh: Mesh) -> np.ndarray:
+    """(n, 5) float64 per vertex: texture coordinate (0 where the mesh has none) and tint (1 if none)."""
+    out = np.zeros((len(mesh.positions), 5))
+    out[:, 2:] = 1.0
+    if mesh.uvs is not None:
+        out[:, :2] = mesh.uvs
+    if mesh.colors is not None:
+        out[:, 2:] = mesh.colors
+    return out
 
 
 def upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
     """Vertex and index buffers of ``mesh`` in ``layout``; a one-line error when they exceed the device."""
-    if layout is VertexLayout.FLAT:
-        vertices, indices = flat_buffers(mesh)
+    if layout.flat:
+        vertices, indices = flat_buffers(mesh, layout.textured)
         label = f"{label} flat"
     else:
-        vertices = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
+        columns = [mesh.positions, mesh.normals] + ([texture_attributes(mesh)] if layout.textured else [])
+        vertices = np.concatenate(columns, axis=1).astype(np.float32)
         indices = mesh.faces.astype(np.uint32)
+    if layout.textured:
+        label = f"{label} textured"
     limit = device.limits["max-buffer-size"]
     if max(vertices.nbytes, indices.nbytes) > limit:
         raise ShadeError(

@@ -1,4 +1,7 @@
-"""Render pipelines, created once per (model, interpolation, colour format, samples) and cached."""
+"""Render pipelines, created once per (model, interpolation, colour format, samples, textured, ...) and
+cached. Textured pipelines are a separate variant: their own entry points (vs_textured/fs_textured), a
+vertex layout with texture coordinates and tint, and a third bind group (texture + sampler); untextured
+pipelines are built exactly as before, with the two-group layout."""
 
 from dataclasses import dataclass
 
@@ -23,6 +26,7 @@ class PipelineKey:
     constants: tuple[tuple[str, float], ...] = ()  # WGSL override values; () = the full equation
     cull_mode: str = "none"
     front_face: str = "ccw"
+    textured: bool = False
 
 
 class Pipelines:
@@ -37,6 +41,19 @@ class Pipelines:
         self.node_layout = device.create_bind_group_layout(label="node: model+material", entries=entries)
         self.layout = device.create_pipeline_layout(
             label="shade pipeline layout", bind_group_layouts=[self.frame_layout, self.node_layout]
+        )
+        fragment = wgpu.ShaderStage.FRAGMENT
+        texture = {"sample_type": "float", "view_dimension": "2d"}
+        self.texture_layout = device.create_bind_group_layout(
+            label="texture: base colour+sampler",
+            entries=[
+                {"binding": 0, "visibility": fragment, "texture": texture},
+                {"binding": 1, "visibility": fragment, "sampler": {"type": "filtering"}},
+            ],
+        )
+        self.textured_layout = device.create_pipeline_layout(
+            label="shade textured pipeline layout",
+            bind_group_layouts=[self.frame_layout, self.node_layout, self.texture_layout],
         )
         self._modules: dict[ShadingModel, object] = {}
         self._pipelines: dict[PipelineKey, object] = {}
@@ -79,16 +96,22 @@ class Pipelines:
     def _create(self, key: PipelineKey):
         module = self.module(key.model)
         linear = key.model is ShadingModel.GOURAUD and key.interpolation is Interpolation.LINEAR
-        vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
-        layout = vertex_layout(key.model).buffer_layout
+        if key.textured:
+            vs, fs = (
+                ("vs_textured_linear", "fs_textured_linear") if linear else ("vs_textured", "fs_textured")
+            )
+        else:
+            vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
+        layout = vertex_layout(key.model, key.textured).buffer_layout
         label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
+        label += "/textured" if key.textured else ""
         label += "" if key.reversed_z else "/standard-z"
         label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
         return self.device.create_render_pipeline(
             label=label,
-            layout=self.layout,
+            layout=self.textured_layout if key.textured else self.layout,
             # The same override values go to both stages: a constant given to one stage only leaves the
             # other at its default.
             vertex={

@@ -8,6 +8,11 @@ sharp edges and a smooth scan stays smooth; ``file`` insists on stored normals; 
 
 Faces with a repeated vertex or exactly zero area are dropped (and counted in the notes): they cover no
 pixel and have no normal. Loaded files are cached per process by path, size, mtime and normal options.
+
+Texture coordinates (OBJ ``vt``, glTF ``TEXCOORD_0``, PLY ``s,t`` / ``u,v``) and vertex colours (glTF
+``COLOR_0``, PLY/OBJ colours) are kept per vertex and converted to WebGPU's convention (t = 1 − v: OBJ
+and PLY have v up; trimesh already flips glTF's to match). Welding for normals does not merge them:
+a UV seam stays split (normals.carry_attributes). Materials: renderer/io/file_materials.py.
 """
 
 import os
@@ -17,8 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import file_materials
 from renderer.scene import normals as normals_module
 from renderer.scene.meshes import Mesh, validate
+from renderer.scene.textures import srgb_to_linear
 
 SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
 FILE_NORMALS = ("auto", "file", *normals_module.METHODS)
@@ -31,6 +38,8 @@ class FileNode:
     parent: int | None  # index into MeshFile.nodes
     matrix: np.ndarray  # parent_from_node, float64 4×4
     mesh: Mesh | None
+    # The Material fields the file sets for this node's mesh (None: the file says nothing).
+    material: dict | None = None
 
 
 @dataclass
@@ -77,20 +86,43 @@ def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
         first = text.splitlines()[0][:160] if text else type(exc).__name__
         raise ShadeError(f"{path}: cannot read mesh ({first})") from None
     out = MeshFile(path, [])
+    suffix = path.suffix.lower()
+    ctx = {
+        "kind": "gltf" if suffix in (".glb", ".gltf") else suffix[1:],
+        "mtl": file_materials.parse_mtl_files(path, out.notes) if suffix == ".obj" else {},
+        "doc": file_materials.gltf_json(path) if suffix in (".glb", ".gltf") else {},
+        "textures": {},
+    }
     if isinstance(loaded, trimesh.Scene):
-        _from_scene(loaded, path, normals, crease, out)
+        _from_scene(loaded, path, normals, crease, out, ctx)
     else:
-        out.nodes.append(
-            FileNode(path.stem, None, np.eye(4), _convert(loaded, str(path), normals, crease, out))
-        )
+        mesh = _convert(loaded, str(path), normals, crease, out, ctx["kind"])
+        material = _material(loaded, str(path), out, ctx) if mesh is not None else None
+        out.nodes.append(FileNode(path.stem, None, np.eye(4), mesh, material))
     if not any(n.mesh is not None for n in out.nodes):
         raise ShadeError(f"{path}: no triangles found (not a mesh file, a point cloud, or an empty mesh?)")
     return out
 
 
-def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile) -> None:
+def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
+    """The partial material the file gives ``geom``, and whether its texture can be used."""
+    if ctx["kind"] == "gltf":
+        material = file_materials.gltf_material(ctx["doc"], geom, source, ctx["textures"], out.notes)
+    elif ctx["kind"] == "obj":
+        name = getattr(getattr(geom.visual, "material", None), "name", None)
+        statements = ctx["mtl"].get(name)
+        material = (
+            file_materials.obj_material(statements, source, ctx["textures"], out.notes) if statements else {}
+        )
+    else:
+        material = {}
+    return material or None
+
+
+def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dict) -> None:
     """glTF nodes (or OBJ objects) become FileNodes; each geometry is converted once and shared."""
     converted: dict[str, Mesh | None] = {}
+    materials: dict[str, dict | None] = {}
     index: dict[str, int] = {}
     children: dict = {}
     for parent, child, data in scene.graph.to_edgelist():
@@ -106,20 +138,57 @@ def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile) -> None:
         if geometry_name is not None:
             if geometry_name not in converted:
                 geom = scene.geometry[geometry_name]
+                source = f"{path}: mesh {geometry_name!r}"
                 converted[geometry_name] = (
-                    _convert(geom, f"{path}: mesh {geometry_name!r}", normals, crease, out)
+                    _convert(geom, source, normals, crease, out, ctx["kind"])
                     if hasattr(geom, "faces")
                     else None
                 )
                 if converted[geometry_name] is None:
                     out.notes.append(f"{path}: skipped {geometry_name!r}, which has no triangles")
+                    materials[geometry_name] = None
+                else:
+                    materials[geometry_name] = _material(geom, source, out, ctx)
             mesh = converted[geometry_name]
         matrix = np.asarray(data.get("matrix", np.eye(4)), dtype=np.float64)
         index[child] = len(out.nodes)
-        out.nodes.append(FileNode(str(child), index.get(parent), matrix, mesh))
+        material = materials.get(geometry_name) if geometry_name is not None else None
+        out.nodes.append(FileNode(str(child), index.get(parent), matrix, mesh, material))
 
 
-def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFile) -> Mesh | None:
+def _vertex_attributes(geom, source: str, kind: str, out: MeshFile) -> tuple[np.ndarray | None, ...]:
+    """(texture coordinates (n, 2) in WebGPU's convention, linear vertex colours (n, 3)), each or None."""
+    visual = getattr(geom, "visual", None)
+    n = len(geom.vertices)
+    uvs = getattr(visual, "uv", None)
+    if uvs is not None:
+        uvs = np.asarray(uvs, dtype=np.float64)
+        if uvs.shape != (n, 2):
+            out.notes.append(f"{source}: texture coordinates do not match the vertices; ignored")
+            uvs = None
+        else:
+            bad = np.flatnonzero(~np.isfinite(uvs).all(axis=1))
+            if len(bad):
+                out.notes.append(
+                    f"{source}: texture coordinate {bad[0]} is not finite ({len(bad)} such vertices); "
+                    "rendering it untextured"
+                )
+                uvs = None
+            else:
+                uvs = np.stack([uvs[:, 0], 1.0 - uvs[:, 1]], axis=1)  # v up → t down
+    colors = None
+    if getattr(visual, "kind", None) == "vertex":
+        rgba = np.asarray(visual.vertex_colors)
+        if rgba.shape[0] == n and rgba.shape[1] >= 3:
+            c = rgba[:, :3].astype(np.float64) / 255.0
+            # glTF's COLOR_0 is linear; PLY and OBJ colours are display (sRGB) values.
+            colors = c if kind == "gltf" else srgb_to_linear(c)
+    return uvs, colors
+
+
+def _convert(
+    geom, source: str, normals: str, crease: float | None, out: MeshFile, kind: str = ""
+) -> Mesh | None:
     vertices, faces = getattr(geom, "vertices", None), getattr(geom, "faces", None)
     if vertices is None or faces is None or len(faces) == 0:
         return None
@@ -137,6 +206,7 @@ def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFil
             )
         out.notes.append(f"{source}: dropped {dropped} degenerate (zero-area) faces")
         faces = faces[keep]
+    uvs, colors = _vertex_attributes(geom, source, kind, out)
     # trimesh keeps normals read from the file in its cache; reading .vertex_normals otherwise computes them.
     stored = np.asarray(geom.vertex_normals, dtype=np.float64) if "vertex_normals" in geom._cache else None
     if normals in ("auto", "file") and stored is not None:
@@ -148,7 +218,7 @@ def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFil
                     f"{source}: uses the normals stored in the file, so the crease is not applied "
                     "(normals = 'area' recomputes them with it)"
                 )
-            return Mesh(positions, stored / length[:, None], faces)
+            return Mesh(positions, stored / length[:, None], faces, uvs=uvs, colors=colors)
         if normals == "file":
             raise ShadeError(f"{source}: stored vertex normal {bad[0]} is zero or not finite")
         out.notes.append(f"{source}: stored vertex normal {bad[0]} is zero or not finite; computed normals")
@@ -158,7 +228,18 @@ def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFil
     if normals == "auto" and crease is None:
         crease = DEFAULT_CREASE
     p, f, n = normals_module.compute(positions, faces, method, crease)
-    return Mesh(p, n, f)
+    if uvs is None and colors is None:
+        return Mesh(p, n, f)
+    columns = [a for a in (uvs, colors) if a is not None]
+    p, f, n, carried = normals_module.carry_attributes(faces, np.concatenate(columns, axis=1), p, f, n)
+    split = 2 if uvs is not None else 0
+    return Mesh(
+        p,
+        n,
+        f,
+        uvs=carried[:, :2] if uvs is not None else None,
+        colors=carried[:, split:] if colors is not None else None,
+    )
 
 
 def clear_cache() -> None:

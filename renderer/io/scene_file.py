@@ -13,12 +13,14 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
+from renderer.io.textures import load_texture
 from renderer.scene import transforms
 from renderer.scene.camera import Camera
 from renderer.scene.lights import DirectionalLight, PointLight
 from renderer.scene.materials import Interpolation, Material, ShadingModel
-from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, build_shape
+from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
 from renderer.scene.scene import Node, Scene
+from renderer.scene.textures import WRAP_MODES
 
 COORD_MAX = 1e30  # positions, directions, scales: far inside float32 once made camera-relative
 COLOUR_MAX = 1e6  # colours, intensities and shininess
@@ -205,7 +207,12 @@ def _light(t: _Table):
     return light
 
 
-def _material(t: _Table) -> Material:
+_MATERIAL_KEYS = {"emissive": "emissive", "ambient": "ambient", "diffuse": "diffuse", "specular": "specular"}
+
+
+def _material(t: _Table, base: Path) -> tuple[Material, dict]:
+    """The node's material and the fields set explicitly (which override what a mesh file says)."""
+    explicit = {key for key in (*_MATERIAL_KEYS, "shininess", "texture", "texture_wrap") if t.has(key)}
     m = Material(
         emissive=t.vector("emissive", [0.0, 0.0, 0.0], colour=True),
         ambient=t.vector("ambient", [1.0, 1.0, 1.0], colour=True),
@@ -213,8 +220,18 @@ def _material(t: _Table) -> Material:
         specular=t.vector("specular", [0.5, 0.5, 0.5], colour=True),
         shininess=t.number("shininess", 32.0, min_value=0.0, max_value=COLOUR_MAX),
     )
+    wrap = t.string("texture_wrap", "repeat", list(WRAP_MODES))
+    texture = t.string("texture", None)
+    if texture is None and t.has("texture_wrap"):
+        raise t.error("texture_wrap", "only with texture = 'image.png'")
+    if texture is not None:
+        try:
+            m.texture = load_texture((base / texture).resolve(), (wrap, wrap))
+        except ShadeError as exc:
+            raise t.error("texture", str(exc)) from None
     t.done()
-    return m
+    overrides = {key: getattr(m, key) for key in explicit if key != "texture_wrap"}
+    return m, overrides
 
 
 def _mesh(t: _Table, base: Path):
@@ -262,18 +279,28 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
         model = t.string("model", None, MODELS)
         interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
         mesh = _mesh(t, base)
+        material, overrides = _material(t.table("material"), base)
+        if material.texture is not None and isinstance(mesh, Mesh) and mesh.uvs is None:
+            raise t.error(
+                "material.texture",
+                f"shape {mesh.shape[0] if mesh.shape else 'mesh'} has no texture coordinates "
+                "(the plane and mesh files with UVs have)",
+            )
         node = Node(
             name=name,
             mesh=mesh if not isinstance(mesh, MeshFile) else None,
             translate=t.vector("translate", [0.0, 0.0, 0.0]),
             rotate=t.vector("rotate", [0.0, 0.0, 0.0]),
             scale=t.vector("scale", [1.0, 1.0, 1.0]),
-            material=_material(t.table("material")),
+            material=material,
             model=ShadingModel(model) if model else None,
             interpolation=Interpolation(interpolation) if interpolation else None,
         )
         if isinstance(mesh, MeshFile):
-            scene.attach_file(node, mesh)
+            try:
+                scene.attach_file(node, mesh, overrides)
+            except ShadeError as exc:
+                raise t.error("material.texture", str(exc)) from None
         parent = t.string("parent", None)
         t.done()
         nodes[name], parents[name] = node, (parent, t)

@@ -1,6 +1,7 @@
 """The lighting equation in float64 NumPy: the independent oracle the GPU output is measured against.
 
 It mirrors ``wgsl/lighting.wgsl`` term by term; the README states the equation both implement.
+``shade_parts`` splits it as textured pipelines do: colour = T · modulated + added.
 """
 
 import numpy as np
@@ -22,12 +23,27 @@ def shade(
     ambient,
 ) -> np.ndarray:
     """Colour at points ``p`` (…, 3) with unit normals ``n`` seen from ``eye`` (world space)."""
+    modulated, added = shade_parts(p, n, eye, material, lights, ambient)
+    return modulated + added
+
+
+def shade_parts(
+    p: np.ndarray,
+    n: np.ndarray,
+    eye,
+    material: Material,
+    lights: list,
+    ambient,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(modulated, added): Ia·ka + Σ fatt·Is·kd·max(N·L, 0), the part a texture T multiplies, and
+    ke + Σ fatt·Is·ks·spec, the part it does not."""
     p = np.asarray(p, dtype=np.float64)
     n = _normalize(np.asarray(n, dtype=np.float64))
     v = _normalize(np.asarray(eye, dtype=np.float64) - p)
     ke, ka, kd, ks = (np.asarray(c, dtype=np.float64) for c in (
         material.emissive, material.ambient, material.diffuse, material.specular))  # fmt: skip
-    colour = np.broadcast_to(ke + np.asarray(ambient, dtype=np.float64) * ka, p.shape).copy()
+    modulated = np.broadcast_to(np.asarray(ambient, dtype=np.float64) * ka, p.shape).copy()
+    added = np.broadcast_to(ke, p.shape).copy()
     for light in lights:
         if isinstance(light, PointLight):
             to_light = np.asarray(light.position, dtype=np.float64) - p
@@ -44,5 +60,7 @@ def shade(
         ndotl = np.sum(n * l_dir, axis=-1, keepdims=True)
         ndoth = np.maximum(np.sum(n * h, axis=-1, keepdims=True), 0.0)
         spec = np.where(ndotl > 0.0, ndoth**material.shininess if material.shininess > 0 else 1.0, 0.0)
-        colour += fatt * np.asarray(light.color) * (kd * np.maximum(ndotl, 0.0) + ks * spec)
-    return colour
+        intensity = fatt * np.asarray(light.color, dtype=np.float64)
+        modulated += intensity * kd * np.maximum(ndotl, 0.0)
+        added += intensity * ks * spec
+    return modulated, added

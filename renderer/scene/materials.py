@@ -3,6 +3,8 @@
 from dataclasses import dataclass
 from enum import StrEnum
 
+from renderer.scene.textures import Texture
+
 
 class ShadingModel(StrEnum):
     """Where the one lighting equation is evaluated."""
@@ -26,3 +28,5 @@ class Material:
     diffuse: tuple[float, float, float] = (0.7, 0.3, 0.2)  # kd
     specular: tuple[float, float, float] = (0.5, 0.5, 0.5)  # ks
     shininess: float = 32.0  # n; 0 means max(N·H, 0)^0 = 1 (0⁰ defined as 1)
+    # T: multiplies ka and kd (never ke or ks), sampled per fragment; needs the mesh's texture coordinates.
+    texture: Texture | None = None

@@ -28,6 +28,10 @@ class Mesh:
     faces: np.ndarray  # (m, 3) int64, counter-clockwise front
     # How a built-in shape was made: (shape, parameters, normals, crease), so it can be re-tessellated.
     shape: tuple[str, dict, str, float | None] | None = None
+    # Per-vertex texture coordinates (n, 2) float64, WebGPU convention (0, 0) = top-left of the image.
+    uvs: np.ndarray | None = None
+    # Per-vertex linear RGB (n, 3) float64 that multiplies ka and kd like a texture (a file's vertex colours).
+    colors: np.ndarray | None = None
 
     @property
     def triangle_count(self) -> int:
@@ -249,9 +253,16 @@ def build_shape(shape: str, params: dict, normals: str = "analytic", crease: flo
     p, f, n = fn(**params)
     if normals not in SHAPE_NORMALS:
         raise ShadeError(f"mesh normals must be one of {', '.join(SHAPE_NORMALS)}, got {normals!r}")
+    # The plane has texture coordinates: u = (x + 1) / 2, t = (z + 1) / 2 (seen from +Y with −Z up, the
+    # image is upright and unmirrored); the other shapes have none (their seams would need split vertices).
+    uvs = np.stack([(p[:, 0] + 1.0) / 2.0, (p[:, 2] + 1.0) / 2.0], axis=1) if shape == "plane" else None
     if normals != "analytic":
+        original = f
         p, f, n = normals_module.compute(p, f, normals, crease)
+        if uvs is not None:
+            p, f, n, uvs = normals_module.carry_attributes(original, uvs, p, f, n)
     mesh = make_mesh(p, f, n, source=f"shape {shape}")
+    mesh.uvs = uvs
     mesh.shape = (shape, dict(params), normals, crease)
     return mesh
 

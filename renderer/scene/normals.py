@@ -165,3 +165,25 @@ def compute(
         welded, wfaces, _ = weld(positions, faces)
         return welded, wfaces, smooth_normals(welded, wfaces, method)
     return creased_normals(positions, faces, method, crease_degrees)
+
+
+def carry_attributes(
+    original_faces: np.ndarray,
+    attributes: np.ndarray,
+    positions: np.ndarray,
+    faces: np.ndarray,
+    normals: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Put per-vertex attributes (texture coordinates, colours) of the original vertices back onto the
+    vertices ``compute`` made: welding merged vertices at one position, which smooths normals across a
+    UV seam but would also merge the seam's two texture coordinates. Each corner keeps its original
+    vertex's attributes; an output vertex is split wherever its corners disagree, so the normals stay
+    welded and the seam stays a seam. ``faces`` must list the same faces, corner for corner, as
+    ``original_faces`` (every method of ``compute`` does). Returns positions, faces, normals, attributes.
+    """
+    corner_out = faces.reshape(-1)
+    corner_attr = attributes[original_faces.reshape(-1)]
+    key = np.concatenate([corner_out[:, None].astype(np.float64), corner_attr], axis=1)
+    first, new_index = unique_rows(key)
+    vertex = corner_out[first]
+    return positions[vertex], new_index.reshape(faces.shape), normals[vertex], corner_attr[first]

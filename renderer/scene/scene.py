@@ -1,6 +1,6 @@
 """The scene graph: nodes with local transforms and children, plus camera, lights and ambient (no GPU)."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -91,16 +91,35 @@ class Scene:
             stack.extend((child, world, key) for child in reversed(node.children))
         return out
 
-    def attach_file(self, node: Node, mesh_file) -> None:
-        """Hang a loaded file's node tree under ``node`` (a single untransformed mesh goes on it directly)."""
+    def attach_file(self, node: Node, mesh_file, overrides: dict | None = None) -> None:
+        """Hang a loaded file's node tree under ``node`` (a single untransformed mesh goes on it directly).
+
+        Each mesh's material is ``node.material`` with what the file says on top (its MTL or glTF
+        material), and ``overrides`` (the keys a scene file sets explicitly) on top of that."""
         self.notes += mesh_file.notes
+        overrides = overrides or {}
+
+        def material_for(fn) -> Material:
+            if not fn.material and not overrides:
+                return node.material
+            material = replace(node.material, **{**(fn.material or {}), **overrides})
+            if material.texture is not None and fn.mesh is not None and fn.mesh.uvs is None:
+                if "texture" in overrides:
+                    raise ShadeError(f"mesh {fn.name!r} has no texture coordinates to map the texture with")
+                self.notes.append(
+                    f"{mesh_file.path}: mesh {fn.name!r} has a texture but no texture coordinates"
+                )
+                material = replace(material, texture=None)
+            return material
+
         file_nodes = mesh_file.nodes
         if len(file_nodes) == 1 and np.array_equal(file_nodes[0].matrix, np.eye(4)):
             node.mesh = file_nodes[0].mesh
+            node.material = material_for(file_nodes[0])
             return
         made: list[Node] = []
         for fn in file_nodes:
-            child = Node(f"{node.name}/{fn.name}", fn.mesh, material=node.material, model=node.model,
+            child = Node(f"{node.name}/{fn.name}", fn.mesh, material=material_for(fn), model=node.model,
                          interpolation=node.interpolation, matrix=fn.matrix)  # fmt: skip
             (node if fn.parent is None else made[fn.parent]).add(child)
             made.append(child)

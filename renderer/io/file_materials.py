@@ -1,0 +1,201 @@
+"""What a mesh file says about its surfaces: material constants and the diffuse / base colour texture.
+
+Each geometry gets a *partial* material, a dict of ``Material`` fields the file sets; the node's own
+material fills the rest, and a scene file's explicit keys override both (renderer/scene/scene.py).
+
+OBJ: the MTL's ``Kd Ka Ks Ns Ke`` and ``map_Kd`` (parsed here: trimesh silently drops a texture it
+cannot open). glTF: read from the file's JSON, since trimesh rounds factors to 8 bits and drops the
+samplers — ``baseColorFactor``, ``emissiveFactor``, the base colour texture with its sampler's wrap
+modes, and metallic-roughness mapped to the course's model (``metallic_roughness``). A texture that
+cannot be read is a note and the geometry renders untextured.
+"""
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.io.textures import load_texture, texture_from_image
+from renderer.scene.textures import Texture
+
+GL_WRAP = {10497: "repeat", 33071: "clamp-to-edge", 33648: "mirror-repeat"}
+
+
+def metallic_roughness(base: np.ndarray, metallic: float, roughness: float) -> dict:
+    """glTF's metallic-roughness as ke/ka/kd/ks/n of the course's (non-PBR) Blinn-Phong model.
+
+    - kd = ka = base · (1 − metallic): metals have no diffuse body colour;
+    - ks = 0.04 · (1 − metallic) + base · metallic: the Fresnel reflectance at normal incidence (F0)
+      that glTF's own BRDF uses — 4 % for dielectrics, the base colour for metals;
+    - n = 2 / α² − 2 with α = roughness² (glTF's α), the Blinn-Phong exponent whose lobe matches a
+      Beckmann distribution of that α (Walter et al. 2007), clamped to [1, 10⁴] (roughness 1 would give 0,
+      a constant; roughness 0 a mirror).
+    The texture multiplies kd and ka, as glTF's base colour texture multiplies the base colour.
+    """
+    base = np.asarray(base, dtype=np.float64)
+    m = float(np.clip(metallic, 0.0, 1.0))
+    alpha = max(float(np.clip(roughness, 0.0, 1.0)) ** 2, 1e-4)
+    kd = base * (1.0 - m)
+    ks = 0.04 * (1.0 - m) + base * m
+    n = float(np.clip(2.0 / alpha**2 - 2.0, 1.0, 1e4))
+    return {"diffuse": _rgb(kd), "ambient": _rgb(kd), "specular": _rgb(ks), "shininess": n}
+
+
+def _rgb(v) -> tuple[float, float, float]:
+    return tuple(float(x) for x in np.asarray(v, dtype=np.float64)[:3])
+
+
+def _finite_colour(values, what: str, source: str, notes: list[str]):
+    """A colour from a file: three finite numbers in [0, 1e6], else None and a note."""
+    try:
+        v = [float(x) for x in values][:3]
+    except (TypeError, ValueError):
+        v = []
+    if len(v) == 1:
+        v = v * 3
+    if len(v) != 3 or not all(np.isfinite(v)) or min(v) < 0 or max(v) > 1e6:
+        notes.append(f"{source}: ignored {what} {list(values)!r} (not three finite values in [0, 1e6])")
+        return None
+    return tuple(v)
+
+
+# --- OBJ / MTL ------------------------------------------------------------------------------------------
+
+
+def parse_mtl_files(obj_path: Path, notes: list[str]) -> dict[str, dict]:
+    """name → raw MTL statements (lower-case key → list of tokens) of every ``mtllib`` the OBJ names."""
+    libs = []
+    try:
+        with open(obj_path, "rb") as f:
+            for raw in f:
+                if raw.startswith(b"mtllib"):
+                    libs += raw.decode("utf-8", "replace").split()[1:]
+    except OSError:
+        return {}
+    materials: dict[str, dict] = {}
+    for lib in libs:
+        mtl = obj_path.parent / lib
+        try:
+            text = mtl.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            notes.append(f"{obj_path}: material library {lib} not found; its materials are not used")
+            continue
+        current = None
+        for line in text.splitlines():
+            parts = line.strip().split()
+            if len(parts) < 2 or parts[0].startswith("#"):
+                continue
+            key = parts[0].lower()
+            if key == "newmtl":
+                current = materials.setdefault(" ".join(parts[1:]), {"_dir": mtl.parent, "_lib": lib})
+            elif current is not None:
+                current[key] = parts[1:]
+    return materials
+
+
+def obj_material(statements: dict, source: str, textures: dict, notes: list[str]) -> dict:
+    out: dict = {}
+    for key, field in (("kd", "diffuse"), ("ka", "ambient"), ("ks", "specular"), ("ke", "emissive")):
+        if key in statements:
+            c = _finite_colour(statements[key], key.capitalize(), source, notes)
+            if c is not None:
+                out[field] = c
+    if "ns" in statements:
+        try:
+            n = float(statements["ns"][0])
+        except ValueError:
+            n = float("nan")
+        if np.isfinite(n) and 0.0 <= n <= 1e6:
+            out["shininess"] = n
+        else:
+            notes.append(f"{source}: ignored Ns {statements['ns']!r} (not a finite number in [0, 1e6])")
+    if "map_kd" in statements:
+        # Options (-s, -o, -clamp ...) come before the file name; the name is the last token.
+        name = statements["map_kd"][-1]
+        clamp = "-clamp" in statements["map_kd"] and "on" in statements["map_kd"]
+        wrap = ("clamp-to-edge",) * 2 if clamp else ("repeat", "repeat")
+        path = (statements["_dir"] / name).resolve()
+        texture = cached_texture(
+            textures, ("file", str(path), wrap), lambda: load_texture(path, wrap), source, notes
+        )
+        if texture is not None:
+            out["texture"] = texture
+    return out
+
+
+def cached_texture(textures: dict, key, load, source: str, notes: list[str]) -> Texture | None:
+    """One Texture per image and wrap mode in a file (the truck's body and wheels share one image)."""
+    if key not in textures:
+        try:
+            textures[key] = load()
+            notes += textures[key].notes
+        except ShadeError as exc:
+            notes.append(f"{source}: {exc}; rendering it untextured")
+            textures[key] = None
+    return textures[key]
+
+
+# --- glTF -----------------------------------------------------------------------------------------------
+
+
+def gltf_json(path: Path) -> dict:
+    """The glTF JSON of a .gltf or .glb (trimesh has already validated the file)."""
+    try:
+        data = path.read_bytes()
+        if data[:4] == b"glTF":
+            length, kind = struct.unpack("<II", data[12:20])
+            if kind != 0x4E4F534A:
+                return {}
+            return json.loads(data[20 : 20 + length])
+        return json.loads(data)
+    except (OSError, ValueError, struct.error):
+        return {}
+
+
+def gltf_material(doc: dict, geom, source: str, textures: dict, notes: list[str]) -> dict:
+    """The partial material of a glTF geometry, found by its material's name in the JSON."""
+    trimesh_material = getattr(getattr(geom, "visual", None), "material", None)
+    name = getattr(trimesh_material, "name", None)
+    candidates = [m for m in doc.get("materials", []) if m.get("name") == name]
+    if not candidates or any(c != candidates[0] for c in candidates):
+        return {}  # no named material (glTF's default is what the node already has), or ambiguous
+    material = candidates[0]
+    pbr = material.get("pbrMetallicRoughness", {})
+    base = np.asarray(pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0]), dtype=np.float64)
+    if base.shape != (4,) or not np.isfinite(base).all():
+        notes.append(f"{source}: ignored baseColorFactor {base.tolist()}")
+        base = np.ones(4)
+    out = metallic_roughness(base[:3], pbr.get("metallicFactor", 1.0), pbr.get("roughnessFactor", 1.0))
+    emissive = material.get("emissiveFactor")
+    if emissive is not None:
+        c = _finite_colour(emissive, "emissiveFactor", source, notes)
+        if c is not None:
+            out["emissive"] = c
+    if "emissiveTexture" in material:
+        notes.append(f"{source}: emissiveTexture is not used (emissiveFactor is)")
+    tex_ref = pbr.get("baseColorTexture")
+    if tex_ref is not None:
+        if tex_ref.get("texCoord", 0) != 0:
+            notes.append(
+                f"{source}: baseColorTexture uses TEXCOORD_{tex_ref['texCoord']}; only TEXCOORD_0 is read"
+            )
+        index = tex_ref.get("index", -1)
+        gltf_textures = doc.get("textures", [])
+        tex = gltf_textures[index] if 0 <= index < len(gltf_textures) else {}
+        samplers = doc.get("samplers", [])
+        sampler = samplers[tex["sampler"]] if 0 <= tex.get("sampler", -1) < len(samplers) else {}
+        wrap = tuple(GL_WRAP.get(sampler.get(k, 10497), "repeat") for k in ("wrapS", "wrapT"))
+        image = getattr(trimesh_material, "baseColorTexture", None)
+        if image is None:
+            notes.append(f"{source}: its baseColorTexture could not be read; rendering it untextured")
+        else:
+            key = ("gltf", tex.get("source", id(image)), wrap)
+            texture = cached_texture(
+                textures, key, lambda: texture_from_image(image, f"{source} baseColorTexture", wrap), source,
+                notes,
+            )  # fmt: skip
+            if texture is not None:
+                out["texture"] = texture
+    return out

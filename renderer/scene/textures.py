@@ -1,0 +1,90 @@
+"""Colour textures on the scene side (NumPy only): sRGB texels, wrap modes, and the mip chain.
+
+Texels are stored as sRGB-encoded 8-bit RGBA, as image files hold them; the GPU uploads them as
+``rgba8unorm-srgb``, so sampling and filtering happen in linear space. WebGPU does not generate mipmaps:
+the chain is built here, each level a box filter of the one above *in linear float64* (averaging sRGB
+values would darken every edge) and encoded back to sRGB 8-bit. Odd sizes use the three-tap polyphase
+box of a non-power-of-two reduction, so every texel of a level contributes with its exact area.
+
+Texture coordinates on a ``Mesh`` use WebGPU's convention: (0, 0) is the top-left corner of image row 0
+and t grows downwards. Loaders convert to it (an OBJ's or a PLY's v grows upwards: t = 1 − v).
+"""
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+WRAP_MODES = ("repeat", "clamp-to-edge", "mirror-repeat")
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1 decoding of values in [0, 1] (float64)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+
+
+def _halve(a: np.ndarray, axis: int) -> np.ndarray:
+    """One axis of a linear image reduced to max(1, n // 2) by an exact-area box filter."""
+    n = a.shape[axis]
+    if n == 1:
+        return a
+    a = np.moveaxis(a, axis, 0)
+    m = n // 2
+    if n % 2 == 0:
+        out = 0.5 * (a[0::2] + a[1::2])
+    else:  # output i covers source [i·n/m, (i+1)·n/m): weights (m−i, m, i+1) / (2m+1) on 2i, 2i+1, 2i+2
+        i = np.arange(m, dtype=np.float64).reshape((m,) + (1,) * (a.ndim - 1))
+        out = ((m - i) * a[0 : 2 * m : 2] + m * a[1 : 2 * m + 1 : 2] + (i + 1) * a[2 : 2 * m + 1 : 2]) / (
+            2 * m + 1
+        )
+    return np.moveaxis(out, 0, axis)
+
+
+def encode_8bit(linear_rgba: np.ndarray) -> np.ndarray:
+    """Linear RGB + linear alpha → sRGB-encoded RGB and plain alpha, uint8."""
+    out = np.empty(linear_rgba.shape, dtype=np.uint8)
+    out[..., :3] = np.round(linear_to_srgb(linear_rgba[..., :3]) * 255.0)
+    out[..., 3] = np.round(np.clip(linear_rgba[..., 3], 0.0, 1.0) * 255.0)
+    return out
+
+
+def decode_8bit(texels: np.ndarray) -> np.ndarray:
+    """sRGB 8-bit RGBA → linear float64 RGBA (what the GPU's sRGB format decodes to)."""
+    out = texels.astype(np.float64) / 255.0
+    out[..., :3] = srgb_to_linear(out[..., :3])
+    return out
+
+
+@dataclass(eq=False)
+class Texture:
+    """An sRGB-encoded RGBA8 image (row 0 at the top) with its wrap modes (u, then v)."""
+
+    texels: np.ndarray  # (h, w, 4) uint8, sRGB-encoded colour, linear alpha
+    source: str  # where it came from, for messages and labels
+    wrap: tuple[str, str] = ("repeat", "repeat")
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.texels.shape[1], self.texels.shape[0]
+
+    @cached_property
+    def mips(self) -> list[np.ndarray]:
+        """Level 0 and every smaller level down to 1×1, each (h, w, 4) uint8 sRGB."""
+        levels = [self.texels]
+        linear = decode_8bit(self.texels)
+        while linear.shape[0] > 1 or linear.shape[1] > 1:
+            linear = _halve(_halve(linear, 0), 1)
+            levels.append(encode_8bit(linear))
+        return levels
+
+    @cached_property
+    def linear(self) -> list[np.ndarray]:
+        """The mip chain as the GPU sees it: each uploaded level decoded to linear float64."""
+        return [decode_8bit(level) for level in self.mips]
