@@ -321,3 +321,51 @@ def test_oversized_texture_is_reduced_with_a_note(tmp_path, monkeypatch):
     texture = load_texture(_png(tmp_path / "big.png", texels))
     assert texture.size == (64, 25)  # mip level 2 of 256×100
     assert "more than 64 per side; using its mip level 2 (64x25)" in texture.notes[0]
+
+
+def _ply_quad(tmp_path: Path, uvs: bool = True, colours: bool = True) -> Path:
+    props = ["x", "y", "z"] + (["s", "t"] if uvs else [])
+    header = ["ply", "format ascii 1.0", "element vertex 4"] + [f"property float {p}" for p in props]
+    header += [f"property uchar {c}" for c in ("red", "green", "blue")] if colours else []
+    header += ["element face 2", "property list uchar int vertex_indices", "end_header"]
+    st = [(0, 0), (1, 0), (1, 1), (0, 1)]  # PLY's v grows upwards, like OBJ's
+    rgb = [(255, 0, 0), (0, 255, 0), (0, 0, 255), (255, 255, 255)]
+    rows = []
+    for (x, y, z), uv, c in zip(QUAD_POSITIONS, st, rgb, strict=True):
+        rows.append(" ".join(map(str, (x, y, z, *(uv if uvs else ()), *(c if colours else ())))))
+    (tmp_path / "quad.ply").write_text("\n".join([*header, *rows, "3 0 1 2", "3 0 2 3"]) + "\n")
+    return tmp_path / "quad.ply"
+
+
+@pytest.mark.parametrize("model", list(ShadingModel))
+def test_ply_texture_coordinates_keep_the_image_upright(tmp_path, model):
+    path = _ply_quad(tmp_path, colours=False)
+    mesh_files.clear_cache()
+    scene = _head_on(path)
+    node = next(n for n, _ in scene.drawables())
+    from renderer.scene.textures import Texture
+
+    node.material.texture = Texture(QUADRANTS, "quadrants")
+    got = _quadrant_colours(render_array(scene, (64, 64), model=model))
+    assert np.abs(got - decode_8bit(QUADRANTS)[..., :3]).max() < 0.08, got
+
+
+def test_ply_vertex_colours_multiply_like_a_texture(tmp_path):
+    """Colours only (no texture): the corners show their sRGB colours decoded to linear, kd = 1."""
+    mesh_files.clear_cache()
+    scene = _head_on(_ply_quad(tmp_path, uvs=False))
+    mesh = next(n for n, _ in scene.drawables()).mesh
+    assert mesh.uvs is None and mesh.colors is not None
+    image = render_array(scene, (64, 64), model=ShadingModel.GOURAUD)
+    # Bottom-left vertex red, bottom-right green, top-right blue, top-left white; one pixel in from each.
+    for (y, x), want in (
+        ((62, 1), (1, 0, 0)),
+        ((62, 62), (0, 1, 0)),
+        ((1, 62), (0, 0, 1)),
+        ((1, 1), (1, 1, 1)),
+    ):
+        assert np.abs(image[y, x, :3] - want).max() < 0.06, (y, x, image[y, x, :3])
+    # With texture coordinates too, the colours are still read (trimesh keeps them apart).
+    mesh_files.clear_cache()
+    both = mesh_files.load_mesh_file(_ply_quad(tmp_path)).nodes[0].mesh
+    assert both.uvs is not None and both.colors is not None

@@ -25,9 +25,10 @@ DISTANCE = 2.0
 FOV = float(np.degrees(2.0 * np.arctan(1.0 / DISTANCE)))  # the unit plane exactly fills the view
 KD = (0.8, 0.6, 0.45)
 IS = (0.9, 1.0, 0.7)
-# Measured on lavapipe (Mesa 22.3): max |GPU − float64| 2.6e-3 for bilinear magnification (the sampler
-# computes its weights in fixed point); see the asserts for each case.
-MAG_TOL = 4e-3
+# Measured on lavapipe (Mesa 22.3): max |GPU − float64| 8.1e-4 for bilinear magnification, 7.6e-4 at mip
+# level 2. It comes from the GPU's sRGB decode, an approximation within 1.2e-3 of the IEC formula
+# (test_srgb_decode_on_the_gpu), not from filtering.
+MAG_TOL = 2e-3
 
 
 def _plane_scene(texture: Texture, material: Material | None = None, lights=None, segments: int = 1) -> Scene:
@@ -79,6 +80,19 @@ def test_magnified_texture_is_kd_t_is(model, wrap):
     assert np.abs(image[..., :3] - flipped).max() > 0.05
 
 
+def test_srgb_decode_on_the_gpu():
+    """All 256 sRGB levels, one texel per pixel at its centre (no blending): the GPU decodes each within
+    1.5e-3 of the IEC 61966-2-1 formula (lavapipe approximates it: 1.2e-3 at worst), and 0 and 255 exactly."""
+    v = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    texels = np.stack([v, v, v, np.full_like(v, 255)], axis=-1)
+    material = Material(ambient=(0.0,) * 3, diffuse=(1.0,) * 3, specular=(0.0,) * 3)
+    scene = _plane_scene(Texture(texels, "ramp"), material, [DirectionalLight(direction=(0.0, 0.0, -1.0))])
+    image = render_array(scene, (16, 16), model=ShadingModel.PHONG)[..., 0]
+    err = np.abs(image - decode_8bit(texels)[..., 0])
+    assert err.max() < 1.5e-3, f"max {err.max():.2e}"
+    assert image[0, 0] == 0.0 and image[-1, -1] == 1.0
+
+
 def test_minified_texture_reads_the_mip_level():
     """256×256 texels on 64×64 pixels: level 2 (64×64) has a texel centre at every pixel centre, so each
     pixel is exactly kd·Is times that level's texel; and the level is the linear box filter of level 0."""
@@ -88,7 +102,7 @@ def test_minified_texture_reads_the_mip_level():
     assert level2.shape[:2] == SIZE[::-1]
     expected = np.asarray(KD) * np.asarray(IS) * level2
     err = np.abs(image[..., :3] - expected)
-    assert err.max() < 2e-3, f"max error {err.max():.2e}"
+    assert err.max() < MAG_TOL, f"max error {err.max():.2e}"
     # Independent of the chain's code: the mean of each 4×4 block of linear level 0, to the 8-bit sRGB
     # rounding of the stored level: half a level of sRGB, at most 0.5/255 · 2.4/1.055 = 4.5e-3 in linear.
     box = decode_8bit(texture.texels)[..., :3].reshape(64, 4, 64, 4, 3).mean(axis=(1, 3))
@@ -200,3 +214,20 @@ def test_gouraud_linear_interpolation_textured():
     b = render_array(scene, SIZE, model=ShadingModel.GOURAUD)
     assert np.abs(a - b).max() < 1e-5
     assert a[..., :3].std() > 0.05
+
+
+def test_untextured_scenes_keep_the_untextured_pipelines():
+    """A texture is one more thing a scene may not need: untextured nodes draw through the two-group
+    pipelines with the untextured vertex layout, and no texture is uploaded for them."""
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.gpu.offscreen_render import get_renderer
+    from renderer.io.scene_file import load_default_scene
+
+    renderer = get_renderer()
+    target = Offscreen(renderer.device, (32, 16))
+    stats = renderer.render(load_default_scene(), target.target)
+    assert stats.draws == 4 and stats.textured_draws == 0
+    assert not any(key.textured for key in stats.pipeline_keys)
+    textured = renderer.render(_plane_scene(_random_texture(4, 4)), target.target)
+    assert textured.textured_draws == 1 and all(key.textured for key in textured.pipeline_keys)
+    target.destroy()

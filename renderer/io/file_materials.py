@@ -173,8 +173,12 @@ def gltf_material(doc: dict, geom, source: str, textures: dict, notes: list[str]
         c = _finite_colour(emissive, "emissiveFactor", source, notes)
         if c is not None:
             out["emissive"] = c
-    if "emissiveTexture" in material:
-        notes.append(f"{source}: emissiveTexture is not used (emissiveFactor is)")
+    unused = [k for k in ("emissiveTexture", "normalTexture", "occlusionTexture") if k in material]
+    unused += ["metallicRoughnessTexture"] if "metallicRoughnessTexture" in pbr else []
+    if material.get("alphaMode", "OPAQUE") != "OPAQUE" or base[3] < 1.0:
+        unused.append("alpha (drawn opaque)")
+    if unused:
+        notes.append(f"{source}: not used: {', '.join(unused)}")
     tex_ref = pbr.get("baseColorTexture")
     if tex_ref is not None:
         if tex_ref.get("texCoord", 0) != 0:

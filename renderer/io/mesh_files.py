@@ -177,12 +177,15 @@ def _vertex_attributes(geom, source: str, kind: str, out: MeshFile) -> tuple[np.
             else:
                 uvs = np.stack([uvs[:, 0], 1.0 - uvs[:, 1]], axis=1)  # v up → t down
     colors = None
+    rgba = None
     if getattr(visual, "kind", None) == "vertex":
         rgba = np.asarray(visual.vertex_colors)
-        if rgba.shape[0] == n and rgba.shape[1] >= 3:
-            c = rgba[:, :3].astype(np.float64) / 255.0
-            # glTF's COLOR_0 is linear; PLY and OBJ colours are display (sRGB) values.
-            colors = c if kind == "gltf" else srgb_to_linear(c)
+    elif "color" in getattr(geom, "vertex_attributes", {}):  # a PLY with colours and texture coordinates
+        rgba = np.asarray(geom.vertex_attributes["color"])
+    if rgba is not None and rgba.ndim == 2 and rgba.shape[0] == n and rgba.shape[1] >= 3:
+        c = rgba[:, :3].astype(np.float64) / 255.0
+        # glTF's COLOR_0 is linear; PLY and OBJ colours are display (sRGB) values.
+        colors = c if kind == "gltf" else srgb_to_linear(c)
     return uvs, colors
 
 

@@ -1,6 +1,8 @@
-"""``shade bench frame``: warm frame time of one icosphere scene, render + float readback, as medians."""
+"""``shade bench frame|skips|textures``: warm frame times as medians of synchronised frames."""
 
 import time
+
+import numpy as np
 
 from renderer.measure.bench_speed import icosphere_scene
 from renderer.measure.timing import time_frames
@@ -74,4 +76,67 @@ def bench_skips(
     for i, (name, s, off) in enumerate(cases):
         progress(f"[{i + 1}/{len(cases)}] {name}")
         out.append((name, median_ms(Renderer(device), s), median_ms(Renderer(device, **off), s)))
+    return out
+
+
+def bench_textures(
+    size=(1024, 768), repeats: int = 20, progress=lambda msg: None
+) -> list[tuple[str, str, float, float]]:
+    """What texturing costs per frame: (case, model, textured ms, untextured ms), medians of synchronised
+    frames (render only; the GPU waited for by a one-texel read), the two alternated frame by frame so
+    that load on a shared machine hits both alike. The untextured frame is the same scene with every
+    texture removed (the same nodes, meshes, lights, material constants and culling): it draws through
+    the untextured pipelines. Cases: spot.obj framed (5,856 triangles, 1024² texture), and a plane
+    filling the view head-on under a 1024² texture (every pixel samples: the fragment cost alone)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.gpu.offscreen_render import get_renderer
+    from renderer.io.scene_file import scene_for_mesh
+    from renderer.io.textures import load_texture
+    from renderer.scene.camera import Camera
+    from renderer.scene.lights import DirectionalLight
+    from renderer.scene.materials import Material
+    from renderer.scene.meshes import build_shape
+    from renderer.scene.scene import Node, Scene
+
+    meshes = Path(__file__).resolve().parents[2] / "meshes"
+    renderer = get_renderer()
+    target = Offscreen(renderer.device, size)
+    spot = scene_for_mesh(meshes / "spot.obj")
+    plane = Scene(
+        camera=Camera(eye=(0.0, 0.0, 1.2), fov_y=90.0), lights=[DirectionalLight((0.2, -0.3, -1.0))]
+    )
+    texture = load_texture(meshes / "spot_texture.png")
+    plane.add(
+        Node("plane", build_shape("plane", {}), rotate=(90.0, 0.0, 0.0), material=Material(texture=texture))
+    )
+
+    def untextured(scene: Scene) -> Scene:
+        copy = Scene(camera=scene.camera, lights=scene.lights, ambient=scene.ambient, model=scene.model)
+        for node, world in scene.drawables():
+            copy.add(Node(node.name, node.mesh, matrix=world, material=replace(node.material, texture=None)))
+        return copy
+
+    out = []
+    cases = [("spot.obj", spot), ("full-view plane", plane)]
+    for i, (name, scene) in enumerate(cases):
+        bare = untextured(scene)
+        assert any(n.material.texture is not None for n, _ in scene.drawables())
+        for model in ShadingModel:
+            progress(f"[{i + 1}/{len(cases)}] {name} {model.value}")
+            times: dict[bool, list[float]] = {True: [], False: []}
+            for s in (scene, bare):  # warm: pipelines, uploads, mip chains
+                renderer.render(s, target.target, model=model)
+                target.sync()
+            for _ in range(repeats):
+                for textured, s in ((True, scene), (False, bare)):
+                    t = time.perf_counter()
+                    renderer.render(s, target.target, model=model)
+                    target.sync()
+                    times[textured].append(time.perf_counter() - t)
+            med = {k: 1e3 * float(np.median(v)) for k, v in times.items()}
+            out.append((name, model.value, med[True], med[False]))
+    target.destroy()
     return out

@@ -1,4 +1,4 @@
-"""``shade bench frame|speed|skips|highlights|accuracy``: benchmarks that print figures."""
+"""``shade bench frame|speed|skips|textures|highlights|accuracy``: benchmarks that print figures."""
 
 from pathlib import Path
 
@@ -57,6 +57,16 @@ def add_parser(sub) -> None:
     )
     sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
+    t = bsub.add_parser(
+        "textures",
+        help="what texturing costs per frame, beside the same scene untextured",
+        description="Median frame time (render only, GPU synchronised by a one-texel read) of each model on "
+        "spot.obj (textured by its MTL) and on a plane filling the view under spot's 1024x1024 texture, "
+        "textured and with the textures removed (same meshes, lights, material constants, culling), the two "
+        "alternated frame by frame.",
+    )
+    t.add_argument("--size", type=common.size, default=(1024, 768), help="image WxH (default 1024x768)")
+    t.add_argument("--repeats", type=int, default=20, help="timed frames of each kind (default 20)")
     bsub.add_parser(
         "skips",
         help="what pipeline specialisation and culling save, side by side",
@@ -132,6 +142,19 @@ def run(args) -> int:
         print(f"{'skip':<34} {'on ms':>8} {'off ms':>8} {'on/off':>7}")
         for name, on, off in rows:
             print(f"{name:<34} {on:>8.2f} {off:>8.2f} {on / off:>7.2f}")
+        return 0
+    if args.bench == "textures":
+        from renderer.measure.bench import bench_textures
+
+        if args.repeats < 1:
+            raise ShadeError("--repeats must be at least 1")
+        rows = bench_textures(args.size, args.repeats, progress=common.progress)
+        common.progress("")
+        w, h = args.size
+        print(f"{w}x{h}, median of {args.repeats} synchronised frames each, alternated")
+        print(f"{'scene':<16} {'model':<8} {'textured ms':>12} {'untextured ms':>14} {'ratio':>6}")
+        for name, model, textured, bare in rows:
+            print(f"{name:<16} {model:<8} {textured:>12.2f} {bare:>14.2f} {textured / bare:>6.2f}")
         return 0
     if args.bench == "highlights":
         from renderer.measure.seeing import highlight_sweep
