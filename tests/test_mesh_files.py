@@ -5,6 +5,7 @@ import shutil
 import struct
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -242,3 +243,23 @@ def test_normal_options_are_checked(tmp_path, args, message):
         timeout=60,
     )
     assert r.returncode != 0 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_a_base_frame_listed_as_its_own_child_is_not_walked_forever():
+    # trimesh < 4.5 puts a world -> world edge into a loaded glTF's graph; the walk must skip it, not loop.
+    import trimesh
+
+    box = trimesh.creation.box()
+
+    class Graph:
+        base_frame = "world"
+
+        def to_edgelist(self):
+            eye = {"matrix": np.eye(4).tolist()}
+            return [["world", "world", eye], ["world", "a", eye], ["a", "b", {**eye, "geometry": "box"}]]
+
+    fake_scene = SimpleNamespace(graph=Graph(), geometry={"box": box})
+    out = mesh_files.MeshFile(path=ROOT / "x.glb", nodes=[])
+    mesh_files._from_scene(fake_scene, ROOT / "x.glb", "auto", None, out)
+    assert [(n.name, n.parent) for n in out.nodes] == [("a", None), ("b", 0)]
+    assert out.nodes[1].mesh is not None and out.nodes[0].mesh is None

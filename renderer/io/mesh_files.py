@@ -126,6 +126,8 @@ def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dic
     index: dict[str, int] = {}
     children: dict = {}
     for parent, child, data in scene.graph.to_edgelist():
+        if parent == child == scene.graph.base_frame:
+            continue  # trimesh < 4.5 lists the base frame as its own child: its artefact, not a cycle
         children.setdefault(parent, []).append((child, data))
     queue = [
         (scene.graph.base_frame, child, data) for child, data in children.get(scene.graph.base_frame, [])
