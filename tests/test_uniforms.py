@@ -19,7 +19,13 @@ def test_offsets_follow_wgsl_rules_on_awkward_types():
 
 
 def test_project_structs_have_no_padding_surprises():
-    assert uniforms.CAMERA.offsets == {"clip_from_rel": 0, "eye": 64, "eye_high": 80, "eye_low": 96}
+    assert uniforms.CAMERA.offsets == {
+        "clip_from_rel": 0,
+        "eye": 64,
+        "eye_high": 80,
+        "eye_low": 96,
+        "forward": 112,
+    }
     assert uniforms.LIGHT.size == 48
     assert uniforms.LIGHTS.offsets == {"ambient": 0, "lights": 16}
     assert uniforms.LIGHTS.size == 16 + 48 * uniforms.MAX_LIGHTS

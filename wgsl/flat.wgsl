@@ -58,3 +58,54 @@ fn vs_textured(v: TexturedVertexIn) -> TexturedVertexOut {
 fn fs_textured(in: TexturedVertexOut) -> @location(0) vec4f {
     return textured(in.modulated, in.added, in.uv, in.tint);
 }
+
+// With the extra outputs (outputs.wgsl; separate entry points, so the ones above are unchanged): depth
+// from the interpolated position, the face normal lighting used, per triangle.
+#include <outputs>
+
+struct VertexOutAll {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(flat) colour: vec3f,
+    @location(1) rel_position: vec3f,
+    @location(2) @interpolate(flat) normal: vec3f,
+}
+
+@vertex
+fn vs_main_outputs(v: VertexIn) -> VertexOutAll {
+    let p = rel_position(v.position);
+    let centroid = rel_position(v.centroid);
+    let n = world_normal(v.face_normal);
+    let clip = u_camera.clip_from_rel * vec4f(p, 1.0);
+    return VertexOutAll(clip, lighting(centroid, n), p, shading_normal(centroid, n));
+}
+
+@fragment
+fn fs_main_outputs(in: VertexOutAll) -> Outputs {
+    return frame_outputs(in.colour, in.rel_position, in.normal);
+}
+
+struct TexturedVertexOutAll {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(flat) modulated: vec3f,
+    @location(1) @interpolate(flat) added: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+    @location(4) rel_position: vec3f,
+    @location(5) @interpolate(flat) normal: vec3f,
+}
+
+@vertex
+fn vs_textured_outputs(v: TexturedVertexIn) -> TexturedVertexOutAll {
+    let centroid = rel_position(v.centroid);
+    let n = world_normal(v.face_normal);
+    let lit = lighting_terms(centroid, n);
+    let p = rel_position(v.position);
+    let clip = u_camera.clip_from_rel * vec4f(p, 1.0);
+    return TexturedVertexOutAll(clip, lit.modulated, lit.added, v.uv, v.tint, p, shading_normal(centroid, n));
+}
+
+@fragment
+fn fs_textured_outputs(in: TexturedVertexOutAll) -> Outputs {
+    let colour = textured(in.modulated, in.added, in.uv, in.tint).rgb;
+    return frame_outputs(colour, in.rel_position, in.normal);
+}

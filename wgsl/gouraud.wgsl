@@ -113,3 +113,102 @@ fn vs_textured_linear(v: TexturedVertexIn) -> TexturedVertexOutLinear {
 fn fs_textured_linear(in: TexturedVertexOutLinear) -> @location(0) vec4f {
     return textured(in.modulated_times_w / in.w, in.added_times_w / in.w, in.uv, in.tint);
 }
+
+// With the extra outputs (outputs.wgsl; separate entry points, so the ones above are unchanged): the unit
+// vertex normals interpolated and renormalised (the normal the vertices were lit with, between them),
+// depth from the interpolated position.
+#include <outputs>
+
+struct VertexOutAll {
+    @builtin(position) clip: vec4f,
+    @location(0) @interpolate(perspective) colour: vec3f,
+    @location(1) rel_position: vec3f,
+    @location(2) normal: vec3f,
+}
+
+struct VertexOutLinearAll {
+    @builtin(position) clip: vec4f,
+    @location(0) colour_times_w: vec3f,
+    @location(1) w: f32,
+    @location(2) rel_position: vec3f,
+    @location(3) normal: vec3f,
+}
+
+fn unit_world_normal(normal: vec3f) -> vec3f {
+    return safe_normalize(world_normal(normal), vec3f(0.0));
+}
+
+@vertex
+fn vs_main_outputs(v: VertexIn) -> VertexOutAll {
+    let p = rel_position(v.position);
+    return VertexOutAll(clip_position(v), vertex_colour(v), p, unit_world_normal(v.normal));
+}
+
+@fragment
+fn fs_main_outputs(in: VertexOutAll) -> Outputs {
+    return frame_outputs(in.colour, in.rel_position, shading_normal(in.rel_position, in.normal));
+}
+
+@vertex
+fn vs_linear_outputs(v: VertexIn) -> VertexOutLinearAll {
+    let clip = clip_position(v);
+    let p = rel_position(v.position);
+    return VertexOutLinearAll(clip, vertex_colour(v) * clip.w, clip.w, p, unit_world_normal(v.normal));
+}
+
+@fragment
+fn fs_linear_outputs(in: VertexOutLinearAll) -> Outputs {
+    let n = shading_normal(in.rel_position, in.normal);
+    return frame_outputs(in.colour_times_w / in.w, in.rel_position, n);
+}
+
+struct TexturedVertexOutAll {
+    @builtin(position) clip: vec4f,
+    @location(0) modulated: vec3f,
+    @location(1) added: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) tint: vec3f,
+    @location(4) rel_position: vec3f,
+    @location(5) normal: vec3f,
+}
+
+struct TexturedVertexOutLinearAll {
+    @builtin(position) clip: vec4f,
+    @location(0) modulated_times_w: vec3f,
+    @location(1) added_times_w: vec3f,
+    @location(2) w: f32,
+    @location(3) uv: vec2f,
+    @location(4) tint: vec3f,
+    @location(5) rel_position: vec3f,
+    @location(6) normal: vec3f,
+}
+
+@vertex
+fn vs_textured_outputs(v: TexturedVertexIn) -> TexturedVertexOutAll {
+    let lit = textured_terms(v);
+    let p = rel_position(v.position);
+    let n = unit_world_normal(v.normal);
+    return TexturedVertexOutAll(textured_clip(v), lit.modulated, lit.added, v.uv, v.tint, p, n);
+}
+
+@fragment
+fn fs_textured_outputs(in: TexturedVertexOutAll) -> Outputs {
+    let colour = textured(in.modulated, in.added, in.uv, in.tint).rgb;
+    return frame_outputs(colour, in.rel_position, shading_normal(in.rel_position, in.normal));
+}
+
+@vertex
+fn vs_textured_linear_outputs(v: TexturedVertexIn) -> TexturedVertexOutLinearAll {
+    let clip = textured_clip(v);
+    let lit = textured_terms(v);
+    let p = rel_position(v.position);
+    return TexturedVertexOutLinearAll(
+        clip, lit.modulated * clip.w, lit.added * clip.w, clip.w, v.uv, v.tint, p, unit_world_normal(v.normal)
+    );
+}
+
+@fragment
+fn fs_textured_linear_outputs(in: TexturedVertexOutLinearAll) -> Outputs {
+    let colour = textured(in.modulated_times_w / in.w, in.added_times_w / in.w, in.uv, in.tint).rgb;
+    return frame_outputs(colour, in.rel_position, shading_normal(in.rel_position, in.normal));
+}

@@ -58,3 +58,20 @@ fn fs_textured(in: TexturedVertexOut) -> @location(0) vec4f {
     let lit = lighting_terms(in.rel_position, in.normal);
     return textured(lit.modulated, lit.added, in.uv, in.tint);
 }
+
+// With the extra outputs (outputs.wgsl; separate fragment entry points, the vertex stages above already
+// hand over the position and normal): the renormalised interpolated normal lighting() uses.
+#include <outputs>
+
+@fragment
+fn fs_main_outputs(in: VertexOut) -> Outputs {
+    let colour = lighting(in.rel_position, in.normal);
+    return frame_outputs(colour, in.rel_position, shading_normal(in.rel_position, in.normal));
+}
+
+@fragment
+fn fs_textured_outputs(in: TexturedVertexOut) -> Outputs {
+    let lit = lighting_terms(in.rel_position, in.normal);
+    let colour = textured(lit.modulated, lit.added, in.uv, in.tint).rgb;
+    return frame_outputs(colour, in.rel_position, shading_normal(in.rel_position, in.normal));
+}

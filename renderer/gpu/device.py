@@ -62,8 +62,10 @@ def get_device():
 
     adapter = _vulkan_adapter(wgpu)
     # Ask for the adapter's own buffer limits (WebGPU's defaults stop at 256 MiB, a 2.5M-triangle flat
-    # mesh) and for pipeline statistics where available (tests count invocations with them).
-    wanted = ("max-buffer-size", "max-storage-buffer-binding-size")
+    # mesh), for the colour-attachment bytes the depth/normal/id outputs need beside an rgba32float colour
+    # (40 per sample; WebGPU's default is 32), and for pipeline statistics where available (tests count
+    # invocations with them).
+    wanted = ("max-buffer-size", "max-storage-buffer-binding-size", "max-color-attachment-bytes-per-sample")
     limits = {k: adapter.limits[k] for k in wanted if k in adapter.limits}
     features = [f for f in ("pipeline-statistics-query",) if f in adapter.features]
     return adapter.request_device_sync(

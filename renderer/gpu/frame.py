@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
+from renderer.errors import ShadeError
 from renderer.gpu.mesh_buffers import GpuMesh, VertexLayout, upload, vertex_layout
-from renderer.gpu.pipelines import PipelineKey, Pipelines
+from renderer.gpu.pipelines import OUTPUT_FORMATS, PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
 from renderer.scene.materials import Interpolation, ShadingModel
@@ -33,6 +34,8 @@ class Target:
     size: tuple[int, int]
     sample_count: int = 1
     resolve_view: object | None = None
+    # Views for the extra outputs (pipelines.OUTPUT_FORMATS: depth, normal, id), or () for colour only.
+    output_views: tuple = ()
 
 
 @dataclass
@@ -215,9 +218,10 @@ class Renderer:
         """What positions are taken relative to before they become float32: the eye, or nothing."""
         return np.asarray(scene.camera.eye, dtype=np.float64) * (1.0 if self.camera_relative else 0.0)
 
-    def _clip_from_rel(self, scene: Scene, aspect: float) -> np.ndarray:
+    def _clip_from_rel(self, scene: Scene, size: tuple[int, int]) -> np.ndarray:
         eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - self._origin(scene)
-        return scene.camera.clip_from_rel(aspect, self.reversed_z) @ transforms.translate(-eye_in_shader)
+        clip_from_rel = scene.camera.clip_from_rel(size[0] / size[1], self.reversed_z, size=size)
+        return clip_from_rel @ transforms.translate(-eye_in_shader)
 
     def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats) -> None:
         origin = self._origin(scene)
@@ -226,11 +230,12 @@ class Renderer:
         cam["eye"] = (*(np.asarray(scene.camera.eye, dtype=np.float64) - origin), 1.0)
         high, low = uniforms.split(origin)
         cam["eye_high"], cam["eye_low"] = (*high, 0.0), (*low, 0.0)
+        cam["forward"] = (*scene.camera.forward(), 0.0)
         lights = uniforms.pack_lights(scene.lights, scene.ambient, origin)
         self._write(self.camera_buffer, cam, stats)
         self._write(self.lights_buffer, lights, stats)
 
-    def _write_node(self, node: Node, world_from_model: np.ndarray, stats: FrameStats) -> None:
+    def _write_node(self, node: Node, world_from_model: np.ndarray, index: int, stats: FrameStats) -> None:
         model_buffer, material_buffer, _ = self._node_resources(node, stats)
         m = uniforms.MODEL.zeros()
         linear = world_from_model.copy()
@@ -240,7 +245,7 @@ class Renderer:
         high, low = uniforms.split(world_from_model[:3, 3])
         if not self.camera_relative:
             low = np.zeros(3, dtype=np.float32)  # the naive way: a plain float32 world translation
-        m["translation_high"], m["translation_low"] = (*high, 1.0), (*low, 0.0)
+        m["translation_high"], m["translation_low"] = (*high, 1.0), (*low, float(index))
         self._write(model_buffer, m, stats)
         self._write(material_buffer, uniforms.pack_material(node.material), stats)
 
@@ -274,7 +279,7 @@ class Renderer:
             front = "ccw" if np.linalg.det(world[:3, :3]) > 0 else "cw"  # a mirror flips the winding
         return PipelineKey(
             model, interpolation, target.color_format, target.sample_count, self.reversed_z,
-            tuple(sorted(constants.items())), cull, front, textured,
+            tuple(sorted(constants.items())), cull, front, textured, bool(target.output_views),
         )  # fmt: skip
 
     # --- the frame ------------------------------------------------------------------------------------
@@ -315,14 +320,17 @@ class Renderer:
         """Decide what to draw and get it onto the GPU: cull, write changed uniforms, fetch or build
         each draw's pipeline and buffers. Nothing is encoded yet."""
         updates = scene.world_matrix_updates
-        clip_from_rel = self._clip_from_rel(scene, viewport[2] / viewport[3])
+        clip_from_rel = self._clip_from_rel(scene, (viewport[2], viewport[3]))
         self._write_frame(scene, clip_from_rel, stats)
         origin = self._origin(scene)
         planes = frustum_planes(clip_from_rel)
         frame_constants = specialize.frame_constants(scene) if self.specialize else {}
         created = self.pipelines.created
         draws, drawn, keys = [], [], []
-        for node, world in scene.drawables():
+        if wireframe and target.output_views:
+            raise ShadeError("the wireframe overlay cannot be drawn with depth/normal/id outputs")
+        # A node's id is its index here, culled or not, so ids do not depend on the view.
+        for index, (node, world) in enumerate(scene.drawables()):
             if self.cull and not self._visible(node, world, origin, planes):
                 stats.culled += 1
                 continue
@@ -332,7 +340,7 @@ class Renderer:
             node_interpolation = Interpolation(interpolation or node.interpolation or "perspective")
             if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
                 node_interpolation = Interpolation.PERSPECTIVE
-            self._write_node(node, world, stats)
+            self._write_node(node, world, index, stats)
             texture = self.texture_of(node)
             textured = texture is not None
             key = self._pipeline_key(
@@ -379,8 +387,19 @@ class Renderer:
             "depth_load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
             "depth_store_op": wgpu.StoreOp.store,
         }
+        attachments = [colour]
+        for view, fmt in zip(target.output_views, OUTPUT_FORMATS[: len(target.output_views)], strict=True):
+            clear_value = (-1, 0, 0, 0) if fmt == "r32sint" else (0.0, 0.0, 0.0, 0.0)  # uncovered: −1, 0
+            attachments.append(
+                {
+                    "view": view,
+                    "clear_value": clear_value,
+                    "load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
+                    "store_op": wgpu.StoreOp.store,
+                }
+            )
         rp = encoder.begin_render_pass(
-            label="frame pass", color_attachments=[colour], depth_stencil_attachment=depth
+            label="frame pass", color_attachments=attachments, depth_stencil_attachment=depth
         )
         if statistics is not None:
             statistics.begin(rp)

@@ -1,5 +1,7 @@
 """An offscreen target with float readback: rgba32float without MSAA, rgba16float with 4× MSAA
-(WebGPU does not multisample rgba32float), and depth32float for reversed Z.
+(WebGPU does not multisample rgba32float), and depth32float for reversed Z. With ``outputs=True`` it also
+holds the depth (r32float), normal (rgba32float) and id (r32sint) targets of the same frame (no MSAA:
+they are values at pixel centres, and integer ids cannot be resolved).
 """
 
 import numpy as np
@@ -7,14 +9,22 @@ import wgpu
 
 from renderer.errors import ShadeError
 from renderer.gpu.frame import Target
-from renderer.gpu.pipelines import DEPTH_FORMAT
+from renderer.gpu.pipelines import DEPTH_FORMAT, OUTPUT_FORMATS
 from renderer.gpu.readback import Readback
 
 
 class Offscreen:
-    def __init__(self, device, size: tuple[int, int], msaa: int = 1):
+    def __init__(self, device, size: tuple[int, int], msaa: int = 1, outputs: bool = False):
         if msaa not in (1, 4):
             raise ShadeError(f"msaa must be 1 or 4, got {msaa}")
+        if outputs and msaa != 1:
+            raise ShadeError("depth, normal and id outputs are values at pixel centres: use msaa 1")
+        if outputs and device.limits["max-color-attachment-bytes-per-sample"] < 40:
+            raise ShadeError(
+                "this device allows only "
+                f"{device.limits['max-color-attachment-bytes-per-sample']} colour bytes per sample; the "
+                "depth, normal and id outputs need 40"
+            )
         limit = device.limits["max-texture-dimension-2d"]
         w, h = size
         if not (1 <= w <= limit and 1 <= h <= limit):
@@ -39,7 +49,20 @@ class Offscreen:
             label=f"offscreen depth {w}x{h}x{msaa}", size=extent, format=DEPTH_FORMAT, usage=usage,
             sample_count=msaa,
         )  # fmt: skip
+        self.outputs, self._output_readbacks = [], []
+        if outputs:
+            for name, fmt, texel in zip(("depth", "normal", "id"), OUTPUT_FORMATS, (4, 16, 4), strict=True):
+                self.outputs.append(
+                    device.create_texture(
+                        label=f"offscreen {name} output {w}x{h}",
+                        size=extent,
+                        format=fmt,
+                        usage=usage | wgpu.TextureUsage.COPY_SRC,
+                    )
+                )
+                self._output_readbacks.append(Readback(device, size, texel, f"readback {name} {w}x{h}"))
         self.target = Target(
+            output_views=tuple(t.create_view() for t in self.outputs),
             color_view=self.color.create_view(),
             depth_view=self.depth.create_view(),
             color_format=self.format,
@@ -49,9 +72,11 @@ class Offscreen:
         )
 
     def destroy(self) -> None:
-        for texture in (self.color, self.resolve, self.depth):
+        for texture in (self.color, self.resolve, self.depth, *self.outputs):
             if texture is not None:
                 texture.destroy()
+        for readback in self._output_readbacks:
+            readback.destroy()
         if self._readback is not None:
             self._readback.destroy()
 
@@ -77,3 +102,16 @@ class Offscreen:
             self.readbacks_created += 1
         data = self._readback.read(self.resolve or self.color, np.float32 if texel == 16 else np.float16)
         return data.astype(np.float32, copy=False)
+
+    def read_outputs(self) -> dict[str, np.ndarray]:
+        """The last frame's extra outputs: ``depth`` float32 (H, W), ``normal`` float32 (H, W, 3) and
+        ``id`` int32 (H, W), row 0 at the top."""
+        if not self.outputs:
+            raise ShadeError("this target was made without outputs")
+        depth_rb, normal_rb, id_rb = self._output_readbacks
+        depth_tex, normal_tex, id_tex = self.outputs
+        return {
+            "depth": depth_rb.read(depth_tex, np.float32, channels=1)[..., 0],
+            "normal": normal_rb.read(normal_tex, np.float32)[..., :3].copy(),
+            "id": id_rb.read(id_tex, np.int32, channels=1)[..., 0],
+        }

@@ -30,18 +30,37 @@ def render_array(
 
     ``renderer``: another ``Renderer`` on the same device (the stress suite's naive variants).
     """
+    renderer = renderer or get_renderer()
+    target = _offscreen(renderer, size or scene.size, msaa, outputs=False)
+    renderer.render(scene, target.target, model=model, interpolation=interpolation)
+    return target.read()
+
+
+def _offscreen(renderer, size: tuple[int, int], msaa: int, outputs: bool):
     from renderer.gpu.offscreen import Offscreen
 
-    renderer = renderer or get_renderer()
-    size = size or scene.size
-    key = ("offscreen", size, msaa)
+    key = ("offscreen", size, msaa, outputs)
     if key not in _cache:
         # Keep the three most recent targets only: a 1080p float target with its readback is ~75 MiB.
         old = [k for k in _cache if k[0] == "offscreen"]
         for k in old[: max(0, len(old) - 2)]:
             _cache.pop(k).destroy()
-        _cache[key] = Offscreen(renderer.device, size, msaa)
+        _cache[key] = Offscreen(renderer.device, size, msaa, outputs)
     target = _cache.pop(key)
     _cache[key] = target  # most recently used last
+    return target
+
+
+def render_outputs(
+    scene: Scene,
+    size: tuple[int, int] | None = None,
+    model: ShadingModel | None = None,
+    interpolation: Interpolation | None = None,
+    renderer=None,
+) -> dict[str, np.ndarray]:
+    """One frame drawn once into colour and the extra targets: ``color`` (H, W, 4) as ``render_array``,
+    ``depth`` (H, W) float32 view depth, ``normal`` (H, W, 3) float32, ``id`` (H, W) int32."""
+    renderer = renderer or get_renderer()
+    target = _offscreen(renderer, size or scene.size, 1, outputs=True)
     renderer.render(scene, target.target, model=model, interpolation=interpolation)
-    return target.read()
+    return {"color": target.read(), **target.read_outputs()}

@@ -12,6 +12,9 @@ from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"
+# The extra colour targets of wgsl/outputs.wgsl, in location order 1, 2, 3: view depth, unit world normal
+# (xyz), node index. Pipelines and passes with them are separate variants: a plain frame has none.
+OUTPUT_FORMATS = ("r32float", "rgba32float", "r32sint")
 # The smooth vertex buffer read for its positions only (the wireframe overlay).
 POSITION_ONLY_LAYOUT = {**SMOOTH_LAYOUT, "attributes": SMOOTH_LAYOUT["attributes"][:1]}
 
@@ -27,6 +30,7 @@ class PipelineKey:
     cull_mode: str = "none"
     front_face: str = "ccw"
     textured: bool = False
+    outputs: bool = False  # also write depth, normal and id (OUTPUT_FORMATS at locations 1..3)
 
 
 class Pipelines:
@@ -102,11 +106,19 @@ class Pipelines:
             )
         else:
             vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
+        targets = [{"format": key.color_format}]
+        if key.outputs:
+            # Each entry point has an "_outputs" twin; Phong's vertex stages already hand the fragment
+            # stage the position and normal, so only its fragment stages have one.
+            vs = vs if key.model is ShadingModel.PHONG else f"{vs}_outputs"
+            fs = f"{fs}_outputs"
+            targets += [{"format": f} for f in OUTPUT_FORMATS]
         layout = vertex_layout(key.model, key.textured).buffer_layout
         label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
         label += "/textured" if key.textured else ""
         label += "" if key.reversed_z else "/standard-z"
         label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"
+        label += "/outputs" if key.outputs else ""
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
         return self.device.create_render_pipeline(
@@ -134,7 +146,7 @@ class Pipelines:
             fragment={
                 "module": module,
                 "entry_point": fs,
-                "targets": [{"format": key.color_format}],
+                "targets": targets,
                 "constants": dict(key.constants),
             },
         )

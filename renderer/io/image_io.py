@@ -1,10 +1,14 @@
-"""Writing results: the display PNG (clamped, sRGB-encoded), a raw linear PNG, and float32 .npy.
+"""Writing results: the display PNG (clamped, sRGB-encoded; 8 or 16 bits; RGB, or RGBA with coverage
+alpha), a raw linear PNG, float32 .npy, OpenEXR (optional ``openexr`` package), and the depth, normal and
+id outputs in the formats each allows (``save_output``).
 
 Files are written to a temporary name beside the target and renamed, so a failure leaves no partial file.
 """
 
 import os
+import struct
 import tempfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -77,3 +81,174 @@ def save_npy(path: Path, image: np.ndarray) -> None:
             np.save(f, image.astype(np.float32))
 
     _atomic_write(path, write)
+
+
+def unpremultiply(image: np.ndarray, background) -> np.ndarray:
+    """(H, W, 4) → straight-alpha RGBA: the frame's colour is ``a·surface + (1 − a)·background`` (MSAA
+    edges resolve to that), so the surface colour is recovered where a > 0; RGB is 0 where a = 0."""
+    a = np.clip(np.nan_to_num(image[..., 3:4]), 0.0, 1.0)
+    bg = np.asarray(background, dtype=np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rgb = np.where(a > 0, (image[..., :3] - (1.0 - a) * bg) / a, 0.0)
+    return np.concatenate([rgb, a], axis=-1).astype(np.float32)
+
+
+def quantize(image: np.ndarray, bits: int = 8, encode_srgb: bool = True, alpha: bool = False) -> np.ndarray:
+    """(H, W, 4) linear float → (H, W, 3 or 4) uint8 or uint16: RGB clamped (and sRGB-encoded), alpha
+    (coverage, never sRGB-encoded) kept when ``alpha``. NaN becomes 0."""
+    top = (1 << bits) - 1
+    rgb = np.nan_to_num(image[..., :3], nan=0.0, posinf=1.0, neginf=0.0)
+    rgb = srgb_encode(rgb) if encode_srgb else np.clip(rgb, 0.0, 1.0)
+    if alpha:
+        rgb = np.concatenate([rgb, np.clip(np.nan_to_num(image[..., 3:4]), 0.0, 1.0)], axis=-1)
+    return np.round(rgb * top).astype(np.uint8 if bits == 8 else np.uint16)
+
+
+def _png16_bytes(pixels: np.ndarray) -> bytes:
+    """A 16-bit greyscale, RGB or RGBA PNG (Pillow writes 16 bits for greyscale only): big-endian samples,
+    filter 0 on every row, zlib level 6; PNG 1.2 §§ 11.2.2 (IHDR), 11.2.4 (IDAT), 11.2.5 (IEND)."""
+    h, w = pixels.shape[:2]
+    channels = 1 if pixels.ndim == 2 else pixels.shape[2]
+    colour_type = {1: 0, 3: 2, 4: 6}[channels]
+    rows = pixels.astype(">u2").reshape(h, w * channels)
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), rows.view(np.uint8)], axis=1).tobytes()
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", w, h, 16, colour_type, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
+
+
+def save_image_png(path: Path, pixels: np.ndarray) -> None:
+    """Quantized pixels (uint8 or uint16; (H, W), (H, W, 3) or (H, W, 4)) as a PNG."""
+    if pixels.dtype == np.uint16:
+        data = _png16_bytes(pixels)
+
+        def write(tmp):
+            with open(tmp, "wb") as f:
+                f.write(data)
+
+        _atomic_write(path, write)
+        return
+    from PIL import Image
+
+    mode = {2: "L", 3: "RGB", 4: "RGBA"}[pixels.ndim if pixels.ndim == 2 else pixels.shape[2]]
+    _atomic_write(path, lambda tmp: Image.fromarray(pixels, mode).save(tmp, format="PNG"))
+
+
+def save_exr(path: Path, channels: dict[str, np.ndarray]) -> None:
+    """float32 channels (``{"RGBA": (H, W, 4)}``, ``{"Z": (H, W)}``, …) as a ZIP-compressed scanline
+    OpenEXR file, through the OpenEXR project's own Python bindings (``pip install openexr``)."""
+    try:
+        import OpenEXR
+    except ImportError:
+        raise ShadeError(
+            f"{path}: writing .exr needs the optional OpenEXR bindings: pip install 'shade[exr]' "
+            "(or pip install openexr)"
+        ) from None
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    data = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in channels.items()}
+
+    def write(tmp):
+        with OpenEXR.File(header, data) as f:
+            f.write(tmp)
+
+    _atomic_write(path, write)
+
+
+def check_exr_available(path: Path) -> None:
+    """Fail before rendering when an .exr output is asked for and OpenEXR is not installed."""
+    try:
+        import OpenEXR  # noqa: F401
+    except ImportError:
+        raise ShadeError(
+            f"{path}: writing .exr needs the optional OpenEXR bindings: pip install 'shade[exr]' "
+            "(or pip install openexr)"
+        ) from None
+
+
+# Which file types each output may be written as (by suffix), checked before any rendering.
+OUTPUT_SUFFIXES = {
+    "color": (".png", ".npy", ".exr"),
+    "depth": (".npy", ".exr", ".png"),
+    "normal": (".npy", ".exr", ".png"),
+    "id": (".npy", ".png"),
+}
+
+
+def check_output(path: Path, kind: str) -> None:
+    """The output folder is writable and the suffix suits the output; raises a one-line ShadeError."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES[kind]:
+        raise ShadeError(f"{path}: a {kind} output is written as {', '.join(OUTPUT_SUFFIXES[kind])}")
+    check_writable(path)
+    if suffix == ".exr":
+        check_exr_available(path)
+
+
+def save_output(path: Path, kind: str, array: np.ndarray, depth_scale: float = 1000.0) -> None:
+    """Write one of the extra outputs by suffix:
+
+    - depth (H, W) float32: ``.npy``; ``.exr`` channel Z; ``.png`` 16-bit greyscale of round(depth ·
+      ``depth_scale``) (1000: millimetres for metres, the TUM / Open3D convention), 0 = uncovered;
+    - normal (H, W, 3) float32: ``.npy``; ``.exr`` channels R, G, B = x, y, z; ``.png`` 16-bit RGB of
+      (n + 1) / 2 (0 where uncovered);
+    - id (H, W) int32: ``.npy``; ``.png`` 16-bit greyscale of id + 1 (0 = uncovered).
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        _atomic_write(path, lambda tmp: _save_npy_raw(tmp, array))
+    elif suffix == ".exr":
+        save_exr(path, {"Z": array} if kind == "depth" else {"RGB": array})
+    elif kind == "depth":
+        scaled = np.round(np.asarray(array, np.float64) * depth_scale)
+        if scaled.max(initial=0.0) > 65535:
+            raise ShadeError(
+                f"{path}: depth up to {array.max():g} times --depth-scale {depth_scale:g} exceeds 16 bits "
+                "(65535); lower --depth-scale or write .npy/.exr"
+            )
+        save_image_png(path, scaled.astype(np.uint16))
+    elif kind == "normal":
+        covered = np.any(array != 0, axis=-1, keepdims=True)
+        save_image_png(path, np.where(covered, np.round((array + 1.0) / 2.0 * 65535), 0).astype(np.uint16))
+    else:
+        if array.max(initial=-1) >= 65535:
+            raise ShadeError(f"{path}: ids up to {array.max()} do not fit a 16-bit PNG; write .npy")
+        save_image_png(path, (array + 1).astype(np.uint16))
+
+
+def _save_npy_raw(tmp, array: np.ndarray) -> None:
+    with open(tmp, "wb") as f:
+        np.save(f, array)
+
+
+def save_color(
+    path: Path,
+    image: np.ndarray,
+    bits: int = 8,
+    transparent: bool = False,
+    linear: bool = False,
+    background=(0.0, 0.0, 0.0),
+) -> None:
+    """A colour frame (H, W, 4) by suffix: ``.png`` display image (sRGB unless ``linear``; 8 or 16
+    ``bits``; RGBA with straight coverage alpha when ``transparent``, the colour recovered from a frame
+    drawn over ``background``), ``.npy`` float32, ``.exr`` RGBA float32 (linear, unclamped)."""
+    suffix = Path(path).suffix.lower()
+    if bits not in (8, 16):
+        raise ShadeError(f"{path}: PNG bits must be 8 or 16, got {bits!r}")
+    if suffix == ".npy":
+        save_npy(path, image)
+    elif suffix == ".exr":
+        save_exr(path, {"RGBA": image})
+    elif suffix == ".png":
+        if transparent:
+            image = unpremultiply(image, background)
+        save_image_png(path, quantize(image, bits, encode_srgb=not linear, alpha=transparent))
+    else:
+        raise ShadeError(f"{path}: a colour image is written as .png, .npy or .exr")

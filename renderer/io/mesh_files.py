@@ -93,6 +93,27 @@ def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
         "doc": file_materials.gltf_json(path) if suffix in (".glb", ".gltf") else {},
         "textures": {},
     }
+    return _from_loaded(loaded, path, normals, crease, out, ctx)
+
+
+def from_trimesh(loaded, path: Path, normals: str = "auto", crease: float | None = None) -> MeshFile:
+    """A ``trimesh.Trimesh`` or ``trimesh.Scene`` made in memory as a MeshFile, checked and with normals
+    chosen as for a file (``path`` only names it in messages). Its geometry and vertex colours are used;
+    materials are read from files only."""
+    if normals not in FILE_NORMALS:
+        raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
+    path = Path(path)
+    out = MeshFile(path, [])
+    return _from_loaded(
+        loaded, path, normals, crease, out, {"kind": "memory", "mtl": {}, "doc": {}, "textures": {}}
+    )
+
+
+def _from_loaded(
+    loaded, path: Path, normals: str, crease: float | None, out: MeshFile, ctx: dict
+) -> MeshFile:
+    import trimesh
+
     if isinstance(loaded, trimesh.Scene):
         _from_scene(loaded, path, normals, crease, out, ctx)
     else:

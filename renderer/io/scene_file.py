@@ -6,6 +6,7 @@ The key names are documented in the README ("Scene file"). Errors name the key p
 
 import math
 import tomllib
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.textures import load_texture
 from renderer.scene import transforms
-from renderer.scene.camera import Camera
+from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import DirectionalLight, PointLight
 from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
@@ -161,7 +162,7 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
         scene.size = (size[0], size[1])
     scene.model = ShadingModel(top.string("model", "phong", MODELS))
     scene.background = top.vector("background", [0.0, 0.0, 0.0], colour=True)
-    scene.camera = _camera(top.table("camera"))
+    scene.camera = _camera(top.table("camera"), scene.size if top.has("size") else None)
     ambient = top.table("ambient")
     scene.ambient = ambient.vector("color", [0.1, 0.1, 0.1], colour=True)
     ambient.done()
@@ -172,21 +173,53 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
     return scene
 
 
-def _camera(t: _Table) -> Camera:
-    cam = Camera(
-        eye=t.vector("eye", [0.0, 0.0, 4.0]),
-        target=t.vector("target", [0.0, 0.0, 0.0]),
-        up=t.vector("up", [0.0, 1.0, 0.0]),
-        fov_y=t.number("fov_y", 40.0, positive=True),
-        near=t.number("near", 0.1, positive=True),
-        far=t.number("far", 100.0, positive=True),
-    )
-    t.done()
+def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:
+    """``[camera]``: eye/target/up or a ``camera_from_world`` pose; fov_y, OpenCV intrinsics or an
+    orthographic height; near and far. ``size``: the scene's ``size`` key, which intrinsics refer to."""
+    common = {
+        "near": t.number("near", 0.1, positive=True),
+        "far": t.number("far", 100.0, positive=True),
+        "projection": t.string("projection", "perspective", list(PROJECTIONS)),
+        "fov_y": t.number("fov_y", 40.0, positive=True),
+    }
+    if t.has("ortho_height"):
+        if common["projection"] != "orthographic":
+            raise t.error("ortho_height", 'only with projection = "orthographic"')
+        common["ortho_height"] = t.number("ortho_height", 2.0, positive=True)
+    intrinsics = [k for k in ("fx", "fy", "cx", "cy") if t.has(k)]
+    if intrinsics:
+        missing = [k for k in ("fx", "fy", "cx", "cy") if not t.has(k)]
+        if missing:
+            raise t.error(missing[0], "missing: intrinsics need all four of fx, fy, cx, cy (pixels)")
+        if common["projection"] == "orthographic":
+            raise t.error("fx", 'intrinsics describe a perspective camera, not projection = "orthographic"')
+        if t.has("fov_y"):
+            raise t.error("fov_y", "give either fov_y or the intrinsics fx, fy, cx, cy, not both")
+        if size is None:
+            raise t.error("fx", "intrinsics are in pixels: the scene needs size = [width, height] at the top")
+        for k in ("fx", "fy"):
+            common[k] = t.number(k, 1.0, positive=True)
+        for k in ("cx", "cy"):
+            common[k] = t.number(k, 0.0)
+        common["intrinsics_size"] = size
     try:  # fail at load, naming the camera, rather than at the first frame
-        cam.view_from_world()
-        cam.clip_from_view(1.0)
+        if t.has("camera_from_world"):
+            for key in ("eye", "target", "up"):
+                if t.has(key):
+                    raise t.error(key, "give either eye/target/up or camera_from_world, not both")
+            cam = Camera.from_pose(t.raw("camera_from_world"), **common)
+        else:
+            cam = Camera(
+                eye=t.vector("eye", [0.0, 0.0, 4.0]),
+                target=t.vector("target", [0.0, 0.0, 0.0]),
+                up=t.vector("up", [0.0, 1.0, 0.0]),
+                **common,
+            )
+        t.done()
+        cam.validate()
     except ShadeError as exc:
-        raise ShadeError(f"{t.origin}: {exc}") from None
+        message = str(exc)
+        raise ShadeError(message if message.startswith(t.origin) else f"{t.origin}: {message}") from None
     return cam
 
 
@@ -322,10 +355,14 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
 
 def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = None) -> Scene:
     """A mesh file (with its node hierarchy) framed by a default camera, a key light and an ambient term."""
-    mesh_file = load_mesh_file(Path(path), normals, crease)
+    return scene_for_mesh_file(load_mesh_file(Path(path), normals, crease))
+
+
+def scene_for_mesh_file(mesh_file: MeshFile) -> Scene:
+    """A loaded mesh file (or trimesh object) in a scene: grey material, framed, one key light."""
     scene = Scene()
     root = scene.add(
-        Node(name=Path(path).stem, material=Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3,) * 3))
+        Node(name=mesh_file.path.stem, material=Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3,) * 3))
     )
     scene.attach_file(root, mesh_file)
     frame(scene)
@@ -334,8 +371,14 @@ def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = Non
     return scene
 
 
-def frame(scene: Scene) -> None:
-    """Point the camera at the scene's bounding sphere so it fills most of the view, at any scale."""
+def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
+    """Point the camera at the scene's bounding sphere so it fills most of the view, at any scale.
+
+    ``view``: (azimuth, elevation) in degrees of the eye seen from the centre (``--view``); None keeps
+    the long-standing default direction (0.35, 0.3, 1.0), azimuth ≈ 19.3°, elevation ≈ 15.9°. The camera's
+    projection is kept: a perspective one is moved back until the sphere fits its field of view, an
+    orthographic one gets an ``ortho_height`` that holds the sphere, intrinsics keep their pixels.
+    """
     lo, hi = scene.bounds()
     centre = (lo + hi) / 2.0
     # The sphere around the box centre that holds every vertex: tighter than the box's own sphere.
@@ -344,14 +387,22 @@ def frame(scene: Scene) -> None:
         for node, world in scene.drawables()
     )
     radius = max(radius, 1e-12 * max(1.0, float(np.abs(centre).max())))
-    fov = scene.camera.fov_y
+    cam = scene.camera
+    fov = cam.fov_y
+    if cam.has_intrinsics:  # the narrower of the two fields of view the intrinsics give
+        w, h = cam.intrinsics_size or scene.size
+        fov = math.degrees(2.0 * math.atan(min(w / (2.0 * cam.fx), h / (2.0 * cam.fy))))
     dist = radius / math.sin(math.radians(fov) / 2.0) * 1.05
-    direction = np.array([0.35, 0.3, 1.0]) / np.linalg.norm([0.35, 0.3, 1.0])
-    scene.camera = Camera(
+    if view is None:
+        direction, up = np.array([0.35, 0.3, 1.0]) / np.linalg.norm([0.35, 0.3, 1.0]), np.array([0, 1.0, 0])
+    else:
+        direction, up = view_direction(*view)
+    scene.camera = replace(
+        cam,
         eye=tuple(centre + direction * dist),
         target=tuple(centre),
-        up=(0.0, 1.0, 0.0),
-        fov_y=fov,
+        up=tuple(up),
         near=max(dist - radius, dist * 1e-3) * 0.5,
         far=(dist + radius) * 2.0,
+        ortho_height=2.1 * radius * max(1.0, scene.size[1] / scene.size[0]),
     )

@@ -74,7 +74,8 @@ def edge_visibility(scene: Scene, image: np.ndarray, min_length_px: float = 6.0)
     h, w = image.shape[:2]
     tris, blocks = scene_triangles(scene)
     clip = (
-        np.concatenate([tris, np.ones((*tris.shape[:2], 1))], axis=-1) @ scene.camera.clip_from_world(w / h).T
+        np.concatenate([tris, np.ones((*tris.shape[:2], 1))], axis=-1)
+        @ scene.camera.clip_from_world(w / h, size=(w, h)).T
     )
     if (clip[..., 3] <= 0).any():
         keep = (clip[..., 3] > 0).all(axis=1)

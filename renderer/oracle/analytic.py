@@ -28,16 +28,35 @@ class Surface:
 
 
 def camera_rays(camera: Camera, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Unit world-space directions (H, W, 3) through every pixel centre, and the ray origin (the eye)."""
+    """Unit world-space directions (H, W, 3) through every pixel centre, and the ray origins: the eye (3,)
+    for a perspective camera, one point per pixel (H, W, 3) on the eye's plane for an orthographic one.
+
+    Built from the camera's own parameters (fov_y, the OpenCV intrinsics, ortho_height), not from the
+    projection matrices the GPU is given, so it checks them independently."""
     w, h = size
-    tan_half = np.tan(np.radians(camera.fov_y) / 2.0)
     x_ndc = (np.arange(w) + 0.5) / w * 2.0 - 1.0
     y_ndc = 1.0 - (np.arange(h) + 0.5) / h * 2.0  # row 0 at the top
-    xx, yy = np.meshgrid(x_ndc * tan_half * (w / h), y_ndc * tan_half)
-    d_view = np.stack([xx, yy, -np.ones_like(xx)], axis=-1)
     world_from_view = np.linalg.inv(camera.view_from_world())
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    if camera.projection == "orthographic":
+        xx, yy = np.meshgrid(x_ndc * camera.ortho_height / 2.0 * (w / h), y_ndc * camera.ortho_height / 2.0)
+        offsets = np.stack([xx, yy, np.zeros_like(xx)], axis=-1) @ world_from_view[:3, :3].T
+        d = np.broadcast_to(-world_from_view[:3, 2], offsets.shape).copy()
+        return d, eye + offsets
+    if camera.has_intrinsics:
+        # OpenCV: pixel (u, v) sees the camera-space direction ((u − cx)/fx, (v − cy)/fy, 1); shade's view
+        # axes are (x, −y, −z) of it. Intrinsics given for another image size scale with the image.
+        w0, h0 = camera.intrinsics_size or size
+        fx, fy = camera.fx * w / w0, camera.fy * h / h0
+        cx, cy = (camera.cx + 0.5) * w / w0 - 0.5, (camera.cy + 0.5) * h / h0 - 0.5
+        uu, vv = np.meshgrid((np.arange(w) - cx) / fx, (np.arange(h) - cy) / fy)
+        d_view = np.stack([uu, -vv, -np.ones_like(uu)], axis=-1)
+    else:
+        tan_half = np.tan(np.radians(camera.fov_y) / 2.0)
+        xx, yy = np.meshgrid(x_ndc * tan_half * (w / h), y_ndc * tan_half)
+        d_view = np.stack([xx, yy, -np.ones_like(xx)], axis=-1)
     d = d_view @ world_from_view[:3, :3].T
-    return d / np.linalg.norm(d, axis=-1, keepdims=True), np.asarray(camera.eye, dtype=np.float64)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True), eye
 
 
 def _intersect_unit_sphere(o: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -102,9 +121,10 @@ def _intersect_torus(o: np.ndarray, d: np.ndarray, big_r: float, small_r: float)
 
 
 def intersect(surface: Surface, origin: np.ndarray, dirs: np.ndarray):
-    """World hit points, world unit normals and a hit mask for rays from ``origin`` along ``dirs``."""
+    """World hit points, world unit normals and a hit mask for rays from ``origin`` (one point, or one
+    per ray) along ``dirs``."""
     model_from_world = np.linalg.inv(surface.world_from_model)
-    o = model_from_world[:3, :3] @ origin + model_from_world[:3, 3]
+    o = np.asarray(origin, dtype=np.float64) @ model_from_world[:3, :3].T + model_from_world[:3, 3]
     d = dirs @ model_from_world[:3, :3].T  # not unit under a non-uniform scale
     o = np.broadcast_to(o, d.shape)
     if surface.kind == "sphere":

@@ -1,10 +1,33 @@
-"""The pinhole camera: where it is, where it looks, and its perspective projection (float64)."""
+"""The camera: where it is, where it looks, and how it projects (float64). No GPU.
 
+Three projections, one placement:
+
+- ``perspective`` from ``fov_y`` (vertical field of view, degrees; aspect = width / height);
+- ``perspective`` from OpenCV intrinsics ``fx, fy, cx, cy`` in pixels (``u = fx·X/Z + cx``, u = 0 at the
+  centre of the leftmost pixel column) for an image of ``intrinsics_size`` pixels; rendering at another
+  size scales them with the image, so the view stays the same;
+- ``orthographic`` with ``ortho_height``, the full height of the view in world units.
+
+The placement is ``eye``, ``target`` and ``up`` (``look_at``); a calibration's 4×4 ``camera_from_world``
+pose (OpenCV axes: x right, y down, z forward) is turned into the same three by :meth:`Camera.from_pose`
+(``view_from_world = diag(1, −1, −1, 1) @ camera_from_world``), so orbiting, framing and camera-relative
+rendering work the same for every camera.
+"""
+
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from renderer.errors import ShadeError
 from renderer.scene import transforms
+
+PROJECTIONS = ("perspective", "orthographic")
+
+
+def _check_projection(projection: str) -> None:
+    if projection not in PROJECTIONS:
+        raise ShadeError(f"camera: unknown projection {projection!r}; choose {' or '.join(PROJECTIONS)}")
 
 
 @dataclass
@@ -12,21 +35,93 @@ class Camera:
     eye: tuple[float, float, float] = (0.0, 0.0, 4.0)
     target: tuple[float, float, float] = (0.0, 0.0, 0.0)
     up: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    fov_y: float = 40.0  # vertical field of view, degrees
+    fov_y: float = 40.0  # vertical field of view, degrees (perspective without intrinsics)
     near: float = 0.1
     far: float = 100.0
+    projection: str = "perspective"  # or "orthographic"
+    ortho_height: float = 2.0  # orthographic: the view's full height, world units
+    # OpenCV intrinsics in pixels of an image ``intrinsics_size`` (W, H); None: use fov_y.
+    fx: float | None = None
+    fy: float | None = None
+    cx: float | None = None
+    cy: float | None = None
+    intrinsics_size: tuple[int, int] | None = None
+
+    @classmethod
+    def from_pose(cls, camera_from_world, **kwargs) -> "Camera":
+        """A camera placed by an OpenCV ``camera_from_world`` (rigid 4×4: x right, y down, z forward).
+
+        The eye is the camera centre ``−Rᵀt``, up is −y of the camera, and the target lies on the optical
+        axis at the depth of the world origin (1 unit ahead when the origin is behind the camera): what
+        orbiting turns about. ``view_from_world()`` then equals ``diag(1, −1, −1, 1) @ camera_from_world``
+        to rounding (about 1e-16)."""
+        m = transforms.check_pose(camera_from_world)
+        r, t = m[:3, :3], m[:3, 3]
+        eye = -r.T @ t
+        forward, down = r[2], r[1]  # the camera's z and y axes in world coordinates
+        ahead = float(np.dot(-eye, forward))
+        target = eye + forward * (ahead if ahead > 1e-9 * max(1.0, np.linalg.norm(eye)) else 1.0)
+        return cls(eye=tuple(eye), target=tuple(target), up=tuple(-down), **kwargs)
+
+    @property
+    def has_intrinsics(self) -> bool:
+        return any(v is not None for v in (self.fx, self.fy, self.cx, self.cy))
+
+    def validate(self) -> None:
+        """Fail now, naming the camera's problem, rather than at the first frame."""
+        _check_projection(self.projection)
+        if self.has_intrinsics:
+            if any(v is None for v in (self.fx, self.fy, self.cx, self.cy)):
+                raise ShadeError("camera: intrinsics need all four of fx, fy, cx, cy")
+            if self.projection == "orthographic":
+                raise ShadeError("camera: fx, fy, cx, cy describe a perspective camera, not orthographic")
+        self.view_from_world()
+        self.clip_from_view(1.0, size=self.intrinsics_size or (1, 1))
 
     def view_from_world(self) -> np.ndarray:
         return transforms.look_at(self.eye, self.target, self.up)
 
-    def clip_from_view(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
+    def forward(self) -> np.ndarray:
+        """The unit viewing direction in world space (view −Z)."""
+        return -self.view_from_world()[2, :3]
+
+    def _intrinsics_for(self, size: tuple[int, int]) -> tuple[float, float, float, float]:
+        """fx, fy, cx, cy for an image of ``size``: scaled from ``intrinsics_size`` when it differs."""
+        w, h = size
+        w0, h0 = self.intrinsics_size or size
+        sx, sy = w / w0, h / h0
+        return self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5
+
+    def clip_from_view(
+        self, aspect: float, reversed_z: bool = True, size: tuple[int, int] | None = None
+    ) -> np.ndarray:
+        """The projection for a view of ``aspect`` = width / height; intrinsics also need the ``size`` in
+        pixels (the renderer passes its viewport's)."""
+        if self.has_intrinsics:
+            if size is None:
+                raise ShadeError("camera: a camera with intrinsics needs the image size in pixels")
+            if self.fx is None or self.fy is None or self.cx is None or self.cy is None:
+                raise ShadeError("camera: intrinsics need all four of fx, fy, cx, cy")
+            m = transforms.intrinsics_reversed_z(*self._intrinsics_for(size), size, self.near, self.far)
+            if not reversed_z:
+                m[2, 2] = -self.far / (self.far - self.near)
+                m[2, 3] = -self.near * self.far / (self.far - self.near)
+            return m
+        if self.projection == "orthographic":
+            project = transforms.orthographic_reversed_z if reversed_z else transforms.orthographic_standard_z
+            return project(self.ortho_height, aspect, self.near, self.far)
+        _check_projection(self.projection)
         project = transforms.perspective_reversed_z if reversed_z else transforms.perspective_standard_z
         return project(self.fov_y, aspect, self.near, self.far)
 
-    def clip_from_world(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
-        return self.clip_from_view(aspect, reversed_z) @ self.view_from_world()
+    def clip_from_world(
+        self, aspect: float, reversed_z: bool = True, size: tuple[int, int] | None = None
+    ) -> np.ndarray:
+        return self.clip_from_view(aspect, reversed_z, size) @ self.view_from_world()
 
-    def clip_from_rel(self, aspect: float, reversed_z: bool = True) -> np.ndarray:
+    def clip_from_rel(
+        self, aspect: float, reversed_z: bool = True, size: tuple[int, int] | None = None
+    ) -> np.ndarray:
         """Projection of *eye-relative* world space (world minus eye): the rotation part of the view only.
 
         The GPU works in this space: positions arrive relative to the eye (wgsl/bindings.wgsl forms the
@@ -34,4 +129,27 @@ class Camera:
         precision near the camera.
         """
         view_from_rel = self.view_from_world() @ transforms.translate(self.eye)
-        return self.clip_from_view(aspect, reversed_z) @ view_from_rel
+        return self.clip_from_view(aspect, reversed_z, size) @ view_from_rel
+
+    def project(self, points, size: tuple[int, int]) -> np.ndarray:
+        """World points (n, 3) → pixel coordinates (n, 2) with (0, 0) the centre of the top-left pixel
+        (float64, through the same matrices the GPU gets)."""
+        w, h = size
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        clip = np.concatenate([p, np.ones((len(p), 1))], axis=1) @ self.clip_from_world(w / h, size=size).T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        return np.stack([(ndc[:, 0] + 1.0) / 2.0 * w - 0.5, (1.0 - ndc[:, 1]) / 2.0 * h - 0.5], axis=1)
+
+
+def view_direction(azimuth_degrees: float, elevation_degrees: float) -> tuple[np.ndarray, np.ndarray]:
+    """(unit direction from the target to the eye, the matching up) for ``--view AZ,EL``: azimuth about +Y
+    from +Z toward +X, elevation up from the XZ plane. The up is the world +Y made perpendicular to the
+    direction, written so it stays defined looking straight down or up (elevation ±90°)."""
+    if not (math.isfinite(azimuth_degrees) and math.isfinite(elevation_degrees)):
+        raise ShadeError("--view: azimuth and elevation must be finite")
+    if not -90.0 <= elevation_degrees <= 90.0:
+        raise ShadeError(f"--view: elevation must be in [-90, 90] degrees, got {elevation_degrees:g}")
+    az, el = math.radians(azimuth_degrees), math.radians(elevation_degrees)
+    direction = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
+    up = np.array([-math.sin(az) * math.sin(el), math.cos(el), -math.cos(az) * math.sin(el)])
+    return direction, up

@@ -1,6 +1,7 @@
 """Orbit-camera arithmetic for the demo (no GPU, no window): orbit about the target, zoom, pan."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -25,20 +26,20 @@ def orbit(camera: Camera, yaw_degrees: float, pitch_degrees: float) -> Camera:
     right = np.cross(d, up)
     if np.linalg.norm(right) > 1e-12:
         d = _rotate(d, right / np.linalg.norm(right), pitch)
-    return Camera(tuple(target + d), camera.target, camera.up, camera.fov_y, camera.near, camera.far)
+    return replace(camera, eye=tuple(target + d))  # projection and intrinsics kept
 
 
 def zoom(camera: Camera, factor: float) -> Camera:
     """Move the eye towards (factor < 1) or away from the target; near and far scale along."""
     eye, target = np.asarray(camera.eye, float), np.asarray(camera.target, float)
     factor = max(1e-3, factor)
-    return Camera(
-        tuple(target + (eye - target) * factor),
-        camera.target,
-        camera.up,
-        camera.fov_y,
-        camera.near * factor,
-        camera.far * factor,
+    # An orthographic view zooms by its height (moving a parallel camera changes nothing on screen).
+    return replace(
+        camera,
+        eye=tuple(target + (eye - target) * factor),
+        near=camera.near * factor,
+        far=camera.far * factor,
+        ortho_height=camera.ortho_height * factor,
     )
 
 
@@ -48,12 +49,8 @@ def pan(camera: Camera, dx: float, dy: float) -> Camera:
     right, up = view[0, :3], view[1, :3]
     dist = float(np.linalg.norm(np.asarray(camera.eye, float) - np.asarray(camera.target, float)))
     height = 2.0 * dist * math.tan(math.radians(camera.fov_y) / 2.0)
+    if camera.projection == "orthographic":
+        height = camera.ortho_height
     shift = (-dx * right + dy * up) * height
-    return Camera(
-        tuple(np.asarray(camera.eye) + shift),
-        tuple(np.asarray(camera.target) + shift),
-        camera.up,
-        camera.fov_y,
-        camera.near,
-        camera.far,
-    )
+    eye, target = np.asarray(camera.eye) + shift, np.asarray(camera.target) + shift
+    return replace(camera, eye=tuple(eye), target=tuple(target))

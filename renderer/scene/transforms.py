@@ -105,3 +105,76 @@ def normal_from_model(world_from_model: np.ndarray) -> np.ndarray:
 def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Apply an affine 4×4 to (n, 3) points."""
     return p @ m[:3, :3].T + m[:3, 3]
+
+
+def orthographic_reversed_z(height: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """``clip_from_view`` of a parallel projection whose view is ``height`` world units tall: view z = −near
+    maps to depth 1, z = −far to depth 0 (as the perspective one); w stays 1."""
+    if not (np.isfinite(height) and height > 0.0):
+        raise ShadeError(f"camera: ortho_height must be a positive number, got {height}")
+    if not (0.0 < near < far and np.isfinite(far)):
+        raise ShadeError(f"camera: need 0 < near < far, got near={near}, far={far}")
+    m = np.eye(4)
+    m[0, 0] = 2.0 / (height * aspect)
+    m[1, 1] = 2.0 / height
+    m[2, 2] = 1.0 / (far - near)
+    m[2, 3] = far / (far - near)
+    return m
+
+
+def orthographic_standard_z(height: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """The conventional orthographic depth (near → 0, far → 1)."""
+    m = orthographic_reversed_z(height, aspect, near, far)
+    m[2, 2] = -1.0 / (far - near)
+    m[2, 3] = -near / (far - near)
+    return m
+
+
+def intrinsics_reversed_z(
+    fx: float, fy: float, cx: float, cy: float, size: tuple[int, int], near: float, far: float
+) -> np.ndarray:
+    """``clip_from_view`` of an OpenCV pinhole (pixels; u = fx·X/Z + cx with u = 0 at the centre of the
+    leftmost pixel column, v = fy·Y/Z + cy with v = 0 at the centre of the top row) for an image of ``size``.
+
+    OpenCV's camera axes are x right, y down, z forward; shade's view space is x right, y up, looking along
+    −Z, so X = x, Y = −y, Z = −z. Pixel u spans NDC x from −1 (the left edge, u = −0.5) to +1 (the right
+    edge, u = W − 0.5): x_ndc = 2(u + 0.5)/W − 1, and y_ndc = 1 − 2(v + 0.5)/H (row 0 at the top).
+    """
+    w, h = size
+    if not (fx > 0 and fy > 0 and np.isfinite(fx) and np.isfinite(fy)):
+        raise ShadeError(f"camera: fx and fy must be positive, got fx={fx}, fy={fy}")
+    if not (np.isfinite(cx) and np.isfinite(cy)):
+        raise ShadeError(f"camera: cx and cy must be finite, got cx={cx}, cy={cy}")
+    m = perspective_reversed_z(40.0, 1.0, near, far)  # depth rows only; x and y are set below
+    m[0, 0] = 2.0 * fx / w
+    m[0, 2] = 1.0 - 2.0 * (cx + 0.5) / w  # times w_clip = −z = Z
+    m[1, 1] = 2.0 * fy / h
+    m[1, 2] = -(1.0 - 2.0 * (cy + 0.5) / h)
+    return m
+
+
+VIEW_FROM_OPENCV = np.diag([1.0, -1.0, -1.0, 1.0])  # OpenCV camera axes → shade view axes (its own inverse)
+
+
+def check_pose(camera_from_world) -> np.ndarray:
+    """A 4×4 rigid ``camera_from_world`` (rotation + translation, bottom row 0 0 0 1) as float64, or an
+    error naming what is wrong with it."""
+    try:
+        m = np.array(camera_from_world, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShadeError("camera: camera_from_world must be a 4×4 matrix of numbers") from None
+    if m.shape != (4, 4):
+        raise ShadeError(f"camera: camera_from_world must be 4×4 (four rows of four), got shape {m.shape}")
+    if not np.isfinite(m).all():
+        raise ShadeError("camera: camera_from_world has non-finite entries")
+    r = m[:3, :3]
+    if abs(np.linalg.det(r)) < 1e-9:
+        raise ShadeError("camera: camera_from_world is singular (its 3×3 rotation part has determinant 0)")
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12):
+        raise ShadeError(f"camera: camera_from_world's last row must be 0 0 0 1, got {m[3].tolist()}")
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
+        raise ShadeError(
+            "camera: camera_from_world must be rigid (an orthonormal rotation with determinant +1 and a "
+            "translation); it has scale, shear or a mirror"
+        )
+    return m

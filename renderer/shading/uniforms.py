@@ -108,6 +108,9 @@ CAMERA = Struct(
         # The eye's world position as float32 high + low parts (relative-to-eye rendering: see MODEL).
         Field("eye_high", "vec4f"),
         Field("eye_low", "vec4f"),
+        # xyz: the unit viewing direction in world space (view −Z): the depth output is
+        # dot(position − eye, forward), the distance along it.
+        Field("forward", "vec4f"),
     ],
 )
 
@@ -138,7 +141,7 @@ MODEL = Struct(
         Field("linear_from_model", "mat4x4f"),
         Field("normal_from_model", "mat4x4f"),  # inverse-transpose of the 3×3, in a mat4 to avoid padding
         Field("translation_high", "vec4f"),
-        Field("translation_low", "vec4f"),
+        Field("translation_low", "vec4f"),  # w: the node's index in the scene's drawables (the id output)
     ],
 )
 

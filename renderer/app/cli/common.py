@@ -85,3 +85,63 @@ def progress(message: str) -> None:
     """A status line on a terminal's stderr, rewritten in place; nothing when stderr is a file or pipe."""
     if sys.stderr.isatty():
         print(f"\r{message}\033[K", end="", file=sys.stderr, flush=True)
+
+
+def numbers(count: int, what: str):
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count or not all(v == v and abs(v) != float("inf") for v in values):
+            raise argparse.ArgumentTypeError(f"expected {what} ({count} finite numbers), got {text!r}")
+        return values
+
+    return parse
+
+
+def add_camera_options(p) -> None:
+    """--view, --eye, --target, --up, --fov: the same camera options for render, compare and turntable."""
+    g = p.add_argument_group("camera (override the scene's)")
+    g.add_argument(
+        "--view",
+        type=numbers(2, "AZIMUTH,ELEVATION"),
+        metavar="AZ,EL",
+        help="look from this direction, degrees: azimuth about +Y from +Z toward +X, elevation up from the "
+        "XZ plane; the camera is placed to fit the scene's bounds (default for a mesh file: 19.3,15.9)",
+    )
+    g.add_argument("--eye", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="camera position (world)")
+    g.add_argument("--target", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="point looked at (world)")
+    g.add_argument("--up", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="up direction (world)")
+    g.add_argument(
+        "--fov",
+        type=float,
+        metavar="DEG",
+        help="vertical field of view in degrees (a perspective camera; replaces intrinsics or orthographic)",
+    )
+
+
+def apply_camera_options(scene, args) -> None:
+    """Apply --fov, then --view (framing with that field of view), then --eye/--target/--up; checked
+    before any rendering."""
+    from dataclasses import replace
+
+    from renderer.io.scene_file import frame
+
+    cam = scene.camera
+    if args.fov is not None:
+        if not 0.01 <= args.fov <= 179.0:
+            raise ShadeError(f"--fov must be in [0.01, 179] degrees, got {args.fov:g}")
+        cam = replace(cam, fov_y=args.fov, projection="perspective", fx=None, fy=None, cx=None, cy=None)
+    scene.camera = cam
+    if args.view is not None:
+        if not scene.drawables():
+            raise ShadeError("--view frames the scene's meshes, and this scene has none")
+        frame(scene, args.view)
+    changes = {k: tuple(getattr(args, k)) for k in ("eye", "target", "up") if getattr(args, k) is not None}
+    if changes:
+        scene.camera = replace(scene.camera, **changes)
+    try:
+        scene.camera.validate()
+    except ShadeError as exc:
+        raise ShadeError(f"camera options: {exc}") from None

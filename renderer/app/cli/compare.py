@@ -21,6 +21,7 @@ def add_parser(sub) -> None:
     c.add_argument(
         "--zoom", type=common.rect, metavar="X,Y,W,H", help="also show this region of each panel magnified"
     )
+    common.add_camera_options(c)
 
 
 def run(args) -> int:
@@ -29,6 +30,7 @@ def run(args) -> int:
 
     check_writable(args.output)
     scene = common.load_input(args.input)
+    common.apply_camera_options(scene, args)
     # Panels keep the scene's aspect ratio, 320 pixels wide unless --size says otherwise.
     size = args.size or (320, max(1, round(320 * scene.size[1] / scene.size[0])))
     if args.zoom and (args.zoom[0] + args.zoom[2] > size[0] or args.zoom[1] + args.zoom[3] > size[1]):

@@ -21,6 +21,7 @@ def add_parser(sub) -> None:
     t.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: the scene's)")
     t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
     t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
+    common.add_camera_options(t)
 
 
 def run(args) -> int:
@@ -32,6 +33,7 @@ def run(args) -> int:
         raise ShadeError(f"{args.output}: exists and is not a folder")
     args.output.mkdir(parents=True, exist_ok=True)
     scene = common.load_input(args.input)
+    common.apply_camera_options(scene, args)
     size = args.size or scene.size
     model = ShadingModel(args.model) if args.model else None
     fps = turntable(scene, args.output, args.frames, size, model, not args.no_overlap, common.progress)
