@@ -10,17 +10,39 @@ from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
 
 RENDER_HELP = """\
-Render a scene offscreen to a PNG.
+Render scenes offscreen to PNGs (and, from the same frame, float, depth, normal and id images).
 
 INPUT is a scene file (.toml), a mesh file (obj, ply, stl, off, glb, gltf: framed by a default camera
 and light), or nothing for the built-in default scene (one sphere under each model: flat | Gouraud |
-Phong).
+Phong). Several INPUTs render one after the other on the same device; then -o (and every other output)
+names a folder (an existing one, or a path ending in /) or a pattern with {stem}, the INPUT's file name
+without its suffix: -o out/{stem}.png --depth-out out/{stem}_depth.npy.
 
 The PNG is the display image: the linear result clamped to [0, 1] and sRGB-encoded (--linear-png
-writes the clamped linear values instead). For measuring, --float-out writes the unclamped linear
+writes the clamped linear values instead; --png-bits 16 writes 16 bits per channel; --transparent
+writes RGBA whose alpha is the coverage). For measuring, --float-out writes the unclamped linear
 float32 array (H×W×4: RGB, alpha = coverage: 1 where geometry covers the pixel centre, 0 elsewhere; with
---msaa 4 it is the fraction of samples covered, and the colour has half-float precision).
+--msaa 4 it is the fraction of samples covered, and the colour has half-float precision); .exr writes
+the same as OpenEXR (pip install 'shade[exr]').
+
+--depth-out, --normal-out and --id-out come from the same draw as the colour (msaa 1):
+  depth   float32 H×W, view-space distance along the viewing direction (world units), 0 uncovered;
+          .npy, .exr (channel Z) or .png (16-bit, round(depth × --depth-scale), default 1000)
+  normal  float32 H×W×3, the unit world-space normal each model shades with, 0 uncovered;
+          .npy, .exr (R, G, B = x, y, z) or .png (16-bit RGB of (n + 1) / 2)
+  id      int32 H×W, the node's index in the scene's drawable order (see README), -1 uncovered;
+          .npy or .png (16-bit, id + 1)
 """
+
+# Output options: (attribute, kind for image_io.check_output, file name used inside a folder).
+OUTPUTS = (
+    ("output", "color", "{stem}.png"),
+    ("float_out", "color", "{stem}.npy"),
+    ("depth_out", "depth", "{stem}_depth.npy"),
+    ("normal_out", "normal", "{stem}_normal.npy"),
+    ("id_out", "id", "{stem}_id.npy"),
+    ("error_map", "color", "{stem}_error.png"),
+)
 
 
 def add_parser(sub) -> None:
@@ -30,8 +52,20 @@ def add_parser(sub) -> None:
         description=RENDER_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    r.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
-    r.add_argument("-o", "--output", type=Path, default=Path("render.png"), help="PNG (default: render.png)")
+    r.add_argument(
+        "inputs",
+        nargs="*",
+        type=Path,
+        metavar="INPUT",
+        help="scene .toml or mesh files (none: the default scene)",
+    )
+    r.add_argument(
+        "-o",
+        "--output",
+        default="render.png",
+        metavar="PNG",
+        help="the image (default: render.png); with several INPUTs a folder or a pattern with {stem}",
+    )
     r.add_argument(
         "--model",
         choices=[m.value for m in ShadingModel],
@@ -49,7 +83,21 @@ def add_parser(sub) -> None:
     r.add_argument(
         "--msaa", type=common.msaa, default=1, metavar="{1,4}", help="samples per pixel (default 1)"
     )
-    r.add_argument("--float-out", type=Path, metavar="FILE.npy", help="also write the linear float32 image")
+    r.add_argument("--float-out", metavar="FILE.npy|.exr", help="also write the linear float32 image (H×W×4)")
+    r.add_argument("--depth-out", metavar="FILE", help="also write the depth map (.npy, .exr, .png)")
+    r.add_argument("--normal-out", metavar="FILE", help="also write the normal map (.npy, .exr, .png)")
+    r.add_argument("--id-out", metavar="FILE", help="also write the node-id map (.npy, .png)")
+    r.add_argument(
+        "--depth-scale",
+        type=float,
+        default=1000.0,
+        metavar="S",
+        help="a depth PNG stores round(depth × S) in 16 bits (default 1000: millimetres for metres)",
+    )
+    r.add_argument("--transparent", action="store_true", help="RGBA PNG, alpha = coverage")
+    r.add_argument(
+        "--png-bits", type=int, choices=(8, 16), default=8, help="bits per PNG channel (default 8)"
+    )
     r.add_argument("--background", type=common.rgb, metavar="R,G,B", help="linear background colour")
     r.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
     r.add_argument(
@@ -75,11 +123,56 @@ def add_parser(sub) -> None:
     r.add_argument("--timings", action="store_true", help="print where the time went, stage by stage")
     r.add_argument(
         "--error-map",
-        type=Path,
         metavar="FILE.png",
         help="also write |image − reference| (Phong on 16× finer built-in shapes), colour-mapped",
     )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    common.add_camera_options(r)
+
+
+def _stem(path: Path | None) -> str:
+    return "default" if path is None else path.stem
+
+
+def output_paths(args) -> list[dict[str, Path]]:
+    """Per INPUT, the file each requested output goes to: {stem} patterns and folders resolved, every
+    path checked (writable folder, a suffix the output allows, no two the same) before any work."""
+    from renderer.io import image_io
+
+    inputs = args.inputs or [None]
+    stems = [_stem(p) for p in inputs]
+    if len(set(stems)) != len(stems):
+        dup = next(s for s in stems if stems.count(s) > 1)
+        raise ShadeError(f"two INPUTs have the file name {dup!r}: their outputs would overwrite each other")
+    plans: list[dict[str, Path]] = [{} for _ in inputs]
+    for attr, kind, in_folder in OUTPUTS:
+        text = getattr(args, attr)
+        if text is None:
+            continue
+        folder = text.endswith(("/", "\\")) or Path(text).is_dir()
+        if folder:
+            text = str(Path(text) / in_folder)
+        elif "{stem}" not in text and len(inputs) > 1:
+            option = "-o" if attr == "output" else f"--{attr.replace('_', '-')}"
+            raise ShadeError(
+                f"{option} {text}: with several INPUTs, name a folder or a pattern with {{stem}}"
+            )
+        for plan, stem in zip(plans, stems, strict=True):
+            path = Path(text.replace("{stem}", stem))
+            if folder:
+                path.parent.mkdir(parents=True, exist_ok=True)
+            image_io.check_output(path, kind)
+            if attr in ("output", "error_map") and path.suffix.lower() != ".png":
+                raise ShadeError(f"{path}: {'-o' if attr == 'output' else '--error-map'} writes a PNG")
+            plan[attr] = path
+    seen: dict[Path, str] = {}
+    for plan in plans:
+        for attr, path in plan.items():
+            key = path.resolve()
+            if key in seen:
+                raise ShadeError(f"{path}: two outputs would write this one file ({seen[key]} and {attr})")
+            seen[key] = attr
+    return plans
 
 
 def run(args) -> int:
@@ -89,46 +182,81 @@ def run(args) -> int:
     def stage(name: str) -> None:
         stages.append((name, time.perf_counter()))
 
-    from renderer.gpu.offscreen_render import get_renderer, render_array
+    from renderer.gpu.offscreen_render import get_renderer, render_array, render_outputs
     from renderer.io import image_io
     from renderer.measure import metrics
 
     stage("imports")
-    for out in (args.output, args.float_out, args.error_map):
-        if out is not None:
-            image_io.check_writable(out)
-    scene = common.load_input(args.input, args.normals, args.crease)
-    stage("scene")
-    for note in scene.notes:
-        print(f"shade: note: {note}", file=sys.stderr)
-    if args.background is not None:
-        scene.background = args.background
-    size = args.size or scene.size
+    extras = [a for a in ("depth_out", "normal_out", "id_out") if getattr(args, a) is not None]
+    if extras and args.msaa != 1:
+        raise ShadeError("--depth-out, --normal-out and --id-out are values at pixel centres: use --msaa 1")
+    if not (args.depth_scale > 0 and args.depth_scale < float("inf")):
+        raise ShadeError(f"--depth-scale must be a positive number, got {args.depth_scale:g}")
+    plans = output_paths(args)
+    inputs = args.inputs or [None]
     model = ShadingModel(args.model) if args.model else None
-    if args.error_budget is not None:
-        from renderer.measure.budget import apply_error_budget
-
-        for line in apply_error_budget(scene, args.error_budget, forced_model=model):
-            if not args.quiet:
-                print(line)
     interpolation = Interpolation(args.interpolation) if args.interpolation else None
+    scenes = []
+    for path in inputs:  # every INPUT loaded and checked before the first frame
+        scene = common.load_input(path, args.normals, args.crease)
+        common.apply_camera_options(scene, args)
+        if args.background is not None:
+            scene.background = args.background
+        scenes.append(scene)
+    stage("scenes")
     get_renderer()
     stage("adapter + device")
-    image = render_array(scene, size, model, interpolation, args.msaa)
-    stage("first frame (pipelines, upload, draw, readback)")
-    bad = metrics.nonfinite_pixels(image)
-    if bad:
-        raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
-    image_io.save_png(args.output, image, encode_srgb=not args.linear_png)
-    if args.float_out is not None:
-        image_io.save_npy(args.float_out, image)
-    if args.error_map is not None:
-        from renderer.measure.compare import single_error_map
+    for path, scene, plan in zip(inputs, scenes, plans, strict=True):
+        for note in scene.notes:
+            print(f"shade: note: {note}", file=sys.stderr)
+        size = args.size or scene.size
+        if args.error_budget is not None:
+            from renderer.measure.budget import apply_error_budget
 
-        rmse = single_error_map(image, scene, size, args.error_map, args.msaa)
+            for line in apply_error_budget(scene, args.error_budget, forced_model=model):
+                if not args.quiet:
+                    print(line)
+        if extras:
+            frame = render_outputs(scene, size, model, interpolation)
+        else:
+            frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
+        image = frame["color"]
+        stage(f"frame {_stem(path)} (pipelines, upload, draw, readback)")
+        bad = metrics.nonfinite_pixels(image)
+        if bad:
+            raise ShadeError(
+                f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written"
+            )
+        image_io.save_color(
+            plan["output"],
+            image,
+            bits=args.png_bits,
+            transparent=args.transparent,
+            linear=args.linear_png,
+            background=scene.background,
+        )
+        if "float_out" in plan:
+            image_io.save_color(plan["float_out"], image)
+        for attr, kind in (("depth_out", "depth"), ("normal_out", "normal"), ("id_out", "id")):
+            if attr in plan:
+                image_io.save_output(plan[attr], kind, frame[kind], depth_scale=args.depth_scale)
+        if "error_map" in plan:
+            from renderer.measure.compare import single_error_map
+
+            rmse = single_error_map(image, scene, size, plan["error_map"], args.msaa)
+            if not args.quiet:
+                print(f"{plan['error_map']}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
+        stage(f"encode and write {_stem(path)}")
         if not args.quiet:
-            print(f"{args.error_map}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
-    stage("encode and write")
+            nodes = [n for n, _ in scene.drawables()]
+            tris = sum(n.mesh.triangle_count for n in nodes)
+            models = sorted({ShadingModel(model or n.model or scene.model).value for n in nodes})
+            written = ", ".join(str(p) for a, p in plan.items() if a not in ("output", "error_map"))
+            print(
+                f"{plan['output']}: {size[0]}x{size[1]}, {'/'.join(models)}, {len(nodes)} nodes, "
+                f"{tris:,} triangles, {time.perf_counter() - start:.2f} s"
+                + (f"; also {written}" if written else "")
+            )
     if args.timings:
         previous = start
         for name, t in stages:
@@ -137,12 +265,4 @@ def run(args) -> int:
         from renderer.gpu import ffi_cache
 
         print(f"  {ffi_cache.status()}", file=sys.stderr)
-    if not args.quiet:
-        nodes = [n for n, _ in scene.drawables()]
-        tris = sum(n.mesh.triangle_count for n in nodes)
-        models = sorted({(model or n.model or scene.model).value for n in nodes})
-        print(
-            f"{args.output}: {size[0]}x{size[1]}, {'/'.join(models)}, {len(nodes)} nodes, "
-            f"{tris:,} triangles, {time.perf_counter() - start:.2f} s"
-        )
     return 0
