@@ -266,3 +266,59 @@ def test_cold_report_ratios_are_shade_over_the_lean_script():
     rows = {ln[:28].strip(): ln[28:].split() for ln in bench_cold.report(result)[2:4]}
     assert rows["shade default scene"] == ["0.200", "0.300", "0.50", "1.50", "100"]
     assert rows["moderngl lean 20,480"] == ["0.400", "0.200", "100"]
+
+
+def test_several_inputs_with_folder_and_stem_patterns(tmp_path):
+    import renderer as api
+
+    spot, groups = ROOT / "meshes" / "spot.obj", ROOT / "meshes" / "groups.obj"
+    out = tmp_path / "out"
+    r = shade(
+        "render", spot, groups, "-o", f"{out}/", "--depth-out", f"{tmp_path}/{{stem}}_d.npy",
+        "--normal-out", f"{out}/", "--id-out", f"{tmp_path}/{{stem}}_id.png", "--size", "48x40",
+        "--view", "200,20",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    for stem, path in (("spot", spot), ("groups", groups)):
+        assert Image.open(out / f"{stem}.png").size == (48, 40)
+        depth = np.load(tmp_path / f"{stem}_d.npy")
+        normal = np.load(out / f"{stem}_normal.npy")
+        ids = np.asarray(Image.open(tmp_path / f"{stem}_id.png")).astype(np.int64) - 1
+        # The command line and the API agree on the same frame.
+        scene = api.load(path, view=(200, 20))
+        d_api, n_api, i_api = api.render(scene, (48, 40), outputs=("depth", "normal", "id"))
+        np.testing.assert_array_equal(depth, d_api)
+        np.testing.assert_array_equal(normal, n_api)
+        np.testing.assert_array_equal(ids, i_api)
+        assert (depth > 0).mean() > 0.1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["render", "a.obj", "b.obj", "-o", "x.png"], "with several INPUTs, name a folder or a pattern"),
+        (["render", "a.obj", "sub/a.obj", "-o", "out/"], "two INPUTs have the file name 'a'"),
+        (["render", "--depth-out", "d.txt"], "a depth output is written as .npy, .exr, .png"),
+        (["render", "--id-out", "i.exr"], "an id output is written as .npy, .png"),
+        (["render", "--msaa", "4", "--depth-out", "d.npy"], "use --msaa 1"),
+        (["render", "--normal-out", "/nonexistent-dir/n.npy"], "does not exist"),
+        (["render", "-o", "y.png", "--float-out", "x.png"], "--float-out writes .npy or .exr"),
+        (["render", "-o", "x.png", "--error-map", "x.png"], "two outputs would write this one file"),
+        (["render", "--view", "10"], "expected AZIMUTH,ELEVATION"),
+        (["render", "--view", "10,95"], "elevation must be in [-90, 90]"),
+        (["render", "--fov", "200"], "--fov must be in [0.01, 179]"),
+        (["render", "--eye", "0,0,0", "--target", "0,0,0"], "eye and target are the same point"),
+        (["render", "--up", "0,0,1", "--eye", "0,0,5"], "up is parallel"),
+        (["compare", "--view", "x,y"], "expected AZIMUTH,ELEVATION"),
+        (["turntable", "--fov", "0", "--frames", "2"], "--fov must be in"),
+    ],
+)
+def test_output_and_camera_option_errors_are_one_line(tmp_path, args, message):
+    for name in ("a.obj", "sub/a.obj", "b.obj"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_bytes((ROOT / "meshes" / "groups.obj").read_bytes())
+    r = shade(*args, cwd=tmp_path)
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr
+    assert not list(tmp_path.glob("*.png")) and not (tmp_path / "out").exists()

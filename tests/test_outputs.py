@@ -7,6 +7,7 @@ import pytest
 
 import renderer as shade
 from renderer.gpu.frame import Renderer
+from renderer.gpu.offscreen import Offscreen
 from renderer.gpu.offscreen_render import get_renderer, render_array, render_outputs
 from renderer.io.scene_file import load_default_scene
 from renderer.oracle.analytic import Surface, camera_rays, intersect
@@ -90,7 +91,7 @@ def test_depth_of_an_exact_plane_is_float32_exact_far_away():
         covered = got > 0
         assert covered.mean() > 0.3
         rel = np.abs(got - expected)[covered] / expected[covered]
-        assert rel.max() < 4e-6, (distance, rel.max())  # measured ~1e-6 (float32: 6e-8 per op)
+        assert rel.max() < 2e-6, (distance, rel.max())  # measured 3.7e-7 (float32: 6e-8 per rounding)
 
 
 @pytest.mark.parametrize("camera", list(CAMERAS))
@@ -165,12 +166,17 @@ def test_colour_is_unchanged_by_asking_for_the_outputs():
         plain = render_array(scene, (96, 64), m)
         with_outputs = render_outputs(scene, (96, 64), m)
         assert np.array_equal(plain, with_outputs["color"])
-    # A plain frame uses no pipeline with extra targets (the variants are separate).
-    fresh = Renderer(get_renderer().device)
-    render_array(scene, (32, 32), renderer=fresh)
-    assert fresh.pipelines._pipelines and not any(k.outputs for k in fresh.pipelines._pipelines)
-    render_outputs(scene, (32, 32), renderer=fresh)
-    assert any(k.outputs for k in fresh.pipelines._pipelines)
+    # A plain frame uses no pipeline with extra targets (the variants are separate) and its pass has
+    # one colour attachment; a frame with outputs uses only the variants.
+    device = get_renderer().device
+    plain_target, outputs_target = Offscreen(device, (32, 32)), Offscreen(device, (32, 32), outputs=True)
+    assert plain_target.target.output_views == () and len(outputs_target.target.output_views) == 3
+    stats = Renderer(device).render(scene, plain_target.target)
+    assert stats.pipeline_keys and not any(k.outputs for k in stats.pipeline_keys)
+    stats = Renderer(device).render(scene, outputs_target.target)
+    assert all(k.outputs for k in stats.pipeline_keys)
+    plain_target.destroy()
+    outputs_target.destroy()
 
 
 def test_outputs_refuse_msaa():

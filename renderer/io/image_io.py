@@ -97,8 +97,8 @@ def quantize(image: np.ndarray, bits: int = 8, encode_srgb: bool = True, alpha: 
     """(H, W, 4) linear float → (H, W, 3 or 4) uint8 or uint16: RGB clamped (and sRGB-encoded), alpha
     (coverage, never sRGB-encoded) kept when ``alpha``. NaN becomes 0."""
     top = (1 << bits) - 1
-    rgb = np.nan_to_num(image[..., :3], nan=0.0, posinf=1.0, neginf=0.0)
-    rgb = srgb_encode(rgb) if encode_srgb else np.clip(rgb, 0.0, 1.0)
+    rgb = np.fmin(np.fmax(image[..., :3], 0.0), 1.0)  # as to_8bit: NaN → 0, +inf → 1
+    rgb = srgb_encode(rgb) if encode_srgb else rgb
     if alpha:
         rgb = np.concatenate([rgb, np.clip(np.nan_to_num(image[..., 3:4]), 0.0, 1.0)], axis=-1)
     return np.round(rgb * top).astype(np.uint8 if bits == 8 else np.uint16)
@@ -106,7 +106,8 @@ def quantize(image: np.ndarray, bits: int = 8, encode_srgb: bool = True, alpha: 
 
 def _png16_bytes(pixels: np.ndarray) -> bytes:
     """A 16-bit greyscale, RGB or RGBA PNG (Pillow writes 16 bits for greyscale only): big-endian samples,
-    filter 0 on every row, zlib level 6; PNG 1.2 §§ 11.2.2 (IHDR), 11.2.4 (IDAT), 11.2.5 (IEND)."""
+    filter 0 on every row, zlib at PNG_COMPRESS_LEVEL as Pillow's; PNG 1.2 §§ 11.2.2 (IHDR), 11.2.4 (IDAT),
+    11.2.5 (IEND)."""
     h, w = pixels.shape[:2]
     channels = 1 if pixels.ndim == 2 else pixels.shape[2]
     colour_type = {1: 0, 3: 2, 4: 6}[channels]
@@ -120,7 +121,7 @@ def _png16_bytes(pixels: np.ndarray) -> bytes:
     return (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", ihdr)
-        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IDAT", zlib.compress(raw, PNG_COMPRESS_LEVEL))
         + chunk(b"IEND", b"")
     )
 
@@ -139,7 +140,8 @@ def save_image_png(path: Path, pixels: np.ndarray) -> None:
     from PIL import Image
 
     mode = {2: "L", 3: "RGB", 4: "RGBA"}[pixels.ndim if pixels.ndim == 2 else pixels.shape[2]]
-    _atomic_write(path, lambda tmp: Image.fromarray(pixels, mode).save(tmp, format="PNG"))
+    image = Image.fromarray(pixels, mode)
+    _atomic_write(path, lambda tmp: image.save(tmp, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
 
 
 def save_exr(path: Path, channels: dict[str, np.ndarray]) -> None:
@@ -186,7 +188,8 @@ def check_output(path: Path, kind: str) -> None:
     """The output folder is writable and the suffix suits the output; raises a one-line ShadeError."""
     suffix = Path(path).suffix.lower()
     if suffix not in OUTPUT_SUFFIXES[kind]:
-        raise ShadeError(f"{path}: a {kind} output is written as {', '.join(OUTPUT_SUFFIXES[kind])}")
+        article = "an" if kind == "id" else "a"
+        raise ShadeError(f"{path}: {article} {kind} output is written as {', '.join(OUTPUT_SUFFIXES[kind])}")
     check_writable(path)
     if suffix == ".exr":
         check_exr_available(path)
@@ -246,6 +249,8 @@ def save_color(
         save_npy(path, image)
     elif suffix == ".exr":
         save_exr(path, {"RGBA": image})
+    elif suffix == ".png" and bits == 8 and not transparent:
+        save_png(path, image, encode_srgb=not linear)  # the display PNG as it always was
     elif suffix == ".png":
         if transparent:
             image = unpremultiply(image, background)

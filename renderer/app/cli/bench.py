@@ -1,4 +1,4 @@
-"""``shade bench frame|speed|skips|textures|highlights|accuracy``: benchmarks that print figures."""
+"""``shade bench frame|speed|skips|textures|highlights|accuracy|outputs``: benchmarks that print figures."""
 
 from pathlib import Path
 
@@ -82,6 +82,16 @@ def add_parser(sub) -> None:
         "the vertices of the coarsest sphere.",
     )
 
+    o = bsub.add_parser(
+        "outputs",
+        help="accuracy of the depth, normal and id outputs and of each camera against analytic references",
+        description="Depth and normal errors of a unit sphere per camera (perspective, orthographic, OpenCV "
+        "intrinsics + pose), tessellation and model against a float64 ray cast; depth of an exact plane "
+        "near and far (float32 level); the OpenCV formula against a tiny sphere's coverage centroid; "
+        "the orthographic silhouette radius against H/ortho_height.",
+    )
+    o.add_argument("--size", type=common.size, default=(256, 256), metavar="WxH", help="default 256x256")
+
     a = bsub.add_parser(
         "accuracy",
         help="error against exact images versus run time, per model and tessellation",
@@ -134,6 +144,12 @@ def run(args) -> int:
         return run_accuracy(args)
     if args.bench == "speed":
         return run_speed(args)
+    if args.bench == "outputs":
+        from renderer.measure.outputs_accuracy import report
+
+        for line in report(args.size):
+            print(line)
+        return 0
     if args.bench == "skips":
         from renderer.measure.bench import bench_skips
 

@@ -162,6 +162,8 @@ def output_paths(args) -> list[dict[str, Path]]:
             if folder:
                 path.parent.mkdir(parents=True, exist_ok=True)
             image_io.check_output(path, kind)
+            if attr == "float_out" and path.suffix.lower() not in (".npy", ".exr"):
+                raise ShadeError(f"{path}: --float-out writes .npy or .exr (the PNG is -o)")
             if attr in ("output", "error_map") and path.suffix.lower() != ".png":
                 raise ShadeError(f"{path}: {'-o' if attr == 'output' else '--error-map'} writes a PNG")
             plan[attr] = path
@@ -221,7 +223,8 @@ def run(args) -> int:
         else:
             frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
         image = frame["color"]
-        stage(f"frame {_stem(path)} (pipelines, upload, draw, readback)")
+        first = len(scenes) == 1 or path is inputs[0]
+        stage(("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)")
         bad = metrics.nonfinite_pixels(image)
         if bad:
             raise ShadeError(
