@@ -66,6 +66,8 @@ def test_trimesh_objects_and_strings_for_enums():
         shade.render(scene, (8, 8), outputs=("color", "depthh"))
     with pytest.raises(shade.ShadeError, match="load\\(\\) takes a path"):
         shade.load(42)
+    with pytest.raises(shade.ShadeError, match="no triangles found"):
+        shade.load(trimesh.PointCloud(np.random.default_rng(0).random((10, 3))))
 
 
 def test_one_name_gives_an_array_a_sequence_gives_a_tuple_of_one_frame():
