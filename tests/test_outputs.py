@@ -4,6 +4,7 @@ a sphere (float64 ray casting: error at the tessellation's level), a plane the m
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import renderer as shade
 from renderer.gpu.frame import Renderer
@@ -159,13 +160,17 @@ def test_ids_name_the_node_in_drawable_order():
     assert set(np.unique(ids)) == {-1, 2}
 
 
-def test_colour_is_unchanged_by_asking_for_the_outputs():
-    scene = load_default_scene()
-    for model in (None, "flat", "gouraud"):
-        m = shade.ShadingModel(model) if model else None
-        plain = render_array(scene, (96, 64), m)
-        with_outputs = render_outputs(scene, (96, 64), m)
+@pytest.mark.parametrize("source", [None, "meshes/spot.obj"])  # spot is textured: those variants too
+def test_colour_is_unchanged_by_asking_for_the_outputs(source):
+    scene = shade.load(source if source is None else ROOT / source)
+    for model, interpolation in ((None, None), ("flat", None), ("gouraud", None), ("gouraud", "linear")):
+        plain = render_array(scene, (96, 64), model, interpolation)
+        with_outputs = render_outputs(scene, (96, 64), model, interpolation)
         assert np.array_equal(plain, with_outputs["color"])
+        assert ((with_outputs["depth"] > 0) == (plain[..., 3] > 0)).all()
+    if source is not None:
+        return
+    scene = load_default_scene()
     # A plain frame uses no pipeline with extra targets (the variants are separate) and its pass has
     # one colour attachment; a frame with outputs uses only the variants.
     device = get_renderer().device
