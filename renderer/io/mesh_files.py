@@ -140,8 +140,14 @@ def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
     return material or None
 
 
-def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dict) -> None:
+def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dict | None = None) -> None:
     """glTF nodes (or OBJ objects) become FileNodes; each geometry is converted once and shared."""
+    ctx = ctx or {
+        "kind": "memory",
+        "mtl": {},
+        "doc": {},
+        "textures": {},
+    }  # a graph without a file's materials
     converted: dict[str, Mesh | None] = {}
     materials: dict[str, dict | None] = {}
     index: dict[str, int] = {}
