@@ -159,6 +159,19 @@ def test_every_format_round_trips(tmp_path):
     assert (n16[~covered] == 0).all()
 
 
+def test_exr_without_the_optional_package_is_a_one_line_error(tmp_path, monkeypatch):
+    import sys
+
+    from renderer.io import image_io
+
+    monkeypatch.setitem(sys.modules, "OpenEXR", None)  # as if not installed: import raises ImportError
+    with pytest.raises(shade.ShadeError, match=r"pip install 'shade\[exr\]'"):
+        image_io.check_output(tmp_path / "d.exr", "depth")  # what the CLI checks before rendering
+    with pytest.raises(shade.ShadeError, match="needs the optional OpenEXR bindings"):
+        shade.save(tmp_path / "c.exr", np.zeros((2, 2, 4), np.float32))
+    assert not list(tmp_path.iterdir())
+
+
 def test_save_errors_are_one_line(tmp_path):
     depth = np.zeros((4, 4), np.float32)
     with pytest.raises(shade.ShadeError, match="does not exist"):

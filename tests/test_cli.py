@@ -276,11 +276,12 @@ def test_several_inputs_with_folder_and_stem_patterns(tmp_path):
     r = shade(
         "render", spot, groups, "-o", f"{out}/", "--depth-out", f"{tmp_path}/{{stem}}_d.npy",
         "--normal-out", f"{out}/", "--id-out", f"{tmp_path}/{{stem}}_id.png", "--size", "48x40",
-        "--view", "200,20",
+        "--view", "200,20", "--transparent",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     for stem, path in (("spot", spot), ("groups", groups)):
-        assert Image.open(out / f"{stem}.png").size == (48, 40)
+        png = Image.open(out / f"{stem}.png")
+        assert png.size == (48, 40) and png.mode == "RGBA"  # --transparent: alpha = coverage
         depth = np.load(tmp_path / f"{stem}_d.npy")
         normal = np.load(out / f"{stem}_normal.npy")
         ids = np.asarray(Image.open(tmp_path / f"{stem}_id.png")).astype(np.int64) - 1
@@ -291,6 +292,7 @@ def test_several_inputs_with_folder_and_stem_patterns(tmp_path):
         np.testing.assert_array_equal(normal, n_api)
         np.testing.assert_array_equal(ids, i_api)
         assert (depth > 0).mean() > 0.1
+        np.testing.assert_array_equal(np.asarray(png)[..., 3] == 255, depth > 0)
 
 
 @pytest.mark.parametrize(

@@ -32,6 +32,12 @@ def _check_projection(projection: str) -> None:
 
 @dataclass
 class Camera:
+    """A camera: ``eye``/``target``/``up`` place it (or :meth:`from_pose` from a calibration), and one of
+    ``fov_y`` (degrees, vertical), the OpenCV intrinsics ``fx, fy, cx, cy`` (pixels of an image of
+    ``intrinsics_size``; None: of whatever size is rendered) or ``projection="orthographic"`` with
+    ``ortho_height`` (world units) projects it; ``near`` and ``far`` bound it. Call :meth:`validate` to
+    check it (``shade.render`` does)."""
+
     eye: tuple[float, float, float] = (0.0, 0.0, 4.0)
     target: tuple[float, float, float] = (0.0, 0.0, 0.0)
     up: tuple[float, float, float] = (0.0, 1.0, 0.0)
