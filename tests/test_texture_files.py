@@ -369,3 +369,23 @@ def test_ply_vertex_colours_multiply_like_a_texture(tmp_path):
     mesh_files.clear_cache()
     both = mesh_files.load_mesh_file(_ply_quad(tmp_path)).nodes[0].mesh
     assert both.uvs is not None and both.colors is not None
+
+
+def test_compare_shows_the_three_models_on_a_textured_mesh():
+    """shade compare's panels on textured spot: each model's image is textured (it differs from the
+    untextured render by more than shading does), Phong is the file mesh's own reference, and flat's
+    error exceeds Gouraud's."""
+    from dataclasses import replace
+
+    from renderer.measure.compare import panels
+
+    scene = scene_for_mesh(ROOT / "meshes" / "spot.obj")
+    size = (120, 90)
+    result = panels(scene, size)
+    assert result[ShadingModel.PHONG]["rmse"] == 0.0
+    assert result[ShadingModel.FLAT]["rmse"] > result[ShadingModel.GOURAUD]["rmse"] > 0.0
+    for node, _ in scene.drawables():
+        node.material = replace(node.material, texture=None)
+    for model in ShadingModel:
+        bare = render_array(scene, size, model=model)
+        assert np.abs(result[model]["image"] - bare)[..., :3].max() > 0.3  # spot's black patches
