@@ -389,3 +389,22 @@ def test_compare_shows_the_three_models_on_a_textured_mesh():
     for model in ShadingModel:
         bare = render_array(scene, size, model=model)
         assert np.abs(result[model]["image"] - bare)[..., :3].max() > 0.3  # spot's black patches
+
+
+def test_mesh_cache_notices_a_changed_texture_or_material(tmp_path):
+    import os
+
+    path = _obj_quad(tmp_path)
+    mesh_files.clear_cache()
+    first = mesh_files.load_mesh_file(path)
+    assert mesh_files.load_mesh_file(path) is first  # unchanged: cached
+    green = np.zeros((2, 2, 4), np.uint8)
+    green[..., 1] = green[..., 3] = 255
+    _png(tmp_path / "quadrants.png", green)
+    os.utime(tmp_path / "quadrants.png", ns=(1, 10**18))  # a different mtime even on a coarse clock
+    second = mesh_files.load_mesh_file(path)
+    assert second is not first
+    np.testing.assert_array_equal(second.nodes[0].material["texture"].texels, green)
+    (tmp_path / "quad.mtl").unlink()
+    third = mesh_files.load_mesh_file(path)
+    assert third.nodes[0].material is None and any("quad.mtl not found" in n for n in third.notes)

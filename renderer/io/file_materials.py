@@ -64,8 +64,9 @@ def _finite_colour(values, what: str, source: str, notes: list[str]):
 # --- OBJ / MTL ------------------------------------------------------------------------------------------
 
 
-def parse_mtl_files(obj_path: Path, notes: list[str]) -> dict[str, dict]:
-    """name → raw MTL statements (lower-case key → list of tokens) of every ``mtllib`` the OBJ names."""
+def parse_mtl_files(obj_path: Path, notes: list[str], used: list[Path] | None = None) -> dict[str, dict]:
+    """name → raw MTL statements (lower-case key → list of tokens) of every ``mtllib`` the OBJ names;
+    the libraries' paths are appended to ``used`` (the mesh cache watches them)."""
     libs = []
     try:
         with open(obj_path, "rb") as f:
@@ -77,6 +78,8 @@ def parse_mtl_files(obj_path: Path, notes: list[str]) -> dict[str, dict]:
     materials: dict[str, dict] = {}
     for lib in libs:
         mtl = obj_path.parent / lib
+        if used is not None:
+            used.append(mtl)
         try:
             text = mtl.read_text(encoding="utf-8", errors="replace")
         except OSError:
@@ -95,7 +98,9 @@ def parse_mtl_files(obj_path: Path, notes: list[str]) -> dict[str, dict]:
     return materials
 
 
-def obj_material(statements: dict, source: str, textures: dict, notes: list[str]) -> dict:
+def obj_material(
+    statements: dict, source: str, textures: dict, notes: list[str], used: list[Path] | None = None
+) -> dict:
     out: dict = {}
     for key, field in (("kd", "diffuse"), ("ka", "ambient"), ("ks", "specular"), ("ke", "emissive")):
         if key in statements:
@@ -117,6 +122,8 @@ def obj_material(statements: dict, source: str, textures: dict, notes: list[str]
         clamp = "-clamp" in statements["map_kd"] and "on" in statements["map_kd"]
         wrap = ("clamp-to-edge",) * 2 if clamp else ("repeat", "repeat")
         path = (statements["_dir"] / name).resolve()
+        if used is not None:
+            used.append(path)
         texture = cached_texture(
             textures, ("file", str(path), wrap), lambda: load_texture(path, wrap), source, notes
         )

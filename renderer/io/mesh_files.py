@@ -47,6 +47,9 @@ class MeshFile:
     path: Path
     nodes: list[FileNode]
     notes: list[str] = field(default_factory=list)
+    # (path, mtime, size) of the other files it was made from (MTL libraries, textures): the cache
+    # reloads when one changes, appears or goes.
+    dependencies: tuple = ()
 
     def meshes(self) -> list[Mesh]:
         return list({id(n.mesh): n.mesh for n in self.nodes if n.mesh is not None}.values())
@@ -71,9 +74,21 @@ def load_mesh_file(path: Path, normals: str = "auto", crease: float | None = Non
     if st.st_size == 0:
         raise ShadeError(f"{path}: file is empty")
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, normals, crease)
-    if key not in _cache:
+    if key not in _cache or _signature(_cache[key].dependencies) != _cache[key].dependencies:
         _cache[key] = _load(path, normals, crease)
     return _cache[key]
+
+
+def _signature(files) -> tuple:
+    out = []
+    for entry in files:
+        p = Path(entry[0])
+        try:
+            st = p.stat()
+            out.append((str(p), st.st_mtime_ns, st.st_size))
+        except OSError:
+            out.append((str(p), None, None))
+    return tuple(out)
 
 
 def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
@@ -89,11 +104,14 @@ def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
     suffix = path.suffix.lower()
     ctx = {
         "kind": "gltf" if suffix in (".glb", ".gltf") else suffix[1:],
-        "mtl": file_materials.parse_mtl_files(path, out.notes) if suffix == ".obj" else {},
+        "used": [],
         "doc": file_materials.gltf_json(path) if suffix in (".glb", ".gltf") else {},
         "textures": {},
     }
-    return _from_loaded(loaded, path, normals, crease, out, ctx)
+    ctx["mtl"] = file_materials.parse_mtl_files(path, out.notes, ctx["used"]) if suffix == ".obj" else {}
+    _from_loaded(loaded, path, normals, crease, out, ctx)
+    out.dependencies = _signature([(str(p),) for p in dict.fromkeys(ctx["used"])])
+    return out
 
 
 def from_trimesh(loaded, path: Path, normals: str = "auto", crease: float | None = None) -> MeshFile:
@@ -133,7 +151,9 @@ def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
         name = getattr(getattr(geom.visual, "material", None), "name", None)
         statements = ctx["mtl"].get(name)
         material = (
-            file_materials.obj_material(statements, source, ctx["textures"], out.notes) if statements else {}
+            file_materials.obj_material(statements, source, ctx["textures"], out.notes, ctx.get("used"))
+            if statements
+            else {}
         )
     else:
         material = {}
