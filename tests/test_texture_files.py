@@ -408,3 +408,24 @@ def test_mesh_cache_notices_a_changed_texture_or_material(tmp_path):
     (tmp_path / "quad.mtl").unlink()
     third = mesh_files.load_mesh_file(path)
     assert third.nodes[0].material is None and any("quad.mtl not found" in n for n in third.notes)
+
+
+@pytest.mark.parametrize(
+    "extra, outcome",
+    [
+        ('texture_wrap = "mirror-repeat"\n', ("mirror-repeat", "mirror-repeat")),
+        ('texture_wrap = "wrap"\n', "texture_wrap: must be one of repeat, clamp-to-edge, mirror-repeat"),
+        ("texture = 3\n", "texture: expected a string"),
+    ],
+)
+def test_scene_file_texture_keys(tmp_path, extra, outcome):
+    _png(tmp_path / "t.png")
+    text = '[[nodes]]\nmesh = { shape = "plane" }\n[nodes.material]\n'
+    text += extra if extra.startswith("texture =") else 'texture = "t.png"\n' + extra
+    (tmp_path / "s.toml").write_text(text)
+    if isinstance(outcome, tuple):
+        node = next(n for n, _ in load_scene_file(tmp_path / "s.toml").drawables())
+        assert node.material.texture.wrap == outcome
+    else:
+        with pytest.raises(ShadeError, match=outcome):
+            load_scene_file(tmp_path / "s.toml")
