@@ -225,28 +225,15 @@ class Renderer:
 
     def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats) -> None:
         origin = self._origin(scene)
-        cam = uniforms.CAMERA.zeros()
-        cam["clip_from_rel"] = uniforms.mat(clip_from_rel)
-        cam["eye"] = (*(np.asarray(scene.camera.eye, dtype=np.float64) - origin), 1.0)
-        high, low = uniforms.split(origin)
-        cam["eye_high"], cam["eye_low"] = (*high, 0.0), (*low, 0.0)
-        cam["forward"] = (*scene.camera.forward(), 0.0)
-        lights = uniforms.pack_lights(scene.lights, scene.ambient, origin)
+        eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - origin
+        forward = scene.camera.forward()
+        cam = uniforms.pack_camera(clip_from_rel, eye_in_shader, origin, forward)
         self._write(self.camera_buffer, cam, stats)
-        self._write(self.lights_buffer, lights, stats)
+        self._write(self.lights_buffer, uniforms.pack_lights(scene.lights, scene.ambient, origin), stats)
 
     def _write_node(self, node: Node, world_from_model: np.ndarray, index: int, stats: FrameStats) -> None:
         model_buffer, material_buffer, _ = self._node_resources(node, stats)
-        m = uniforms.MODEL.zeros()
-        linear = world_from_model.copy()
-        linear[:3, 3] = 0.0
-        m["linear_from_model"] = uniforms.mat(linear)
-        m["normal_from_model"] = uniforms.mat(transforms.normal_from_model(world_from_model))
-        high, low = uniforms.split(world_from_model[:3, 3])
-        if not self.camera_relative:
-            low = np.zeros(3, dtype=np.float32)  # the naive way: a plain float32 world translation
-        m["translation_high"], m["translation_low"] = (*high, 1.0), (*low, float(index))
-        self._write(model_buffer, m, stats)
+        self._write(model_buffer, uniforms.pack_model(world_from_model, index, self.camera_relative), stats)
         self._write(material_buffer, uniforms.pack_material(node.material), stats)
 
     # --- what to draw ---------------------------------------------------------------------------------
@@ -272,11 +259,7 @@ class Renderer:
         constants = {}
         if self.specialize:
             constants = {**frame_constants, **specialize.node_constants(node.material)}
-        cull = "none"
-        front = "ccw"
-        if self.cull and node.mesh.closed:
-            cull = "back"
-            front = "ccw" if np.linalg.det(world[:3, :3]) > 0 else "cw"  # a mirror flips the winding
+        cull, front = specialize.culling(self.cull and node.mesh.closed, world)
         return PipelineKey(
             model, interpolation, target.color_format, target.sample_count, self.reversed_z,
             tuple(sorted(constants.items())), cull, front, textured, bool(target.output_views),

@@ -9,6 +9,7 @@ import wgpu
 
 from renderer.gpu.mesh_buffers import SMOOTH_LAYOUT, vertex_layout
 from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.shading import specialize
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"
@@ -99,13 +100,7 @@ class Pipelines:
 
     def _create(self, key: PipelineKey):
         module = self.module(key.model)
-        linear = key.model is ShadingModel.GOURAUD and key.interpolation is Interpolation.LINEAR
-        if key.textured:
-            vs, fs = (
-                ("vs_textured_linear", "fs_textured_linear") if linear else ("vs_textured", "fs_textured")
-            )
-        else:
-            vs, fs = ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
+        vs, fs = specialize.entry_points(key.model, key.interpolation, key.textured)
         targets = [{"format": key.color_format}]
         if key.outputs:
             # Each entry point has an "_outputs" twin; Phong's vertex stages already hand the fragment

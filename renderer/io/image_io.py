@@ -75,6 +75,16 @@ def save_png(path: Path, image: np.ndarray, encode_srgb: bool = True) -> None:
     )
 
 
+def write_bytes(path: Path, data: bytes) -> None:
+    """Any file, written the same all-or-nothing way (the web page)."""
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            f.write(data)
+
+    _atomic_write(path, write)
+
+
 def save_npy(path: Path, image: np.ndarray) -> None:
     def write(tmp):
         with open(tmp, "wb") as f:

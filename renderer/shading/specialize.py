@@ -3,8 +3,10 @@
 exactly zero (or its factor exactly one), so a specialised pipeline draws the same image.
 """
 
+import numpy as np
+
 from renderer.scene.lights import DirectionalLight, PointLight
-from renderer.scene.materials import Material
+from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.scene import Scene
 
 
@@ -24,3 +26,21 @@ def node_constants(material: Material) -> dict[str, float]:
         "HAS_EMISSIVE": float(any(c != 0.0 for c in material.emissive)),
         "HAS_SPECULAR": float(any(c != 0.0 for c in material.specular)),
     }
+
+
+def entry_points(model: ShadingModel, interpolation: Interpolation, textured: bool = False) -> tuple[str, str]:
+    """(vertex, fragment) entry points of ``model``'s WGSL file: only Gouraud has a screen-space variant
+    (wgsl/gouraud.wgsl: interpolation qualifiers cannot be override constants), and textured meshes have
+    their own (another vertex layout and bind group 2)."""
+    linear = model is ShadingModel.GOURAUD and interpolation is Interpolation.LINEAR
+    if textured:
+        return ("vs_textured_linear", "fs_textured_linear") if linear else ("vs_textured", "fs_textured")
+    return ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
+
+
+def culling(closed: bool, world_from_model: np.ndarray) -> tuple[str, str]:
+    """(cull mode, front face): back faces are skipped only on closed meshes, where no back face can be
+    seen from outside; a mirroring transform flips the winding."""
+    if not closed:
+        return "none", "ccw"
+    return "back", "ccw" if np.linalg.det(np.asarray(world_from_model)[:3, :3]) > 0 else "cw"

@@ -175,11 +175,56 @@ def pack_lights(lights, ambient, origin) -> np.ndarray:
     return block
 
 
+def pack_camera(clip_from_rel: np.ndarray, eye_in_shader, origin, forward) -> np.ndarray:
+    """The Camera block: the projection of eye-relative space, the eye in the shader's space, ``origin``
+    (what positions are taken relative to: the eye) as float32 high + low parts, and the unit viewing
+    direction."""
+    block = CAMERA.zeros()
+    block["clip_from_rel"] = mat(clip_from_rel)
+    block["eye"] = (*np.asarray(eye_in_shader, dtype=np.float64), 1.0)
+    high, low = split(origin)
+    block["eye_high"], block["eye_low"] = (*high, 0.0), (*low, 0.0)
+    block["forward"] = (*np.asarray(forward, dtype=np.float64), 0.0)
+    return block
+
+
+def pack_model(world_from_model: np.ndarray, index: int = 0, camera_relative: bool = True) -> np.ndarray:
+    """The Model block: the linear part, the normal matrix, the translation as high + low parts (the low
+    part zero in the naive world-space mode: a plain float32 translation), and the node's ``index`` in
+    the scene's drawables (the id output)."""
+    from renderer.scene.transforms import normal_from_model
+
+    block = MODEL.zeros()
+    linear = np.array(world_from_model, dtype=np.float64)
+    linear[:3, 3] = 0.0
+    block["linear_from_model"] = mat(linear)
+    block["normal_from_model"] = mat(normal_from_model(world_from_model))
+    high, low = split(np.asarray(world_from_model, dtype=np.float64)[:3, 3])
+    if not camera_relative:
+        low = np.zeros(3, dtype=np.float32)
+    block["translation_high"], block["translation_low"] = (*high, 1.0), (*low, float(index))
+    return block
+
+
 def pack_material(material) -> np.ndarray:
     block = MATERIAL.zeros()
     block["emissive"], block["ambient"] = (*material.emissive, 0.0), (*material.ambient, 0.0)
     block["diffuse"], block["specular"] = (*material.diffuse, 0.0), (*material.specular, material.shininess)
     return block
+
+
+def layout(struct: Struct) -> dict:
+    """Byte size and field offsets of a struct, for code outside Python that fills the same blocks
+    (the web page's script): nested structs and arrays give their stride and own layout."""
+    fields = {}
+    for f in struct.fields:
+        entry: dict = {"offset": struct.offsets[f.name]}
+        if isinstance(f.type, Struct):
+            entry["struct"] = layout(f.type)
+        if f.count is not None:
+            entry["count"], entry["stride"] = f.count, f.size_align()[0] // f.count
+        fields[f.name] = entry
+    return {"name": struct.name, "size": struct.size, "fields": fields}
 
 
 def wgsl_source() -> str:

@@ -3,9 +3,9 @@ builds the parser and turns every error into one line. The work happens in the o
 
 import sys
 
-from renderer.app.cli import bench, common, compare, demo, render, stress, turntable
+from renderer.app.cli import bench, common, compare, demo, render, stress, turntable, web
 
-COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (render, compare, demo, turntable, bench, stress)}
+COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (render, compare, demo, turntable, web, bench, stress)}
 
 
 def version_line() -> str:

@@ -1,0 +1,1 @@
+"""The web page of ``shade web``: its HTML, style and script, read as package data."""

@@ -1,0 +1,551 @@
+// The script of a `shade web` page. It sets up WebGPU, buffers, uniforms and input, and nothing else:
+// the shading is the WGSL from shade's wgsl/ folder embedded below, the mesh buffers and the Model and
+// Material blocks were packed by shade's Python code, and the Camera and Lights blocks are filled at the
+// byte offsets that renderer/shading/uniforms.py declares (carried in DATA.layouts).
+//
+// Query parameters: ?model=flat|gouraud|phong|compare (or scene), ?ui=0 (only the canvas, at the scene's
+// size, top-left, no margins). <body data-ready> is set once the first frame is on screen; <body
+// data-error> says why nothing can be drawn.
+"use strict";
+(() => {
+  const DATA = JSON.parse(document.getElementById("shade-data").textContent);
+  const params = new URLSearchParams(location.search);
+  const body = document.body;
+  const canvas = document.getElementById("canvas");
+  const message = document.getElementById("message");
+  const MODELS = ["flat", "gouraud", "phong"];
+
+  const bare = params.get("ui") === "0";
+  if (bare) body.classList.add("bare");
+  const [width, height] = DATA.size;
+  canvas.width = width;
+  canvas.height = height;
+  // One canvas pixel per device pixel with ?ui=0 (screenshots compare pixel for pixel); otherwise the
+  // scene's size in CSS pixels.
+  const ratio = bare ? window.devicePixelRatio || 1 : 1;
+  canvas.style.width = `${width / ratio}px`;
+  canvas.style.height = `${height / ratio}px`;
+
+  function fail(kind, text) {
+    message.textContent = text;
+    message.hidden = false;
+    canvas.hidden = true;
+    body.dataset.error = kind;
+    console.error(`shade: ${text}`);
+  }
+
+  // --- float64 matrix arithmetic (row-major arrays of 16), as renderer/scene/transforms.py ----------
+
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+  const mul = (a, s) => [a[0] * s, a[1] * s, a[2] * s];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const norm = (a) => Math.hypot(a[0], a[1], a[2]);
+  const radians = (d) => (d * Math.PI) / 180;
+
+  function matmul(a, b) {
+    const m = new Array(16).fill(0);
+    for (let r = 0; r < 4; r++)
+      for (let c = 0; c < 4; c++) {
+        let s = 0;
+        for (let k = 0; k < 4; k++) s += a[r * 4 + k] * b[k * 4 + c];
+        m[r * 4 + c] = s;
+      }
+    return m;
+  }
+
+  function lookAt(eye, target, up) {
+    let forward = sub(target, eye);
+    forward = mul(forward, 1 / norm(forward));
+    let right = cross(forward, up);
+    right = mul(right, 1 / norm(right));
+    const trueUp = cross(right, forward);
+    const rows = [right, trueUp, mul(forward, -1)];
+    const m = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1];
+    rows.forEach((row, r) => {
+      m[r * 4] = row[0];
+      m[r * 4 + 1] = row[1];
+      m[r * 4 + 2] = row[2];
+      m[r * 4 + 3] = -dot(row, eye);
+    });
+    return m;
+  }
+
+  function perspectiveReversedZ(fovY, aspect, near, far) {
+    const f = 1 / Math.tan(radians(fovY) / 2);
+    const m = new Array(16).fill(0);
+    m[0] = f / aspect;
+    m[5] = f;
+    m[10] = near / (far - near);
+    m[11] = (near * far) / (far - near);
+    m[14] = -1;
+    return m;
+  }
+
+  const translate = (t) => [1, 0, 0, t[0], 0, 1, 0, t[1], 0, 0, 1, t[2], 0, 0, 0, 1];
+
+  // Camera.clip_from_rel: the projection of eye-relative world space.
+  function clipFromRel(cam, aspect) {
+    const viewFromRel = matmul(lookAt(cam.eye, cam.target, cam.up), translate(cam.eye));
+    return matmul(perspectiveReversedZ(cam.fov_y, aspect, cam.near, cam.far), viewFromRel);
+  }
+
+  // --- the orbit camera, as renderer/scene/orbit.py ------------------------------------------------
+
+  function rotate(v, axis, degrees) {
+    const a = radians(degrees);
+    const c = Math.cos(a);
+    const s = Math.sin(a);
+    return add(add(mul(v, c), mul(cross(axis, v), s)), mul(axis, dot(axis, v) * (1 - c)));
+  }
+
+  function orbit(cam, yaw, pitch) {
+    const up = mul(cam.up, 1 / norm(cam.up));
+    let d = rotate(sub(cam.eye, cam.target), up, yaw);
+    const r = norm(d);
+    const elevation = (Math.asin(Math.max(-1, Math.min(1, dot(d, up) / r))) * 180) / Math.PI;
+    pitch = Math.max(-89 - elevation, Math.min(89 - elevation, pitch));
+    const right = cross(d, up);
+    if (norm(right) > 1e-12) d = rotate(d, mul(right, 1 / norm(right)), pitch);
+    return { ...cam, eye: add(cam.target, d) };
+  }
+
+  function zoom(cam, factor) {
+    factor = Math.max(1e-3, factor);
+    return { ...cam, eye: add(cam.target, mul(sub(cam.eye, cam.target), factor)), near: cam.near * factor, far: cam.far * factor };
+  }
+
+  function pan(cam, dx, dy) {
+    const view = lookAt(cam.eye, cam.target, cam.up);
+    const right = view.slice(0, 3);
+    const up = view.slice(4, 7);
+    const height = 2 * norm(sub(cam.eye, cam.target)) * Math.tan(radians(cam.fov_y) / 2);
+    const shift = mul(add(mul(right, -dx), mul(up, dy)), height);
+    return { ...cam, eye: add(cam.eye, shift), target: add(cam.target, shift) };
+  }
+
+  // --- uniform blocks at the offsets of renderer/shading/uniforms.py ------------------------------
+
+  const L = DATA.layouts;
+
+  function putMat(f32, byteOffset, m) {
+    // WGSL mat4x4f is column-major: element (r, c) at column c, row r.
+    for (let c = 0; c < 4; c++) for (let r = 0; r < 4; r++) f32[byteOffset / 4 + c * 4 + r] = m[r * 4 + c];
+  }
+
+  function putVec(f32, byteOffset, v) {
+    v.forEach((x, i) => (f32[byteOffset / 4 + i] = x));
+  }
+
+  // float64 → float32 high + low parts, as uniforms.split.
+  const split = (v) => {
+    const high = v.map(Math.fround);
+    return [high, v.map((x, i) => Math.fround(x - high[i]))];
+  };
+
+  function cameraBlock(cam, aspect) {
+    const f = L.Camera.fields;
+    const out = new Float32Array(L.Camera.size / 4);
+    putMat(out, f.clip_from_rel.offset, clipFromRel(cam, aspect));
+    putVec(out, f.eye.offset, [0, 0, 0, 1]); // camera-relative: the eye is the shader's origin
+    const [high, low] = split(cam.eye);
+    putVec(out, f.eye_high.offset, [...high, 0]);
+    putVec(out, f.eye_low.offset, [...low, 0]);
+    return out;
+  }
+
+  function lightsBlock(lights, eye) {
+    const f = L.Lights.fields;
+    const slot = f.lights.struct.fields;
+    const out = new Float32Array(L.Lights.size / 4);
+    putVec(out, f.ambient.offset, [...DATA.ambient, lights.length]);
+    lights.forEach((light, i) => {
+      const base = f.lights.offset + i * f.lights.stride;
+      if (light.type === "point") {
+        putVec(out, base + slot.position_or_direction.offset, [...sub(light.position, eye), 1]);
+        putVec(out, base + slot.attenuation.offset, [...light.attenuation, 0]);
+      } else {
+        putVec(out, base + slot.position_or_direction.offset, [...light.direction, 0]);
+      }
+      putVec(out, base + slot.color.offset, [...light.color, 0]);
+    });
+    return out;
+  }
+
+  const bytes = (b64) => Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+
+  // --- state -------------------------------------------------------------------------------------
+
+  const initialModel = params.get("model") || DATA.model || "scene";
+  const state = {
+    model: [...MODELS, "compare", "scene"].includes(initialModel) ? initialModel : "scene",
+    camera: structuredClone(DATA.camera),
+    lights: structuredClone(DATA.lights),
+    animate: false,
+    lightAngle: 0,
+    shininess: null, // null: each node's own
+    step: DATA.steps.indexOf(0),
+  };
+
+  // --- WebGPU ------------------------------------------------------------------------------------
+
+  async function start() {
+    if (!navigator.gpu) {
+      fail("no-webgpu", NO_WEBGPU);
+      return;
+    }
+    const adapter = await navigator.gpu.requestAdapter();
+    if (!adapter) {
+      fail("no-webgpu", NO_WEBGPU);
+      return;
+    }
+    const device = await adapter.requestDevice({ label: "shade web device" });
+    device.lost.then((info) => {
+      if (info.reason !== "destroyed") fail("device-lost", `The WebGPU device was lost: ${info.message}`);
+    });
+    device.addEventListener("uncapturederror", (e) => fail("gpu-error", `WebGPU error: ${e.error.message}`));
+
+    const context = canvas.getContext("webgpu");
+    const format = navigator.gpu.getPreferredCanvasFormat();
+    // The canvas holds plain 8-bit values; drawing through an -srgb view encodes linear colour to
+    // sRGB in hardware, as the native window and the PNGs of shade render do.
+    const viewFormat = `${format}-srgb`;
+    context.configure({ device, format, viewFormats: [viewFormat], alphaMode: "opaque" });
+
+    const visibility = GPUShaderStage.VERTEX | GPUShaderStage.FRAGMENT;
+    const entries = [0, 1].map((binding) => ({ binding, visibility, buffer: { type: "uniform" } }));
+    const frameLayout = device.createBindGroupLayout({ label: "frame: camera+lights", entries });
+    const nodeLayout = device.createBindGroupLayout({ label: "node: model+material", entries });
+    const pipelineLayout = device.createPipelineLayout({ label: "shade pipeline layout", bindGroupLayouts: [frameLayout, nodeLayout] });
+
+    const uniform = GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST;
+    const cameraBuffer = device.createBuffer({ label: "u_camera", size: L.Camera.size, usage: uniform });
+    const lightsBuffer = device.createBuffer({ label: "u_lights", size: L.Lights.size, usage: uniform });
+    const frameGroup = device.createBindGroup({
+      label: "frame bind group",
+      layout: frameLayout,
+      entries: [
+        { binding: 0, resource: { buffer: cameraBuffer } },
+        { binding: 1, resource: { buffer: lightsBuffer } },
+      ],
+    });
+
+    const modules = {};
+    for (const model of MODELS) {
+      modules[model] = device.createShaderModule({ label: `${model}.wgsl`, code: DATA.wgsl[model] });
+      const info = await modules[model].getCompilationInfo();
+      const errors = info.messages.filter((m) => m.type === "error");
+      if (errors.length) {
+        fail("wgsl", `${model}.wgsl does not compile here: ${errors.map((m) => `${m.lineNum}:${m.linePos} ${m.message}`).join("; ")}`);
+        return;
+      }
+    }
+
+    function upload(label, b64, usage) {
+      const data = bytes(b64);
+      const buffer = device.createBuffer({ label, size: Math.max(4, Math.ceil(data.byteLength / 4) * 4), usage: usage | GPUBufferUsage.COPY_DST });
+      device.queue.writeBuffer(buffer, 0, data);
+      return buffer;
+    }
+
+    // Meshes are uploaded when first drawn (a tessellation step nobody looks at costs nothing).
+    const gpuMeshes = new Map();
+    function gpuMesh(index, kind) {
+      const key = `${index}/${kind}`;
+      if (!gpuMeshes.has(key)) {
+        const m = DATA.meshes[index][kind];
+        gpuMeshes.set(key, {
+          vertices: upload(`mesh ${index} ${kind} vertices`, m.vertices, GPUBufferUsage.VERTEX),
+          indices: upload(`mesh ${index} ${kind} indices`, m.indices, GPUBufferUsage.INDEX),
+          count: m.count,
+        });
+      }
+      return gpuMeshes.get(key);
+    }
+
+    const nodes = DATA.nodes.map((node) => {
+      const modelBuffer = upload(`${node.name} u_model`, node.model_block, GPUBufferUsage.UNIFORM);
+      const materialBytes = bytes(node.material_block);
+      const materialBuffer = upload(`${node.name} u_material`, node.material_block, GPUBufferUsage.UNIFORM);
+      const group = device.createBindGroup({
+        label: `${node.name} bind group`,
+        layout: nodeLayout,
+        entries: [
+          { binding: 0, resource: { buffer: modelBuffer } },
+          { binding: 1, resource: { buffer: materialBuffer } },
+        ],
+      });
+      return { ...node, materialBytes, materialBuffer, group };
+    });
+
+    const pipelines = new Map();
+    function pipeline(node, model, targetFormat) {
+      const constants = { ...DATA.frame_constants, ...node.constants };
+      const interpolation = model === "gouraud" ? node.interpolation : "perspective";
+      const key = JSON.stringify([model, interpolation, node.cull, node.front, constants, targetFormat]);
+      if (!pipelines.has(key)) {
+        const [vs, fs] = DATA.entry_points[model][interpolation];
+        const module = modules[model];
+        const layout = DATA.vertex_layouts[model === "flat" ? "flat" : "smooth"];
+        pipelines.set(
+          key,
+          device.createRenderPipeline({
+            label: `${model}/${interpolation}/${targetFormat}/cull-${node.cull}`,
+            layout: pipelineLayout,
+            // The same override values go to both stages, as the native renderer does.
+            vertex: {
+              module,
+              entryPoint: vs,
+              constants,
+              buffers: [{ arrayStride: layout.array_stride, stepMode: layout.step_mode, attributes: layout.attributes.map((a) => ({ shaderLocation: a.shader_location, offset: a.offset, format: a.format })) }],
+            },
+            primitive: { topology: "triangle-list", cullMode: node.cull, frontFace: node.front },
+            depthStencil: { format: "depth32float", depthWriteEnabled: true, depthCompare: "greater" },
+            fragment: { module, entryPoint: fs, constants, targets: [{ format: targetFormat }] },
+          }),
+        );
+      }
+      return pipelines.get(key);
+    }
+
+    const depth = device.createTexture({ label: `page depth ${width}x${height}`, size: [width, height], format: "depth32float", usage: GPUTextureUsage.RENDER_ATTACHMENT });
+    const depthView = depth.createView();
+
+    function writeMaterials() {
+      const field = L.Material.fields.specular.offset + 12; // specular.w: the shininess n
+      for (const node of nodes) {
+        const block = new Uint8Array(node.materialBytes);
+        if (state.shininess !== null) new DataView(block.buffer).setFloat32(field, state.shininess, true);
+        device.queue.writeBuffer(node.materialBuffer, 0, block);
+      }
+    }
+
+    // Draws into the canvas, or into another target of the canvas's size (readFloat).
+    function draw(target) {
+      const view = target ? target.view : context.getCurrentTexture().createView({ format: viewFormat, label: "canvas view" });
+      const targetFormat = target ? target.format : viewFormat;
+      const [r, g, b] = DATA.background;
+      const panels = state.model === "compare" ? MODELS.map((m, i) => [m, i]) : [[state.model === "scene" ? null : state.model, 0]];
+      const third = Math.floor(width / 3);
+      device.queue.writeBuffer(lightsBuffer, 0, lightsBlock(state.lights, state.camera.eye));
+      panels.forEach(([model, i]) => {
+        const [vx, vw] = state.model === "compare" ? [i * third, third] : [0, width];
+        // One pass per panel, each with its own aspect: the camera block is written before each submit.
+        device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(state.camera, vw / height));
+        const encoder = device.createCommandEncoder({ label: "frame encoder" });
+        const pass = encoder.beginRenderPass({
+          label: "frame pass",
+          // Alpha 0 where nothing is drawn, as the native target: alpha = coverage (the canvas is opaque).
+          colorAttachments: [{ view, clearValue: { r, g, b, a: 0 }, loadOp: i === 0 ? "clear" : "load", storeOp: "store" }],
+          depthStencilAttachment: { view: depthView, depthClearValue: 0, depthLoadOp: i === 0 ? "clear" : "load", depthStoreOp: "store" },
+        });
+        pass.setViewport(vx, 0, vw, height, 0, 1);
+        pass.setScissorRect(vx, 0, vw, height);
+        pass.setBindGroup(0, frameGroup);
+        for (const node of nodes) {
+          const nodeModel = model || node.model;
+          const mesh = gpuMesh(node.meshes[state.step], nodeModel === "flat" ? "flat" : "smooth");
+          pass.setPipeline(pipeline(node, nodeModel, targetFormat));
+          pass.setBindGroup(1, node.group);
+          pass.setVertexBuffer(0, mesh.vertices);
+          pass.setIndexBuffer(mesh.indices, "uint32");
+          pass.drawIndexed(mesh.count);
+        }
+        pass.end();
+        device.queue.submit([encoder.finish()]);
+      });
+    }
+
+    // --- controls and input --------------------------------------------------------------------
+
+    let dirty = true;
+    let last = performance.now();
+    const redraw = () => (dirty = true);
+
+    const radios = [...document.querySelectorAll("input[name=model]")];
+    const shininess = document.getElementById("shininess");
+    const shininessValue = document.getElementById("shininess-value");
+    const tessellation = document.getElementById("tessellation");
+    const tessellationValue = document.getElementById("tessellation-value");
+    const animate = document.getElementById("animate");
+    const statusLine = document.getElementById("status");
+    const captions = document.getElementById("captions");
+
+    function showState() {
+      radios.forEach((radio) => (radio.checked = radio.value === state.model));
+      animate.checked = state.animate;
+      tessellation.value = state.step;
+      const triangles = nodes.reduce((n, node) => n + DATA.meshes[node.meshes[state.step]].triangles, 0);
+      const step = DATA.steps[state.step];
+      tessellationValue.textContent = `${step > 0 ? "+" : ""}${step} (${triangles.toLocaleString("en")} triangles)`;
+      shininessValue.textContent = state.shininess === null ? "the scene's" : state.shininess.toFixed(state.shininess < 10 ? 1 : 0);
+      const shown = state.model === "compare" ? MODELS : state.model === "scene" ? [...new Set(nodes.map((n) => n.model))] : [state.model];
+      captions.replaceChildren(
+        ...shown.map((m) => {
+          const p = document.createElement("p");
+          p.textContent = DATA.captions[m];
+          return p;
+        }),
+      );
+      statusLine.textContent = `${width}×${height} · ${nodes.length} node${nodes.length === 1 ? "" : "s"} · WebGPU on ${adapterName}`;
+    }
+
+    const adapterName = (adapter.info && [adapter.info.vendor, adapter.info.architecture, adapter.info.description].filter(Boolean).join(" ")) || "this browser";
+    document.getElementById("tessellation-row").hidden = DATA.steps.length < 2;
+    tessellation.min = 0;
+    tessellation.max = DATA.steps.length - 1;
+    const firstShininess = nodes.length ? nodes[0].shininess : 32;
+    shininess.value = Math.log2(Math.max(1, firstShininess));
+    animate.disabled = DATA.light_orbit === null;
+    if (animate.disabled) animate.parentElement.title = "the scene has no point light to move";
+
+    function setModel(model) {
+      state.model = model;
+      showState();
+      redraw();
+    }
+
+    function setStep(step) {
+      state.step = Math.max(0, Math.min(DATA.steps.length - 1, step));
+      showState();
+      redraw();
+    }
+
+    function toggleAnimation() {
+      if (DATA.light_orbit === null) return;
+      state.animate = !state.animate;
+      last = performance.now();
+      showState();
+      redraw();
+    }
+
+    radios.forEach((radio) => radio.addEventListener("change", () => setModel(radio.value)));
+    animate.addEventListener("change", toggleAnimation);
+    tessellation.addEventListener("input", () => setStep(Number(tessellation.value)));
+    shininess.addEventListener("input", () => {
+      state.shininess = 2 ** Number(shininess.value); // 1 … 1024, evenly in log n
+      writeMaterials();
+      showState();
+      redraw();
+    });
+
+    function save() {
+      draw(); // the canvas keeps a frame only until it is presented: draw and read in one task
+      const link = document.createElement("a");
+      link.download = `shade-${state.model}.png`;
+      link.href = canvas.toDataURL("image/png");
+      link.click();
+    }
+
+    document.addEventListener("keydown", (e) => {
+      if (e.target instanceof HTMLInputElement && e.target.type === "range") return;
+      const k = e.key.toLowerCase();
+      if (e.key in { 1: 0, 2: 0, 3: 0 }) setModel(MODELS[Number(e.key) - 1]);
+      else if (k === "c") setModel(state.model === "compare" ? "scene" : "compare");
+      else if (k === "l") toggleAnimation();
+      else if (e.key === "+" || e.key === "=") setStep(state.step + 1);
+      else if (e.key === "-" || e.key === "_") setStep(state.step - 1);
+      else if (k === "s") save();
+      else if (k === "r") {
+        state.camera = structuredClone(DATA.camera);
+        redraw();
+      } else return;
+      e.preventDefault();
+    });
+
+    let drag = null;
+    canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+    canvas.addEventListener("pointerdown", (e) => {
+      drag = { kind: e.button === 2 || e.shiftKey ? "pan" : "orbit", x: e.clientX, y: e.clientY };
+      canvas.setPointerCapture(e.pointerId);
+    });
+    canvas.addEventListener("pointerup", () => (drag = null));
+    canvas.addEventListener("pointermove", (e) => {
+      if (!drag) return;
+      const dx = e.clientX - drag.x;
+      const dy = e.clientY - drag.y;
+      drag.x = e.clientX;
+      drag.y = e.clientY;
+      const h = canvas.clientHeight || height;
+      // The demo's rates: 0.4° per pixel of drag, pan in units of the view height.
+      if (drag.kind === "orbit") state.camera = orbit(state.camera, -dx * 0.4, dy * 0.4);
+      else state.camera = pan(state.camera, dx / h, dy / h);
+      redraw();
+    });
+    canvas.addEventListener(
+      "wheel",
+      (e) => {
+        e.preventDefault();
+        const notches = Math.max(-5, Math.min(5, -e.deltaY / (e.deltaMode === 0 ? 100 : 3)));
+        state.camera = zoom(state.camera, 0.9 ** notches);
+        redraw();
+      },
+      { passive: false },
+    );
+
+    function animateLight(dt) {
+      const o = DATA.light_orbit;
+      state.lightAngle += dt * 60; // degrees per second, as the demo
+      const a = radians(state.lightAngle);
+      state.lights[o.light] = { ...state.lights[o.light], position: add(o.centre, mul([Math.cos(a), 0.8, Math.sin(a)], o.radius)) };
+    }
+
+    function frame(now) {
+      if (state.animate) {
+        animateLight((now - last) / 1000);
+        dirty = true;
+      }
+      last = now;
+      if (dirty) {
+        dirty = false;
+        draw();
+      }
+      requestAnimationFrame(frame);
+    }
+
+    // The current view drawn once more into an rgba32float texture and read back: the linear colour
+    // before any 8-bit encoding, to measure against shade render's --float-out (base64 of H×W×4 float32).
+    async function readFloat() {
+      const texture = device.createTexture({ label: "float readback target", size: [width, height], format: "rgba32float", usage: GPUTextureUsage.RENDER_ATTACHMENT | GPUTextureUsage.COPY_SRC });
+      const bytesPerRow = Math.ceil((width * 16) / 256) * 256;
+      const buffer = device.createBuffer({ label: "float readback", size: bytesPerRow * height, usage: GPUBufferUsage.COPY_DST | GPUBufferUsage.MAP_READ });
+      draw({ view: texture.createView(), format: "rgba32float" });
+      const encoder = device.createCommandEncoder({ label: "readback encoder" });
+      encoder.copyTextureToBuffer({ texture }, { buffer, bytesPerRow }, [width, height]);
+      device.queue.submit([encoder.finish()]);
+      await buffer.mapAsync(GPUMapMode.READ);
+      const rows = new Uint8Array(buffer.getMappedRange());
+      const packed = new Uint8Array(width * 16 * height);
+      for (let y = 0; y < height; y++) packed.set(rows.subarray(y * bytesPerRow, y * bytesPerRow + width * 16), y * width * 16);
+      buffer.unmap();
+      buffer.destroy();
+      texture.destroy();
+      let text = "";
+      for (let i = 0; i < packed.length; i += 0x8000) text += String.fromCharCode(...packed.subarray(i, i + 0x8000));
+      return btoa(text);
+    }
+
+    // For tests and for reproducing a view from the console.
+    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, data: DATA };
+
+    showState();
+    writeMaterials();
+    draw();
+    dirty = false;
+    await device.queue.onSubmittedWorkDone();
+    // Two animation frames later the first frame has been composited: on screen, not just submitted.
+    requestAnimationFrame(() =>
+      requestAnimationFrame(() => {
+        if (!body.dataset.error) body.dataset.ready = "1";
+        requestAnimationFrame(frame);
+      }),
+    );
+  }
+
+  const NO_WEBGPU =
+    "This page draws with WebGPU, which this browser does not offer (or has switched off): open it in a " +
+    "current Chrome or Edge, or Firefox or Safari with WebGPU on — or render the same scene natively with shade render.";
+
+  start().catch((err) => fail("exception", `The page could not start WebGPU: ${err.message || err}`));
+})();

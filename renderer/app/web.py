@@ -1,0 +1,202 @@
+"""``shade web``: a scene as one self-contained HTML page that draws it with the browser's WebGPU.
+
+The page carries everything it needs and fetches nothing: the include-resolved WGSL of ``wgsl/`` (the
+one loader, the same files the native renderer compiles), the mesh buffers (base64, in the layouts of
+``renderer/gpu/mesh_buffers.py``), the Model and Material blocks packed by ``renderer/shading/uniforms.py``,
+the byte layout of the Camera and Lights blocks its script fills as the view changes, and the override
+constants of ``renderer/shading/specialize.py``. The script (``page/page.js``) only sets up WebGPU,
+buffers, uniforms and input; no shading is written in JavaScript.
+"""
+
+import base64
+import dataclasses
+import json
+import re
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from renderer.errors import ShadeError
+from renderer.gpu.mesh_buffers import FLAT_LAYOUT, SMOOTH_LAYOUT, flat_buffers
+from renderer.scene.lights import MAX_LIGHTS, PointLight
+from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.meshes import Mesh, retessellated
+from renderer.scene.scene import Scene
+from renderer.shading import specialize, uniforms
+from renderer.wgsl import load_wgsl
+
+# Tessellation steps offered for built-in shapes (icosphere subdivisions ± step, segments × 2^step).
+STEPS = (-2, -1, 0, 1, 2, 3)
+# A finer step is embedded only while all nodes together stay under this many triangles at that step.
+STEP_TRIANGLES = 200_000
+# Past this much embedded data a page is too heavy for a browser tab to open comfortably.
+MAX_PAGE_BYTES = 256 * 2**20
+
+# The uniform blocks the page's script fills itself (Model and Material come packed from Python).
+BLOCKS = (uniforms.CAMERA, uniforms.LIGHTS, uniforms.MATERIAL)
+
+# What each model computes where, and what it cannot show (the course's wording, shortened).
+CAPTIONS = {
+    "flat": "Flat (Lambert): the lighting equation once per triangle, with the triangle's geometric "
+    "normal and L, V at its centroid; every pixel of a triangle gets that one colour. It cannot show a "
+    "curved surface: the facets stay visible, and a highlight inside a triangle is lost.",
+    "gouraud": "Gouraud: the equation at each vertex with the vertex normal; the rasterizer interpolates "
+    "the colours across the triangle. Smooth shading, but a highlight that falls between vertices is "
+    "missed or smeared into a star, and Mach bands show along the edges.",
+    "phong": "Phong: position and normal interpolated across the triangle, the normal renormalized, and "
+    "the equation evaluated at every pixel. Highlights inside triangles appear; the silhouette is still "
+    "the polygon's, since only the shading is smooth, not the geometry.",
+}
+
+
+def _b64(array: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(array).tobytes()).decode("ascii")
+
+
+def _mesh_entry(mesh: Mesh) -> dict:
+    """The buffers of both vertex layouts, so any node can be switched to any model in the page."""
+    smooth = np.concatenate([mesh.positions, mesh.normals], axis=1).astype("<f4")
+    flat_vertices, flat_indices = flat_buffers(mesh)
+    return {
+        "triangles": int(mesh.triangle_count),
+        "smooth": {
+            "vertices": _b64(smooth),
+            "indices": _b64(mesh.faces.astype("<u4")),
+            "count": int(mesh.faces.size),
+        },
+        "flat": {
+            "vertices": _b64(flat_vertices.astype("<f4")),
+            "indices": _b64(flat_indices.astype("<u4")),
+            "count": int(flat_indices.size),
+        },
+    }
+
+
+def _tessellations(meshes: list[Mesh]) -> tuple[list[int], list[list[int]], list[Mesh]]:
+    """(offered steps, per node the index into the unique meshes for each step, the unique meshes).
+
+    A node that is not a built-in shape keeps its mesh at every step; a step is offered only while the
+    whole scene stays under STEP_TRIANGLES there (step 0, the scene as loaded, always)."""
+    unique: list[Mesh] = []
+    keys: dict = {}
+
+    def index(mesh: Mesh) -> int:
+        key = id(mesh) if mesh.shape is None else repr(mesh.shape)
+        if key not in keys:
+            keys[key] = len(unique)
+            unique.append(mesh)
+        return keys[key]
+
+    steps, table = [], [[] for _ in meshes]
+    for step in STEPS:
+        try:
+            level = [m if step == 0 or m.shape is None else retessellated(m, step) for m in meshes]
+        except ShadeError:
+            continue  # too fine for this shape: not offered
+        if step != 0 and sum(m.triangle_count for m in level) > STEP_TRIANGLES:
+            continue
+        steps.append(step)
+        for row, mesh in zip(table, level, strict=True):
+            row.append(index(mesh))
+    return steps, table, unique
+
+
+def _light_orbit(scene: Scene) -> dict | None:
+    """Where the demo's light animation moves the first point light (None: no point light to move)."""
+    index = next((i for i, light in enumerate(scene.lights) if isinstance(light, PointLight)), None)
+    if index is None:
+        return None
+    lo, hi = scene.bounds()
+    return {
+        "light": index,
+        "centre": ((lo + hi) / 2).tolist(),
+        "radius": max(float(np.linalg.norm(hi - lo)), 1e-9),
+    }
+
+
+def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None = None) -> dict:
+    """Everything the page's script reads, as JSON-ready data."""
+    scene.validate()
+    drawables = scene.drawables()
+    if not drawables:
+        raise ShadeError("the scene has no meshes: nothing to draw")
+    steps, table, unique = _tessellations([node.mesh for node, _ in drawables])
+    nodes = []
+    for (node, world), levels in zip(drawables, table, strict=True):
+        cull, front = specialize.culling(node.mesh.closed, world)
+        nodes.append(
+            {
+                "name": node.name,
+                "model": (node.model or scene.model).value,
+                "interpolation": (node.interpolation or Interpolation.PERSPECTIVE).value,
+                "cull": cull,
+                "front": front,
+                "constants": specialize.node_constants(node.material),
+                "model_block": _b64(uniforms.pack_model(world)),
+                "material_block": _b64(uniforms.pack_material(node.material)),
+                "shininess": float(node.material.shininess),
+                "meshes": levels,
+            }
+        )
+    lights = []
+    for light in scene.lights:
+        if isinstance(light, PointLight):
+            position, attenuation = list(light.position), list(light.attenuation)
+            lights.append({"type": "point", "position": position, "attenuation": attenuation})
+        else:
+            lights.append({"type": "directional", "direction": list(light.direction)})
+        lights[-1]["color"] = list(light.color)
+    entry_points = {
+        m.value: {i.value: list(specialize.entry_points(m, i)) for i in Interpolation} for m in ShadingModel
+    }
+    return {
+        "title": title,
+        "size": list(size),
+        "model": model,
+        "background": list(scene.background),
+        "ambient": list(scene.ambient),
+        "camera": dataclasses.asdict(scene.camera),
+        "lights": lights,
+        "max_lights": MAX_LIGHTS,
+        "light_orbit": _light_orbit(scene),
+        "layouts": {s.name: uniforms.layout(s) for s in BLOCKS},
+        "frame_constants": specialize.frame_constants(scene),
+        "wgsl": {m.value: load_wgsl(m.value) for m in ShadingModel},
+        "entry_points": entry_points,
+        "vertex_layouts": {"flat": FLAT_LAYOUT, "smooth": SMOOTH_LAYOUT},
+        "steps": steps,
+        "meshes": [_mesh_entry(m) for m in unique],
+        "nodes": nodes,
+        "captions": CAPTIONS,
+    }
+
+
+def _resource(name: str) -> str:
+    return resources.files("renderer.app.page").joinpath(name).read_text(encoding="utf-8")
+
+
+def build_page(scene: Scene, size: tuple[int, int], title: str, model: str | None = None) -> str:
+    """The whole HTML page as text."""
+    data = json.dumps(page_data(scene, size, title, model), separators=(",", ":"))
+    if len(data) > MAX_PAGE_BYTES:
+        raise ShadeError(
+            f"the page would hold {len(data) / 2**20:.0f} MiB of mesh data (at most "
+            f"{MAX_PAGE_BYTES // 2**20} MiB): use a coarser mesh"
+        )
+    # Inside <script> only "</script" and "<!--" could end or confuse the block: escape every "<".
+    data = data.replace("<", "\\u003c")
+    values = {"TITLE": _html_escape(title), "STYLE": _resource("page.css"), "DATA": data}
+    values["SCRIPT"] = _resource("page.js")
+    # One pass, so a placeholder-like string inside the data is never substituted.
+    return re.sub(r"\{\{(TITLE|STYLE|DATA|SCRIPT)\}\}", lambda m: values[m.group(1)], _resource("page.html"))
+
+
+def _html_escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+def write_page(path: Path, page: str) -> None:
+    from renderer.io.image_io import write_bytes
+
+    write_bytes(path, page.encode("utf-8"))
