@@ -4,7 +4,8 @@
 #   ./bootstrap.sh test   [pytest options...]          lint, then run the whole test suite
 # It creates .venv (Python ≥ 3.11), installs the package and its dependencies into it, and makes sure a
 # Vulkan adapter exists: as root it installs Mesa's software driver (mesa-vulkan-drivers) when none is
-# found; otherwise it says what to install. The test verb also installs Xvfb for the window tests.
+# found; otherwise it says what to install. The test verb also installs Xvfb for the window tests and
+# Chromium for the web page's browser test.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -68,6 +69,17 @@ ensure_xvfb() {
     command -v Xvfb >/dev/null || apt_install xvfb
 }
 
+# The web page's browser test drives Debian's Chromium (WebGPU on SwiftShader) through Playwright; it
+# is skipped, saying why, where Chromium cannot be installed.
+ensure_chromium() {
+    [ -x /usr/bin/chromium ] && return 0
+    if is_root && command -v apt-get >/dev/null; then
+        apt_install chromium
+    else
+        say "no /usr/bin/chromium: the browser tests will be skipped (sudo apt-get install chromium)"
+    fi
+}
+
 verb=${1:-}
 [ $# -gt 0 ] && shift
 case "$verb" in
@@ -80,12 +92,13 @@ case "$verb" in
         ensure_venv
         ensure_vulkan
         ensure_xvfb
+        ensure_chromium
         .venv/bin/ruff check .
         .venv/bin/ruff format --check .
         exec .venv/bin/python -m pytest "$@"
         ;;
     *)
-        sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'
+        sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'
         [ -z "$verb" ] || die "unknown verb '$verb'"
         exit 2
         ;;

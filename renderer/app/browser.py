@@ -139,25 +139,99 @@ def agreement(model: str, web8: np.ndarray, native8: np.ndarray, web: np.ndarray
     )  # fmt: skip
 
 
-def compare_models(page_path: Path, scene: Scene, size: tuple[int, int], models=None, keep=None):
+def compare_models(
+    page_path: Path, scene: Scene, size: tuple[int, int], models=None, keep=None, context=None
+) -> list[Agreement]:
     """Per model: the page's canvas in Chromium against ``shade render`` (see the module docstring).
 
-    ``keep``: a dict that receives each model's (web 8-bit, native 8-bit, web float, native float)."""
+    ``keep``: a dict that receives each model's (web 8-bit, native 8-bit, web float, native float);
+    ``context``: a browser context from ``chromium()`` to reuse (default: a new one)."""
+    if context is None:
+        with chromium() as context:
+            return compare_models(page_path, scene, size, models, keep, context)
     from renderer.gpu.offscreen_render import render_array
     from renderer.io.image_io import to_8bit
 
     results = []
-    with chromium() as context:
-        for model in models or [m.value for m in ShadingModel]:
-            page = open_view(context, page_path, f"model={model}&ui=0")
-            web8, web = canvas_pixels(page), float_pixels(page, size)
-            page.close()
-            native = render_array(scene, size, ShadingModel(model))
-            native8 = to_8bit(native)
-            if web8.shape != native8.shape:
-                got = f"{web8.shape[1]}x{web8.shape[0]}"
-                raise ShadeError(f"the canvas is {got}, expected {size[0]}x{size[1]}")
-            results.append(agreement(model, web8, native8, web, native))
-            if keep is not None:
-                keep[model] = (web8, native8, web, native)
+    for model in models or [m.value for m in ShadingModel]:
+        page = open_view(context, page_path, f"model={model}&ui=0")
+        web8, web = canvas_pixels(page), float_pixels(page, size)
+        page.close()
+        native = render_array(scene, size, ShadingModel(model))
+        native8 = to_8bit(native)
+        if web8.shape != native8.shape:
+            got = f"{web8.shape[1]}x{web8.shape[0]}"
+            raise ShadeError(f"the canvas is {got}, expected {size[0]}x{size[1]}")
+        results.append(agreement(model, web8, native8, web, native))
+        if keep is not None:
+            keep[model] = (web8, native8, web, native)
     return results
+
+
+# The float64 oracle rasterizes triangle by triangle in Python: beyond this it would take minutes.
+ORACLE_TRIANGLES = 20_000
+
+
+def float64_images(scene: Scene, size: tuple[int, int]):
+    """(each model's exact image (float64 rasterizer and lighting, ``renderer/oracle``), the oracle's
+    Raster: covering triangle and distance to its edges per pixel centre); None where the oracle does
+    not apply (a triangle behind the eye, or too many triangles)."""
+    from renderer.oracle import reference
+    from renderer.oracle.raster_reference import rasterize
+    from renderer.scene import transforms
+
+    pos, nrm, materials = [], [], []
+    for node, world in scene.drawables():
+        p = transforms.transform_points(world, node.mesh.positions)
+        n = node.mesh.normals @ transforms.normal_from_model(world)[:3, :3].T
+        pos.append(p[node.mesh.faces])
+        nrm.append(n[node.mesh.faces])
+        materials += [node.material] * node.mesh.triangle_count
+    pos, nrm = np.concatenate(pos), np.concatenate(nrm)
+    if len(pos) > ORACLE_TRIANGLES:
+        return None
+    clip = (
+        np.concatenate([pos, np.ones((*pos.shape[:2], 1))], axis=-1)
+        @ scene.camera.clip_from_world(size[0] / size[1]).T
+    )
+    if not (clip[..., 3] > 0).all():
+        return None
+    raster = rasterize(clip, size)
+    tri = np.maximum(raster.tri, 0)
+    eye = scene.camera.eye
+    exact = {m.value: np.zeros((size[1], size[0], 3)) for m in ShadingModel}
+    face_n = np.cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
+    owner = np.array([id(m) for m in materials])
+    for material in {id(m): m for m in materials}.values():
+        here = (owner == id(material))[tri] & (raster.tri >= 0)
+
+        def shade(p, n, material=material):
+            with np.errstate(invalid="ignore", divide="ignore"):
+                return reference.shade(p, n, eye, material, scene.lights, scene.ambient)
+
+        corners = shade(pos, nrm)
+        exact["flat"][here] = shade(pos.mean(axis=1), face_n)[tri][here]
+        exact["gouraud"][here] = np.einsum("hwk,hwkc->hwc", raster.bary_persp, corners[tri])[here]
+        p = np.einsum("hwk,hwkc->hwc", raster.bary_persp, pos[tri])
+        n = np.einsum(
+            "hwk,hwkc->hwc", raster.bary_persp, nrm[tri] / np.linalg.norm(nrm[tri], axis=-1)[..., None]
+        )
+        exact["phong"][here] = shade(p, n)[here]
+    return exact, raster
+
+
+def oracle_lines(scene: Scene, size: tuple[int, int], kept: dict) -> list[str]:
+    """Per model, how far each side is from the float64 image on interior pixels (lines to print)."""
+    found = float64_images(scene, size)
+    if found is None:
+        return [
+            f"(no float64 comparison: it needs every triangle in front of the eye, ≤ {ORACLE_TRIANGLES:,})"
+        ]
+    exact, raster = found
+    interior = (raster.tri >= 0) & (raster.margin >= 1.0)
+    lines = [f"against float64 on {int(interior.sum())} pixels ≥ 1 px inside their triangle (p99 / max):"]
+    for model, (_, _, web, native) in kept.items():
+        errs = [np.abs(img[..., :3] - exact[model]).max(axis=-1)[interior] for img in (web, native)]
+        web_e, nat_e = (f"{np.quantile(e, 0.99):.1e} / {e.max():.1e}" for e in errs)
+        lines.append(f"{model:8} Chromium {web_e}   shade render {nat_e}")
+    return lines

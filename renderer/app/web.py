@@ -88,7 +88,7 @@ def _tessellations(meshes: list[Mesh]) -> tuple[list[int], list[list[int]], list
             unique.append(mesh)
         return keys[key]
 
-    steps, table = [], [[] for _ in meshes]
+    rows: dict[int, tuple[int, ...]] = {}
     for step in STEPS:
         try:
             level = [m if step == 0 or m.shape is None else retessellated(m, step) for m in meshes]
@@ -96,10 +96,16 @@ def _tessellations(meshes: list[Mesh]) -> tuple[list[int], list[list[int]], list
             continue  # too fine for this shape: not offered
         if step != 0 and sum(m.triangle_count for m in level) > STEP_TRIANGLES:
             continue
-        steps.append(step)
-        for row, mesh in zip(table, level, strict=True):
-            row.append(index(mesh))
-    return steps, table, unique
+        rows[step] = tuple(index(mesh) for mesh in level)
+    # A step that changes nothing (a cube; subdivisions already at 0) is not offered twice.
+    kept: dict[tuple[int, ...], int] = {}
+    for step in sorted(rows, key=abs):
+        kept.setdefault(rows[step], step)
+    steps = sorted(kept.values())
+    table = [[rows[step][i] for step in steps] for i in range(len(meshes))]
+    used = sorted({i for row in table for i in row})
+    renumber = {old: new for new, old in enumerate(used)}
+    return steps, [[renumber[i] for i in row] for row in table], [unique[i] for i in used]
 
 
 def _light_orbit(scene: Scene) -> dict | None:

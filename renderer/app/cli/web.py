@@ -78,6 +78,9 @@ def run(args) -> int:
 
         print("Chromium (Dawn, SwiftShader) against shade render (wgpu-native), per model:")
         print(browser.HEADER)
-        for result in browser.compare_models(args.output, scene, size):
+        kept: dict = {}
+        for result in browser.compare_models(args.output, scene, size, keep=kept):
             print(result.line())
+        for line in browser.oracle_lines(scene, size, kept):
+            print(line)
     return 0

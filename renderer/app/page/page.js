@@ -30,6 +30,7 @@
     message.textContent = text;
     message.hidden = false;
     canvas.hidden = true;
+    document.getElementById("controls").hidden = true; // nothing to control
     body.dataset.error = kind;
     console.error(`shade: ${text}`);
   }
@@ -378,7 +379,7 @@
       tessellation.value = state.step;
       const triangles = nodes.reduce((n, node) => n + DATA.meshes[node.meshes[state.step]].triangles, 0);
       const step = DATA.steps[state.step];
-      tessellationValue.textContent = `${step > 0 ? "+" : ""}${step} (${triangles.toLocaleString("en")} triangles)`;
+      tessellationValue.textContent = `step ${step > 0 ? "+" : step < 0 ? "−" : "±"}${Math.abs(step)} · ${triangles.toLocaleString("en")} triangles`;
       shininessValue.textContent = state.shininess === null ? "the scene's" : state.shininess.toFixed(state.shininess < 10 ? 1 : 0);
       const shown = state.model === "compare" ? MODELS : state.model === "scene" ? [...new Set(nodes.map((n) => n.model))] : [state.model];
       captions.replaceChildren(
@@ -439,7 +440,7 @@
     }
 
     document.addEventListener("keydown", (e) => {
-      if (e.target instanceof HTMLInputElement && e.target.type === "range") return;
+      if (e.ctrlKey || e.metaKey || e.altKey) return; // the browser's own shortcuts
       const k = e.key.toLowerCase();
       if (e.key in { 1: 0, 2: 0, 3: 0 }) setModel(MODELS[Number(e.key) - 1]);
       else if (k === "c") setModel(state.model === "compare" ? "scene" : "compare");
@@ -527,7 +528,7 @@
     }
 
     // For tests and for reproducing a view from the console.
-    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, data: DATA };
+    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, orbit, zoom, pan, data: DATA };
 
     showState();
     writeMaterials();

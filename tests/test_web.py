@@ -1,0 +1,252 @@
+"""``shade web``: the page carries the same WGSL, buffers and uniform layout as the native renderer and
+nothing from the network; in headless Chromium (Dawn's WebGPU on SwiftShader) it draws each model as
+``shade render`` does (wgpu-native), its controls work, and without WebGPU it says so.
+
+The browser tests are skipped, with the reason, where Chromium or Playwright is missing
+(``./bootstrap.sh test`` installs both as root)."""
+
+import base64
+import itertools
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+from renderer.wgsl import load_wgsl
+
+from renderer.app import browser
+from renderer.app.web import build_page, page_data
+from renderer.gpu.mesh_buffers import flat_buffers
+from renderer.io.scene_file import load_default_scene, load_scene_file
+from renderer.scene import orbit as orbit_math
+from renderer.shading import specialize, uniforms
+
+SIZE = (192, 96)
+
+
+def shade(*args, cwd=None):
+    command = [sys.executable, "-m", "renderer", *map(str, args)]
+    return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def _data_of(page: str) -> dict:
+    block = re.search(r'<script type="application/json" id="shade-data">(.*?)</script>', page, re.S)
+    return json.loads(block.group(1))
+
+
+def _decode(b64: str, dtype) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(b64), dtype=dtype)
+
+
+# --- the page itself, no browser ---------------------------------------------------------------------
+
+
+def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer():
+    scene = load_default_scene()
+    page = build_page(scene, SIZE, "default")
+    data = _data_of(page)
+    for model in ("flat", "gouraud", "phong"):
+        assert data["wgsl"][model] == load_wgsl(model)  # the loader's text, not a rewrite
+        assert "fn lighting(" in data["wgsl"][model] and "#include" not in data["wgsl"][model]
+    # Uniform layout from the Python declarations, and right by the WGSL rules (counted by hand:
+    # a mat4x4f and three vec4f; a vec4f ambient then 8 lights of three vec4f).
+    assert data["layouts"]["Camera"]["size"] == 64 + 3 * 16
+    assert data["layouts"]["Camera"]["fields"]["eye_low"]["offset"] == 96
+    lights = data["layouts"]["Lights"]["fields"]["lights"]
+    assert (lights["offset"], lights["stride"], lights["count"]) == (16, 48, 8)
+    assert lights["struct"]["fields"]["attenuation"]["offset"] == 32
+    assert data["layouts"]["Material"]["fields"]["specular"]["offset"] == 48
+    assert data["frame_constants"] == specialize.frame_constants(scene)
+    zero = data["steps"].index(0)
+    for (node, world), entry in zip(scene.drawables(), data["nodes"], strict=True):
+        assert _decode(entry["model_block"], np.uint8).tobytes() == uniforms.pack_model(world).tobytes()
+        material = uniforms.pack_material(node.material).tobytes()
+        assert _decode(entry["material_block"], np.uint8).tobytes() == material
+        assert entry["constants"] == specialize.node_constants(node.material)
+        mesh = data["meshes"][entry["meshes"][zero]]
+        smooth = _decode(mesh["smooth"]["vertices"], "<f4").reshape(-1, 6)
+        np.testing.assert_array_equal(smooth[:, :3], node.mesh.positions.astype(np.float32))
+        np.testing.assert_array_equal(smooth[:, 3:], node.mesh.normals.astype(np.float32))
+        np.testing.assert_array_equal(_decode(mesh["smooth"]["indices"], "<u4"), node.mesh.faces.ravel())
+        flat_v, flat_i = flat_buffers(node.mesh)
+        np.testing.assert_array_equal(_decode(mesh["flat"]["vertices"], "<f4").reshape(-1, 9), flat_v)
+        np.testing.assert_array_equal(_decode(mesh["flat"]["indices"], "<u4"), flat_i.ravel())
+    # Built-in spheres come in several tessellations, each 4× the triangles of the one before.
+    sphere = data["nodes"][0]["meshes"]
+    counts = [data["meshes"][i]["triangles"] for i in sphere]
+    assert len(counts) >= 4 and all(b == 4 * a for a, b in itertools.pairwise(counts))
+
+
+def test_the_page_fetches_nothing():
+    page = build_page(load_default_scene(), SIZE, "default")
+    assert not re.search(r"https?://|//cdn|\bsrc\s*=|<link\b|@import|fetch\(|XMLHttpRequest|import\(", page)
+    assert page.count("<script") == 2 and page.count("</script>") == 2
+
+
+def test_names_cannot_break_out_of_the_script_block(tmp_path):
+    toml = tmp_path / "evil.toml"
+    toml.write_text(
+        '[[nodes]]\nname = "</script><script>alert(1)</script>{{SCRIPT}}"\nmesh = { shape = "cube" }\n'
+    )
+    page = build_page(load_scene_file(toml), SIZE, "<b>evil</b>")
+    assert page.count("</script>") == 2 and "<b>evil" not in page
+    assert _data_of(page)["nodes"][0]["name"].startswith("</script>")  # kept, escaped as \u003c
+
+
+def test_the_command_writes_a_page_and_bad_input_is_one_line(tmp_path):
+    r = shade("web", "-o", tmp_path / "p.html", "--size", "64x32", "--model", "compare")
+    assert r.returncode == 0, r.stderr
+    assert "p.html: 64x32, 4 nodes" in r.stdout
+    data = _data_of((tmp_path / "p.html").read_text())
+    assert data["size"] == [64, 32] and data["model"] == "compare"
+    for args, message in (
+        (["missing.toml"], "no such file"),
+        (["-o", tmp_path / "nowhere" / "p.html"], "does not exist"),
+        (["--model", "toon"], "invalid choice"),
+    ):
+        r = shade("web", *args, cwd=tmp_path)
+        assert r.returncode != 0 and message in r.stderr and "Traceback" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_scene_without_a_point_light_has_nothing_to_animate(tmp_path):
+    toml = tmp_path / "sun.toml"
+    toml.write_text(
+        '[[lights]]\ntype = "directional"\ndirection = [0, -1, 0]\n[[nodes]]\nmesh = { shape = "cube" }\n'
+    )
+    data = page_data(load_scene_file(toml), SIZE, "sun")
+    assert data["light_orbit"] is None and data["steps"] == [0]  # a cube has no tessellation
+
+
+# --- in Chromium ---------------------------------------------------------------------------------------
+
+needs_browser = pytest.mark.skipif(browser.missing() is not None, reason=f"browser: {browser.missing()}")
+
+
+@pytest.fixture(scope="module")
+def default_page(tmp_path_factory):
+    path = tmp_path_factory.mktemp("web") / "page.html"
+    path.write_text(build_page(load_default_scene(), SIZE, "default"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def context():
+    """One headless Chromium for this module's browser tests (starting one takes seconds)."""
+    with browser.chromium() as context:
+        yield context
+
+
+@needs_browser
+def test_each_model_in_chromium_matches_shade_render(default_page, context, output_dir):
+    scene = load_default_scene()
+    keep = {}
+    results = browser.compare_models(default_page, scene, SIZE, keep=keep, context=context)
+    print(browser.HEADER)
+    for r in results:
+        print(r.line())
+        # Figures measured at this size: 99.8-99.9% within 1 level; the rest are pixel centres on a
+        # triangle edge (or the spheres' touching point on the floor) that the two rasterizers assign
+        # to different triangles.
+        assert r.within_2 > 0.995 and r.within_1 > 0.99, r.line()
+        assert r.coverage_differs < 0.002 * SIZE[0] * SIZE[1]
+        assert r.float_over_1e3 < 0.05 * r.covered
+        assert r.float_median < 2e-4
+    flat = results[0]
+    # Flat interpolates nothing: the equation, per vertex in float32, agrees to rounding.
+    assert flat.float_p99 < 1e-5, flat.line()
+    # Every pixel more than 2 levels apart is a tie: its centre within 0.05 px of a triangle edge (by
+    # the float64 rasterizer), or where a sphere touches the floor (a depth tie; one pixel per sphere).
+    exact, raster = browser.float64_images(scene, SIZE)
+    for model, (web8, native8, web, native) in keep.items():
+        far = np.abs(web8.astype(int) - native8.astype(int)).max(axis=2) > 2
+        off_edge = far & (raster.tri >= 0) & (raster.margin > 0.05)
+        assert off_edge.sum() <= 3, f"{model}: {np.argwhere(off_edge)[:5]}"
+        # Inside triangles wgpu-native/lavapipe is the exact one; SwiftShader's interpolation is coarser.
+        interior = (raster.tri >= 0) & (raster.margin >= 1.0) & ~off_edge
+        assert np.abs(native[..., :3] - exact[model]).max(axis=2)[interior].max() < 1e-5
+        assert np.quantile(np.abs(web[..., :3] - exact[model]).max(axis=2)[interior], 0.99) < 5e-3
+    for model, (web8, native8, _, _) in keep.items():
+        both = np.concatenate([web8, native8], axis=0)  # kept for a look when a figure changes
+        Image.fromarray(both).save(output_dir / f"web-vs-native-{model}.png")
+
+
+@needs_browser
+def test_the_pages_camera_block_is_the_python_one_after_orbit_and_zoom(default_page, context):
+    scene = load_default_scene()
+    page = browser.open_view(context, default_page, "ui=0")
+    js = page.evaluate(
+        "(() => { const s = window.shade; const c = s.zoom(s.orbit(s.data.camera, 35, -20), 0.7); return"
+        " [Array.from(s.cameraBlock(c, 2.0)), Array.from(s.lightsBlock(s.data.lights, c.eye))]; })()"
+    )
+    page.close()
+    cam = orbit_math.zoom(orbit_math.orbit(scene.camera, 35, -20), 0.7)
+    clip = cam.clip_from_rel(2.0)
+    expected_cam = uniforms.pack_camera(clip, (0.0, 0.0, 0.0), np.asarray(cam.eye))
+    expected_lights = uniforms.pack_lights(scene.lights, scene.ambient, np.asarray(cam.eye))
+    got_cam = np.asarray(js[0], dtype=np.float32)
+    want_cam = np.frombuffer(expected_cam.tobytes(), dtype=np.float32)
+    np.testing.assert_allclose(got_cam, want_cam, rtol=2e-7, atol=1e-7)  # float64 on both sides
+    np.testing.assert_array_equal(
+        np.asarray(js[1], dtype=np.float32), np.frombuffer(expected_lights.tobytes(), dtype=np.float32)
+    )
+
+
+@needs_browser
+def test_controls_change_the_picture_and_ui0_is_the_bare_canvas(default_page, context):
+    page = browser.open_view(context, default_page, "ui=0")
+    box = page.locator("#canvas").bounding_box()
+    assert (box["x"], box["y"], box["width"], box["height"]) == (0, 0, *SIZE)
+    assert not page.locator("header").is_visible() and not page.locator("#controls").is_visible()
+    page.close()
+
+    page = browser.open_view(context, default_page, "model=phong")
+    assert page.locator("#controls").is_visible()
+    assert "Phong" in page.locator("#captions").inner_text()
+    shots = {"phong": browser.canvas_pixels(page).astype(int)}
+    page.keyboard.press("1")
+    page.wait_for_timeout(300)
+    shots["flat"] = browser.canvas_pixels(page).astype(int)
+    assert page.evaluate("window.shade.state.model") == "flat"
+    assert "Flat" in page.locator("#captions").inner_text()
+    page.keyboard.press("c")
+    page.wait_for_timeout(300)
+    compare = browser.canvas_pixels(page).astype(int)
+    third = SIZE[0] // 3
+    panels = [compare[:, i * third : (i + 1) * third] for i in range(3)]
+    assert all(np.abs(panels[i] - panels[j]).max() > 20 for i, j in ((0, 1), (0, 2), (1, 2)))
+    assert len(page.locator("#captions p").all()) == 3
+    page.keyboard.press("3")
+    page.locator("#shininess").fill("1")  # n = 2: a broad highlight
+    page.wait_for_timeout(300)
+    shots["broad"] = browser.canvas_pixels(page).astype(int)
+    triangles_before = page.locator("#tessellation-value").inner_text()
+    page.keyboard.press("+")
+    page.wait_for_timeout(300)
+    assert page.locator("#tessellation-value").inner_text() != triangles_before
+    canvas = page.locator("#canvas").bounding_box()
+    page.mouse.move(canvas["x"] + 90, canvas["y"] + 40)
+    page.mouse.down()
+    page.mouse.move(canvas["x"] + 140, canvas["y"] + 40, steps=4)
+    page.mouse.up()
+    eye = page.evaluate("window.shade.state.camera.eye")
+    page.close()
+    assert np.abs(shots["flat"] - shots["phong"]).max() > 30
+    assert np.abs(shots["broad"] - shots["phong"]).mean() > 2
+    assert abs(np.linalg.norm(eye) - np.linalg.norm([0.0, 1.2, 6.2])) < 1e-9 and eye[0] != 0.0  # orbit
+
+
+@needs_browser
+def test_without_webgpu_the_page_says_so(default_page, context):
+    page = context.new_page()
+    page.add_init_script("Object.defineProperty(Navigator.prototype, 'gpu', {get: () => undefined});")
+    page.goto(default_page.as_uri())
+    page.wait_for_selector("body[data-error]", timeout=30_000)
+    assert page.evaluate("document.body.dataset.error") == "no-webgpu"
+    text = page.locator("#message").inner_text()
+    assert "WebGPU" in text and "shade render" in text and text.count(".") <= 1
+    assert not page.locator("#canvas").is_visible() and not page.locator("#controls").is_visible()
+    page.close()
