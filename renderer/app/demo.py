@@ -107,7 +107,19 @@ class Demo:
         if w == 0 or h == 0:
             return
         t0 = time.perf_counter()
-        target = self.surface.begin()
+        self.render_into(self.surface.begin())
+        if screenshot is not None:
+            self._save(screenshot)
+        self.surface.present()
+        dt = 1e3 * (time.perf_counter() - t0)
+        self.frame_ms = dt if self.frame_ms == 0 else 0.8 * self.frame_ms + 0.2 * dt
+        self.dirty = False
+        self._title()
+
+    def render_into(self, target) -> None:
+        """The current view into ``target``: one model, or the three side by side (the window and the
+        notebook view both draw through here)."""
+        w, h = target.size
         if self.compare:
             third = w // 3
             for i, model in enumerate(ShadingModel):
@@ -128,13 +140,6 @@ class Demo:
                 interpolation=self.interpolation,
                 wireframe=self.wireframe,
             )
-        if screenshot is not None:
-            self._save(screenshot)
-        self.surface.present()
-        dt = 1e3 * (time.perf_counter() - t0)
-        self.frame_ms = dt if self.frame_ms == 0 else 0.8 * self.frame_ms + 0.2 * dt
-        self.dirty = False
-        self._title()
 
     def _save(self, path: Path) -> None:
         """The window's own surface texture (before present) to a PNG."""
@@ -146,15 +151,16 @@ class Demo:
         Image.fromarray(self.surface.screenshot(), "RGB").save(path)
         self.out(f"screenshot: {path}")
 
-    def _title(self) -> None:
+    def title(self) -> str:
         label = (
             "flat | Gouraud | Phong" if self.compare else (self.model.value if self.model else "scene models")
         )
         interp = " (linear)" if self.interpolation is Interpolation.LINEAR else ""
         tris = sum(n.mesh.triangle_count for n, _ in self.scene.drawables())
-        self.glfw.set_window_title(
-            self.window, f"shade — {label}{interp} — {tris:,} triangles — {self.frame_ms:.1f} ms"
-        )
+        return f"shade — {label}{interp} — {tris:,} triangles — {self.frame_ms:.1f} ms"
+
+    def _title(self) -> None:
+        self.glfw.set_window_title(self.window, self.title())
 
     def _mark(self) -> None:
         self.dirty = True

@@ -134,8 +134,8 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         nodes.append(
             {
                 "name": node.name,
-                "model": (node.model or scene.model).value,
-                "interpolation": (node.interpolation or Interpolation.PERSPECTIVE).value,
+                "model": ShadingModel(node.model or scene.model).value,
+                "interpolation": Interpolation(node.interpolation or Interpolation.PERSPECTIVE).value,
                 "cull": cull,
                 "front": front,
                 "constants": specialize.node_constants(node.material),

@@ -1,11 +1,16 @@
 """Render a scene offscreen to a float32 array: the function behind ``shade render`` and the tests."""
 
+import io
+
 import numpy as np
 
+from renderer.scene import scene as scene_module
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
 
 _cache: dict = {}
+# A scene shown in Jupyter is rendered at its own size, scaled to at most this width.
+PREVIEW_WIDTH = 768
 
 
 def get_renderer():
@@ -64,3 +69,21 @@ def render_outputs(
     target = _offscreen(renderer, size or scene.size, 1, outputs=True)
     renderer.render(scene, target.target, model=model, interpolation=interpolation)
     return {"color": target.read(), **target.read_outputs()}
+
+
+def preview_png(scene: Scene) -> bytes:
+    """The scene as a notebook shows it: each node's model, the scene's camera and size (at most
+    PREVIEW_WIDTH wide), sRGB PNG bytes as ``shade render`` writes."""
+    from PIL import Image
+
+    from renderer.io.image_io import to_8bit
+
+    w, h = scene.size
+    if w > PREVIEW_WIDTH:
+        w, h = PREVIEW_WIDTH, max(1, round(h * PREVIEW_WIDTH / w))
+    buffer = io.BytesIO()
+    Image.fromarray(to_8bit(render_array(scene, (w, h))), "RGB").save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+scene_module.DISPLAY_PNG.append(preview_png)  # Scene._repr_png_ renders through here

@@ -1,5 +1,6 @@
-"""The window as a render target: a GLFW window's wgpu surface (sRGB), its depth texture, present, and a
-screenshot of the surface itself. The demo keeps state and input; everything wgpu about the window is here.
+"""Windows and canvases as render targets: a GLFW window's wgpu surface (sRGB), and any rendercanvas
+canvas (the notebook's Jupyter widget); each with its depth texture and a screenshot of its own texture.
+The demo and the notebook view keep state and input; everything wgpu about where the frame goes is here.
 """
 
 import numpy as np
@@ -54,3 +55,51 @@ class WindowTarget:
 
     def present(self) -> None:
         self.context.present()
+
+
+class CanvasTarget:
+    """A rendercanvas canvas as a render target, whatever its backend: a Jupyter widget (jupyter_rfb),
+    an offscreen canvas, or a window, all through the canvas's wgpu context. Draw inside the canvas's
+    draw function (``canvas.request_draw(fn)``); the canvas presents the frame itself afterwards.
+    """
+
+    def __init__(self, device, canvas):
+        self.device, self.canvas = device, canvas
+        self.context = canvas.get_wgpu_context()
+        preferred = self.context.get_preferred_format(device.adapter)
+        # sRGB encoding in hardware, as the window and the PNGs (a bitmap canvas offers rgba8unorm-srgb).
+        self.format = preferred if preferred.endswith("-srgb") else f"{preferred}-srgb"
+        self.size = (0, 0)
+        self.depth = None
+        self.texture = None
+
+    def begin(self) -> Target:
+        """The canvas's texture for this frame as a render target (depth remade when the size changes)."""
+        size = tuple(int(v) for v in self.canvas.get_physical_size())
+        if size != self.size or self.depth is None:
+            usage = wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC
+            self.context.configure(device=self.device, format=self.format, usage=usage)
+            if self.depth is not None:
+                self.depth.destroy()
+            self.size = size
+            self.depth = self.device.create_texture(
+                label=f"canvas depth {size[0]}x{size[1]}",
+                size=(max(size[0], 1), max(size[1], 1), 1),
+                format=DEPTH_FORMAT,
+                usage=wgpu.TextureUsage.RENDER_ATTACHMENT,
+            )
+        self.texture = self.context.get_current_texture()
+        return Target(self.texture.create_view(), self.depth.create_view(), self.format, self.size)
+
+    def screenshot(self) -> np.ndarray:
+        """This frame's texture (call inside the draw function) as 8-bit sRGB RGB, (H, W, 3)."""
+        readback = Readback(self.device, self.size, 4, "canvas screenshot")
+        try:
+            texels = readback.read(self.texture, np.uint8)
+        finally:
+            readback.destroy()
+        order = [2, 1, 0] if self.format.startswith("bgra") else [0, 1, 2]
+        return np.ascontiguousarray(texels[..., order])
+
+    def present(self) -> None:
+        """Nothing to do: rendercanvas presents when the draw function returns."""

@@ -47,6 +47,12 @@ class Node:
         return transforms.trs(self.translate, self.rotate, self.scale)
 
 
+# How a Scene shows itself in Jupyter (``Scene._repr_png_``): the GPU side registers the function that
+# renders it (renderer/gpu/offscreen_render.py, when imported); the scene layer never imports the GPU.
+# Until one is registered, IPython shows the text repr.
+DISPLAY_PNG: list = []
+
+
 @dataclass(eq=False)
 class Scene:
     camera: Camera = field(default_factory=Camera)
@@ -63,6 +69,10 @@ class Scene:
     def add(self, node: Node) -> Node:
         self.roots.append(node)
         return node
+
+    def _repr_png_(self) -> bytes | None:
+        """The scene rendered, as a PNG, for Jupyter (None: no renderer registered, show the text)."""
+        return DISPLAY_PNG[-1](self) if DISPLAY_PNG else None
 
     def walk(self):
         """All nodes, parents before children."""
