@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from PIL import Image
 from renderer.wgsl import load_wgsl
 
@@ -250,3 +251,10 @@ def test_without_webgpu_the_page_says_so(default_page, context):
     assert "WebGPU" in text and "shade render" in text and text.count(".") <= 1
     assert not page.locator("#canvas").is_visible() and not page.locator("#controls").is_visible()
     page.close()
+
+
+def test_a_textured_mesh_is_said_to_be_drawn_untextured(tmp_path):
+    r = shade("web", ROOT / "meshes" / "spot.obj", "-o", tmp_path / "spot.html", "--size", "64x64")
+    assert r.returncode == 0, r.stderr
+    assert "shade: note:" in r.stderr and "drawn untextured" in r.stderr
+    assert any("drawn untextured" in n for n in _data_of((tmp_path / "spot.html").read_text())["notes"])

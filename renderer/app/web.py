@@ -127,6 +127,15 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
     drawables = scene.drawables()
     if not drawables:
         raise ShadeError("the scene has no meshes: nothing to draw")
+    from renderer.gpu.frame import Renderer
+
+    # The page draws the untextured pipelines only: say so where shade render would sample a texture.
+    textured = [node.name for node, _ in drawables if Renderer.texture_of(node) is not None]
+    if textured:
+        names = ", ".join(textured[:3]) + (f" and {len(textured) - 3} more" if len(textured) > 3 else "")
+        scene.notes.append(
+            f"{names}: textures and vertex colours are not carried into the web page yet; drawn untextured"
+        )
     steps, table, unique = _tessellations([node.mesh for node, _ in drawables])
     nodes = []
     for (node, world), levels in zip(drawables, table, strict=True):
@@ -175,6 +184,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "meshes": [_mesh_entry(m) for m in unique],
         "nodes": nodes,
         "captions": CAPTIONS,
+        "notes": list(scene.notes),
     }
 
 

@@ -28,7 +28,9 @@ def node_constants(material: Material) -> dict[str, float]:
     }
 
 
-def entry_points(model: ShadingModel, interpolation: Interpolation, textured: bool = False) -> tuple[str, str]:
+def entry_points(
+    model: ShadingModel, interpolation: Interpolation, textured: bool = False
+) -> tuple[str, str]:
     """(vertex, fragment) entry points of ``model``'s WGSL file: only Gouraud has a screen-space variant
     (wgsl/gouraud.wgsl: interpolation qualifiers cannot be override constants), and textured meshes have
     their own (another vertex layout and bind group 2)."""

@@ -60,11 +60,11 @@ def run(args) -> int:
 
     check_writable(args.output)
     scene = common.load_input(args.input, args.normals, args.crease)
-    for note in scene.notes:
-        print(f"shade: note: {note}", file=sys.stderr)
     size = args.size or scene.size
     title = args.input.name if args.input else "the built-in scene"
     page = build_page(scene, size, title, args.model)
+    for note in scene.notes:
+        print(f"shade: note: {note}", file=sys.stderr)
     write_page(args.output, page)
     if not args.quiet:
         nodes = scene.drawables()

@@ -390,6 +390,7 @@
         }),
       );
       statusLine.textContent = `${width}×${height} · ${nodes.length} node${nodes.length === 1 ? "" : "s"} · WebGPU on ${adapterName}`;
+      if (DATA.notes.length) statusLine.textContent += ` · note: ${DATA.notes.join("; ")}`;
     }
 
     const adapterName = (adapter.info && [adapter.info.vendor, adapter.info.architecture, adapter.info.description].filter(Boolean).join(" ")) || "this browser";
