@@ -19,8 +19,9 @@ from PIL import Image
 from renderer.wgsl import load_wgsl
 
 from renderer.app import browser
+from renderer.app.cli.common import load_input
 from renderer.app.web import build_page, page_data
-from renderer.gpu.mesh_buffers import flat_buffers
+from renderer.gpu.mesh_buffers import VertexLayout, vertex_arrays
 from renderer.io.scene_file import load_default_scene, load_scene_file
 from renderer.scene import orbit as orbit_math
 from renderer.shading import specialize, uniforms
@@ -72,9 +73,15 @@ def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer(
         np.testing.assert_array_equal(smooth[:, :3], node.mesh.positions.astype(np.float32))
         np.testing.assert_array_equal(smooth[:, 3:], node.mesh.normals.astype(np.float32))
         np.testing.assert_array_equal(_decode(mesh["smooth"]["indices"], "<u4"), node.mesh.faces.ravel())
-        flat_v, flat_i = flat_buffers(node.mesh)
+        flat_v, flat_i = vertex_arrays(node.mesh, VertexLayout.FLAT)
         np.testing.assert_array_equal(_decode(mesh["flat"]["vertices"], "<f4").reshape(-1, 9), flat_v)
         np.testing.assert_array_equal(_decode(mesh["flat"]["indices"], "<u4"), flat_i.ravel())
+        assert entry["texture"] is None  # no material texture, no vertex colours: the plain pipelines
+        if node.mesh.uvs is not None:  # ready for a texture all the same, in the textured layout
+            textured, _ = vertex_arrays(node.mesh, VertexLayout.SMOOTH_TEXTURED)
+            np.testing.assert_array_equal(
+                _decode(mesh["smooth_textured"]["vertices"], "<f4"), textured.ravel()
+            )
     # Built-in spheres come in several tessellations, each 4× the triangles of the one before.
     sphere = data["nodes"][0]["meshes"]
     counts = [data["meshes"][i]["triangles"] for i in sphere]
@@ -253,8 +260,14 @@ def test_without_webgpu_the_page_says_so(default_page, context):
     page.close()
 
 
-def test_a_textured_mesh_is_said_to_be_drawn_untextured(tmp_path):
-    r = shade("web", ROOT / "meshes" / "spot.obj", "-o", tmp_path / "spot.html", "--size", "64x64")
-    assert r.returncode == 0, r.stderr
-    assert "shade: note:" in r.stderr and "drawn untextured" in r.stderr
-    assert any("drawn untextured" in n for n in _data_of((tmp_path / "spot.html").read_text())["notes"])
+@needs_browser
+def test_a_textured_mesh_in_chromium_matches_shade_render(context, tmp_path):
+    scene = load_input(ROOT / "meshes" / "spot.obj")
+    page = tmp_path / "spot.html"
+    page.write_text(build_page(scene, (128, 128), "spot"))
+    data = _data_of(page.read_text())
+    assert len(data["textures"]) == 1 and data["nodes"][0]["texture"] == 0
+    assert len(data["textures"][0]["mips"]) == len(scene.drawables()[0][0].material.texture.mips)
+    (result,) = browser.compare_models(page, scene, (128, 128), models=["phong"], context=context)
+    # Measured 99.1 % within 1 level, 99.7 % within 2: the two samplers' filtering arithmetic differs.
+    assert result.within_2 > 0.99 and result.float_median < 5e-3, result.line()

@@ -175,11 +175,14 @@ ORACLE_TRIANGLES = 20_000
 def float64_images(scene: Scene, size: tuple[int, int]):
     """(each model's exact image (float64 rasterizer and lighting, ``renderer/oracle``), the oracle's
     Raster: covering triangle and distance to its edges per pixel centre); None where the oracle does
-    not apply (a triangle behind the eye, or too many triangles)."""
+    not apply (a texture, a triangle behind the eye, or too many triangles)."""
+    from renderer.gpu.frame import Renderer
     from renderer.oracle import reference
     from renderer.oracle.raster_reference import rasterize
     from renderer.scene import transforms
 
+    if any(Renderer.texture_of(node) is not None for node, _ in scene.drawables()):
+        return None  # the oracle's lighting has no texture lookups
     pos, nrm, materials = [], [], []
     for node, world in scene.drawables():
         p = transforms.transform_points(world, node.mesh.positions)

@@ -18,11 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.gpu.mesh_buffers import FLAT_LAYOUT, SMOOTH_LAYOUT, flat_buffers
+from renderer.gpu.frame import Renderer
+from renderer.gpu.mesh_buffers import VertexLayout, vertex_arrays
 from renderer.scene.lights import MAX_LIGHTS, PointLight
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import Mesh, retessellated
 from renderer.scene.scene import Scene
+from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
 from renderer.wgsl import load_wgsl
 
@@ -35,6 +37,15 @@ MAX_PAGE_BYTES = 256 * 2**20
 
 # The uniform blocks the page's script fills itself (Model and Material come packed from Python).
 BLOCKS = (uniforms.CAMERA, uniforms.LIGHTS, uniforms.MATERIAL)
+
+KINDS = ("plain", "textured")  # untextured and textured pipelines (another vertex layout, bind group 2)
+# The page's names of the vertex layouts (renderer/gpu/mesh_buffers.py).
+LAYOUT_NAMES = {
+    VertexLayout.SMOOTH: "smooth",
+    VertexLayout.FLAT: "flat",
+    VertexLayout.SMOOTH_TEXTURED: "smooth_textured",
+    VertexLayout.FLAT_TEXTURED: "flat_textured",
+}
 
 # What each model computes where, and what it cannot show (the course's wording, shortened).
 CAPTIONS = {
@@ -55,21 +66,29 @@ def _b64(array: np.ndarray) -> str:
 
 
 def _mesh_entry(mesh: Mesh) -> dict:
-    """The buffers of both vertex layouts, so any node can be switched to any model in the page."""
-    smooth = np.concatenate([mesh.positions, mesh.normals], axis=1).astype("<f4")
-    flat_vertices, flat_indices = flat_buffers(mesh)
+    """The mesh's buffers in every vertex layout a node may draw it with (any node can be switched to any
+    model in the page; the textured layouts only where the mesh has texture coordinates or colours)."""
+    textured = mesh.uvs is not None or mesh.colors is not None
+    entry: dict = {"triangles": int(mesh.triangle_count)}
+    for layout in VertexLayout:
+        if layout.textured and not textured:
+            continue
+        vertices, indices = vertex_arrays(mesh, layout)
+        entry[LAYOUT_NAMES[layout]] = {
+            "vertices": _b64(vertices.astype("<f4")),
+            "indices": _b64(indices.astype("<u4")),
+            "count": int(indices.size),
+        }
+    return entry
+
+
+def _texture_entry(texture: Texture) -> dict:
+    """An sRGB RGBA8 texture with the mip chain the native renderer uploads, and its wrap modes."""
     return {
-        "triangles": int(mesh.triangle_count),
-        "smooth": {
-            "vertices": _b64(smooth),
-            "indices": _b64(mesh.faces.astype("<u4")),
-            "count": int(mesh.faces.size),
-        },
-        "flat": {
-            "vertices": _b64(flat_vertices.astype("<f4")),
-            "indices": _b64(flat_indices.astype("<u4")),
-            "count": int(flat_indices.size),
-        },
+        "name": texture.source.rsplit("/", 1)[-1],
+        "size": list(texture.size),
+        "wrap": list(texture.wrap),
+        "mips": [_b64(level.astype(np.uint8)) for level in texture.mips],
     }
 
 
@@ -127,16 +146,13 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
     drawables = scene.drawables()
     if not drawables:
         raise ShadeError("the scene has no meshes: nothing to draw")
-    from renderer.gpu.frame import Renderer
-
-    # The page draws the untextured pipelines only: say so where shade render would sample a texture.
-    textured = [node.name for node, _ in drawables if Renderer.texture_of(node) is not None]
-    if textured:
-        names = ", ".join(textured[:3]) + (f" and {len(textured) - 3} more" if len(textured) > 3 else "")
-        scene.notes.append(
-            f"{names}: textures and vertex colours are not carried into the web page yet; drawn untextured"
-        )
     steps, table, unique = _tessellations([node.mesh for node, _ in drawables])
+    # What each node samples, as the native renderer decides (its texture, white for vertex colours).
+    textures: list[Texture] = []
+    for node, _ in drawables:
+        texture = Renderer.texture_of(node)
+        if texture is not None and all(t is not texture for t in textures):
+            textures.append(texture)
     nodes = []
     for (node, world), levels in zip(drawables, table, strict=True):
         cull, front = specialize.culling(node.mesh.closed, world)
@@ -152,6 +168,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
                 "material_block": _b64(uniforms.pack_material(node.material)),
                 "shininess": float(node.material.shininess),
                 "meshes": levels,
+                "texture": next((i for i, t in enumerate(textures) if t is Renderer.texture_of(node)), None),
             }
         )
     lights = []
@@ -163,7 +180,11 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
             lights.append({"type": "directional", "direction": list(light.direction)})
         lights[-1]["color"] = list(light.color)
     entry_points = {
-        m.value: {i.value: list(specialize.entry_points(m, i)) for i in Interpolation} for m in ShadingModel
+        m.value: {
+            i.value: {kind: list(specialize.entry_points(m, i, kind == "textured")) for kind in KINDS}
+            for i in Interpolation
+        }
+        for m in ShadingModel
     }
     return {
         "title": title,
@@ -179,7 +200,8 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "frame_constants": specialize.frame_constants(scene),
         "wgsl": {m.value: load_wgsl(m.value) for m in ShadingModel},
         "entry_points": entry_points,
-        "vertex_layouts": {"flat": FLAT_LAYOUT, "smooth": SMOOTH_LAYOUT},
+        "vertex_layouts": {LAYOUT_NAMES[layout]: layout.buffer_layout for layout in VertexLayout},
+        "textures": [_texture_entry(t) for t in textures],
         "steps": steps,
         "meshes": [_mesh_entry(m) for m in unique],
         "nodes": nodes,

@@ -157,15 +157,20 @@ def texture_attributes(mesh: Mesh) -> np.ndarray:
     return out
 
 
+def vertex_arrays(mesh: Mesh, layout: VertexLayout) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices float32 (n, stride / 4), indices uint32 (m, 3)) of ``mesh`` in ``layout``: what ``upload``
+    puts on the GPU, and what the web page embeds."""
+    if layout.flat:
+        return flat_buffers(mesh, layout.textured)
+    columns = [mesh.positions, mesh.normals] + ([texture_attributes(mesh)] if layout.textured else [])
+    return np.concatenate(columns, axis=1).astype(np.float32), mesh.faces.astype(np.uint32)
+
+
 def upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
     """Vertex and index buffers of ``mesh`` in ``layout``; a one-line error when they exceed the device."""
+    vertices, indices = vertex_arrays(mesh, layout)
     if layout.flat:
-        vertices, indices = flat_buffers(mesh, layout.textured)
         label = f"{label} flat"
-    else:
-        columns = [mesh.positions, mesh.normals] + ([texture_attributes(mesh)] if layout.textured else [])
-        vertices = np.concatenate(columns, axis=1).astype(np.float32)
-        indices = mesh.faces.astype(np.uint32)
     if layout.textured:
         label = f"{label} textured"
     limit = device.limits["max-buffer-size"]

@@ -219,6 +219,49 @@
     const frameLayout = device.createBindGroupLayout({ label: "frame: camera+lights", entries });
     const nodeLayout = device.createBindGroupLayout({ label: "node: model+material", entries });
     const pipelineLayout = device.createPipelineLayout({ label: "shade pipeline layout", bindGroupLayouts: [frameLayout, nodeLayout] });
+    // Textured pipelines read the base colour and its sampler in group 2 (renderer/gpu/pipelines.py).
+    const textureLayout = device.createBindGroupLayout({
+      label: "texture: base colour+sampler",
+      entries: [
+        { binding: 0, visibility: GPUShaderStage.FRAGMENT, texture: { sampleType: "float", viewDimension: "2d" } },
+        { binding: 1, visibility: GPUShaderStage.FRAGMENT, sampler: { type: "filtering" } },
+      ],
+    });
+    const texturedLayout = device.createPipelineLayout({ label: "shade textured pipeline layout", bindGroupLayouts: [frameLayout, nodeLayout, textureLayout] });
+
+    // sRGB RGBA8 textures with the mip chain shade built on the CPU (WebGPU makes no mipmaps), sampled
+    // trilinearly with the texture's wrap modes, as renderer/gpu/textures.py.
+    const textureGroups = DATA.textures.map((t) => {
+      const [w, h] = t.size;
+      const texture = device.createTexture({
+        label: `texture ${t.name} ${w}x${h}`,
+        size: [w, h],
+        format: "rgba8unorm-srgb",
+        usage: GPUTextureUsage.TEXTURE_BINDING | GPUTextureUsage.COPY_DST,
+        mipLevelCount: t.mips.length,
+      });
+      t.mips.forEach((level, i) => {
+        const lw = Math.max(1, w >> i);
+        const lh = Math.max(1, h >> i);
+        device.queue.writeTexture({ texture, mipLevel: i }, bytes(level), { bytesPerRow: lw * 4, rowsPerImage: lh }, [lw, lh]);
+      });
+      const sampler = device.createSampler({
+        label: `sampler ${t.name} ${t.wrap[0]}/${t.wrap[1]} trilinear`,
+        addressModeU: t.wrap[0],
+        addressModeV: t.wrap[1],
+        magFilter: "linear",
+        minFilter: "linear",
+        mipmapFilter: "linear",
+      });
+      return device.createBindGroup({
+        label: `texture ${t.name} bind group`,
+        layout: textureLayout,
+        entries: [
+          { binding: 0, resource: texture.createView({ label: `texture ${t.name} view` }) },
+          { binding: 1, resource: sampler },
+        ],
+      });
+    });
 
     const uniform = GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST;
     const cameraBuffer = device.createBuffer({ label: "u_camera", size: L.Camera.size, usage: uniform });
@@ -280,20 +323,24 @@
       return { ...node, materialBytes, materialBuffer, group };
     });
 
+    // The vertex layout a node's draw reads (renderer/gpu/mesh_buffers.py: vertex_layout).
+    const layoutName = (node, model) => (model === "flat" ? "flat" : "smooth") + (node.texture !== null ? "_textured" : "");
+
     const pipelines = new Map();
     function pipeline(node, model, targetFormat) {
       const constants = { ...DATA.frame_constants, ...node.constants };
       const interpolation = model === "gouraud" ? node.interpolation : "perspective";
-      const key = JSON.stringify([model, interpolation, node.cull, node.front, constants, targetFormat]);
+      const textured = node.texture !== null;
+      const key = JSON.stringify([model, interpolation, node.cull, node.front, constants, targetFormat, textured]);
       if (!pipelines.has(key)) {
-        const [vs, fs] = DATA.entry_points[model][interpolation];
+        const [vs, fs] = DATA.entry_points[model][interpolation][textured ? "textured" : "plain"];
         const module = modules[model];
-        const layout = DATA.vertex_layouts[model === "flat" ? "flat" : "smooth"];
+        const layout = DATA.vertex_layouts[layoutName(node, model)];
         pipelines.set(
           key,
           device.createRenderPipeline({
             label: `${model}/${interpolation}/${targetFormat}/cull-${node.cull}`,
-            layout: pipelineLayout,
+            layout: textured ? texturedLayout : pipelineLayout,
             // The same override values go to both stages, as the native renderer does.
             vertex: {
               module,
@@ -346,9 +393,10 @@
         pass.setBindGroup(0, frameGroup);
         for (const node of nodes) {
           const nodeModel = model || node.model;
-          const mesh = gpuMesh(node.meshes[state.step], nodeModel === "flat" ? "flat" : "smooth");
+          const mesh = gpuMesh(node.meshes[state.step], layoutName(node, nodeModel));
           pass.setPipeline(pipeline(node, nodeModel, targetFormat));
           pass.setBindGroup(1, node.group);
+          if (node.texture !== null) pass.setBindGroup(2, textureGroups[node.texture]);
           pass.setVertexBuffer(0, mesh.vertices);
           pass.setIndexBuffer(mesh.indices, "uint32");
           pass.drawIndexed(mesh.count);
