@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
@@ -171,3 +172,15 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
     if unknown:
         raise ShadeError(f"save: unknown option {sorted(unknown)[0]!r} for a colour image")
     image_io.save_color(path, array, **options)
+
+
+def _show(scene: Scene) -> bytes:
+    """How a Scene shows itself in Jupyter (``Scene._repr_png_``): rendered at its size, as ``shade
+    render`` draws it. Registered here, the public surface every ``import renderer`` loads; the GPU is
+    imported only when a scene is first shown."""
+    from renderer.gpu.offscreen_render import preview_png
+
+    return preview_png(scene)
+
+
+scene_module.DISPLAY_PNG.append(_show)

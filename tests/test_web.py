@@ -6,6 +6,7 @@ The browser tests are skipped, with the reason, where Chromium or Playwright is 
 (``./bootstrap.sh test`` installs both as root)."""
 
 import base64
+import dataclasses
 import itertools
 import json
 import re
@@ -54,8 +55,8 @@ def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer(
         assert data["wgsl"][model] == load_wgsl(model)  # the loader's text, not a rewrite
         assert "fn lighting(" in data["wgsl"][model] and "#include" not in data["wgsl"][model]
     # Uniform layout from the Python declarations, and right by the WGSL rules (counted by hand:
-    # a mat4x4f and three vec4f; a vec4f ambient then 8 lights of three vec4f).
-    assert data["layouts"]["Camera"]["size"] == 64 + 3 * 16
+    # a mat4x4f and four vec4f; a vec4f ambient then 8 lights of three vec4f).
+    assert data["layouts"]["Camera"]["size"] == 64 + 4 * 16
     assert data["layouts"]["Camera"]["fields"]["eye_low"]["offset"] == 96
     lights = data["layouts"]["Lights"]["fields"]["lights"]
     assert (lights["offset"], lights["stride"], lights["count"]) == (16, 48, 8)
@@ -63,8 +64,9 @@ def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer(
     assert data["layouts"]["Material"]["fields"]["specular"]["offset"] == 48
     assert data["frame_constants"] == specialize.frame_constants(scene)
     zero = data["steps"].index(0)
-    for (node, world), entry in zip(scene.drawables(), data["nodes"], strict=True):
-        assert _decode(entry["model_block"], np.uint8).tobytes() == uniforms.pack_model(world).tobytes()
+    for index, ((node, world), entry) in enumerate(zip(scene.drawables(), data["nodes"], strict=True)):
+        model_block = uniforms.pack_model(world, index).tobytes()
+        assert _decode(entry["model_block"], np.uint8).tobytes() == model_block
         material = uniforms.pack_material(node.material).tobytes()
         assert _decode(entry["material_block"], np.uint8).tobytes() == material
         assert entry["constants"] == specialize.node_constants(node.material)
@@ -185,22 +187,33 @@ def test_each_model_in_chromium_matches_shade_render(default_page, context, outp
 @needs_browser
 def test_the_pages_camera_block_is_the_python_one_after_orbit_and_zoom(default_page, context):
     scene = load_default_scene()
+    cameras = {
+        "perspective": scene.camera,
+        "orthographic": dataclasses.replace(scene.camera, projection="orthographic", ortho_height=3.0),
+        "intrinsics": dataclasses.replace(
+            scene.camera, fx=300.0, fy=310.0, cx=150.0, cy=70.0, intrinsics_size=(320, 160)
+        ),
+    }
     page = browser.open_view(context, default_page, "ui=0")
-    js = page.evaluate(
-        "(() => { const s = window.shade; const c = s.zoom(s.orbit(s.data.camera, 35, -20), 0.7); return"
-        " [Array.from(s.cameraBlock(c, 2.0)), Array.from(s.lightsBlock(s.data.lights, c.eye))]; })()"
-    )
+    for name, camera in cameras.items():
+        js = page.evaluate(
+            "([cam]) => { const s = window.shade; const c = s.zoom(s.orbit(cam, 35, -20), 0.7); return"
+            " [Array.from(s.cameraBlock(c, [200, 100])), Array.from(s.lightsBlock(s.data.lights, c.eye))]; }",
+            [dataclasses.asdict(camera)],
+        )
+        cam = orbit_math.zoom(orbit_math.orbit(camera, 35, -20), 0.7)
+        clip = cam.clip_from_rel(2.0, size=(200, 100))
+        expected_cam = uniforms.pack_camera(clip, (0.0, 0.0, 0.0), np.asarray(cam.eye), cam.forward())
+        expected_lights = uniforms.pack_lights(scene.lights, scene.ambient, np.asarray(cam.eye))
+        got_cam = np.asarray(js[0], dtype=np.float32)
+        want_cam = np.frombuffer(expected_cam.tobytes(), dtype=np.float32)
+        np.testing.assert_allclose(
+            got_cam, want_cam, rtol=2e-7, atol=1e-7, err_msg=name
+        )  # float64 both sides
+        np.testing.assert_array_equal(
+            np.asarray(js[1], dtype=np.float32), np.frombuffer(expected_lights.tobytes(), dtype=np.float32)
+        )
     page.close()
-    cam = orbit_math.zoom(orbit_math.orbit(scene.camera, 35, -20), 0.7)
-    clip = cam.clip_from_rel(2.0)
-    expected_cam = uniforms.pack_camera(clip, (0.0, 0.0, 0.0), np.asarray(cam.eye))
-    expected_lights = uniforms.pack_lights(scene.lights, scene.ambient, np.asarray(cam.eye))
-    got_cam = np.asarray(js[0], dtype=np.float32)
-    want_cam = np.frombuffer(expected_cam.tobytes(), dtype=np.float32)
-    np.testing.assert_allclose(got_cam, want_cam, rtol=2e-7, atol=1e-7)  # float64 on both sides
-    np.testing.assert_array_equal(
-        np.asarray(js[1], dtype=np.float32), np.frombuffer(expected_lights.tobytes(), dtype=np.float32)
-    )
 
 
 @needs_browser

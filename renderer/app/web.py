@@ -154,7 +154,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         if texture is not None and all(t is not texture for t in textures):
             textures.append(texture)
     nodes = []
-    for (node, world), levels in zip(drawables, table, strict=True):
+    for index, ((node, world), levels) in enumerate(zip(drawables, table, strict=True)):
         cull, front = specialize.culling(node.mesh.closed, world)
         nodes.append(
             {
@@ -164,7 +164,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
                 "cull": cull,
                 "front": front,
                 "constants": specialize.node_constants(node.material),
-                "model_block": _b64(uniforms.pack_model(world)),
+                "model_block": _b64(uniforms.pack_model(world, index)),
                 "material_block": _b64(uniforms.pack_material(node.material)),
                 "shininess": float(node.material.shininess),
                 "meshes": levels,

@@ -4,7 +4,6 @@ import io
 
 import numpy as np
 
-from renderer.scene import scene as scene_module
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
 
@@ -84,6 +83,3 @@ def preview_png(scene: Scene) -> bytes:
     buffer = io.BytesIO()
     Image.fromarray(to_8bit(render_array(scene, (w, h))), "RGB").save(buffer, format="PNG")
     return buffer.getvalue()
-
-
-scene_module.DISPLAY_PNG.append(preview_png)  # Scene._repr_png_ renders through here

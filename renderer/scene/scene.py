@@ -47,9 +47,8 @@ class Node:
         return transforms.trs(self.translate, self.rotate, self.scale)
 
 
-# How a Scene shows itself in Jupyter (``Scene._repr_png_``): the GPU side registers the function that
-# renders it (renderer/gpu/offscreen_render.py, when imported); the scene layer never imports the GPU.
-# Until one is registered, IPython shows the text repr.
+# How a Scene shows itself in Jupyter (``Scene._repr_png_``): the public API registers the function that
+# renders it (renderer/api.py, loaded by every ``import renderer``); the scene layer never imports the GPU.
 DISPLAY_PNG: list = []
 
 

@@ -84,12 +84,44 @@
     return m;
   }
 
+  function orthographicReversedZ(h, aspect, near, far) {
+    const m = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1];
+    m[0] = 2 / (h * aspect);
+    m[5] = 2 / h;
+    m[10] = 1 / (far - near);
+    m[11] = far / (far - near);
+    return m;
+  }
+
+  // OpenCV intrinsics (pixels of an image `intrinsics_size`, scaled to the viewport's `size`).
+  function intrinsicsReversedZ(cam, size) {
+    const [w, h] = size;
+    const [w0, h0] = cam.intrinsics_size || size;
+    const sx = w / w0;
+    const sy = h / h0;
+    const [fx, fy, cx, cy] = [cam.fx * sx, cam.fy * sy, (cam.cx + 0.5) * sx - 0.5, (cam.cy + 0.5) * sy - 0.5];
+    const m = perspectiveReversedZ(40, 1, cam.near, cam.far); // depth rows only
+    m[0] = (2 * fx) / w;
+    m[2] = 1 - (2 * (cx + 0.5)) / w;
+    m[5] = (2 * fy) / h;
+    m[6] = -(1 - (2 * (cy + 0.5)) / h);
+    return m;
+  }
+
+  // Camera.clip_from_view for a viewport of `size` pixels.
+  function clipFromView(cam, size) {
+    const aspect = size[0] / size[1];
+    if (cam.fx !== null && cam.fx !== undefined) return intrinsicsReversedZ(cam, size);
+    if (cam.projection === "orthographic") return orthographicReversedZ(cam.ortho_height, aspect, cam.near, cam.far);
+    return perspectiveReversedZ(cam.fov_y, aspect, cam.near, cam.far);
+  }
+
   const translate = (t) => [1, 0, 0, t[0], 0, 1, 0, t[1], 0, 0, 1, t[2], 0, 0, 0, 1];
 
   // Camera.clip_from_rel: the projection of eye-relative world space.
-  function clipFromRel(cam, aspect) {
+  function clipFromRel(cam, size) {
     const viewFromRel = matmul(lookAt(cam.eye, cam.target, cam.up), translate(cam.eye));
-    return matmul(perspectiveReversedZ(cam.fov_y, aspect, cam.near, cam.far), viewFromRel);
+    return matmul(clipFromView(cam, size), viewFromRel);
   }
 
   // --- the orbit camera, as renderer/scene/orbit.py ------------------------------------------------
@@ -114,7 +146,14 @@
 
   function zoom(cam, factor) {
     factor = Math.max(1e-3, factor);
-    return { ...cam, eye: add(cam.target, mul(sub(cam.eye, cam.target), factor)), near: cam.near * factor, far: cam.far * factor };
+    // An orthographic view zooms by its height (moving a parallel camera changes nothing on screen).
+    return {
+      ...cam,
+      eye: add(cam.target, mul(sub(cam.eye, cam.target), factor)),
+      near: cam.near * factor,
+      far: cam.far * factor,
+      ortho_height: cam.ortho_height * factor,
+    };
   }
 
   function pan(cam, dx, dy) {
@@ -145,14 +184,17 @@
     return [high, v.map((x, i) => Math.fround(x - high[i]))];
   };
 
-  function cameraBlock(cam, aspect) {
+  // `size`: the viewport in pixels (intrinsics need it; the others its aspect).
+  function cameraBlock(cam, size) {
     const f = L.Camera.fields;
     const out = new Float32Array(L.Camera.size / 4);
-    putMat(out, f.clip_from_rel.offset, clipFromRel(cam, aspect));
+    putMat(out, f.clip_from_rel.offset, clipFromRel(cam, size));
     putVec(out, f.eye.offset, [0, 0, 0, 1]); // camera-relative: the eye is the shader's origin
     const [high, low] = split(cam.eye);
     putVec(out, f.eye_high.offset, [...high, 0]);
     putVec(out, f.eye_low.offset, [...low, 0]);
+    const view = lookAt(cam.eye, cam.target, cam.up);
+    putVec(out, f.forward.offset, [-view[8], -view[9], -view[10], 0]); // view −Z in world space
     return out;
   }
 
@@ -380,7 +422,7 @@
       panels.forEach(([model, i]) => {
         const [vx, vw] = state.model === "compare" ? [i * third, third] : [0, width];
         // One pass per panel, each with its own aspect: the camera block is written before each submit.
-        device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(state.camera, vw / height));
+        device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(state.camera, [vw, height]));
         const encoder = device.createCommandEncoder({ label: "frame encoder" });
         const pass = encoder.beginRenderPass({
           label: "frame pass",
