@@ -139,3 +139,41 @@ def test_bad_sizes(text):
 
 def test_good_size():
     assert parse_size("640x480") == (640, 480)
+
+
+def test_keys_left_out_take_the_dataclasses_defaults():
+    from pathlib import Path
+
+    from renderer.io.scene_file import scene_from_dict
+    from renderer.scene.camera import Camera
+    from renderer.scene.materials import Material
+    from renderer.scene.scene import Node, Scene
+
+    data = {
+        "lights": [{"position": [1.0, 2.0, 3.0]}, {"type": "directional", "direction": [0.0, -1.0, 0.0]}],
+        "nodes": [{"mesh": {"shape": "cube"}}],
+    }
+    scene = scene_from_dict(data, origin="test", base=Path("."))
+    blank, node = Scene(), scene.roots[0]
+    assert scene.camera == Camera() and node.material == Material()
+    assert (scene.model, scene.ambient, scene.background) == (blank.model, blank.ambient, blank.background)
+    assert scene.lights == [PointLight((1.0, 2.0, 3.0)), DirectionalLight((0.0, -1.0, 0.0))]
+    bare = Node("bare")
+    assert (node.translate, node.rotate, node.scale) == (bare.translate, bare.rotate, bare.scale)
+
+
+def test_orbit_zoom_and_pan_keep_every_camera_field_they_do_not_move():
+    from dataclasses import fields
+
+    from renderer.scene import orbit
+    from renderer.scene.camera import Camera
+
+    cam = Camera(
+        eye=(1.0, 2.0, 5.0), target=(0.5, 0.0, 0.0), up=(0.0, 0.0, 1.0), fov_y=27.0, near=0.3, far=70.0
+    )
+    moved = {"orbit": {"eye"}, "zoom": {"eye", "near", "far", "ortho_height"}, "pan": {"eye", "target"}}
+    for name, changed in moved.items():
+        out = getattr(orbit, name)(cam, *((0.5,) if name == "zoom" else (10.0, 5.0)))
+        for f in fields(Camera):
+            same = getattr(out, f.name) == getattr(cam, f.name)
+            assert same != (f.name in changed), f"{name} {f.name}"

@@ -4,6 +4,7 @@ The key names are documented in the README ("Scene file"). Errors name the key p
 ``scene.toml: nodes[1].material.shinyness: unknown key``.
 """
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import replace
@@ -113,6 +114,12 @@ class _Table:
 MODELS = [m.value for m in ShadingModel]
 
 
+def _default(cls, name: str):
+    """The default a dataclass field declares (the one place each default is written)."""
+    f = {f.name: f for f in dataclasses.fields(cls)}[name]
+    return f.default_factory() if f.default is dataclasses.MISSING else f.default
+
+
 def parse_size(text: str) -> tuple[int, int]:
     """'WxH' → (W, H), each 1..MAX_SIZE."""
     parts = text.lower().split("x")
@@ -160,11 +167,11 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
         except ShadeError as exc:
             raise top.error("size", str(exc)) from None
         scene.size = (size[0], size[1])
-    scene.model = ShadingModel(top.string("model", "phong", MODELS))
-    scene.background = top.vector("background", [0.0, 0.0, 0.0], colour=True)
+    scene.model = ShadingModel(top.string("model", scene.model.value, MODELS))
+    scene.background = top.vector("background", scene.background, colour=True)
     scene.camera = _camera(top.table("camera"), scene.size if top.has("size") else None)
     ambient = top.table("ambient")
-    scene.ambient = ambient.vector("color", [0.1, 0.1, 0.1], colour=True)
+    scene.ambient = ambient.vector("color", scene.ambient, colour=True)
     ambient.done()
     scene.lights = [_light(t) for t in top.array_of_tables("lights")]
     _nodes(top.array_of_tables("nodes"), scene, base)
@@ -176,16 +183,17 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
 def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:
     """``[camera]``: eye/target/up or a ``camera_from_world`` pose; fov_y, OpenCV intrinsics or an
     orthographic height; near and far. ``size``: the scene's ``size`` key, which intrinsics refer to."""
+    d = Camera()  # every default is the dataclass's
     common = {
-        "near": t.number("near", 0.1, positive=True),
-        "far": t.number("far", 100.0, positive=True),
-        "projection": t.string("projection", "perspective", list(PROJECTIONS)),
-        "fov_y": t.number("fov_y", 40.0, positive=True),
+        "near": t.number("near", d.near, positive=True),
+        "far": t.number("far", d.far, positive=True),
+        "projection": t.string("projection", d.projection, list(PROJECTIONS)),
+        "fov_y": t.number("fov_y", d.fov_y, positive=True),
     }
     if t.has("ortho_height"):
         if common["projection"] != "orthographic":
             raise t.error("ortho_height", 'only with projection = "orthographic"')
-        common["ortho_height"] = t.number("ortho_height", 2.0, positive=True)
+        common["ortho_height"] = t.number("ortho_height", d.ortho_height, positive=True)
     intrinsics = [k for k in ("fx", "fy", "cx", "cy") if t.has(k)]
     if intrinsics:
         missing = [k for k in ("fx", "fy", "cx", "cy") if not t.has(k)]
@@ -210,9 +218,9 @@ def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:
             cam = Camera.from_pose(t.raw("camera_from_world"), **common)
         else:
             cam = Camera(
-                eye=t.vector("eye", [0.0, 0.0, 4.0]),
-                target=t.vector("target", [0.0, 0.0, 0.0]),
-                up=t.vector("up", [0.0, 1.0, 0.0]),
+                eye=t.vector("eye", d.eye),
+                target=t.vector("target", d.target),
+                up=t.vector("up", d.up),
                 **common,
             )
         t.done()
@@ -225,9 +233,10 @@ def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:
 
 def _light(t: _Table):
     kind = t.string("type", "point", ["point", "directional"])
-    color = t.vector("color", [1.0, 1.0, 1.0], colour=True)
+    cls = PointLight if kind == "point" else DirectionalLight
+    color = t.vector("color", _default(cls, "color"), colour=True)
     if kind == "point":
-        attenuation = t.vector("attenuation", [1.0, 0.0, 0.0])
+        attenuation = t.vector("attenuation", _default(PointLight, "attenuation"))
         if min(attenuation) < 0 or sum(attenuation) <= 0:
             raise t.error("attenuation", f"c0, c1, c2 must be ≥ 0 and not all 0, got {list(attenuation)}")
         light = PointLight(t.vector("position", None), color, attenuation)
@@ -246,12 +255,13 @@ _MATERIAL_KEYS = {"emissive": "emissive", "ambient": "ambient", "diffuse": "diff
 def _material(t: _Table, base: Path) -> tuple[Material, dict]:
     """The node's material and the fields set explicitly (which override what a mesh file says)."""
     explicit = {key for key in (*_MATERIAL_KEYS, "shininess", "texture", "texture_wrap") if t.has(key)}
+    d = Material()
     m = Material(
-        emissive=t.vector("emissive", [0.0, 0.0, 0.0], colour=True),
-        ambient=t.vector("ambient", [1.0, 1.0, 1.0], colour=True),
-        diffuse=t.vector("diffuse", [0.7, 0.3, 0.2], colour=True),
-        specular=t.vector("specular", [0.5, 0.5, 0.5], colour=True),
-        shininess=t.number("shininess", 32.0, min_value=0.0, max_value=COLOUR_MAX),
+        emissive=t.vector("emissive", d.emissive, colour=True),
+        ambient=t.vector("ambient", d.ambient, colour=True),
+        diffuse=t.vector("diffuse", d.diffuse, colour=True),
+        specular=t.vector("specular", d.specular, colour=True),
+        shininess=t.number("shininess", d.shininess, min_value=0.0, max_value=COLOUR_MAX),
     )
     wrap = t.string("texture_wrap", "repeat", list(WRAP_MODES))
     texture = t.string("texture", None)
@@ -322,9 +332,9 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
         node = Node(
             name=name,
             mesh=mesh if not isinstance(mesh, MeshFile) else None,
-            translate=t.vector("translate", [0.0, 0.0, 0.0]),
-            rotate=t.vector("rotate", [0.0, 0.0, 0.0]),
-            scale=t.vector("scale", [1.0, 1.0, 1.0]),
+            translate=t.vector("translate", _default(Node, "translate")),
+            rotate=t.vector("rotate", _default(Node, "rotate")),
+            scale=t.vector("scale", _default(Node, "scale")),
             material=material,
             model=ShadingModel(model) if model else None,
             interpolation=Interpolation(interpolation) if interpolation else None,
