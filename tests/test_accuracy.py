@@ -6,12 +6,14 @@ import json
 import math
 import subprocess
 import sys
+from importlib import resources
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from renderer.measure import accuracy, metrics
+from renderer.measure.variants import VARIANTS
 from renderer.oracle import reference
 from renderer.oracle.analytic import Surface, _torus_sdf, camera_rays, exact_image, intersect
 from renderer.oracle.raster_reference import rasterize
@@ -123,7 +125,7 @@ def test_metrics_and_pareto_on_synthetic_data():
 
     def r(ms, rmse):
         return accuracy.Result(
-            surface="s", shape="x", params="", level=0, variant="flat", normals="face", triangles=1,
+            surface="s", shape="x", params={}, level=0, variant="flat", normals="face", triangles=1,
             vertices=1, bytes_uploaded=1, edge=1.0, rmse=rmse, max_error=0, p99=0, psnr_db=0,
             coverage_mismatch=0, pixels=1, render_ms=ms, render_iqr_ms=0, readback_ms=ms, readback_iqr_ms=0,
         )  # fmt: skip
@@ -149,9 +151,21 @@ def test_quick_sweep_writes_table_csv_json_and_plot(tmp_path):
         "1280",
         "-o",
         str(out),
+        "--save-table",
+        str(tmp_path / "mine.json"),
     ]
+    packaged = resources.files("renderer.io.data").joinpath("accuracy.json").read_bytes()
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
+    assert resources.files("renderer.io.data").joinpath("accuracy.json").read_bytes() == packaged
+    assert (tmp_path / "mine.json").read_bytes() == (out / "accuracy.json").read_bytes()
+    # --error-budget reads the user's table when told to: this 256x256 sweep, not the packaged 512x512 one.
+    picked = subprocess.run(
+        [sys.executable, "-m", "renderer", "render", "--error-budget", "0.05", "--accuracy-table",
+         str(tmp_path / "mine.json"), "-o", str(tmp_path / "b.png")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert picked.returncode == 0 and "on the sphere benchmark (256x256" in picked.stdout, picked.stderr
     assert "variant" in r.stdout and "Convergence order" in r.stdout and "Cheapest configuration" in r.stdout
     with open(out / "accuracy.csv") as f:
         rows = list(csv.DictReader(f))
@@ -187,7 +201,7 @@ def test_error_budget_picks_the_cheapest_measured_configuration(tmp_path):
     ok = [r for r in table if r["surface"] == "sphere" and r["rmse"] <= 3e-3]
     best = min(ok, key=lambda r: r["render_ms"])
     for node in spheres:
-        assert node.model.value == best["variant"].split("-")[0]
+        assert node.model is VARIANTS[best["variant"]].model
         assert node.mesh.shape[0] == best["shape"]
     assert all("≤ 0.003" in line for line in lines)
 

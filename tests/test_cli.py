@@ -87,6 +87,13 @@ def test_linear_png_is_not_srgb(tmp_path):
         (["render", "-o", "/nonexistent-dir/x.png"], "does not exist"),
         (["render", "README.md"], "not a scene (.toml) or mesh file"),
         (["paint"], "invalid choice: 'paint'"),
+        (["render", "--error-budget", "-1"], "--error-budget: expected a finite number > 0, got '-1'"),
+        (["bench", "frame", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
+        (["bench", "speed", "--cold-runs", "x"], "--cold-runs: expected an integer, got 'x'"),
+        (["bench", "accuracy", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
+        (["turntable", "--frames", "0"], "--frames: must be 1..100000, got 0"),
+        (["turntable", "-o", "README.md"], "README.md: exists and is not a folder"),
+        (["bench", "accuracy", "-o", "README.md"], "README.md: exists and is not a folder"),
     ],
 )
 def test_errors_are_one_line(tmp_path, args, message):

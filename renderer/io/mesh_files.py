@@ -259,8 +259,7 @@ def _convert(
         out.notes.append(f"{source}: dropped {dropped} degenerate (zero-area) faces")
         faces = faces[keep]
     uvs, colors = _vertex_attributes(geom, source, kind, out)
-    # trimesh keeps normals read from the file in its cache; reading .vertex_normals otherwise computes them.
-    stored = np.asarray(geom.vertex_normals, dtype=np.float64) if "vertex_normals" in geom._cache else None
+    stored = _stored_normals(geom)
     if normals in ("auto", "file") and stored is not None:
         length = np.linalg.norm(stored, axis=1)
         bad = np.flatnonzero(~(np.isfinite(length) & (length > 1e-12)))
@@ -292,6 +291,23 @@ def _convert(
         uvs=carried[:, :2] if uvs is not None else None,
         colors=carried[:, split:] if colors is not None else None,
     )
+
+
+def _stored_normals(geom) -> np.ndarray | None:
+    """The vertex normals the file itself stored, or None.
+
+    trimesh has no public "did the file have normals" query: it keeps normals read from a file in its
+    private ``_cache`` (trimesh 4 and 5; pyproject pins trimesh below 6), and reading ``.vertex_normals``
+    otherwise computes them. Guarded: a trimesh without that cache reports "no stored normals" (normals
+    are computed, ``normals = "file"`` says so in one line) instead of failing, and
+    ``tests/test_mesh_files.py`` checks that a file's stored normals are still found.
+    """
+    cache = getattr(geom, "_cache", None)
+    try:
+        present = cache is not None and "vertex_normals" in cache
+    except TypeError:  # a cache that cannot answer membership
+        present = False
+    return np.asarray(geom.vertex_normals, dtype=np.float64) if present else None
 
 
 def clear_cache() -> None:

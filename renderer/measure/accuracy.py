@@ -15,20 +15,15 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from renderer.measure import metrics, timing
+from renderer.measure.variants import VARIANTS
 from renderer.oracle.analytic import Surface, exact_image
 from renderer.scene import transforms
 from renderer.scene.camera import Camera
 from renderer.scene.lights import DirectionalLight, PointLight
-from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.materials import Material, ShadingModel
 from renderer.scene.meshes import build_shape, triangle_count
 from renderer.scene.scene import Node, Scene
 
-VARIANTS = {
-    "flat": (ShadingModel.FLAT, Interpolation.PERSPECTIVE),
-    "gouraud": (ShadingModel.GOURAUD, Interpolation.PERSPECTIVE),
-    "gouraud-linear": (ShadingModel.GOURAUD, Interpolation.LINEAR),
-    "phong": (ShadingModel.PHONG, Interpolation.PERSPECTIVE),
-}
 NORMALS = ("analytic", "averaged")
 TARGETS = (1e-2, 3e-3, 1e-3, 3e-4)
 
@@ -104,7 +99,7 @@ def study_scene(study: Study, shape: str, params: dict, normals: str) -> Scene:
 class Result:
     surface: str
     shape: str
-    params: str
+    params: dict[str, int]  # the shape's tessellation parameters, e.g. {"subdivisions": 3}
     level: int
     variant: str
     normals: str
@@ -210,7 +205,7 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
         node = scene.roots[0]
         edge = mean_edge_length(node.mesh, study.surface.world_from_model)
         for variant in variants:
-            model, interpolation = VARIANTS[variant]
+            model, interpolation = VARIANTS[variant].model, VARIANTS[variant].interpolation
             r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
                 renderer, scene, offscreen, model, interpolation, sweep.repeats
             )
@@ -219,7 +214,7 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
             result = Result(
                 surface=surface,
                 shape=shape,
-                params=" ".join(f"{k}={v}" for k, v in params.items()),
+                params=dict(params),
                 level=level,
                 variant=variant,
                 normals="face" if flat else normals,

@@ -19,10 +19,16 @@ HEADER = (
 )
 
 
+def format_params(params: dict[str, int]) -> str:
+    """A shape's parameters as the tables print them: ``subdivisions=3``, ``major=96 minor=48``."""
+    return " ".join(f"{k}={v}" for k, v in params.items())
+
+
 def table_row(r: Result) -> str:
     star = "*" if r.pareto else " "
+    params = format_params(r.params)
     return (
-        f"{r.surface:<9} {r.shape:<9} {r.params:<34} {r.variant:<14} {r.normals:<8} {r.triangles:>7} "
+        f"{r.surface:<9} {r.shape:<9} {params:<34} {r.variant:<14} {r.normals:<8} {r.triangles:>7} "
         f"{r.rmse:>9.2e} {r.max_error:>8.1e} {r.p99:>8.1e} {r.psnr_db:>6.1f} {r.coverage_mismatch:>5} "
         f"{r.render_ms:>6.2f}±{r.render_iqr_ms:<5.2f} {r.readback_ms:>8.2f}{star}"
     )
@@ -79,7 +85,7 @@ def summary_lines(results: list[Result]) -> list[str]:
         for target, c in targets.items():
             what = "none measured"
             if c is not None:
-                what = f"{c['variant']:<14} {c['shape']} {c['params']} ({c['normals']}), "
+                what = f"{c['variant']:<14} {c['shape']} {format_params(c['params'])} ({c['normals']}), "
                 what += f"{c['triangles']:,} triangles, RMSE {c['rmse']:.2e}, {c['render_ms']:.2f} ms"
             lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
     lines += ["", "RMSE with averaged normals / with analytic normals (median over tessellations):"]
@@ -95,7 +101,7 @@ def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str,
     with open(paths["csv"], "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[fl.name for fl in fields(Result)])
         w.writeheader()
-        w.writerows(as_dicts(results))
+        w.writerows({**d, "params": format_params(d["params"])} for d in as_dicts(results))  # flat text
     doc = {"meta": meta, "summary": summary(results), "results": as_dicts(results)}
     paths["json"].write_text(json.dumps(doc, indent=1))
     note = f"{meta['size']}, {meta['machine']['adapter']}, median of {meta['repeats']} frames"
@@ -118,6 +124,7 @@ TABLE = "accuracy.json"
 
 
 def load_table(path: Path | None = None) -> dict:
+    """The packaged table (measured on lavapipe), or ``path``: one ``shade bench accuracy`` wrote."""
     try:
         if path is None:
             text = resources.files("renderer.io.data").joinpath(TABLE).read_text()
@@ -126,5 +133,5 @@ def load_table(path: Path | None = None) -> dict:
         return json.loads(text)
     except (OSError, ValueError) as exc:
         raise ShadeError(
-            f"cannot read the accuracy table ({exc}); run shade bench accuracy --save-table"
+            f"cannot read the accuracy table ({exc}); shade bench accuracy -o DIR writes DIR/accuracy.json"
         ) from None

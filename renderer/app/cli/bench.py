@@ -4,10 +4,11 @@ from pathlib import Path
 
 from renderer.app.cli import common
 from renderer.errors import ShadeError
+from renderer.measure.variants import VARIANTS
 from renderer.scene.materials import ShadingModel
 
 STUDY_NAMES = ["sphere", "torus", "ellipsoid"]
-VARIANT_NAMES = ["flat", "gouraud", "gouraud-linear", "phong"]
+VARIANT_NAMES = list(VARIANTS)
 
 
 def add_parser(sub) -> None:
@@ -24,7 +25,7 @@ def add_parser(sub) -> None:
         "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
     )
     f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
-    f.add_argument("--repeats", type=int, default=30, help="timed frames (default 30)")
+    f.add_argument("--repeats", type=common.count(1), default=30, help="timed frames (default 30)")
 
     sp = bsub.add_parser(
         "speed",
@@ -43,10 +44,12 @@ def add_parser(sub) -> None:
         help="only the cold-start comparison (about a minute; no warm frames, no peers' warm sweeps)",
     )
     sp.add_argument(
-        "--cold-runs", type=int, default=7, help="timed cold starts per configuration (default 7)"
+        "--cold-runs", type=common.count(1), default=7, help="timed cold starts per configuration (default 7)"
     )
     sp.add_argument("--peers", action="store_true", help="also measure moderngl and pygfx, when installed")
-    sp.add_argument("--repeats", type=int, default=20, help="timed frames per configuration (default 20)")
+    sp.add_argument(
+        "--repeats", type=common.count(1), default=20, help="timed frames per configuration (default 20)"
+    )
     sp.add_argument("--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 5 repeats")
     sp.add_argument(
         "--models",
@@ -102,7 +105,7 @@ def add_parser(sub) -> None:
         "and with the full float readback. Writes accuracy.csv, accuracy.json and accuracy.png (error vs "
         "time, log axes, Pareto front) to the output folder.",
     )
-    a.add_argument("-o", "--output", type=Path, default=Path("bench-accuracy"), help="output folder")
+    a.add_argument("-o", "--output", type=common.folder, default=Path("bench-accuracy"), help="output folder")
     a.add_argument(
         "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
     )
@@ -127,15 +130,19 @@ def add_parser(sub) -> None:
         metavar="LIST",
         help="comma-separated, of analytic,averaged,area,angle (default analytic,averaged)",
     )
-    a.add_argument("--max-triangles", type=int, default=200_000, help="skip finer tessellations")
-    a.add_argument("--repeats", type=int, default=7, help="timed frames per configuration (default 7)")
+    a.add_argument("--max-triangles", type=common.count(1), default=200_000, help="skip finer tessellations")
+    a.add_argument(
+        "--repeats", type=common.count(1), default=7, help="timed frames per configuration (default 7)"
+    )
     a.add_argument(
         "--quick", action="store_true", help="256x256, up to 20,480 triangles, 3 repeats: under a minute"
     )
     a.add_argument(
         "--save-table",
-        action="store_true",
-        help="also store the results as the table --error-budget chooses from",
+        type=Path,
+        metavar="FILE",
+        help="also copy the results to FILE, a table for shade render --error-budget E --accuracy-table "
+        "FILE (the packaged table is never written)",
     )
 
 
@@ -184,8 +191,6 @@ def run(args) -> int:
         return 0
     from renderer.measure.bench import bench_frame
 
-    if args.repeats < 1:
-        raise ShadeError("--repeats must be at least 1")
     r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress)
     print(
         f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
@@ -200,10 +205,6 @@ def run_speed(args) -> int:
 
     from renderer.measure import bench_speed
 
-    if args.repeats < 1:
-        raise ShadeError("--repeats must be at least 1")
-    if args.cold_runs < 1:
-        raise ShadeError("--cold-runs must be at least 1")
     if args.json:
         from renderer.io.image_io import check_writable
 
@@ -253,19 +254,15 @@ def run_speed(args) -> int:
 
 def run_accuracy(args) -> int:
     import shutil
-    from importlib import resources
 
     from renderer.io import image_io
     from renderer.measure import accuracy, report
 
     if args.quick:
         args.size, args.max_triangles, args.repeats = (256, 256), min(args.max_triangles, 20_480), 3
-    if args.repeats < 1:
-        raise ShadeError("--repeats must be at least 1")
-    if args.output.exists() and not args.output.is_dir():
-        raise ShadeError(f"{args.output}: exists and is not a folder")
-    args.output.mkdir(parents=True, exist_ok=True)  # before the sweep: fail now, not after minutes
-    image_io.check_writable(args.output / "accuracy.json")
+    common.make_folder(args.output, "accuracy.json")  # before the sweep: fail now, not after minutes
+    if args.save_table is not None:
+        image_io.check_writable(args.save_table)
     sweep = accuracy.Sweep(
         size=args.size,
         surfaces=args.surfaces,
@@ -291,8 +288,7 @@ def run_accuracy(args) -> int:
         print(line)
     paths = report.write_outputs(results, args.output, report.metadata(args.size, args.repeats))
     print("(* = on the Pareto front)  wrote " + ", ".join(str(p) for p in paths.values()))
-    if args.save_table:
-        target = Path(str(resources.files("renderer.io.data").joinpath(report.TABLE)))
-        shutil.copyfile(paths["json"], target)
-        print(f"saved as the --error-budget table: {target}")
+    if args.save_table is not None:
+        shutil.copyfile(paths["json"], args.save_table)
+        print(f"saved the table for --error-budget: use --accuracy-table {args.save_table}")
     return 0

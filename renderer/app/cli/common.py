@@ -49,6 +49,52 @@ def msaa(text: str) -> int:
     return int(text)
 
 
+def count(low: int = 1, high: int | None = None):
+    """An integer option in low..high (``high`` None: no upper bound)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            bound = f"at least {low}" if high is None else f"{low}..{high}"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        return value
+
+    return parse
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def folder(text: str) -> Path:
+    """An output folder: may not exist yet (``make_folder`` creates it), but must not be a file."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path}: exists and is not a folder")
+    return path
+
+
+def make_folder(path: Path, probe: str = "frame_0000.png") -> None:
+    """Create an output folder and check a file can be written in it, before any long work."""
+    from renderer.io.image_io import check_writable
+
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ShadeError(f"{path}: cannot create the folder ({exc.strerror})") from None
+    check_writable(path / probe)
+
+
 def choices(allowed: list[str]):
     def parse(text: str) -> list[str]:
         items = [t.strip() for t in text.split(",") if t.strip()]

@@ -89,7 +89,7 @@ def add_parser(sub) -> None:
     r.add_argument("--id-out", metavar="FILE", help="also write the node-id map (.npy, .png)")
     r.add_argument(
         "--depth-scale",
-        type=float,
+        type=common.positive,
         default=1000.0,
         metavar="S",
         help="a depth PNG stores round(depth × S) in 16 bits (default 1000: millimetres for metres)",
@@ -115,10 +115,17 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--error-budget",
-        type=float,
+        type=common.positive,
         metavar="E",
         help="for built-in spheres and tori, pick the cheapest model and tessellation whose RMSE measured by "
         "shade bench accuracy (on its reference view) is at most E, and say what was picked",
+    )
+    r.add_argument(
+        "--accuracy-table",
+        type=Path,
+        metavar="FILE",
+        help="the table --error-budget chooses from: a shade bench accuracy accuracy.json (default: the "
+        "packaged one, measured on lavapipe)",
     )
     r.add_argument("--timings", action="store_true", help="print where the time went, stage by stage")
     r.add_argument(
@@ -192,8 +199,6 @@ def run(args) -> int:
     extras = [a for a in ("depth_out", "normal_out", "id_out") if getattr(args, a) is not None]
     if extras and args.msaa != 1:
         raise ShadeError("--depth-out, --normal-out and --id-out are values at pixel centres: use --msaa 1")
-    if not (args.depth_scale > 0 and args.depth_scale < float("inf")):
-        raise ShadeError(f"--depth-scale must be a positive number, got {args.depth_scale:g}")
     plans = output_paths(args)
     inputs = args.inputs or [None]
     model = ShadingModel(args.model) if args.model else None
@@ -215,7 +220,7 @@ def run(args) -> int:
         if args.error_budget is not None:
             from renderer.measure.budget import apply_error_budget
 
-            for line in apply_error_budget(scene, args.error_budget, forced_model=model):
+            for line in apply_error_budget(scene, args.error_budget, model, args.accuracy_table):
                 if not args.quiet:
                     print(line)
         if extras:

@@ -3,7 +3,6 @@
 from pathlib import Path
 
 from renderer.app.cli import common
-from renderer.errors import ShadeError
 from renderer.scene.materials import ShadingModel
 
 
@@ -16,8 +15,10 @@ def add_parser(sub) -> None:
         "overlaps the next frame's rendering.",
     )
     t.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
-    t.add_argument("-o", "--output", type=Path, default=Path("turntable"), help="output folder")
-    t.add_argument("--frames", type=int, default=120, help="number of frames (default 120)")
+    t.add_argument("-o", "--output", type=common.folder, default=Path("turntable"), help="output folder")
+    t.add_argument(
+        "--frames", type=common.count(1, 100_000), default=120, help="number of frames (default 120)"
+    )
     t.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: the scene's)")
     t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
     t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
@@ -27,11 +28,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from renderer.app.turntable import turntable
 
-    if not 1 <= args.frames <= 100_000:
-        raise ShadeError(f"--frames must be 1..100000, got {args.frames}")
-    if args.output.exists() and not args.output.is_dir():
-        raise ShadeError(f"{args.output}: exists and is not a folder")
-    args.output.mkdir(parents=True, exist_ok=True)
+    common.make_folder(args.output)
     scene = common.load_input(args.input)
     common.apply_camera_options(scene, args)
     size = args.size or scene.size

@@ -1,0 +1,36 @@
+"""The shading variants the accuracy sweep and the error budget compare: a model with Gouraud's
+interpolation. Tables name a variant (``gouraud-linear``); this is the one place a name is made or read."""
+
+from dataclasses import dataclass
+
+from renderer.errors import ShadeError
+from renderer.scene.materials import Interpolation, ShadingModel
+
+
+@dataclass(frozen=True)
+class Variant:
+    model: ShadingModel
+    interpolation: Interpolation = Interpolation.PERSPECTIVE  # only Gouraud's differs
+
+    @property
+    def name(self) -> str:
+        return self.model.value + ("-linear" if self.interpolation is Interpolation.LINEAR else "")
+
+
+VARIANTS: dict[str, Variant] = {
+    v.name: v
+    for v in (
+        Variant(ShadingModel.FLAT),
+        Variant(ShadingModel.GOURAUD),
+        Variant(ShadingModel.GOURAUD, Interpolation.LINEAR),
+        Variant(ShadingModel.PHONG),
+    )
+}
+
+
+def variant(name: str) -> Variant:
+    """The variant a table names; a one-line error for a name no sweep writes."""
+    try:
+        return VARIANTS[name]
+    except KeyError:
+        raise ShadeError(f"unknown variant {name!r}; one of {', '.join(VARIANTS)}") from None
