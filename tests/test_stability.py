@@ -25,6 +25,7 @@ def _run(name):
 @pytest.mark.parametrize("name", [name for name, _ in stress.CASES])
 def test_case_passes(name):
     r = _run(name)
+    assert r.precondition_met, f"{r.case}: precondition not met: {r.precondition}"
     assert r.nan_count == 0, f"{r.case}: {r.nan_count} non-finite pixels"
     assert r.worst_error <= r.tolerance, (
         f"{r.case}: worst error {r.worst_error:.3g} > {r.tolerance:g}; {r.detail}"
@@ -33,13 +34,22 @@ def test_case_passes(name):
 
 @pytest.mark.parametrize(
     ("name", "at_least"),
-    [("large-coordinates", 1e-2), ("depth", 0.3), ("degenerate", 1e-2), ("drift", 1e-6)],
+    [("large-coordinates", 1e-2), ("depth", 0.3), ("degenerate", 1e-2)],
 )
 def test_the_fix_is_what_makes_it_pass(name, at_least):
     """Switched off, each fix's case fails by a wide margin: the test would notice the fix regressing."""
     r = _run(name)
     assert r.before is not None and r.before >= at_least, f"{r.case}: before = {r.before}"
     assert r.before > 100 * max(r.worst_error, 1e-12) or r.worst_error == 0
+
+
+def test_only_cases_with_a_switch_report_before_and_preconditions_fail_a_case_alone():
+    switched = {"large-coordinates", "depth", "degenerate"}
+    assert {name for name, _ in stress.CASES if _run(name).before is not None} == switched
+    drift, direct = stress.incremental_drift()
+    assert drift > 100 * direct  # the CPU comparison the drift row reports stays what it says
+    unmet = stress.CaseResult("x", 0.0, 1.0, 0, precondition="p", precondition_met=False)
+    assert not unmet.passed and "precondition not met: p" in stress.format_table([("x", unmet)])[1]
 
 
 MATERIAL = Material(emissive=(0.01, 0.02, 0.03), ambient=(0.5, 0.5, 0.5), diffuse=(0.6, 0.5, 0.4),

@@ -140,3 +140,35 @@ def bench_textures(
             out.append((name, model.value, med[True], med[False]))
     target.destroy()
     return out
+
+
+# --- what the commands print ---------------------------------------------------------------------------
+
+
+def format_frame(r: dict) -> str:
+    """``shade bench frame``'s line."""
+    return (
+        f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
+        f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
+        f"first frame {r['first_frame_s']:.2f} s"
+    )
+
+
+def format_skips(rows: list[tuple[str, float, float]]) -> list[str]:
+    """``shade bench skips``'s table: each skip on and off, and the ratio."""
+    lines = [f"{'skip':<34} {'on ms':>8} {'off ms':>8} {'on/off':>7}"]
+    lines += [f"{name:<34} {on:>8.2f} {off:>8.2f} {on / off:>7.2f}" for name, on, off in rows]
+    return lines
+
+
+def format_textures(
+    rows: list[tuple[str, str, float, float]], size: tuple[int, int], repeats: int
+) -> list[str]:
+    """``shade bench textures``'s table."""
+    lines = [f"{size[0]}x{size[1]}, median of {repeats} synchronised frames each, alternated"]
+    lines.append(f"{'scene':<16} {'model':<8} {'textured ms':>12} {'untextured ms':>14} {'ratio':>6}")
+    lines += [
+        f"{name:<16} {model:<8} {textured:>12.2f} {bare:>14.2f} {textured / bare:>6.2f}"
+        for name, model, textured, bare in rows
+    ]
+    return lines

@@ -132,3 +132,16 @@ def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: in
     out.paste(_scale_bar(w, vmax or 1e-6), (0, h))
     out.save(path)
     return rmse
+
+
+def format_panels(data: dict) -> list[str]:
+    """``shade compare``'s lines: per model the RMSE, edge visibility and frame time."""
+    lines = []
+    for model, d in data.items():
+        e = d["edges"].summary()
+        lines.append(
+            f"{model.value:<8} RMSE {d['rmse']:.2e}  edges {e['edges']:>4}: intensity jump mean "
+            f"{e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, gradient jump mean "
+            f"{e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  {d['ms']:.1f} ms"
+        )
+    return lines

@@ -188,3 +188,14 @@ def highlight_sweep(
                 row[model.value] = highlight_capture(render_array(scene, size, model=model), exact)
             out.append(row)
     return out
+
+
+def format_highlight_sweep(rows: list[dict]) -> list[str]:
+    """``shade bench highlights``'s table: peak / exact peak per shininess and tessellation."""
+    lines = [
+        f"{'shininess':>9} {'triangles':>9} {'flat':>7} {'gouraud':>8} {'phong':>7}   (peak / exact peak)"
+    ]
+    for r in rows:
+        row = f"{r['shininess']:>9g} {r['triangles']:>9,} {r['flat']:>7.3f} {r['gouraud']:>8.3f}"
+        lines.append(f"{row} {r['phong']:>7.3f}")
+    return lines

@@ -4,7 +4,9 @@ Each case renders (or evaluates the real WGSL lighting function) on the GPU in f
 output is finite, and measures its worst error against what it must equal: a float64 reference, a
 documented fallback, or the same scene made harmless (moved to the origin, normals made unit, ...).
 Where a fix in the renderer addressed the case, ``before`` is the same measurement with the fix switched
-off (naive world space, standard depth, uniform normal averaging), so the table shows what it bought.
+off (naive world space, standard depth, uniform normal averaging), so the table shows what it bought; a
+case without such a switch has no ``before``. A case whose scene must first show the effect (colour
+above 1, a clipped floor) states that precondition and fails on it by itself.
 """
 
 from collections.abc import Callable
@@ -38,10 +40,14 @@ class CaseResult:
     nan_count: int
     before: float | None = None  # the same measurement with the fix switched off, where there is one
     detail: str = ""
+    # What must hold for the measurement to mean anything (the scene really tests the case); a failed
+    # precondition fails the case by itself, never by inflating worst_error.
+    precondition: str = ""
+    precondition_met: bool = True
 
     @property
     def passed(self) -> bool:
-        return self.nan_count == 0 and bool(self.worst_error <= self.tolerance)
+        return self.precondition_met and self.nan_count == 0 and bool(self.worst_error <= self.tolerance)
 
 
 def _render(scene: Scene, model=ShadingModel.PHONG, size=SIZE, renderer=None, **kw) -> np.ndarray:
@@ -302,18 +308,19 @@ def case_bright_lights() -> CaseResult:
     over = img[..., :3] > 1.0
     png = to_8bit(img)
     wrapped = int((png[over] != 255).sum())
-    ok = over.sum() > 100
     return CaseResult(
-        "colour above 1",
-        float(wrapped) + (0.0 if ok else 1.0),
+        "colour above 1 (channels not 255 in PNG)",
+        float(wrapped),
         0.0,
         metrics.nonfinite_pixels(img),
-        detail=f"max {img[..., :3].max():.1f}; {over.sum()} channels > 1 all 255 in PNG",
+        detail=f"max {img[..., :3].max():.1f}; {over.sum()} channels > 1, {wrapped} of them not 255 in PNG",
+        precondition="more than 100 channels above 1",
+        precondition_met=bool(over.sum() > 100),
     )
 
 
 def case_subpixel_triangles() -> CaseResult:
-    """A 327,680-triangle sphere covering ~50 pixels looks like the same sphere at 1,280 triangles."""
+    """A 327,680-triangle sphere covering ~50 pixels looks like the same sphere at 20,480 triangles."""
     fine = make_mesh(*icosphere(7)[:2], icosphere(7)[2], "fine")
     coarse = build_shape("icosphere", {"subdivisions": 5})
     scenes = [_ball_scene(m) for m in (fine, coarse)]
@@ -327,7 +334,7 @@ def case_subpixel_triangles() -> CaseResult:
         mean_diff,
         2e-3,
         metrics.nonfinite_pixels(a),
-        detail=f"{covered} pixels covered; mean colour vs a 20k-triangle sphere",
+        detail=f"{covered} pixels covered; mean colour vs a 20,480-triangle sphere",
     )
 
 
@@ -351,14 +358,15 @@ def case_near_plane() -> CaseResult:
         scene.ambient,
     )[0]
     covered = img[..., 3] == 1
-    bottom_rows_covered = bool(covered[-SIZE[1] // 4 :].all())
-    err = float(np.abs(img[covered][:, :3] - expected).max()) + (0.0 if bottom_rows_covered else 1.0)
+    err = float(np.abs(img[covered][:, :3] - expected).max())
     return CaseResult(
         "triangle crossing the near plane",
         err,
         1e-6,
         metrics.nonfinite_pixels(img),
         detail="floor from under the camera to the horizon",
+        precondition="the bottom quarter of the image covered (the clipped part is drawn)",
+        precondition_met=bool(covered[-SIZE[1] // 4 :].all()),
     )
 
 
@@ -403,13 +411,15 @@ def case_incremental_drift() -> CaseResult:
     xs = (np.arange(w) + 0.5) / w  # pixel centres in [0, 1] across the quad (which fills the width)
     expected = 0.1 + 0.8 * xs
     gpu_err = float(np.abs(row - expected).max())
+    # No "before": the renderer has no incremental mode to switch on. The course's I += C, run in
+    # float32 on the CPU over the same span, is a different computation and is reported beside it.
     return CaseResult(
         "incremental interpolation drift (4096 px)",
         gpu_err,
         1e-5,
         metrics.nonfinite_pixels(img),
-        drift,
-        f"before: float32 I += C on the CPU drifts {drift:.1e} (direct {direct:.1e})",
+        detail=f"GPU vs exact ramp; for comparison float32 I += C on the CPU drifts {drift:.1e} "
+        f"(direct evaluation {direct:.1e})",
     )
 
 
@@ -427,3 +437,19 @@ CASES: list[tuple[str, Callable[[], CaseResult]]] = [
     ("near-plane", case_near_plane),
     ("drift", case_incremental_drift),
 ]
+
+
+def format_table(rows: list[tuple[str, CaseResult]]) -> list[str]:
+    """``shade stress``'s table, one line per case, and the pass/fail count."""
+    lines = [f"{'case':<18} {'worst error':>11} {'tolerance':>9} {'before fix':>10} {'NaN':>4}  result  what"]
+    for name, r in rows:
+        before = "—" if r.before is None else f"{r.before:.2e}"
+        verdict = "pass" if r.passed else "FAIL"
+        unmet = "" if r.precondition_met else f" — precondition not met: {r.precondition}"
+        lines.append(
+            f"{name:<18} {r.worst_error:>11.2e} {r.tolerance:>9.0e} {before:>10} {r.nan_count:>4}  "
+            f"{verdict:<6}  {r.case}: {r.detail}{unmet}"
+        )
+    failed = sum(not r.passed for _, r in rows)
+    lines.append(f"{len(rows) - failed} passed, {failed} failed")
+    return lines

@@ -69,7 +69,17 @@ def add_parser(sub) -> None:
         "alternated frame by frame.",
     )
     t.add_argument("--size", type=common.size, default=(1024, 768), help="image WxH (default 1024x768)")
-    t.add_argument("--repeats", type=int, default=20, help="timed frames of each kind (default 20)")
+    t.add_argument(
+        "--repeats", type=common.count(1), default=20, help="timed frames of each kind (default 20)"
+    )
+    bsub.add_parser(
+        "claims",
+        help="the course's seven claims about flat, Gouraud and Phong, measured",
+        description="The figures the README quotes for the course's claims (tests/test_course_claims.py "
+        "bounds them): flat's facet edges, Gouraud's continuity and gradient jumps (perspective and linear), "
+        "highlight capture in a large triangle, the Mach-band ratio, Lambert on a cube, and the two Lambert "
+        "implementations under a near light. 256x256 on linear float output.",
+    )
     bsub.add_parser(
         "skips",
         help="what pipeline specialisation and culling save, side by side",
@@ -158,45 +168,33 @@ def run(args) -> int:
             print(line)
         return 0
     if args.bench == "skips":
-        from renderer.measure.bench import bench_skips
+        from renderer.measure.bench import bench_skips, format_skips
 
         rows = bench_skips(progress=common.progress)
         common.progress("")
-        print(f"{'skip':<34} {'on ms':>8} {'off ms':>8} {'on/off':>7}")
-        for name, on, off in rows:
-            print(f"{name:<34} {on:>8.2f} {off:>8.2f} {on / off:>7.2f}")
+        print("\n".join(format_skips(rows)))
         return 0
     if args.bench == "textures":
-        from renderer.measure.bench import bench_textures
+        from renderer.measure.bench import bench_textures, format_textures
 
-        if args.repeats < 1:
-            raise ShadeError("--repeats must be at least 1")
         rows = bench_textures(args.size, args.repeats, progress=common.progress)
         common.progress("")
-        w, h = args.size
-        print(f"{w}x{h}, median of {args.repeats} synchronised frames each, alternated")
-        print(f"{'scene':<16} {'model':<8} {'textured ms':>12} {'untextured ms':>14} {'ratio':>6}")
-        for name, model, textured, bare in rows:
-            print(f"{name:<16} {model:<8} {textured:>12.2f} {bare:>14.2f} {textured / bare:>6.2f}")
+        print("\n".join(format_textures(rows, args.size, args.repeats)))
         return 0
     if args.bench == "highlights":
-        from renderer.measure.seeing import highlight_sweep
+        from renderer.measure.seeing import format_highlight_sweep, highlight_sweep
 
-        print(
-            f"{'shininess':>9} {'triangles':>9} {'flat':>7} {'gouraud':>8} {'phong':>7}   (peak / exact peak)"
-        )
-        for r in highlight_sweep():
-            row = f"{r['shininess']:>9g} {r['triangles']:>9,} {r['flat']:>7.3f} {r['gouraud']:>8.3f}"
-            print(f"{row} {r['phong']:>7.3f}")
+        print("\n".join(format_highlight_sweep(highlight_sweep())))
         return 0
-    from renderer.measure.bench import bench_frame
+    if args.bench == "claims":
+        from renderer.measure import claims
+
+        print("\n".join(claims.format_figures(claims.figures())))
+        return 0
+    from renderer.measure.bench import bench_frame, format_frame
 
     r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress)
-    print(
-        f"{r['model']} {r['triangles']:,} triangles {r['size']}: median {r['median_ms']:.1f} ms "
-        f"(min {r['min_ms']:.1f}, max {r['max_ms']:.1f}, n={r['repeats']}), "
-        f"first frame {r['first_frame_s']:.2f} s"
-    )
+    print(format_frame(r))
     return 0
 
 

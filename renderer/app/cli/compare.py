@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from renderer.io.image_io import check_writable
-    from renderer.measure.compare import contact_sheet
+    from renderer.measure.compare import contact_sheet, format_panels
 
     check_writable(args.output)
     scene = common.load_input(args.input)
@@ -36,12 +36,6 @@ def run(args) -> int:
     if args.zoom and (args.zoom[0] + args.zoom[2] > size[0] or args.zoom[1] + args.zoom[3] > size[1]):
         raise ShadeError(f"--zoom {','.join(map(str, args.zoom))} lies outside the {size[0]}x{size[1]} panel")
     data = contact_sheet(scene, size, args.output, args.zoom)
-    for model, d in data.items():
-        e = d["edges"].summary()
-        print(
-            f"{model.value:<8} RMSE {d['rmse']:.2e}  edges {e['edges']:>4}: intensity jump mean "
-            f"{e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, gradient jump mean "
-            f"{e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  {d['ms']:.1f} ms"
-        )
+    print("\n".join(format_panels(data)))
     print(f"wrote {args.output}")
     return 0

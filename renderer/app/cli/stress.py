@@ -11,7 +11,7 @@ def add_parser(sub) -> None:
         description="Render each hostile case (NaN normals, degenerate triangles, 1e7 coordinates, extreme "
         "near/far, ...) in rgba32float and print its worst error, NaN count and pass/fail. 'before' is the "
         "same measurement with the fix switched off (naive float32 world space, standard depth, uniform "
-        "normal averaging, float32 incremental interpolation). Exit status 1 if any case fails.",
+        "normal averaging), for the cases that have such a switch. Exit status 1 if any case fails.",
     )
     s.add_argument("--case", action="append", metavar="NAME", help="run only this case (repeatable)")
 
@@ -29,15 +29,5 @@ def run(args) -> int:
         common.progress(f"[{i + 1}/{len(chosen)}] {name}...")
         rows.append((name, fn()))
     common.progress("")
-    print(f"{'case':<18} {'worst error':>11} {'tolerance':>9} {'before fix':>10} {'NaN':>4}  result  what")
-    for name, r in rows:
-        before = "—" if r.before is None else f"{r.before:.2e}"
-        verdict = "pass" if r.passed else "FAIL"
-        print(
-            f"{name:<18} {r.worst_error:>11.2e} {r.tolerance:>9.0e} {before:>10} {r.nan_count:>4}  "
-            f"{verdict:<6}  "
-            f"{r.case}: {r.detail}"
-        )
-    failed = [name for name, r in rows if not r.passed]
-    print(f"{len(rows) - len(failed)} passed, {len(failed)} failed")
-    return 1 if failed else 0
+    print("\n".join(stress.format_table(rows)))
+    return 0 if all(r.passed for _, r in rows) else 1
