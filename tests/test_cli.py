@@ -159,8 +159,25 @@ def test_bootstrap_without_a_verb_explains_itself():
     assert r.returncode == 2 and "render" in r.stdout and "test" in r.stdout
 
 
-def test_python_dash_m_and_the_script_agree():
-    assert Path(sys.executable).parent.joinpath("shade").exists()
+def test_python_dash_m_and_the_script_agree(tmp_path):
+    """The installed ``shade`` script and ``python -m renderer`` are one program: same output bytes, same
+    messages, same one-line errors."""
+    script = Path(sys.executable).parent / "shade"
+    assert script.exists()
+    runs = {}
+    for name, prefix in (("m", [sys.executable, "-m", "renderer"]), ("script", [str(script)])):
+        out = tmp_path / name
+        out.mkdir()
+        args = ["render", "--size", "64x32", "-o", "a.png", "--float-out", "a.npy"]
+        ok = subprocess.run([*prefix, *args], cwd=out, capture_output=True, text=True, timeout=120)
+        bad = subprocess.run([*prefix, "render", "--msaa", "8"], cwd=out, capture_output=True, text=True)
+        runs[name] = (ok, bad, (out / "a.png").read_bytes(), (out / "a.npy").read_bytes())
+    (ok_m, bad_m, png_m, npy_m), (ok_s, bad_s, png_s, npy_s) = runs["m"], runs["script"]
+    assert ok_m.returncode == ok_s.returncode == 0, (ok_m.stderr, ok_s.stderr)
+    assert png_m == png_s and npy_m == npy_s
+    strip_time = [line.rsplit(",", 1)[0] for line in ok_m.stdout.splitlines()]  # the last field is seconds
+    assert strip_time == [line.rsplit(",", 1)[0] for line in ok_s.stdout.splitlines()]
+    assert bad_m.returncode == bad_s.returncode == 2 and bad_m.stderr == bad_s.stderr
 
 
 def test_stress_prints_its_table():

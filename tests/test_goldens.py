@@ -17,9 +17,11 @@ from renderer.scene.materials import ShadingModel
 
 HERE = Path(__file__).parent
 GOLDENS = HERE / "goldens"
-# Rasterizers may differ on pixels whose centres lie on an edge; colour must not drift.
-MAX_LEVEL_DIFF = 3  # 8-bit sRGB levels, anywhere not excused below
-MAX_BAD_FRACTION = 0.002  # share of pixels allowed beyond MAX_LEVEL_DIFF (edge pixels)
+# At most one 8-bit sRGB level anywhere, nothing excused (as pygfx and wgpu-py hold their screenshots).
+# Measured on lavapipe (Mesa 22.3.6, LLVM 15, the CI machine's): every golden matches with a max
+# difference of 0. The one level allows another LLVM's float rounding to move a value across a level
+# boundary; a rasterizer that assigns an edge pixel differently, or a drifting highlight, fails.
+MAX_LEVEL_DIFF = 1
 
 SCENES = {
     "default": (lambda: load_default_scene(), (192, 96)),
@@ -48,7 +50,7 @@ def test_golden(scene_name, model, regenerate, output_dir):
     assert golden.shape == image.shape
     diff = np.abs(golden.astype(int) - image.astype(int)).max(axis=2)
     bad = diff > MAX_LEVEL_DIFF
-    if bad.mean() > MAX_BAD_FRACTION:
+    if bad.any():
         Image.fromarray(image).save(output_dir / f"{path.stem}_actual.png")
         Image.fromarray(np.clip(diff * 16, 0, 255).astype(np.uint8)).save(
             output_dir / f"{path.stem}_diff.png"

@@ -127,7 +127,9 @@ def test_a_million_triangles_render_with_bounded_memory(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "1,048,576 triangles" in r.stdout
     peak = float(r.stdout.split("peak_rss_mib")[1])
-    assert peak < 2048, f"peak RSS {peak:.0f} MiB"
+    # Measured 571 MiB at 256x256 (`shade render big.toml --model flat --size 256x256 --timings` prints
+    # it); the bound is that figure plus 20 % for allocator and library differences.
+    assert peak < 700, f"peak RSS {peak:.0f} MiB"
     img = np.load(out)
     assert np.isfinite(img).all() and (img[..., 3] == 1).mean() > 0.2
 

@@ -271,6 +271,8 @@ def run(args) -> int:
             print(f"  {name:<50} {1e3 * (t - previous):7.1f} ms", file=sys.stderr)
             previous = t
         from renderer.gpu import ffi_cache
+        from renderer.measure.bench_speed import peak_rss_mib
 
         print(f"  {ffi_cache.status()}", file=sys.stderr)
+        print(f"  peak RSS {peak_rss_mib():.0f} MiB", file=sys.stderr)
     return 0
