@@ -231,3 +231,21 @@ def test_untextured_scenes_keep_the_untextured_pipelines():
     textured = renderer.render(_plane_scene(_random_texture(4, 4)), target.target)
     assert textured.textured_draws == 1 and all(key.textured for key in textured.pipeline_keys)
     target.destroy()
+
+
+@pytest.mark.parametrize("shape", [(64, 48), (45, 33), (1, 7)])
+def test_fast_mip_chain_matches_the_float64_box_filter(shape):
+    """The chain's float32 table path equals a plain float64 box filter (decode, average, encode) to one
+    8-bit code, and to the code almost everywhere (float32 sums differ from float64 only at thresholds)."""
+    from renderer.scene.textures import _halve
+
+    texels = np.random.default_rng(7).integers(0, 256, (*shape, 4), dtype=np.uint8)
+    fast = Texture(texels, "random").mips
+    linear, reference = decode_8bit(texels), [texels]
+    while linear.shape[0] > 1 or linear.shape[1] > 1:
+        linear = _halve(_halve(linear, 0), 1)
+        reference.append(encode_8bit(linear))
+    assert [m.shape for m in fast] == [m.shape for m in reference]
+    diffs = [np.abs(a.astype(int) - b.astype(int)) for a, b in zip(fast, reference, strict=True)]
+    assert max(d.max() for d in diffs) <= 1
+    assert np.mean(np.concatenate([d.ravel() for d in diffs]) > 0) < 0.01

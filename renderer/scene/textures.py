@@ -2,14 +2,16 @@
 
 Texels are stored as sRGB-encoded 8-bit RGBA, as image files hold them; the GPU uploads them as
 ``rgba8unorm-srgb``, so sampling and filtering happen in linear space. WebGPU does not generate mipmaps:
-the chain is built here, each level a box filter of the one above *in linear float64* (averaging sRGB
-values would darken every edge) and encoded back to sRGB 8-bit. Odd sizes use the three-tap polyphase
+the chain is built here, each level a box filter of the one above *in linear light* (averaging sRGB
+values would darken every edge), in float32 through decode and encode tables (within one 8-bit code of
+a float64 filter: tests/test_textures.py), and encoded back to sRGB 8-bit. Odd sizes use the three-tap polyphase
 box of a non-power-of-two reduction, so every texel of a level contributes with its exact area.
 
 Texture coordinates on a ``Mesh`` use WebGPU's convention: (0, 0) is the top-left corner of image row 0
 and t grows downwards. Loaders convert to it (an OBJ's or a PLY's v grows upwards: t = 1 − v).
 """
 
+import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -61,6 +63,49 @@ def decode_8bit(texels: np.ndarray) -> np.ndarray:
     return out
 
 
+# sRGB code → linear float32, and the linear values where rounding in sRGB space moves to the next code.
+_DECODE = srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
+_THRESHOLDS = srgb_to_linear((np.arange(255) + 0.5) / 255.0).astype(np.float32)
+# Thresholds below each of 4096 equal bins of [0, 1]: the thresholds lie at least 3e-4 apart (> 1/4096),
+# so a bin holds at most one, and one comparison finishes the search.
+_BINS = 4096
+_BELOW = np.searchsorted(_THRESHOLDS, np.arange(_BINS + 1, dtype=np.float32) / _BINS, side="left")
+
+
+# Two horizontally adjacent codes (a little-endian uint16: first texel in the low byte) → the sum of their
+# linear values, for sRGB colour and for plain alpha: level 1 straight from the 8-bit texels.
+_PAIR = np.add.outer(_DECODE, _DECODE).T.reshape(-1).astype(np.float32)
+_PAIR_ALPHA = np.add.outer(np.arange(256.0), np.arange(256.0)).T.reshape(-1).astype(np.float32) / 255.0
+
+
+def _level_one(texels: np.ndarray) -> np.ndarray | None:
+    """Level 1 in linear float32 from level 0's 8-bit texels when both sides are even (else None): each
+    channel as a plane, pairs of texels looked up at once, then rows pairwise: half the table lookups of
+    decoding every texel first, and no full-size float copy of level 0."""
+    h, w = texels.shape[:2]
+    if h % 2 or w % 2 or sys.byteorder != "little":
+        return None
+    out = np.empty((h // 2, w // 2, 4), dtype=np.float32)
+    for c in range(4):
+        plane = np.ascontiguousarray(texels[..., c]).view(np.uint16)  # (h, w / 2)
+        sums = (_PAIR if c < 3 else _PAIR_ALPHA)[plane]
+        out[..., c] = (sums[0::2] + sums[1::2]) * np.float32(0.25)
+    return out
+
+
+def _encode_fast(linear_rgba: np.ndarray) -> np.ndarray:
+    """``encode_8bit`` without a pow per texel: the sRGB code is the number of rounding thresholds at or
+    below the value (a bin table and one comparison). The same codes but for exact ties."""
+    out = np.empty(linear_rgba.shape, dtype=np.uint8)
+    x = np.clip(linear_rgba[..., :3], 0.0, 1.0)
+    code = _BELOW[(x * _BINS).astype(np.int32)]
+    nxt = np.minimum(code, 254)
+    code += (code < 255) & (x >= _THRESHOLDS[nxt])
+    out[..., :3] = code
+    out[..., 3] = np.round(np.clip(linear_rgba[..., 3], 0.0, 1.0) * 255.0)
+    return out
+
+
 @dataclass(eq=False)
 class Texture:
     """An sRGB-encoded RGBA8 image (row 0 at the top) with its wrap modes (u, then v)."""
@@ -76,12 +121,19 @@ class Texture:
 
     @cached_property
     def mips(self) -> list[np.ndarray]:
-        """Level 0 and every smaller level down to 1×1, each (h, w, 4) uint8 sRGB."""
+        """Level 0 and every smaller level down to 1×1, each (h, w, 4) uint8 sRGB. Filtered in linear
+        float32 (its rounding, ~1e-7, is far below the 8-bit step of the stored levels): decoding by table
+        and encoding by a search of the 255 rounding thresholds keep a 2048² chain well under a second."""
         levels = [self.texels]
-        linear = decode_8bit(self.texels)
+        linear = _level_one(self.texels)
+        if linear is not None:
+            levels.append(_encode_fast(linear))
+        else:
+            linear = _DECODE[self.texels]
+            linear[..., 3] = self.texels[..., 3] * np.float32(1.0 / 255.0)
         while linear.shape[0] > 1 or linear.shape[1] > 1:
             linear = _halve(_halve(linear, 0), 1)
-            levels.append(encode_8bit(linear))
+            levels.append(_encode_fast(linear))
         return levels
 
     @cached_property
