@@ -4,8 +4,8 @@ Texels are stored as sRGB-encoded 8-bit RGBA, as image files hold them; the GPU 
 ``rgba8unorm-srgb``, so sampling and filtering happen in linear space. WebGPU does not generate mipmaps:
 the chain is built here, each level a box filter of the one above *in linear light* (averaging sRGB
 values would darken every edge), in float32 through decode and encode tables (within one 8-bit code of
-a float64 filter: tests/test_textures.py), and encoded back to sRGB 8-bit. Odd sizes use the three-tap polyphase
-box of a non-power-of-two reduction, so every texel of a level contributes with its exact area.
+a float64 filter: tests/test_textures.py), and encoded back to sRGB 8-bit. Odd sizes use the three-tap
+polyphase box of a non-power-of-two reduction, so every texel of a level contributes with its exact area.
 
 Texture coordinates on a ``Mesh`` use WebGPU's convention: (0, 0) is the top-left corner of image row 0
 and t grows downwards. Loaders convert to it (an OBJ's or a PLY's v grows upwards: t = 1 − v).
