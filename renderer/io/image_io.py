@@ -65,6 +65,11 @@ def _atomic_write(path: Path, write) -> None:
             os.unlink(tmp)
 
 
+def temp_pattern(path: Path) -> str:
+    """The glob of the temporary names writing ``path`` uses (beside it): what a killed writer leaves."""
+    return f".{Path(path).name}.*"
+
+
 def save_png(path: Path, image: np.ndarray, encode_srgb: bool = True) -> None:
     from PIL import Image  # deferred: only the PNG path needs Pillow
 

@@ -179,39 +179,53 @@ class Sweep:
         return sum(len(c[-1]) for c in self.configurations())
 
 
-def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
-    from renderer.gpu.mesh_buffers import vertex_layout
+# This process's exact images and offscreen target, kept across configurations (and across the tasks a
+# Dask worker runs for a distributed sweep): the exact image is the same for every tessellation.
+_cache: dict = {}
+
+
+def _exact(surface: str, size: tuple[int, int]) -> np.ndarray:
+    if ("exact", surface, size) not in _cache:
+        study = STUDIES[surface]
+        _cache["exact", surface, size] = exact_image(
+            study.surface, study_camera(study), size, MATERIAL, LIGHTS, AMBIENT, (0.0, 0.0, 0.0)
+        )
+    return _cache["exact", surface, size]
+
+
+def _offscreen(renderer, size: tuple[int, int]):
     from renderer.gpu.offscreen import Offscreen
+
+    if _cache.get("offscreen_size") != size:
+        if "offscreen" in _cache:
+            _cache["offscreen"].destroy()
+        _cache["offscreen"], _cache["offscreen_size"] = Offscreen(renderer.device, size, 1), size
+    return _cache["offscreen"]
+
+
+def run_configuration(sweep: Sweep, configuration: tuple) -> list[Result]:
+    """The results of one of ``sweep.configurations()`` (every variant of one tessellation), on this
+    process's renderer: the unit a distributed sweep sends to a worker."""
+    from renderer.gpu.mesh_buffers import vertex_layout
     from renderer.gpu.offscreen_render import get_renderer
 
     renderer = get_renderer()
-    offscreen = Offscreen(renderer.device, sweep.size, 1)
-    exact = {
-        s: exact_image(
-            STUDIES[s].surface,
-            study_camera(STUDIES[s]),
-            sweep.size,
-            MATERIAL,
-            LIGHTS,
-            AMBIENT,
-            (0.0, 0.0, 0.0),
+    offscreen = _offscreen(renderer, sweep.size)
+    surface, shape, level, params, normals, variants = configuration
+    study = STUDIES[surface]
+    scene = study_scene(study, shape, params, normals)
+    node = scene.roots[0]
+    edge = mean_edge_length(node.mesh, study.surface.world_from_model)
+    results = []
+    for variant in variants:
+        model, interpolation = VARIANTS[variant].model, VARIANTS[variant].interpolation
+        r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
+            renderer, scene, offscreen, model, interpolation, sweep.repeats
         )
-        for s in sweep.surfaces
-    }
-    results, total = [], sweep.count()
-    for surface, shape, level, params, normals, variants in sweep.configurations():
-        study = STUDIES[surface]
-        scene = study_scene(study, shape, params, normals)
-        node = scene.roots[0]
-        edge = mean_edge_length(node.mesh, study.surface.world_from_model)
-        for variant in variants:
-            model, interpolation = VARIANTS[variant].model, VARIANTS[variant].interpolation
-            r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
-                renderer, scene, offscreen, model, interpolation, sweep.repeats
-            )
-            gpu_mesh = renderer.gpu_mesh(node, vertex_layout(model))
-            flat = model is ShadingModel.FLAT
-            result = Result(
+        gpu_mesh = renderer.gpu_mesh(node, vertex_layout(model))
+        flat = model is ShadingModel.FLAT
+        results.append(
+            Result(
                 surface=surface,
                 shape=shape,
                 params=dict(params),
@@ -222,15 +236,38 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None) -> list[Result]:
                 vertices=gpu_mesh.vertices,
                 bytes_uploaded=gpu_mesh.bytes_uploaded,
                 edge=edge,
-                **error_metrics(image, exact[surface]),
+                **error_metrics(image, _exact(surface, sweep.size)),
                 render_ms=r_ms,
                 render_iqr_ms=r_iqr,
                 readback_ms=rb_ms,
                 readback_iqr_ms=rb_iqr,
             )
-            results.append(result)
-            on_result(result, len(results), total)
-        renderer.forget(node)  # the next tessellation replaces this one: free its buffers
+        )
+    renderer.forget(node)  # the next tessellation replaces this one: free its buffers
+    return results
+
+
+def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None, run_all=None) -> list[Result]:
+    """Every configuration, in the sweep's order. ``run_all(configurations, done)``, when given, runs
+    ``run_configuration`` for each somewhere else (a Dask cluster) and calls ``done(i, results)`` as each
+    finishes, in any order; the results are put back in the sweep's order, so they are the same rows."""
+    configurations = list(sweep.configurations())
+    total = sweep.count()
+    by_configuration: dict[int, list[Result]] = {}
+    finished = []
+
+    def done(i: int, rs: list[Result]) -> None:
+        by_configuration[i] = rs
+        for r in rs:
+            finished.append(r)
+            on_result(r, len(finished), total)
+
+    if run_all is None:
+        for i, c in enumerate(configurations):
+            done(i, run_configuration(sweep, c))
+    else:
+        run_all(configurations, done)
+    results = [r for i in range(len(configurations)) for r in by_configuration[i]]
     mark_pareto(results)
     return results
 

@@ -105,6 +105,23 @@ def add_parser(sub) -> None:
     )
     o.add_argument("--size", type=common.size, default=(256, 256), metavar="WxH", help="default 256x256")
 
+    bb = bsub.add_parser(
+        "batch",
+        help="shade batch (1 process, 1 and 2 Dask workers) against N separate shade render processes",
+        description="The same N small jobs (the default scene, models cycling flat/gouraud/phong, a "
+        "different camera azimuth each, one PNG) through N separate `shade render` processes and through "
+        "`shade batch` in one process and on local Dask clusters of 1 and 2 workers, each side a process "
+        "timed from start to exit, rounds alternating; then where a job's time goes, from a cProfile of "
+        "the in-process batch.",
+    )
+    bb.add_argument("--jobs", type=int, default=200, help="jobs per side (default 200)")
+    bb.add_argument(
+        "--size", type=common.size, default=(128, 128), metavar="WxH", help="image size (default 128x128)"
+    )
+    bb.add_argument("--rounds", type=int, default=1, help="rounds, alternating the sides (default 1)")
+    bb.add_argument("--no-render", action="store_true", help="skip the N shade render processes (slow)")
+    bb.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
     a = bsub.add_parser(
         "accuracy",
         help="error against exact images versus run time, per model and tessellation",
@@ -147,6 +164,15 @@ def add_parser(sub) -> None:
     a.add_argument(
         "--quick", action="store_true", help="256x256, up to 20,480 triangles, 3 repeats: under a minute"
     )
+    where = a.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="spread the sweep over a local Dask cluster of N worker processes (errors identical to a local "
+        "run; times are measured on workers sharing the machine)",
+    )
+    where.add_argument("--scheduler", metavar="ADDRESS", help="spread the sweep over a running Dask cluster")
     a.add_argument(
         "--save-table",
         type=Path,
@@ -167,6 +193,8 @@ def run(args) -> int:
         for line in report(args.size):
             print(line)
         return 0
+    if args.bench == "batch":
+        return run_batch_bench(args)
     if args.bench == "skips":
         from renderer.measure.bench import bench_skips, format_skips
 
@@ -195,6 +223,59 @@ def run(args) -> int:
 
     r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress)
     print(format_frame(r))
+    return 0
+
+
+def run_batch_bench(args) -> int:
+    import json
+    import os
+
+    from renderer.app.batch_bench import bench
+
+    if not 1 <= args.jobs <= 100_000 or not 1 <= args.rounds <= 100:
+        raise ShadeError("--jobs must be 1..100000 and --rounds 1..100")
+    if args.json:
+        from renderer.io.image_io import check_writable
+
+        check_writable(args.json)
+    r = bench(args.jobs, args.size, args.rounds, not args.no_render, common.progress)
+    common.progress("")
+    n, w = r["jobs"], r["wall"]
+    print(
+        f"{n} jobs (default scene, {args.size[0]}x{args.size[1]}, flat/gouraud/phong, one PNG each), "
+        f"{os.cpu_count()} CPUs, median of {args.rounds} round(s), wall time of each command start to exit"
+    )
+    print(f"{'side':<42} {'wall s':>8} {'jobs/s':>8} {'start s':>8} {'jobs s':>8} {'vs render':>9}")
+    base = w.get("render")
+    for side, wall in w.items():
+        label = f"{n} × shade render" if side == "render" else f"shade {side}"
+        start = f"{r['start'][side]:>8.2f}" if side in r["start"] else f"{'':>8}"
+        jobs_s = f"{r['jobs_phase'][side]:>8.2f}" if side in r["jobs_phase"] else f"{'':>8}"
+        ratio = f"{base / wall:>8.1f}×" if base else ""
+        print(f"{label:<42} {wall:>8.2f} {n / wall:>8.1f} {start} {jobs_s} {ratio}")
+    one, two = r["jobs_phase"]["batch --workers 1"], r["jobs_phase"]["batch --workers 2"]
+    print(
+        f"1 → 2 workers: jobs phase {one / two:.2f}× faster, wall "
+        f"{w['batch --workers 1'] / w['batch --workers 2']:.2f}× (start-up included)"
+    )
+    for side in ("batch", "batch --workers 1"):
+        per_job = r["jobs_phase"][side] / n
+        print(
+            f"shade {side}: {1e3 * per_job:.2f} ms per job in the jobs phase, of which "
+            f"{1e3 * r['busy_per_job'][side]:.2f} ms inside the job; the rest "
+            f"({1e3 * (per_job - r['busy_per_job'][side]):.2f} ms) is dispatch, results and the manifest"
+        )
+    p = r["profile"]
+    print(f"where a job's time goes (cProfile of shade batch in one process, {p['jobs']} jobs, warm):")
+    for stage, seconds in p["stages"].items():
+        print(f"  {stage:<46} {1e3 * seconds / p['jobs']:>7.2f} ms  {100 * seconds / p['total']:>5.1f} %")
+    print(f"  {'total per job':<46} {1e3 * p['total'] / p['jobs']:>7.2f} ms")
+    print(
+        f"  (of encode + write, the filesystem calls — temporary file, open, close, rename: "
+        f"{1e3 * p['filesystem'] / p['jobs']:.2f} ms)"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(r, indent=1))
     return 0
 
 
@@ -250,6 +331,39 @@ def run_speed(args) -> int:
     return 0
 
 
+def _distributed(workers: int | None, scheduler: str | None, sweep):
+    """A ``run_all`` for ``accuracy.run_sweep``: each configuration a task on a Dask cluster."""
+    import functools
+    import sys
+    import uuid
+
+    from renderer.app import cluster
+    from renderer.measure import accuracy
+
+    run = uuid.uuid4().hex[:8]
+
+    def run_all(configurations, done) -> None:
+        with cluster.connect(workers, scheduler) as where:
+            print(f"on {where.description}", file=sys.stderr)
+            if where.dashboard:
+                print(f"Dask dashboard: {where.dashboard}", file=sys.stderr)
+            failed = []
+            cluster.run_tasks(
+                where,
+                functools.partial(accuracy.run_configuration, sweep),
+                configurations,
+                on_result=done,
+                on_error=lambda i, exc: failed.append((i, exc)),
+                keys=lambda i: f"shade-accuracy-{i}-{run}",
+            )
+        if failed:
+            i, exc = failed[0]
+            c = configurations[i]
+            raise ShadeError(f"configuration {c[0]} {c[1]} level {c[2]} {c[4]}: {type(exc).__name__}: {exc}")
+
+    return run_all
+
+
 def run_accuracy(args) -> int:
     import shutil
 
@@ -280,7 +394,10 @@ def run_accuracy(args) -> int:
         print(report.table_row(r), flush=True)
         common.progress(f"[{'#' * (30 * i // n):<30}] {i}/{n}")
 
-    results = accuracy.run_sweep(sweep, on_result)
+    run_all = None
+    if args.workers is not None or args.scheduler is not None:
+        run_all = _distributed(args.workers, args.scheduler, sweep)
+    results = accuracy.run_sweep(sweep, on_result, run_all)
     common.progress("")
     for line in report.summary_lines(results):
         print(line)

@@ -1,0 +1,153 @@
+"""Where batch work runs: this process, a ``LocalCluster`` of N worker processes, or an existing Dask
+scheduler; and one loop that feeds tasks to it and hands back results as they finish.
+
+Each Dask worker gets the ``WarmRenderer`` plugin, which creates the process's device and renderer once
+when the worker starts (and again if Dask restarts a killed worker), so every job on it is a warm frame.
+Workers run one task at a time (one thread): the renderer is not shared between threads, and lavapipe
+already spreads a frame over the CPU's cores.
+"""
+
+import contextlib
+import logging
+import socket
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+
+from renderer.errors import ShadeError
+
+DASHBOARD_PORT = 8787
+
+
+def _dashboard_address() -> str:
+    """Dask's usual :8787 when it is free, else any free port (Dask would warn and do the same)."""
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", DASHBOARD_PORT))
+            return f":{DASHBOARD_PORT}"
+        except OSError:
+            return ":0"
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError:  # Dask not installed: only the in-process runner is available
+    WorkerPlugin = object
+
+
+class WarmRenderer(WorkerPlugin):
+    """Dask worker plugin: the worker process's device and renderer, made when the worker starts."""
+
+    name = "shade-warm-renderer"
+
+    def setup(self, worker) -> None:
+        from renderer.app.render_job import warm_up
+
+        warm_up()
+
+
+@dataclass
+class Where:
+    """What ``connect`` gave: a Dask client (None: this process), its dashboard, and how many workers."""
+
+    client: object | None
+    dashboard: str | None
+    workers: int
+    description: str
+
+
+@contextlib.contextmanager
+def connect(
+    workers: int | None = None, scheduler: str | None = None, dashboard: bool = True
+) -> Iterator[Where]:
+    """This process (neither given), a LocalCluster of ``workers`` processes, or the scheduler at
+    ``scheduler``. Everything started here is closed on leaving, also on Ctrl-C."""
+    if workers is None and scheduler is None:
+        yield Where(None, None, 1, "this process")
+        return
+    if workers is not None and scheduler is not None:
+        raise ShadeError("give --workers or --scheduler, not both (a scheduler has its own workers)")
+    if workers is not None and not 1 <= workers <= 1024:
+        raise ShadeError(f"--workers must be 1..1024, got {workers}")
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ShadeError("--workers/--scheduler need Dask: pip install 'dask[distributed]'") from None
+    with contextlib.ExitStack() as stack:
+        if scheduler is not None:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="10s"))
+            except (OSError, TimeoutError) as exc:
+                raise ShadeError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            except ValueError as exc:
+                raise ShadeError(f"--scheduler {scheduler}: {exc}") from None
+            count = len(client.scheduler_info().get("workers", {}))
+            if count == 0:
+                raise ShadeError(f"--scheduler {scheduler}: the cluster has no workers")
+            description = f"the Dask cluster at {scheduler} ({count} workers)"
+        else:
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=_dashboard_address() if dashboard else None,
+                    silence_logs=logging.ERROR,
+                )
+            )
+            client = stack.enter_context(Client(cluster))
+            count = workers
+            description = f"a local Dask cluster of {workers} worker process{'es' if workers > 1 else ''}"
+        client.register_plugin(WarmRenderer(), name=WarmRenderer.name)
+        link = client.dashboard_link if dashboard else None
+        yield Where(client, link, count, description)
+
+
+def run_tasks(
+    where: Where,
+    fn: Callable,
+    items: Iterable,
+    on_result: Callable[[int, object], None],
+    on_error: Callable[[int, BaseException], None],
+    keys: Callable[[int], str] = lambda i: f"shade-task-{i}",
+) -> None:
+    """``fn(item)`` for every item, here or on the cluster; ``on_result(i, value)`` as each finishes (in
+    whatever order), ``on_error(i, exception)`` where a task itself failed (``KilledWorker``: the
+    workers running it kept dying). At most a bounded window of tasks is submitted at once, so a batch of
+    millions keeps the scheduler's and the client's memory flat."""
+    items = list(items)
+    if where.client is None:
+        for i, item in enumerate(items):
+            on_result(i, fn(item))
+        return
+    from distributed import as_completed
+
+    client = where.client
+    window = max(64, 8 * where.workers)
+    pending = iter(enumerate(items))
+    index = {}
+
+    def submit() -> bool:
+        nxt = next(pending, None)
+        if nxt is None:
+            return False
+        i, item = nxt
+        future = client.submit(fn, item, key=keys(i), pure=False, retries=0)
+        index[future.key] = i
+        done.add(future)
+        return True
+
+    done = as_completed()
+    for _ in range(window):
+        if not submit():
+            break
+    for future in done:
+        i = index.pop(future.key)
+        try:
+            value = future.result()
+        except Exception as exc:  # KilledWorker, or a result that could not come back
+            future.release()
+            on_error(i, exc)
+        else:
+            future.release()
+            on_result(i, value)
+        submit()
