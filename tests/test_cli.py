@@ -202,10 +202,16 @@ def test_bench_frame_prints_a_median(tmp_path):
 
 
 def test_bench_speed_quick_prints_medians_and_cold_start():
-    r = shade("bench", "speed", "--quick", "--models", "phong")
+    r = shade("bench", "speed", "--quick", "--models", "phong", "--readback", "display", "--frames", "1")
     assert r.returncode == 0, r.stderr
     rows = [ln for ln in r.stdout.splitlines() if ln.startswith("phong")]
-    assert len(rows) == 2 and all(float(ln.split()[3]) > 0 for ln in rows)
+    labels = [ln[:40].strip() for ln in rows]
+    assert labels == [
+        "phong 1 triangle 64x64 display",
+        "phong 1,280 tris 512x512 display",
+        "phong 20,480 tris 512x512 display",
+    ]
+    assert all(float(ln[40:50]) > 0 for ln in rows)
     cold = {ln.split("  ")[0].strip(): ln.split() for ln in r.stdout.splitlines() if ln.startswith("shade ")}
     assert set(cold) == {"shade default scene", "shade icosphere 20,480"}  # --quick: no in-line FFI run
     assert all(float(row[-1]) > 50 for row in cold.values())  # peak RSS, MiB

@@ -24,7 +24,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4f {
-    return vec4f(in.colour, 1.0);  // alpha = coverage
+    return fragment_output(in.colour);  // alpha = coverage
 }
 
 // Textured: the same two colours of the equation (the part T multiplies, the part it does not) once per

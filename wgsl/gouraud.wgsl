@@ -40,7 +40,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4f {
-    return vec4f(in.colour, 1.0);
+    return fragment_output(in.colour);
 }
 
 @vertex
@@ -51,7 +51,7 @@ fn vs_linear(v: VertexIn) -> VertexOutLinear {
 
 @fragment
 fn fs_linear(in: VertexOutLinear) -> @location(0) vec4f {
-    return vec4f(in.colour_times_w / in.w, 1.0);
+    return fragment_output(in.colour_times_w / in.w);
 }
 
 // Textured: the equation still per vertex, but as two interpolated colours — the part T multiplies and

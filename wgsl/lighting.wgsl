@@ -51,6 +51,18 @@ struct Lit {
     total: vec3f,  // modulated + added, summed as ke + Ia·ka + Σ fatt·Is·(kd·max(N·L, 0) + ks·spec)
 }
 
+// What a fragment writes. Float targets keep NaN as NaN and alpha = coverage (1). An 8-bit display target
+// cannot hold NaN (it would quietly become 0), so display pipelines set FINITE_ALPHA: alpha is 0 where the
+// colour is not finite, over a background of alpha 1, and the readback can still refuse such an image.
+override FINITE_ALPHA: bool = false;
+
+fn fragment_output(colour: vec3f) -> vec4f {
+    if FINITE_ALPHA {
+        return vec4f(colour, select(0.0, 1.0, all_finite(colour)));
+    }
+    return vec4f(colour, 1.0);
+}
+
 // p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
 // length, or zero where it is undefined.
 fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {

@@ -25,7 +25,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4f {
-    return vec4f(lighting(in.rel_position, in.normal), 1.0);
+    return fragment_output(lighting(in.rel_position, in.normal));
 }
 
 // Textured: the same, with T sampled per fragment (texturing.wgsl).

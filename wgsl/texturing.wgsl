@@ -11,5 +11,5 @@ fn base_colour(uv: vec2f, tint: vec3f) -> vec3f {
 
 // colour = T · (Ia·ka + Σ fatt·Is·kd·max(N·L, 0)) + (ke + Σ fatt·Is·ks·spec)
 fn textured(modulated: vec3f, added: vec3f, uv: vec2f, tint: vec3f) -> vec4f {
-    return vec4f(modulated * base_colour(uv, tint) + added, 1.0);
+    return fragment_output(modulated * base_colour(uv, tint) + added);
 }

@@ -12,7 +12,7 @@ import wgpu
 
 from renderer.errors import ShadeError
 from renderer.gpu.mesh_buffers import GpuMesh, VertexLayout, upload, vertex_layout
-from renderer.gpu.pipelines import OUTPUT_FORMATS, PipelineKey, Pipelines
+from renderer.gpu.pipelines import OUTPUT_FORMATS, PipelineKey, Pipelines, is_display_format
 from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
 from renderer.scene.materials import Interpolation, ShadingModel
@@ -360,7 +360,8 @@ class Renderer:
         colour = {
             "view": target.color_view,
             "resolve_target": target.resolve_view,
-            "clear_value": (bg[0], bg[1], bg[2], 0.0),  # alpha 0: no coverage
+            # Float: alpha 0, no coverage. 8-bit: alpha 1, finite (a non-finite fragment writes 0).
+            "clear_value": (bg[0], bg[1], bg[2], 1.0 if is_display_format(target.color_format) else 0.0),
             "load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
             "store_op": wgpu.StoreOp.store,
         }

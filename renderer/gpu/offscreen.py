@@ -1,7 +1,11 @@
-"""An offscreen target with float readback: rgba32float without MSAA, rgba16float with 4× MSAA
-(WebGPU does not multisample rgba32float), and depth32float for reversed Z. With ``outputs=True`` it also
-holds the depth (r32float), normal (rgba32float) and id (r32sint) targets of the same frame (no MSAA:
-they are values at pixel centres, and integer ids cannot be resolved).
+"""Offscreen targets, one per use. *Float* (measuring: ``--float-out``, ``bench accuracy``, the exactness
+tests): rgba32float without MSAA, rgba16float with 4× MSAA (WebGPU does not multisample rgba32float), read
+back as linear float32. *Display* (the PNG of ``shade render``, the turntable): rgba8unorm-srgb, so the GPU
+clamps and sRGB-encodes on write and the readback is 4 bytes a pixel instead of 16 — on lavapipe the float
+target costs about twice the 8-bit one to draw into, and four times to copy and read back. Depth is
+depth32float for reversed Z in both. With ``outputs=True`` a float target also holds the depth
+(r32float), normal (rgba32float) and id (r32sint) targets of the same frame (no MSAA: they are values at
+pixel centres, and integer ids cannot be resolved).
 """
 
 import numpy as np
@@ -12,9 +16,24 @@ from renderer.gpu.frame import Target
 from renderer.gpu.pipelines import DEPTH_FORMAT, OUTPUT_FORMATS
 from renderer.gpu.readback import Readback
 
+DISPLAY_FORMATS = {True: "rgba8unorm-srgb", False: "rgba8unorm"}  # sRGB-encoded, or clamped linear
+
 
 class Offscreen:
-    def __init__(self, device, size: tuple[int, int], msaa: int = 1, outputs: bool = False):
+    """``display``: an 8-bit target (``srgb``: sRGB-encoded, else clamped linear), read by ``read_display``;
+    otherwise a float target read by ``read`` (and, with ``outputs``, ``read_outputs``)."""
+
+    def __init__(
+        self,
+        device,
+        size: tuple[int, int],
+        msaa: int = 1,
+        outputs: bool = False,
+        display: bool = False,
+        srgb: bool = True,
+    ):
+        if outputs and display:
+            raise ShadeError("the depth, normal and id outputs come with a float target, not a display one")
         if msaa not in (1, 4):
             raise ShadeError(f"msaa must be 1 or 4, got {msaa}")
         if outputs and msaa != 1:
@@ -32,7 +51,11 @@ class Offscreen:
         self.device, self.size, self.msaa = device, size, msaa
         self._readback = None
         self.readbacks_created = 0  # readback buffers made: one per target, reused every frame
-        self.format = "rgba32float" if msaa == 1 else "rgba16float"
+        self.display = display
+        if display:
+            self.format = DISPLAY_FORMATS[srgb]
+        else:
+            self.format = "rgba32float" if msaa == 1 else "rgba16float"
         usage = wgpu.TextureUsage.RENDER_ATTACHMENT
         extent = (w, h, 1)
         self.color = device.create_texture(
@@ -95,6 +118,8 @@ class Offscreen:
         One MAP_READ buffer is made per target and reused every frame (queue.read_texture would make
         a new staging buffer each call).
         """
+        if self.display:
+            raise ValueError("a display target is read with read_display()")
         texel = 16 if self.format == "rgba32float" else 8
         if self._readback is None:
             w, h = self.size
@@ -115,3 +140,21 @@ class Offscreen:
             "normal": normal_rb.read(normal_tex, np.float32)[..., :3].copy(),
             "id": id_rb.read(id_tex, np.int32, channels=1)[..., 0],
         }
+
+    def read_display(self) -> np.ndarray:
+        """The last frame of a display target as uint8 (H, W, 4), row 0 at the top: RGB as the PNG stores
+        it; alpha 255 where the colour was finite (see ``non_finite_pixels``). Waits for the GPU."""
+        if not self.display:
+            raise ValueError("a float target is read with read()")
+        if self._readback is None:
+            w, h = self.size
+            self._readback = Readback(self.device, self.size, 4, f"display readback {w}x{h}")
+            self.readbacks_created += 1
+        return self._readback.read(self.resolve or self.color, np.uint8)
+
+
+def non_finite_pixels(display: np.ndarray) -> int:
+    """How many pixels of a ``read_display`` image had a NaN or infinite colour: display pipelines write
+    alpha 0 there (wgsl/lighting.wgsl, FINITE_ALPHA) over a background of alpha 1, so an 8-bit image says
+    what the float check of a float image would."""
+    return int((display[..., 3] != 255).sum())

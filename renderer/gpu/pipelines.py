@@ -16,6 +16,13 @@ DEPTH_FORMAT = "depth32float"
 # The extra colour targets of wgsl/outputs.wgsl, in location order 1, 2, 3: view depth, unit world normal
 # (xyz), node index. Pipelines and passes with them are separate variants: a plain frame has none.
 OUTPUT_FORMATS = ("r32float", "rgba32float", "r32sint")
+
+
+def is_display_format(color_format: str) -> bool:
+    """An 8-bit target (the offscreen display target, the window): no NaN, alpha says finiteness."""
+    return "8unorm" in color_format
+
+
 # The smooth vertex buffer read for its positions only (the wireframe overlay).
 POSITION_ONLY_LAYOUT = {**SMOOTH_LAYOUT, "attributes": SMOOTH_LAYOUT["attributes"][:1]}
 
@@ -116,6 +123,9 @@ class Pipelines:
         label += "/outputs" if key.outputs else ""
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
+        constants = dict(key.constants)
+        if is_display_format(key.color_format):
+            constants["FINITE_ALPHA"] = 1.0  # the output contract of an 8-bit target, not a lighting term
         return self.device.create_render_pipeline(
             label=label,
             layout=self.textured_layout if key.textured else self.layout,
@@ -125,7 +135,7 @@ class Pipelines:
                 "module": module,
                 "entry_point": vs,
                 "buffers": [layout],
-                "constants": dict(key.constants),
+                "constants": constants,
             },
             primitive={
                 "topology": wgpu.PrimitiveTopology.triangle_list,
@@ -142,6 +152,6 @@ class Pipelines:
                 "module": module,
                 "entry_point": fs,
                 "targets": targets,
-                "constants": dict(key.constants),
+                "constants": constants,
             },
         )

@@ -31,7 +31,12 @@ class Readback:
             (w, h, 1),
         )
         self.device.queue.submit([encoder.finish()])
-        self.buffer.map_sync(wgpu.MapMode.READ)
+        # "READ_NOSYNC" (wgpu-py's own mode for its read_texture/read_buffer): plain READ first submits an
+        # empty command buffer, a workaround for wgpu-native #305, where data written through a *mapping*
+        # reads back as zeros unless a submit comes between. This buffer is only ever written by the copy
+        # just submitted, so that submit is a wasted round trip every frame (tests/test_readback.py reads
+        # consecutive different frames to show each readback is its own frame).
+        self.buffer.map_sync("READ_NOSYNC")
         try:
             data = np.frombuffer(self.buffer.read_mapped(copy=False), dtype=np.uint8).reshape(h, self.row)
             # One copy out of the mapped memory (it is gone after unmap), viewed as the texel type.

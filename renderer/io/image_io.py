@@ -71,13 +71,55 @@ def temp_pattern(path: Path) -> str:
 
 
 def save_png(path: Path, image: np.ndarray, encode_srgb: bool = True) -> None:
+    """A linear float image (H, W, ≥3) as the display PNG (clamped, sRGB-encoded unless told not to)."""
+    save_png_8bit(path, to_8bit(image, encode_srgb))
+
+
+def save_png_8bit(path: Path, pixels: np.ndarray) -> None:
+    """An 8-bit image already in display form as an RGB PNG: (H, W, 3), or (H, W, 4) whose 4th channel
+    is dropped (Pillow decodes the RGBA rows as RGBX: no NumPy copy first)."""
     from PIL import Image  # deferred: only the PNG path needs Pillow
 
-    pixels = to_8bit(image, encode_srgb)
-    _atomic_write(
-        path,
-        lambda tmp: Image.fromarray(pixels, "RGB").save(tmp, format="PNG", compress_level=PNG_COMPRESS_LEVEL),
-    )
+    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
+        raise ValueError(f"expected (H, W, 3|4) uint8, got {pixels.shape} {pixels.dtype}")
+    h, w, c = pixels.shape
+    if c == 4 and pixels.flags.c_contiguous:
+        image = Image.frombytes("RGB", (w, h), pixels, "raw", "RGBX")
+    else:
+        image = Image.fromarray(np.ascontiguousarray(pixels[..., :3]), "RGB")
+    _atomic_write(path, lambda tmp: image.save(tmp, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
+
+
+class PngWriter:
+    """Writes 8-bit frames as PNGs on one worker thread (Pillow's zlib releases the GIL), so encoding frame
+    i overlaps drawing frame i+1; at most two frames wait, so memory stays flat. ``overlap=False`` writes
+    in the caller's thread. Use as a context manager: leaving it waits for every frame (and raises the
+    first failure)."""
+
+    def __init__(self, overlap: bool = True):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.pool = ThreadPoolExecutor(max_workers=1) if overlap else None
+        self.pending: list = []
+
+    def write(self, path: Path, pixels: np.ndarray) -> None:
+        if self.pool is None:
+            save_png_8bit(path, pixels)
+            return
+        self.pending.append(self.pool.submit(save_png_8bit, path, pixels))
+        if len(self.pending) > 2:
+            self.pending.pop(0).result()
+
+    def __enter__(self) -> "PngWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        try:
+            for f in self.pending:
+                f.result()
+        finally:
+            if self.pool is not None:
+                self.pool.shutdown()
 
 
 def write_bytes(path: Path, data: bytes) -> None:

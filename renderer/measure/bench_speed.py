@@ -1,165 +1,342 @@
-"""``shade bench speed``: warm frame times (render + float readback to NumPy) of an icosphere with smooth
-normals under one point light, for each model at the issue's sizes; the cold start of ``shade render``;
-peak memory; and, with ``--peers``, the same scenes through moderngl in separate processes, so the ratios
-come from one run on one machine. With ``--peers`` the same scenes also run through moderngl and pygfx
-(each when installed: ``pip install -e '.[peers]'``), each in its own processes.
+"""``shade bench speed``: warm frames of the one workload (renderer/measure/peers/workload.py: an icosphere
+with smooth normals under one point light, or one triangle for the fixed cost) for each model, size and
+readback — ``display`` (8-bit sRGB, what a PNG needs) and ``float`` (linear float32, what measuring
+needs) — and, with ``--peers``, the same workloads through the moderngl peer, a raw wgpu-py loop (the floor
+of this stack) and pygfx, each in its own process, interleaved with shade round by round in shuffled order
+so that a noisy shared machine slows every side alike; ratios are taken round by round and their median
+reported. Also the cold start (bench_cold.py), peak memory, and the turntable against moderngl's loop
+writing the same PNGs.
 """
 
 import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from renderer.measure.timing import time_frames
+from renderer.errors import ShadeError
+from renderer.measure.peers import workload
+from renderer.measure.peers.serve import WARMUP, peak_rss_mib
 from renderer.scene.camera import Camera
 from renderer.scene.lights import PointLight
-from renderer.scene.materials import Material
+from renderer.scene.materials import Material, ShadingModel
 from renderer.scene.meshes import build_shape
 from renderer.scene.scene import Node, Scene
 
+__all__ = ["peak_rss_mib"]
+
 SUBDIVISIONS = (3, 5, 7)  # 1,280, 20,480 and 327,680 triangles
 SIZES = ((512, 512), (1920, 1080))
+READBACKS = ("display", "float")
+FIXED = {"mesh": "triangle", "size": [64, 64]}  # the fixed cost of a frame: one triangle at 64²
+# Peer processes: name → (module, the package it needs).
+PEERS = {
+    "moderngl": ("renderer.measure.peers.moderngl_peer", "moderngl"),
+    "wgpu floor": ("renderer.measure.peers.wgpu_floor", "wgpu"),
+    "pygfx": ("renderer.measure.peers.pygfx_peer", "pygfx"),
+}
 
 
 def icosphere_scene(subdivisions: int) -> Scene:
+    """The workload as a shade scene (``shade bench frame`` uses it too)."""
+    return workload_scene({"mesh": "icosphere", "subdivisions": subdivisions})
+
+
+def workload_scene(spec: dict) -> Scene:
     scene = Scene(
-        camera=Camera(eye=(0.0, 0.0, 3.2)),
-        lights=[PointLight(position=(3.0, 3.0, 3.0))],
-        ambient=(0.1, 0.1, 0.1),
+        camera=Camera(eye=workload.EYE),
+        lights=[PointLight(position=workload.LIGHT_POSITION)],
+        ambient=workload.AMBIENT,
+        background=workload.BACKGROUND,
     )
-    scene.add(Node("sphere", build_shape("icosphere", {"subdivisions": subdivisions}), material=Material()))
+    mesh = workload.mesh_for(spec) if spec["mesh"] == "triangle" else None
+    if mesh is None:
+        mesh = build_shape("icosphere", {"subdivisions": int(spec["subdivisions"])})
+    scene.add(Node("sphere" if spec["mesh"] != "triangle" else "triangle", mesh, material=Material()))
     return scene
 
 
-def warm(configs, models, repeats: int, progress) -> list[dict]:
-    from renderer.gpu.offscreen import Offscreen
-    from renderer.gpu.offscreen_render import get_renderer
+class ShadeSide:
+    """shade in this process, behind the same interface as the peers' serve loop."""
 
-    renderer = get_renderer()
-    out, total, done = [], len(configs) * len(models), 0
-    for subdivisions, size in configs:
-        scene = icosphere_scene(subdivisions)
-        target = Offscreen(renderer.device, size)
-        for model in models:
-            done += 1
-            progress(
-                f"[{done}/{total}] {model.value} {scene.roots[0].mesh.triangle_count:,} triangles {size}"
-            )
+    def __init__(self):
+        from renderer.gpu.offscreen_render import get_renderer
 
-            def frame(model=model, scene=scene, target=target):
-                renderer.render(scene, target.target, model=model)
-                target.read()
+        self.renderer = get_renderer()
+        self.target = self.scene = None
 
-            t = time_frames(frame, repeats)
-            median, iqr = t["median_ms"], t["iqr_ms"]
-            out.append(
-                {
-                    "model": model.value,
-                    "subdivisions": subdivisions,
-                    "size": list(size),
-                    "triangles": scene.roots[0].mesh.triangle_count,
-                    "median_ms": median,
-                    "iqr_ms": iqr,
-                }
-            )
-        renderer.forget(scene.roots[0])
+    def info(self) -> str:
+        from renderer.gpu.device import adapter_summary
+
+        return f"shade, {adapter_summary()}"
+
+    def setup(self, spec: dict) -> None:
+        from renderer.gpu.offscreen import Offscreen
+
+        self.release()
+        self.scene = workload_scene(spec)
+        self.model = ShadingModel(spec["model"])
+        self.display = spec["readback"] == "display"
+        self.target = Offscreen(self.renderer.device, tuple(spec["size"]), display=self.display)
+        for _ in range(WARMUP):
+            self.last = self.frame()
+
+    def frame(self) -> np.ndarray:
+        self.renderer.render(self.scene, self.target.target, model=self.model)
+        return self.target.read_display() if self.display else self.target.read()
+
+    def time(self, frames: int) -> list[float]:
+        times = []
+        for _ in range(frames):
+            t = time.perf_counter()
+            self.last = self.frame()
+            times.append(1e3 * (time.perf_counter() - t))
+        return times
+
+    def image(self) -> np.ndarray:
+        return self.last
+
+    def release(self) -> None:
+        if self.target is not None:
+            self.target.destroy()
+            self.renderer.forget(self.scene.roots[0])
+            self.target = None
+
+    def quit(self) -> float:
+        self.release()
+        return peak_rss_mib()
+
+
+class PeerProcess:
+    """A peer's serve loop in a child process (its memory and start-up are its own)."""
+
+    def __init__(self, name: str, module: str):
+        self.name = name
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", module],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        self.tmp = tempfile.mkdtemp(prefix=f"shade-{name.replace(' ', '-')}-")
+
+    def ask(self, **msg) -> dict:
+        self.proc.stdin.write(json.dumps(msg) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise ShadeError(f"the {self.name} peer exited (code {self.proc.poll()})")
+        reply = json.loads(line)
+        if "error" in reply:
+            raise ShadeError(f"the {self.name} peer failed: {reply['error'].splitlines()[0]}")
+        return reply
+
+    def info(self) -> str:
+        return self.ask(op="info")["renderer"]
+
+    def setup(self, spec: dict) -> None:
+        self.ask(op="setup", spec=spec)
+
+    def time(self, frames: int) -> list[float]:
+        return self.ask(op="time", frames=frames)["times_ms"]
+
+    def image(self) -> np.ndarray:
+        path = os.path.join(self.tmp, "last.npy")
+        self.ask(op="image", out=path)
+        return np.load(path)
+
+    def turntable(self, spec: dict, frames: int, out: str) -> float:
+        return self.ask(op="turntable", spec=spec, frames=frames, out=out)["seconds"]
+
+    def quit(self) -> float:
+        try:
+            return self.ask(op="quit")["peak_rss_mib"]
+        finally:
+            self.proc.wait(timeout=60)
+
+
+def start_peers(names, progress) -> dict:
+    import importlib.util
+
+    found = {}
+    for name in names:
+        module, package = PEERS[name]
+        if importlib.util.find_spec(package) is None:
+            found[name] = None
+            continue
+        progress(f"starting the {name} peer")
+        found[name] = PeerProcess(name, module)
+    return found
+
+
+def supports(name: str, spec: dict) -> bool:
+    """pygfx reads back only its 8-bit canvas and has no per-vertex (Gouraud) or per-triangle (flat)
+    lighting, so it joins the Phong display rows only."""
+    return name != "pygfx" or (spec["model"] == "phong" and spec["readback"] == "display")
+
+
+def picture_check(ours: np.ndarray, theirs: np.ndarray) -> float:
+    """Share of pixels within 2 levels (display) or 2/255 (float) in every channel: evidence the two sides
+    drew the same picture, not just the same number of triangles."""
+    a, b = ours[..., :3].astype(np.float64), theirs[..., :3].astype(np.float64)
+    tol = 2.0 if ours.dtype == np.uint8 else 2.0 / 255.0
+    return float((np.abs(a - b) <= tol).all(axis=2).mean())
+
+
+def measure(spec: dict, sides: dict, rounds: int, frames: int, rng) -> dict:
+    """Each side set up, then ``rounds`` rounds of ``frames`` frames, sides in a new random order each
+    round; per side the median of each round, and of all its frames."""
+    active = {name: side for name, side in sides.items() if name == "shade" or supports(name, spec)}
+    for side in active.values():
+        side.setup(spec)
+    per_round: dict[str, list[float]] = {name: [] for name in active}
+    every: dict[str, list[float]] = {name: [] for name in active}
+    for _ in range(rounds):
+        for name in rng.permutation(list(active)):
+            t = active[name].time(frames)
+            per_round[name].append(float(np.median(t)))
+            every[name] += t
+    out = {"spec": spec, "sides": {}}
+    for name in active:
+        entry = {"median_ms": float(np.median(every[name])), "round_ms": per_round[name]}
+        if name != "shade":
+            ratios = np.array(per_round["shade"]) / np.array(per_round[name])
+            entry["round_ratios"] = [float(r) for r in ratios]
+            entry["ratio"] = float(np.median(ratios))  # shade / this side, round by round
+            if spec["mesh"] != "triangle" and tuple(spec["size"]) == (512, 512):
+                entry["same_picture"] = picture_check(active["shade"].image(), active[name].image())
+        out["sides"][name] = entry
     return out
 
 
-def peak_rss_mib() -> float:
-    """This process's own peak resident memory. VmHWM belongs to the address space made at exec; the
-    rusage figure would also count the parent's memory copied at fork (a Linux quirk)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+def specs(models, configs, readbacks) -> list[dict]:
+    out = []
+    for readback in readbacks:
+        for model in models:
+            out.append({**FIXED, "model": model, "readback": readback})
+        for size in sorted({size for _, size in configs}, key=lambda s: s[0] * s[1]):
+            for model in models:
+                for s in sorted({s for s, sz in configs if sz == size}):
+                    spec = {"mesh": "icosphere", "subdivisions": s, "model": model, "size": list(size)}
+                    out.append({**spec, "readback": readback})
+    return out
 
 
-def _timed_child(cmd: list[str]) -> tuple[float, float, str]:
-    """(wall seconds, the child's own peak RSS in MiB from its last output line, the rest of stdout)."""
-    t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    wall = time.perf_counter() - t
-    if r.returncode != 0:
-        raise RuntimeError(f"{cmd[:3]} failed: {r.stderr.strip().splitlines()[-1:]}")
-    *body, last = r.stdout.strip().splitlines()
-    return wall, float(last.split()[-1]), "\n".join(body)
-
-
-PEERS = {"moderngl": "moderngl", "pygfx": "pygfx"}  # peer name → the package it needs
-
-
-def run_peer(name: str, configs, repeats: int, tmp: str) -> dict | None:
-    """The peer's warm figures and cold start, each from its own process; None when not installed."""
-    import importlib.util
-
-    if importlib.util.find_spec(PEERS[name]) is None:
-        return None
-    script = [sys.executable, "-m", f"renderer.measure.peers.{name}_peer"]
-    spec = json.dumps([[s, w, h] for s, (w, h) in configs])
-    _, warm_rss, stdout = _timed_child([*script, "warm", spec, str(repeats)])
-    result = json.loads(stdout)
-    colds, rss = [], []
-    for i in range(3):
-        wall, peak, _ = _timed_child([*script, "cold", os.path.join(tmp, f"{name}{i}.png")])
-        colds.append(wall)
-        rss.append(peak)
-    result.update(
-        cold_median_s=float(np.median(colds)), cold_peak_rss_mib=max(rss), warm_peak_rss_mib=warm_rss
-    )
-    return result
-
-
-def table(ours: list[dict], peers: dict) -> list[str]:
-    """Our medians, and for each peer present its median and our ratio to it (< 1: shade is faster)."""
-    present = {name: p for name, p in peers.items() if p}
-    medians = {
-        name: {(r["subdivisions"], tuple(r["size"])): r["median_ms"] for r in p["results"]}
-        for name, p in present.items()
+def turntable_race(shade_turntable, peer, frames: int, rounds: int, rng, progress) -> dict:
+    """frames/s of ``shade turntable`` (the function the command runs, 8-bit display path, PNG encoding
+    overlapped with the next frame) against the moderngl loop writing the same PNGs the same way, at
+    512², Phong, 20,480 triangles, rounds alternated in random order."""
+    spec = {"mesh": "icosphere", "subdivisions": 5, "model": "phong", "size": [512, 512],
+            "readback": "display"}  # fmt: skip
+    fps: dict[str, list[float]] = {"shade": [], "moderngl": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            for name in rng.permutation(list(fps)):
+                progress(f"turntable round {r + 1}/{rounds}: {name}")
+                out = os.path.join(tmp, name)
+                os.makedirs(out, exist_ok=True)
+                if name == "shade":
+                    scene = workload_scene(spec)
+                    fps[name].append(shade_turntable(scene, Path(out), frames, tuple(spec["size"])))
+                else:
+                    fps[name].append(frames / peer.turntable(spec, frames, out))
+        same = np.asarray(_png(os.path.join(tmp, "shade", "frame_0001.png"))).astype(int) - np.asarray(
+            _png(os.path.join(tmp, "moderngl", "frame_0001.png"))
+        )
+    ratios = np.array(fps["shade"]) / np.array(fps["moderngl"])
+    return {
+        "spec": spec,
+        "frames": frames,
+        "fps": fps,
+        "round_ratios": [float(x) for x in ratios],
+        "ratio": float(np.median(ratios)),
+        "same_picture": float((np.abs(same) <= 2).all(axis=2).mean()),
     }
-    head = f"{'model':<8} {'triangles':>9} {'size':>9} {'median ms':>10} {'IQR':>6}"
-    head += "".join(f" {name + ' ms':>12} {'ratio':>6}" for name in present)
+
+
+def _png(path):
+    from PIL import Image
+
+    return Image.open(path).convert("RGB")
+
+
+def run(
+    models,
+    configs,
+    readbacks,
+    rounds: int,
+    frames: int,
+    peers: bool,
+    progress,
+    shade_turntable=None,
+    turntable_frames: int = 30,
+    seed: int = 0,
+    cold_runs: int = 7,
+    inline: bool = True,
+) -> dict:
+    from renderer.measure import bench_cold
+    from renderer.measure.report import machine
+
+    rng = np.random.default_rng(seed)
+    cold = bench_cold.run(cold_runs, progress, inline)  # first: before this process holds a device
+    found = start_peers(PEERS if peers else (), progress)
+    sides: dict = {"shade": ShadeSide()}
+    sides.update({name: p for name, p in found.items() if p is not None})
+    info = {name: side.info() for name, side in sides.items()}
+    results = []
+    todo = specs([m.value for m in models], configs, readbacks)
+    try:
+        for i, spec in enumerate(todo):
+            progress(f"[{i + 1}/{len(todo)}] {workload.label(spec)}")
+            results.append(measure(spec, sides, rounds, frames, rng))
+        race = None
+        if shade_turntable is not None and "moderngl" in sides:
+            race = turntable_race(shade_turntable, sides["moderngl"], turntable_frames, rounds, rng, progress)
+    finally:
+        peaks = {name: side.quit() for name, side in sides.items()}
+    return {
+        "machine": machine(),
+        "rounds": rounds,
+        "frames_per_round": frames,
+        "seed": seed,
+        "sides": info,
+        "missing": [name for name, p in found.items() if p is None],
+        "cold": cold,
+        "warm": results,
+        "turntable": race,
+        "peak_rss_mib": peaks,
+    }
+
+
+def table(result: dict) -> list[str]:
+    """One row per workload: shade's median and, per peer, its median and shade's ratio to it (the
+    median of the round-by-round ratios; < 1: shade is faster)."""
+    peers = [name for name in result["sides"] if name != "shade"]
+    head = f"{'workload':<40} {'shade ms':>9}"
+    head += "".join(f" {name + ' ms':>13} {'ratio':>6}" for name in peers)
     lines = [head]
-    for r in ours:
-        size = tuple(r["size"])
-        line = f"{r['model']:<8} {r['triangles']:>9,} {size[0]}x{size[1]:<4} "
-        line += f"{r['median_ms']:>10.2f} {r['iqr_ms']:>6.2f}"
-        for name in present:
-            m = medians[name].get((r["subdivisions"], size))
-            line += f" {m:>12.2f} {r['median_ms'] / m:>6.2f}" if m else ""
+    for r in result["warm"]:
+        line = f"{workload.label(r['spec']):<40} {r['sides']['shade']['median_ms']:>9.2f}"
+        for name in peers:
+            e = r["sides"].get(name)
+            line += f" {e['median_ms']:>13.2f} {e['ratio']:>6.2f}" if e else f" {'—':>13} {'':>6}"
         lines.append(line)
     return lines
 
 
-def run(
-    models, configs, repeats: int, peers: bool, progress, cold_runs: int = 7, inline: bool = True
-) -> dict:
-    import tempfile
-
-    from renderer.measure import bench_cold
-    from renderer.measure.report import machine
-
-    with tempfile.TemporaryDirectory() as tmp:
-        cold = bench_cold.run(cold_runs, progress, inline)  # first: before this process holds a device
-        ours = warm(configs, models, repeats, progress)
-        found = {}
-        for name in PEERS if peers else ():
-            progress(f"{name} peer")
-            found[name] = run_peer(name, configs, repeats, tmp)
-    return {
-        "machine": machine(),
-        "repeats": repeats,
-        "cold": cold,
-        "warm": ours,
-        "peers": found,
-        "warm_peak_rss_mib": peak_rss_mib(),
-    }
+def round_lines(result: dict) -> list[str]:
+    """The ratios round by round (shade / peer), so the spread behind each median is visible."""
+    lines = []
+    for r in result["warm"]:
+        for name, e in r["sides"].items():
+            if name == "shade":
+                continue
+            rounds = " ".join(f"{x:.2f}" for x in e["round_ratios"])
+            same = f"  same picture {100 * e['same_picture']:.1f} %" if "same_picture" in e else ""
+            lines.append(f"{workload.label(r['spec']):<40} shade/{name:<10} {rounds}{same}")
+    return lines

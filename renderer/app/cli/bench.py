@@ -29,14 +29,28 @@ def add_parser(sub) -> None:
 
     sp = bsub.add_parser(
         "speed",
-        help="warm frame times per model and size, cold start, peak memory (and peers)",
-        description="Median and IQR of warm frames (render + rgba32float readback to NumPy) of an icosphere "
-        "with smooth normals under one point light — 1,280, 20,480 and 327,680 triangles at 512x512 and "
-        "1920x1080 — for each model; the cold start of shade render (process start to PNG at 512x512: the "
-        "default scene and a 20,480-triangle icosphere, beside a lean moderngl script rendering the same "
-        "icosphere and shade with wgpu-py's in-line FFI, alternating runs, with the stages of shade's start) "
-        "and its peak RSS. --peers runs the same scenes through moderngl and pygfx (pip install '.[peers]') "
-        "in separate processes and prints the ratios.",
+        help="warm frame times per model, size and readback; with --peers beside moderngl, wgpu-py, pygfx",
+        description="Warm frames (render + readback to NumPy) of an icosphere with smooth normals under one "
+        "point light — 1,280, 20,480 and 327,680 triangles at 512x512 and 1920x1080, and one triangle at "
+        "64x64 (the fixed cost of a frame) — for each model, read back as 8-bit sRGB (display: what a PNG "
+        "needs) and as linear float32 (float: what measuring needs); the cold start of shade render (process "
+        "start to PNG at 512x512: the default scene and a 20,480-triangle icosphere, beside a lean moderngl "
+        "script rendering the same icosphere and shade with wgpu-py's in-line FFI, alternating runs, with "
+        "the stages of shade's start) and peak memory. --peers runs the same workloads (same mesh, "
+        "culling, light, readback format) through moderngl, a raw wgpu-py loop (the floor of this stack) and pygfx, each in its own "
+        "process, interleaved with shade round by round in shuffled order, and prints shade's ratio to "
+        "each (the median of the round-by-round ratios), the ratios of every round, and the turntable "
+        "against moderngl's loop writing the same PNGs.",
+    )
+    sp.add_argument("--peers", action="store_true", help="also measure the peers (pip install -e '.[peers]')")
+    sp.add_argument(
+        "--rounds", type=common.count(1), default=7, help="interleaved rounds per workload (default 7)"
+    )
+    sp.add_argument(
+        "--frames", type=common.count(1), default=3, help="timed frames per side per round (default 3)"
+    )
+    sp.add_argument(
+        "--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 3 rounds, no turntable"
     )
     sp.add_argument(
         "--cold-only",
@@ -46,11 +60,6 @@ def add_parser(sub) -> None:
     sp.add_argument(
         "--cold-runs", type=common.count(1), default=7, help="timed cold starts per configuration (default 7)"
     )
-    sp.add_argument("--peers", action="store_true", help="also measure moderngl and pygfx, when installed")
-    sp.add_argument(
-        "--repeats", type=common.count(1), default=20, help="timed frames per configuration (default 20)"
-    )
-    sp.add_argument("--quick", action="store_true", help="512x512 only, up to 20,480 triangles, 5 repeats")
     sp.add_argument(
         "--models",
         type=common.choices(["flat", "gouraud", "phong"]),
@@ -58,6 +67,14 @@ def add_parser(sub) -> None:
         metavar="LIST",
         help="comma-separated, of flat,gouraud,phong",
     )
+    sp.add_argument(
+        "--readback",
+        type=common.choices(["display", "float"]),
+        default=["display", "float"],
+        metavar="LIST",
+        help="comma-separated, of display (8-bit sRGB) and float (rgba32float)",
+    )
+    sp.add_argument("--seed", type=int, default=0, help="seed of the shuffled order (default 0)")
     sp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     t = bsub.add_parser(
@@ -282,6 +299,7 @@ def run_batch_bench(args) -> int:
 def run_speed(args) -> int:
     import json
 
+    from renderer.app.turntable import turntable
     from renderer.measure import bench_speed
 
     if args.json:
@@ -300,32 +318,45 @@ def run_speed(args) -> int:
         return 0
     configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
     if args.quick:
-        configs, args.repeats, args.cold_runs = [(s, (512, 512)) for s in (3, 5)], 5, 1
+        configs, args.rounds, args.cold_runs = [(s, (512, 512)) for s in (3, 5)], 3, 1
     models = [ShadingModel(m) for m in args.models]
     result = bench_speed.run(
-        models, configs, args.repeats, args.peers, common.progress, args.cold_runs, inline=not args.quick
-    )
+        models, configs, args.readback, args.rounds, args.frames, args.peers, common.progress,
+        shade_turntable=None if args.quick else turntable,
+        seed=args.seed, cold_runs=args.cold_runs, inline=not args.quick,
+    )  # fmt: skip
     common.progress("")
     m = result["machine"]
     print(
-        f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; "
-        f"median of {args.repeats} warm frames, render + float readback"
+        f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; {args.rounds} "
+        f"rounds x {args.frames} frames per side, interleaved in shuffled order (seed {args.seed}); medians; "
+        "render + readback (display: 8-bit sRGB; float: rgba32float); ratio = shade / peer, median of the "
+        "rounds'"
     )
-    for line in bench_speed.table(result["warm"], result["peers"]):
+    for name, info in result["sides"].items():
+        print(f"  {name}: {info}")
+    for line in bench_speed.table(result):
         print(line)
+    if args.peers:
+        print("ratios round by round (shade / peer) and the share of pixels equal within 2 levels:")
+        for line in bench_speed.round_lines(result):
+            print("  " + line)
+    race = result["turntable"]
+    if race:
+        fps = {k: float(sum(v) / len(v)) for k, v in race["fps"].items()}
+        print(
+            f"turntable {race['frames']} frames 512x512 phong 20,480 tris, PNGs written: shade "
+            f"{fps['shade']:.1f} frames/s, moderngl {fps['moderngl']:.1f} (shade/moderngl frames/s per round "
+            f"{' '.join(f'{x:.2f}' for x in race['round_ratios'])}; median {race['ratio']:.2f}); "
+            f"same picture {100 * race['same_picture']:.1f} %"
+        )
     from renderer.measure import bench_cold
 
     for line in bench_cold.report(result["cold"]):
         print(line)
-    print(f"peak RSS of this process after the warm sweep: {result['warm_peak_rss_mib']:.0f} MiB")
-    for name, peer in result["peers"].items():
-        if peer is None:
-            print(f"{name} is not installed (pip install -e '.[peers]'): no {name} figures")
-        else:
-            print(
-                f"{name} ({peer['renderer']}): cold start {peer['cold_median_s']:.2f} s, peak RSS "
-                f"{peer['cold_peak_rss_mib']:.0f} MiB cold, {peer['warm_peak_rss_mib']:.0f} MiB warm sweep"
-            )
+    print("peak RSS: " + ", ".join(f"{k} {v:.0f} MiB" for k, v in result["peak_rss_mib"].items()))
+    for name in result["missing"]:
+        print(f"{name} is not installed (pip install -e '.[peers]'): no {name} figures")
     if args.json:
         args.json.write_text(json.dumps(result, indent=1))
     return 0

@@ -20,7 +20,8 @@ without its suffix: -o out/{stem}.png --depth-out out/{stem}_depth.npy.
 
 The PNG is the display image: the linear result clamped to [0, 1] and sRGB-encoded (--linear-png
 writes the clamped linear values instead; --png-bits 16 writes 16 bits per channel; --transparent
-writes RGBA whose alpha is the coverage). For measuring, --float-out writes the unclamped linear
+writes RGBA whose alpha is the coverage). An 8-bit PNG alone is drawn into an 8-bit target (the GPU
+clamps and encodes); with any other output the frame is drawn in float and the PNG made from it. For measuring, --float-out writes the unclamped linear
 float32 array (H×W×4: RGB, alpha = coverage: 1 where geometry covers the pixel centre, 0 elsewhere; with
 --msaa 4 it is the fraction of samples covered, and the colour has half-float precision); .exr writes
 the same as OpenEXR (pip install 'shade[exr]').
@@ -191,7 +192,8 @@ def run(args) -> int:
     def stage(name: str) -> None:
         stages.append((name, time.perf_counter()))
 
-    from renderer.gpu.offscreen_render import get_renderer, render_array, render_outputs
+    from renderer.gpu.offscreen import non_finite_pixels
+    from renderer.gpu.offscreen_render import get_renderer, render_array, render_display, render_outputs
     from renderer.io import image_io
     from renderer.measure import metrics
 
@@ -223,26 +225,39 @@ def run(args) -> int:
             for line in apply_error_budget(scene, args.error_budget, model, args.accuracy_table):
                 if not args.quiet:
                     print(line)
-        if extras:
-            frame = render_outputs(scene, size, model, interpolation)
-        else:
-            frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
-        image = frame["color"]
         first = len(scenes) == 1 or path is inputs[0]
-        stage(("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)")
-        bad = metrics.nonfinite_pixels(image)
+        drawn = ("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)"
+        # Only an 8-bit display PNG wanted: draw into the 8-bit sRGB target (clamped and encoded on the
+        # GPU, a quarter of the readback); anything measured or wider takes the float frame.
+        display = plan.keys() == {"output"} and not extras and args.png_bits == 8 and not args.transparent
+        display = display and Path(plan["output"]).suffix.lower() == ".png"
+        if display:
+            pixels = render_display(scene, size, model, interpolation, args.msaa, not args.linear_png, False)
+            stage(drawn)
+            bad = non_finite_pixels(pixels)
+        else:
+            if extras:
+                frame = render_outputs(scene, size, model, interpolation)
+            else:
+                frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
+            image = frame["color"]
+            stage(drawn)
+            bad = metrics.nonfinite_pixels(image)
         if bad:
             raise ShadeError(
                 f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written"
             )
-        image_io.save_color(
-            plan["output"],
-            image,
-            bits=args.png_bits,
-            transparent=args.transparent,
-            linear=args.linear_png,
-            background=scene.background,
-        )
+        if display:
+            image_io.save_png_8bit(plan["output"], pixels)
+        else:
+            image_io.save_color(
+                plan["output"],
+                image,
+                bits=args.png_bits,
+                transparent=args.transparent,
+                linear=args.linear_png,
+                background=scene.background,
+            )
         if "float_out" in plan:
             image_io.save_color(plan["float_out"], image)
         for attr, kind in (("depth_out", "depth"), ("normal_out", "normal"), ("id_out", "id")):

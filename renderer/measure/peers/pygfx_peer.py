@@ -1,62 +1,68 @@
-"""The pygfx peer for ``shade bench speed --peers``: the same icosphere scene (smooth normals, one
-point light, MeshPhongMaterial) through pygfx's offscreen canvas on the same wgpu/lavapipe, with
-supersampling and anti-aliasing off, read back to NumPy. Run as a script; prints one JSON object and its
-peak memory. Not imported by shade itself.
+"""The pygfx peer of ``shade bench speed --peers``: the workload of workload.py (the same mesh, camera,
+one point light of the same colour, the material's colours and shininess) drawn by pygfx's
+MeshPhongMaterial (per-fragment Blinn-Phong) on the same wgpu-py/lavapipe, through its offscreen canvas
+with supersampling and anti-aliasing off, back faces culled (``side="front"``), read back as its canvas's
+8-bit RGBA. So it joins the Phong display rows only (see bench_speed.supports). Run as its own process
+(serve.py); not imported by shade.
 
-    python -m renderer.measure.peers.pygfx_peer warm '[[3, 512, 512], ...]' REPEATS
-    python -m renderer.measure.peers.pygfx_peer cold OUT.png
+    python -m renderer.measure.peers.pygfx_peer
 """
-
-import json
-import sys
-import time
 
 import numpy as np
 
-from renderer.measure.timing import time_frames
+from renderer.measure.peers import workload
+from renderer.measure.peers.serve import main
 
 
-def main(argv):
-    t0 = time.perf_counter()
-    import pygfx as gfx
-    from rendercanvas.offscreen import RenderCanvas
+class PygfxSide:
+    def __init__(self):
+        import pygfx
 
-    from renderer.scene.meshes import icosphere
+        self.gfx = pygfx
 
-    configs = [[3, 512, 512]] if argv[0] == "cold" else json.loads(argv[1])
-    repeats = 0 if argv[0] == "cold" else int(argv[2])
-    out = {"renderer": "pygfx " + gfx.__version__, "results": []}
-    for subdivisions, w, h in configs:
-        canvas = RenderCanvas(size=(w, h), pixel_ratio=1)
-        renderer = gfx.WgpuRenderer(canvas, pixel_ratio=1, pixel_filter=0)
-        renderer.ppaa = "none"
-        p, f, n = icosphere(subdivisions)
-        geometry = gfx.Geometry(positions=p.astype("f4"), normals=n.astype("f4"), indices=f.astype("i4"))
-        scene = gfx.Scene()
-        scene.add(gfx.Mesh(geometry, gfx.MeshPhongMaterial(color=(0.7, 0.3, 0.2), shininess=32)))
-        scene.add(gfx.AmbientLight(intensity=0.1))
-        light = gfx.PointLight(intensity=1.0)
-        light.local.position = (3, 3, 3)
-        scene.add(light)
-        camera = gfx.PerspectiveCamera(40, w / h)
-        camera.local.position = (0, 0, 3.2)
+    def info(self) -> str:
+        return f"pygfx {self.gfx.__version__}"
 
-        def frame(canvas=canvas, renderer=renderer, scene=scene, camera=camera):
-            canvas.request_draw(lambda: renderer.render(scene, camera))
-            return np.asarray(canvas.draw())
+    def setup(self, spec: dict) -> None:
+        gfx = self.gfx
+        from rendercanvas.offscreen import RenderCanvas
 
-        if argv[0] == "cold":
-            from PIL import Image
+        if spec["model"] != "phong" or spec["readback"] != "display":
+            raise ValueError("pygfx draws Phong into an 8-bit canvas only")
+        w, h = spec["size"]
+        self.canvas = RenderCanvas(size=(w, h), pixel_ratio=1)
+        self.renderer = gfx.WgpuRenderer(self.canvas, pixel_ratio=1, pixel_filter=0)
+        self.renderer.ppaa = "none"
+        mesh = workload.mesh_for(spec)
+        geometry = gfx.Geometry(
+            positions=mesh.positions.astype("f4"),
+            normals=mesh.normals.astype("f4"),
+            indices=mesh.faces.astype("i4"),
+        )
+        m = workload.MATERIAL
+        material = gfx.MeshPhongMaterial(
+            color=m.diffuse,
+            specular=m.specular,
+            shininess=m.shininess,
+            side="front" if mesh.closed else "both",
+        )
+        self.scene = gfx.Scene()
+        self.scene.add(gfx.Mesh(geometry, material))
+        self.scene.add(gfx.AmbientLight(intensity=workload.AMBIENT[0]))
+        light = gfx.PointLight(intensity=1.0, decay=0)
+        light.local.position = workload.LIGHT_POSITION
+        self.scene.add(light)
+        cam = workload.camera()
+        self.camera = gfx.PerspectiveCamera(cam.fov_y, w / h)
+        self.camera.local.position = cam.eye
 
-            Image.fromarray(frame()[..., :3]).save(argv[1])
-            out["cold_s"] = time.perf_counter() - t0
-            break
-        out["results"].append({"subdivisions": subdivisions, "size": [w, h], **time_frames(frame, repeats)})
-    print(json.dumps(out))
-    from renderer.measure.bench_speed import peak_rss_mib
+    def frame(self) -> np.ndarray:
+        self.canvas.request_draw(lambda: self.renderer.render(self.scene, self.camera))
+        return np.asarray(self.canvas.draw())
 
-    print("peak", peak_rss_mib())
+    def turntable(self, spec: dict, frames: int, out: str) -> None:
+        raise NotImplementedError("no pygfx turntable")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main(PygfxSide)
