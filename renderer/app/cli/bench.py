@@ -37,8 +37,8 @@ def add_parser(sub) -> None:
         "start to PNG at 512x512: the default scene and a 20,480-triangle icosphere, beside a lean moderngl "
         "script rendering the same icosphere and shade with wgpu-py's in-line FFI, alternating runs, with "
         "the stages of shade's start) and peak memory. --peers runs the same workloads (same mesh, "
-        "culling, light, readback format) through moderngl, a raw wgpu-py loop (the floor of this stack) and pygfx, each in its own "
-        "process, interleaved with shade round by round in shuffled order, and prints shade's ratio to "
+        "culling, light, readback format) through moderngl, a raw wgpu-py loop (the floor of this stack) "
+        "and pygfx, each in its own process, interleaved with shade round by round in shuffled order, and prints shade's ratio to "
         "each (the median of the round-by-round ratios), the ratios of every round, and the turntable "
         "against moderngl's loop writing the same PNGs.",
     )
