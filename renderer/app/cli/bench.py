@@ -31,16 +31,17 @@ def add_parser(sub) -> None:
         "speed",
         help="warm frame times per model, size and readback; with --peers beside moderngl, wgpu-py, pygfx",
         description="Warm frames (render + readback to NumPy) of an icosphere with smooth normals under one "
-        "point light — 1,280, 20,480 and 327,680 triangles at 512x512 and 1920x1080, and one triangle at "
-        "64x64 (the fixed cost of a frame) — for each model, read back as 8-bit sRGB (display: what a PNG "
-        "needs) and as linear float32 (float: what measuring needs); the cold start of shade render (process "
-        "start to PNG at 512x512: the default scene and a 20,480-triangle icosphere, beside a lean moderngl "
-        "script rendering the same icosphere and shade with wgpu-py's in-line FFI, alternating runs, with "
-        "the stages of shade's start) and peak memory. --peers runs the same workloads (same mesh, "
-        "culling, light, readback format) through moderngl, a raw wgpu-py loop (the floor of this stack) "
-        "and pygfx, each in its own process, interleaved with shade round by round in shuffled order, and prints shade's ratio to "
-        "each (the median of the round-by-round ratios), the ratios of every round, and the turntable "
-        "against moderngl's loop writing the same PNGs.",
+        "point "
+        "light — 1,280, 20,480 and 327,680 triangles at 512x512 and 1920x1080, and one triangle at 64x64 "
+        "(the fixed cost of a frame) — for each model, read back as 8-bit sRGB (display: what a PNG "
+        "needs) and as linear float32 (float: what measuring needs); the cold start of shade render "
+        "(process start to PNG at 512x512: the default scene and a 20,480-triangle icosphere, beside a "
+        "lean moderngl script rendering the same icosphere and shade with wgpu-py's in-line FFI, "
+        "alternating runs, with the stages of shade's start) and peak memory. --peers runs the same "
+        "workloads (same mesh, culling, light, readback format) through moderngl, a raw wgpu-py loop (the"
+        " floor of this stack) and pygfx, each in its own process, interleaved with shade round by round "
+        "in shuffled order, and prints shade's ratio to each (the median of the round-by-round ratios), "
+        "the ratios of every round, and the turntable against moderngl's loop writing the same PNGs.",
     )
     sp.add_argument("--peers", action="store_true", help="also measure the peers (pip install -e '.[peers]')")
     sp.add_argument(
