@@ -21,10 +21,11 @@ without its suffix: -o out/{stem}.png --depth-out out/{stem}_depth.npy.
 The PNG is the display image: the linear result clamped to [0, 1] and sRGB-encoded (--linear-png
 writes the clamped linear values instead; --png-bits 16 writes 16 bits per channel; --transparent
 writes RGBA whose alpha is the coverage). An 8-bit PNG alone is drawn into an 8-bit target (the GPU
-clamps and encodes); with any other output the frame is drawn in float and the PNG made from it. For measuring, --float-out writes the unclamped linear
-float32 array (H×W×4: RGB, alpha = coverage: 1 where geometry covers the pixel centre, 0 elsewhere; with
---msaa 4 it is the fraction of samples covered, and the colour has half-float precision); .exr writes
-the same as OpenEXR (pip install 'shade[exr]').
+clamps and encodes); with any other output the frame is drawn in float and the PNG made from it.
+For measuring, --float-out writes the unclamped linear float32 array (H×W×4: RGB, alpha = coverage: 1
+where geometry covers the pixel centre, 0 elsewhere; with --msaa 4 it is the fraction of samples
+covered, and the colour has half-float precision); .exr writes the same as OpenEXR (pip install
+'shade[exr]').
 
 --depth-out, --normal-out and --id-out come from the same draw as the colour (msaa 1):
   depth   float32 H×W, view-space distance along the viewing direction (world units), 0 uncovered;
