@@ -222,3 +222,17 @@ def test_linear_interpolation_adds_no_pipelines_for_flat_and_phong(device, targe
         ).pipelines_created
         == 1
     )
+
+
+def test_bench_skips_counts_are_the_frame_stats():
+    """The counts `shade bench skips` prints (and the README quotes) are what the renderer reports."""
+    from renderer.measure.bench import skip_counts
+
+    rows = dict(skip_counts())
+    assert rows["the same frame again: uniform bytes written"] == "0"
+    assert rows["one node moved: uniform bytes, world matrices recomputed"] == f"{uniforms.MODEL.size}, 1"
+    assert rows["camera moved: uniform bytes (per-frame blocks only)"] == (
+        f"{uniforms.CAMERA.size + uniforms.LIGHTS.size:,}"
+    )
+    flat = rows["flat buffers of 81,920 triangles: vertices (mesh's, naive 3 per triangle)"]
+    assert flat == "82,000 (40,962, 245,760)"

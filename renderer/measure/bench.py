@@ -172,3 +172,48 @@ def format_textures(
         for name, model, textured, bare in rows
     ]
     return lines
+
+
+def skip_counts() -> list[tuple[str, str]]:
+    """What the skips leave undone, counted through ``FrameStats`` (no timing): the figures the README's
+    skip list quotes, as (what, count) rows."""
+    from renderer.gpu.frame import Renderer
+    from renderer.gpu.mesh_buffers import flat_buffers
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.gpu.offscreen_render import get_renderer
+    from renderer.io.scene_file import load_default_scene
+    from renderer.scene.lights import PointLight
+    from renderer.scene.meshes import build_shape
+
+    device = get_renderer().device
+    target = Offscreen(device, (64, 32))
+    scene = load_default_scene()
+    scene.lights.append(PointLight((0, 3, 3)))
+    r = Renderer(device)
+    first = r.render(scene, target.target)
+    static = r.render(scene, target.target)
+    scene.roots[1].translate = (0.0, 0.2, 0.0)
+    moved = r.render(scene, target.target)
+    scene.camera.eye = (0.3, 1.3, 6.0)
+    camera = r.render(scene, target.target)
+    mesh = build_shape("icosphere", {"subdivisions": 6})
+    vertices, _ = flat_buffers(mesh)
+    return [
+        ("default scene, first frame: uniform bytes written", f"{first.uniform_bytes:,}"),
+        ("the same frame again: uniform bytes written", f"{static.uniform_bytes:,}"),
+        (
+            "one node moved: uniform bytes, world matrices recomputed",
+            f"{moved.uniform_bytes:,}, {moved.world_matrices}",
+        ),
+        ("camera moved: uniform bytes (per-frame blocks only)", f"{camera.uniform_bytes:,}"),
+        ("pipelines created after the first frame", f"{static.pipelines_created + moved.pipelines_created}"),
+        (
+            f"flat buffers of {mesh.triangle_count:,} triangles: vertices (mesh's, naive 3 per triangle)",
+            f"{len(vertices):,} ({len(mesh.positions):,}, {3 * mesh.triangle_count:,})",
+        ),
+    ]
+
+
+def format_skip_counts(rows: list[tuple[str, str]]) -> list[str]:
+    """``shade bench skips``'s counts, before its timings."""
+    return [f"{what:<76} {count:>22}" for what, count in rows]

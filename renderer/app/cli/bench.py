@@ -214,8 +214,9 @@ def run(args) -> int:
     if args.bench == "batch":
         return run_batch_bench(args)
     if args.bench == "skips":
-        from renderer.measure.bench import bench_skips, format_skips
+        from renderer.measure.bench import bench_skips, format_skip_counts, format_skips, skip_counts
 
+        print("\n".join(format_skip_counts(skip_counts())))
         rows = bench_skips(progress=common.progress)
         common.progress("")
         print("\n".join(format_skips(rows)))
