@@ -228,7 +228,8 @@ def oracle_lines(scene: Scene, size: tuple[int, int], kept: dict) -> list[str]:
     found = float64_images(scene, size)
     if found is None:
         return [
-            f"(no float64 comparison: it needs every triangle in front of the eye, ≤ {ORACLE_TRIANGLES:,})"
+            f"(no float64 comparison: the oracle needs no textures, every triangle in front of the eye, "
+            f"at most {ORACLE_TRIANGLES:,})"
         ]
     exact, raster = found
     interior = (raster.tri >= 0) & (raster.margin >= 1.0)
