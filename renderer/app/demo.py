@@ -1,5 +1,7 @@
 """``shade demo``: a GLFW window showing the three models live, drawn by the same ``Renderer`` as the
-offscreen command into the window's wgpu surface (sRGB), redrawn only when something changed.
+offscreen command, redrawn only when something changed. The window is a rendercanvas GLFW canvas, the
+canvas layer the notebook view (``renderer/app/notebook.py``) uses with its Jupyter backend: both draw
+through ``renderer/gpu/surface.CanvasTarget`` and take input through ``Demo.on_event``.
 
 Scripted input (``--script``) drives the same handlers as the keyboard and mouse, for tests under Xvfb
 and for reproducible screenshots: ``key:2, orbit:30,0, zoom:0.8, pan:0.1,0, resize:640x360, wait:2,
@@ -23,6 +25,8 @@ from renderer.scene.meshes import retessellated
 from renderer.scene.scene import Scene
 
 MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
+# The rendercanvas events the demo handles (on_event).
+EVENTS = ("char", "key_down", "pointer_down", "pointer_move", "pointer_up", "wheel", "resize")
 
 
 def parse_script(text: str) -> list[tuple[str, str]]:
@@ -58,8 +62,9 @@ class Demo:
         self.frame_ms = 0.0
         self.light_angle = 0.0
         self._drag = None
-        self._shift = False
         self._pending_screenshot: Path | None = None
+        self._shot: Path | None = None
+        self._draw_error: Exception | None = None
 
     # --- window ---------------------------------------------------------------------------------------
 
@@ -75,30 +80,32 @@ class Demo:
         self.glfw = glfw
         if not glfw.init():
             raise ShadeError("cannot open a window (GLFW could not initialise the display); use shade render")
-        glfw.window_hint(glfw.CLIENT_API, glfw.NO_API)  # wgpu draws; GLFW only makes the window
-        self.window = glfw.create_window(self.size[0], self.size[1], "shade", None, None)
+        from rendercanvas.glfw import RenderCanvas
+
+        try:
+            # "manual": this loop decides when to draw (force_draw); rendercanvas presents each frame.
+            self.canvas = RenderCanvas(size=self.size, title="shade", update_mode="manual")
+        except Exception as exc:  # GLFW's own errors: no window on this display
+            raise ShadeError(f"cannot create a window on this display ({exc}); use shade render") from None
+        self.window = self.canvas._window  # the GLFW window itself: --script's resize and minimise
         if not self.window:
-            glfw.terminate()
             raise ShadeError("cannot create a window on this display; use shade render")
         from renderer.gpu.offscreen_render import get_renderer
-        from renderer.gpu.surface import WindowTarget
+        from renderer.gpu.surface import CanvasTarget
 
         self.renderer = get_renderer()
-        self.surface = WindowTarget(self.renderer.device, self.window)
+        self.surface = CanvasTarget(self.renderer.device, self.canvas)
+        self.canvas.request_draw(self._draw_frame)
+        self.canvas.add_event_handler(self.on_event, *EVENTS)
         self._configure()
-        glfw.set_key_callback(self.window, self._on_key)
-        glfw.set_char_callback(self.window, self._on_char)
-        glfw.set_mouse_button_callback(self.window, self._on_button)
-        glfw.set_cursor_pos_callback(self.window, self._on_cursor)
-        glfw.set_scroll_callback(self.window, self._on_scroll)
-        glfw.set_framebuffer_size_callback(self.window, lambda *_: self._configure())
-        glfw.set_window_refresh_callback(self.window, lambda *_: self._mark())
 
     def _configure(self) -> None:
-        w, h = self.glfw.get_framebuffer_size(self.window)
-        self.fb_size = (w, h)
+        self.fb_size = tuple(int(v) for v in self.canvas.get_physical_size())
         self.dirty = True
-        self.surface.configure((w, h))
+
+    def _poll(self) -> None:
+        """Window-system events into rendercanvas and on to ``on_event`` (what its scheduler does)."""
+        self.canvas._process_events()
 
     # --- drawing --------------------------------------------------------------------------------------
 
@@ -107,14 +114,23 @@ class Demo:
         if w == 0 or h == 0:
             return
         t0 = time.perf_counter()
-        self.render_into(self.surface.begin())
-        if screenshot is not None:
-            self._save(screenshot)
-        self.surface.present()
+        self._shot, self._draw_error = screenshot, None
+        self.canvas.force_draw()  # → _draw_frame, then rendercanvas presents
+        if self._draw_error is not None:
+            raise self._draw_error
         dt = 1e3 * (time.perf_counter() - t0)
         self.frame_ms = dt if self.frame_ms == 0 else 0.8 * self.frame_ms + 0.2 * dt
         self.dirty = False
         self._title()
+
+    def _draw_frame(self) -> None:
+        # rendercanvas logs and swallows errors raised in a draw function: keep one for draw() to raise.
+        try:
+            self.render_into(self.surface.begin())
+            if self._shot is not None:
+                self._save(self._shot)
+        except Exception as exc:
+            self._draw_error = exc
 
     def render_into(self, target) -> None:
         """The current view into ``target``: one model, or the three side by side (the window and the
@@ -160,23 +176,39 @@ class Demo:
         return f"shade — {label}{interp} — {tris:,} triangles — {self.frame_ms:.1f} ms"
 
     def _title(self) -> None:
-        self.glfw.set_window_title(self.window, self.title())
+        self.canvas.set_title(self.title())
 
     def _mark(self) -> None:
         self.dirty = True
 
     # --- input ----------------------------------------------------------------------------------------
 
-    def _on_key(self, window, key, scancode, action, mods) -> None:
-        glfw = self.glfw
-        self._shift = bool(mods & glfw.MOD_SHIFT)
-        if action != glfw.PRESS:
-            return
-        if key == glfw.KEY_ESCAPE:
+    def on_event(self, event: dict) -> None:
+        """One rendercanvas event (the GLFW window's and the notebook's Jupyter canvas's alike): keys,
+        drag to orbit (right or shift: pan), wheel to zoom, resize."""
+        kind = event["event_type"]
+        if kind == "char":  # typed text: the window's keys
+            self.press(event.get("data", ""))
+        elif kind == "key_down" and event.get("key") == "Escape":
             self.running = False
-
-    def _on_char(self, window, codepoint) -> None:
-        self.press(chr(codepoint))
+        elif kind == "pointer_down":
+            pan = event.get("button") == 2 or "Shift" in event.get("modifiers", ())
+            self._drag = ("pan" if pan else "orbit", (event["x"], event["y"]))
+        elif kind == "pointer_up":
+            self._drag = None
+        elif kind == "pointer_move" and self._drag is not None:
+            drag, (x0, y0) = self._drag
+            dx, dy = event["x"] - x0, event["y"] - y0
+            self._drag = (drag, (event["x"], event["y"]))
+            h = max(1.0, float(self.fb_size[1]))
+            if drag == "orbit":
+                self.do_orbit(-dx * 0.4, dy * 0.4)
+            else:
+                self.do_pan(dx / h, dy / h)
+        elif kind == "wheel":
+            self.do_zoom(0.9 ** (-event.get("dy", 0.0) / 100.0))  # rendercanvas: 100 per wheel notch
+        elif kind == "resize":
+            self._configure()
 
     def press(self, key: str) -> None:
         """One key's action (the keyboard and --script both come here)."""
@@ -218,29 +250,6 @@ class Demo:
                 continue
             self.renderer.forget(node)
             node.mesh = mesh
-
-    def _on_button(self, window, button, action, mods) -> None:
-        glfw = self.glfw
-        if action == glfw.PRESS:
-            pan = button == glfw.MOUSE_BUTTON_RIGHT or bool(mods & glfw.MOD_SHIFT)
-            self._drag = ("pan" if pan else "orbit", glfw.get_cursor_pos(window))
-        else:
-            self._drag = None
-
-    def _on_cursor(self, window, x, y) -> None:
-        if self._drag is None:
-            return
-        kind, (x0, y0) = self._drag
-        dx, dy = x - x0, y - y0
-        self._drag = (kind, (x, y))
-        h = max(1, self.fb_size[1])
-        if kind == "orbit":
-            self.do_orbit(-dx * 0.4, dy * 0.4)
-        else:
-            self.do_pan(dx / h, dy / h)
-
-    def _on_scroll(self, window, dx, dy) -> None:
-        self.do_zoom(0.9**dy)
 
     def do_orbit(self, yaw: float, pitch: float) -> None:
         self.scene.camera = orbit_math.orbit(self.scene.camera, yaw, pitch)
@@ -291,6 +300,7 @@ class Demo:
                     self.glfw.set_window_size(self.window, w, h)
                 for _ in range(20):  # let the server deliver the new framebuffer size
                     self.glfw.wait_events_timeout(0.02)
+                    self._poll()
                 self._configure()
             elif name == "wait":
                 for _ in range(int(arg or 1)):
@@ -308,24 +318,22 @@ class Demo:
         try:
             self._title()
             last = time.perf_counter()
-            while self.running and not glfw.window_should_close(self.window):
+            while self.running and not self.canvas.get_closed():
                 if self.animate:
                     now = time.perf_counter()
                     self._animate_light(now - last)
                     last = now
-                    glfw.poll_events()
-                elif self.script:
-                    glfw.poll_events()
-                else:
+                elif not self.script:
                     glfw.wait_events()  # sleep until input: no redraw of an unchanged scene
                     last = time.perf_counter()
+                self._poll()
                 if self.dirty or self._pending_screenshot:
                     shot, self._pending_screenshot = self._pending_screenshot, None
                     self.draw(screenshot=shot)
                 if self.script:
                     self._run_script_step()
         finally:
-            glfw.destroy_window(self.window)
+            self.canvas.close()
             glfw.terminate()
 
 

@@ -112,7 +112,7 @@ class View:
         self.target = CanvasTarget(self.demo.renderer.device, self.canvas)
         self.demo.surface = self.target
         self.step = 0
-        self._drag = None
+        self.demo.fb_size = size
         self._shot = None
         self._want_shot = False
         self.canvas.add_event_handler(
@@ -186,29 +186,12 @@ class View:
             self.canvas.request_draw()
 
     def _on_event(self, event: dict) -> None:
-        kind = event["event_type"]
-        if kind == "key_down":
-            key = event.get("key", "")
-            if len(key) == 1:
-                self.press(key)
-        elif kind == "pointer_down":
-            pan = event.get("button") == 2 or "Shift" in event.get("modifiers", ())
-            self._drag = ("pan" if pan else "orbit", event["x"], event["y"])
-        elif kind == "pointer_up":
-            self._drag = None
-        elif kind == "pointer_move" and self._drag is not None:
-            drag, x0, y0 = self._drag
-            dx, dy = event["x"] - x0, event["y"] - y0
-            self._drag = (drag, event["x"], event["y"])
-            h = max(1.0, self.canvas.get_logical_size()[1])
-            if drag == "orbit":
-                self.demo.do_orbit(-dx * 0.4, dy * 0.4)  # the demo's rates
-            else:
-                self.demo.do_pan(dx / h, dy / h)
-            self._changed()
-        elif kind == "wheel":
-            self.demo.do_zoom(0.9 ** (-event.get("dy", 0.0) / 100.0))  # one notch is 100 in jupyter_rfb
-            self._changed()
+        # Jupyter sends key_down only (no typed-text events): its single characters are the demo's keys.
+        if event["event_type"] == "key_down" and len(event.get("key", "")) == 1:
+            self.press(event["key"])
+            return
+        self.demo.on_event(event)  # the window's handler: drag, wheel, Escape
+        self._changed()
 
     # --- drawing ----------------------------------------------------------------------------------
 
