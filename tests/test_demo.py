@@ -168,3 +168,25 @@ def test_orbit_turns_about_the_cameras_own_up():
     np.testing.assert_allclose(turned.eye, (0.0, 5.0, 0.0), atol=1e-12)  # about +Z, not +Y
     assert turned.up == cam.up
     np.testing.assert_allclose(orbit.orbit(cam, 0.0, 0.0).eye, cam.eye, atol=1e-12)
+
+
+def test_window_and_notebook_events_reach_the_same_handlers():
+    """rendercanvas's events (the GLFW window's typed keys, drags, wheel notches) drive the demo's state."""
+    d = Demo(load_default_scene(), size=(320, 180))
+    d.on_event({"event_type": "char", "data": "2"})
+    assert d.model is ShadingModel.GOURAUD
+    cam = d.scene.camera
+    r0 = np.linalg.norm(np.subtract(cam.eye, cam.target))
+    d.on_event({"event_type": "pointer_down", "x": 10.0, "y": 10.0, "button": 1, "modifiers": ()})
+    d.on_event({"event_type": "pointer_move", "x": 35.0, "y": 10.0, "modifiers": ()})
+    d.on_event({"event_type": "pointer_up", "x": 35.0, "y": 10.0, "button": 1, "modifiers": ()})
+    np.testing.assert_allclose(d.scene.camera.eye, orbit.orbit(cam, -10.0, 0.0).eye)  # 0.4° per pixel
+    d.on_event({"event_type": "wheel", "dx": 0.0, "dy": -200.0, "modifiers": ()})  # two notches closer
+    r1 = np.linalg.norm(np.subtract(d.scene.camera.eye, d.scene.camera.target))
+    assert r1 == pytest.approx(0.81 * r0)
+    target = np.array(d.scene.camera.target)
+    d.on_event({"event_type": "pointer_down", "x": 0.0, "y": 0.0, "button": 2, "modifiers": ()})
+    d.on_event({"event_type": "pointer_move", "x": 18.0, "y": 0.0, "modifiers": ()})
+    assert np.linalg.norm(np.array(d.scene.camera.target) - target) > 0  # right-drag pans
+    d.on_event({"event_type": "key_down", "key": "Escape", "modifiers": ()})
+    assert not d.running

@@ -55,6 +55,7 @@ class Demo:
         self.scene, self.out = scene, out
         self.script = parse_script(script) if script else []
         self.size = size
+        self.fb_size = size  # the window's framebuffer once open (pan moves in units of its height)
         self.model: ShadingModel | None = None  # None: each node's own
         self.compare = self.animate = self.wireframe = False
         self.interpolation = Interpolation.PERSPECTIVE
