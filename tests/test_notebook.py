@@ -13,7 +13,7 @@ from nbclient import NotebookClient
 from PIL import Image
 
 from renderer.app import notebook as nb
-from renderer.gpu.offscreen_render import render_array
+from renderer.gpu.offscreen_render import render_array, render_display
 from renderer.io.image_io import to_8bit
 from renderer.io.scene_file import load_default_scene
 from renderer.scene.materials import ShadingModel
@@ -46,7 +46,7 @@ def test_the_notebook_runs_and_shows_scenes_and_frames_as_shade_render_does(exec
         assert not [o for o in cell.outputs if o["output_type"] == "error"], cell.source
     # The scene cell shows the scene rendered at its size, pixel for pixel what shade render writes.
     shown = _png(_outputs(scene_cell, "image/png")[0])
-    np.testing.assert_array_equal(shown, to_8bit(render_array(load_default_scene())))
+    np.testing.assert_array_equal(shown, render_display(load_default_scene())[..., :3])
     # The frame: three models side by side, each the offscreen render of that model.
     shown = _png(_outputs(frame_cell, "image/png")[0])
     assert shown.shape == (128, 3 * 256, 3)

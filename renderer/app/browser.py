@@ -149,8 +149,7 @@ def compare_models(
     if context is None:
         with chromium() as context:
             return compare_models(page_path, scene, size, models, keep, context)
-    from renderer.gpu.offscreen_render import render_array
-    from renderer.io.image_io import to_8bit
+    from renderer.gpu.offscreen_render import render_array, render_display
 
     results = []
     for model in models or [m.value for m in ShadingModel]:
@@ -158,7 +157,7 @@ def compare_models(
         web8, web = canvas_pixels(page), float_pixels(page, size)
         page.close()
         native = render_array(scene, size, ShadingModel(model))
-        native8 = to_8bit(native)
+        native8 = render_display(scene, size, ShadingModel(model))[..., :3]  # shade render's PNG
         if web8.shape != native8.shape:
             got = f"{web8.shape[1]}x{web8.shape[0]}"
             raise ShadeError(f"the canvas is {got}, expected {size[0]}x{size[1]}")

@@ -110,14 +110,14 @@ def render_outputs(
 
 def preview_png(scene: Scene) -> bytes:
     """The scene as a notebook shows it: each node's model, the scene's camera and size (at most
-    PREVIEW_WIDTH wide), sRGB PNG bytes as ``shade render`` writes."""
+    PREVIEW_WIDTH wide), the sRGB PNG ``shade render`` writes (its display path)."""
     from PIL import Image
-
-    from renderer.io.image_io import to_8bit
 
     w, h = scene.size
     if w > PREVIEW_WIDTH:
         w, h = PREVIEW_WIDTH, max(1, round(h * PREVIEW_WIDTH / w))
     buffer = io.BytesIO()
-    Image.fromarray(to_8bit(render_array(scene, (w, h))), "RGB").save(buffer, format="PNG")
+    Image.fromarray(np.ascontiguousarray(render_display(scene, (w, h))[..., :3]), "RGB").save(
+        buffer, format="PNG"
+    )
     return buffer.getvalue()
