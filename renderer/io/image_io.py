@@ -15,11 +15,14 @@ import numpy as np
 
 from renderer.errors import ShadeError
 
-# zlib level of the PNGs. Measured on shade's 512² and 768×384 renders (docs/cffi-cold-start.md): level 1
-# encodes about 3× faster than Pillow's default 6 for files about 1.5× larger (80 KiB instead of 55 KiB
-# at 512²); the default level was the slowest step of a small render. Level 0 is barely faster and 10×
-# larger. The pixels are the same at every level.
-PNG_COMPRESS_LEVEL = 1
+# How the PNGs are compressed, measured in CPU time on shade's 512² icosphere render (and its 768×384
+# default scene; table in docs/cffi-cold-start.md): Pillow's default, level 6 with adaptive row filters,
+# 29 ms (20) for 55 KiB (47); Pillow level 1, 14 ms (8) for 83 KiB (69); zlib level 6 on unfiltered rows,
+# 7 ms (7) for 51 KiB (56); zlib level 1 unfiltered, 4 ms (4) for 79 KiB (78). Chosen: zlib level 6
+# without filters — a quarter of Pillow's time for files as small, where level 1 would save 3 ms more for
+# files 1.5× larger. Rendered images (flat background, smooth shading) gain little from row filters. The
+# pixels are the same at every level, and writing PNGs here keeps Pillow's import out of a render.
+PNG_COMPRESS_LEVEL = 6
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -65,6 +68,30 @@ def _atomic_write(path: Path, write) -> None:
             os.unlink(tmp)
 
 
+def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
+    """(H, W, 3) or (H, W, 4) uint8 → a PNG file's bytes: 8 bits per channel, filter type 0 (none) on
+    every row, one zlib stream (PNG specification, ISO/IEC 15948). Pillow reads it in the tests."""
+    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
+        raise ValueError(f"expected (H, W, 3|4) uint8 pixels, got {pixels.dtype} {pixels.shape}")
+    h, w, c = pixels.shape
+    rows = np.zeros((h, 1 + w * c), dtype=np.uint8)  # each row: its filter byte (0), then the pixels
+    rows[:, 1:].reshape(h, w, c)[...] = pixels  # one pass, from a strided view too
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    colour_type = 2 if c == 3 else 6  # truecolour, truecolour with alpha
+    header = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
+    return b"".join(
+        [
+            b"\x89PNG\r\n\x1a\n",
+            chunk(b"IHDR", header),
+            chunk(b"IDAT", zlib.compress(rows.data, level)),
+            chunk(b"IEND", b""),
+        ]
+    )
+
+
 def temp_pattern(path: Path) -> str:
     """The glob of the temporary names writing ``path`` uses (beside it): what a killed writer leaves."""
     return f".{Path(path).name}.*"
@@ -77,21 +104,14 @@ def save_png(path: Path, image: np.ndarray, encode_srgb: bool = True) -> None:
 
 def save_png_8bit(path: Path, pixels: np.ndarray) -> None:
     """An 8-bit image already in display form as an RGB PNG: (H, W, 3), or (H, W, 4) whose 4th channel
-    is dropped (Pillow decodes the RGBA rows as RGBX: no NumPy copy first)."""
-    from PIL import Image  # deferred: only the PNG path needs Pillow
-
+    is dropped (encode_png copies the three channels straight into its rows)."""
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
         raise ValueError(f"expected (H, W, 3|4) uint8, got {pixels.shape} {pixels.dtype}")
-    h, w, c = pixels.shape
-    if c == 4 and pixels.flags.c_contiguous:
-        image = Image.frombytes("RGB", (w, h), pixels, "raw", "RGBX")
-    else:
-        image = Image.fromarray(np.ascontiguousarray(pixels[..., :3]), "RGB")
-    _atomic_write(path, lambda tmp: image.save(tmp, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
+    write_bytes(path, encode_png(pixels[..., :3]))
 
 
 class PngWriter:
-    """Writes 8-bit frames as PNGs on one worker thread (Pillow's zlib releases the GIL), so encoding frame
+    """Writes 8-bit frames as PNGs on one worker thread (zlib releases the GIL), so encoding frame
     i overlaps drawing frame i+1; at most two frames wait, so memory stays flat. ``overlap=False`` writes
     in the caller's thread. Use as a context manager: leaving it waits for every frame (and raises the
     first failure)."""

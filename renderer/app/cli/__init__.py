@@ -1,6 +1,7 @@
 """The ``shade`` command line: one module per command (``add_parser(sub)`` and ``run(args)``); this module
 builds the parser and turns every error into one line. The work happens in the other packages."""
 
+import argparse
 import sys
 
 from renderer.app.cli import batch, bench, common, compare, demo, render, stress, turntable, web
@@ -22,9 +23,23 @@ def version_line() -> str:
     return f"shade {__version__} (wgpu-py {wgpu_version}, Python {sys.version.split()[0]})"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, with the line made only when asked for: importlib.metadata (and the scan of every
+    installed distribution behind ``version("wgpu")``) cost ~15 ms of every start otherwise."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_line())  # on stdout, as argparse's own version action does
+        parser.exit()
+
+
 def build_parser() -> common.Parser:
     parser = common.Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
-    parser.add_argument("--version", action="version", version=version_line())
+    parser.add_argument(
+        "--version", action=_VersionAction, help="show shade's, wgpu-py's and Python's versions and exit"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=common.Parser)
     for module in COMMANDS.values():
         module.add_parser(sub)
