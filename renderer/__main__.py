@@ -1,5 +1,5 @@
 """``python -m renderer`` is the same as the ``shade`` command."""
 
-from renderer.app.cli import main
+from renderer.app.cli import entry
 
-raise SystemExit(main())
+entry()

@@ -1,5 +1,6 @@
 """The command line as a user meets it: outputs, options, and one-line errors with no traceback."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -354,3 +355,29 @@ def test_output_and_camera_option_errors_are_one_line(tmp_path, args, message):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], r.stderr
     assert not list(tmp_path.glob("*.png")) and not (tmp_path / "out").exists()
+
+
+ENTRY_PROBE = """
+import atexit, os, sys
+sys.argv = ["shade", "render", "--size", "16x8", "-o", sys.argv[1]]
+atexit.register(lambda: print("atexit ran, OPENBLAS_NUM_THREADS", os.environ.get("OPENBLAS_NUM_THREADS")))
+from renderer.app.cli import entry
+entry()
+"""
+
+
+@pytest.mark.parametrize(("env", "threads"), [({}, "1"), ({"OPENBLAS_NUM_THREADS": "3"}, "3")])
+def test_the_console_entry_flushes_runs_atexit_and_leaves_blas_threads_to_the_user(tmp_path, env, threads):
+    """entry() ends with os._exit: what it prints, its atexit handlers and its PNG must all be complete."""
+    out = tmp_path / "e.png"
+    environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    r = subprocess.run(
+        [sys.executable, "-c", ENTRY_PROBE, str(out)],
+        capture_output=True,
+        text=True,
+        env={**environment, **env},
+    )
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith(f"{out}: 16x8, ") and lines[1] == f"atexit ran, OPENBLAS_NUM_THREADS {threads}"
+    assert np.asarray(Image.open(out)).shape == (8, 16, 3)

@@ -38,7 +38,8 @@ def to_8bit(image: np.ndarray, encode_srgb: bool = True) -> np.ndarray:
     """(H, W, 4) linear float → (H, W, 3) uint8; NaN becomes 0 rather than wrapping, ±inf 1 and 0."""
     # fmax then fmin: NaN → 0, +inf → 1, -inf → 0 and the clamp to [0, 1] in two passes (nan_to_num
     # and clip took five).
-    rgb = np.fmin(np.fmax(image[..., :3], 0.0), 1.0)
+    rgb = image[..., :3].copy()  # contiguous: the passes below run twice as fast as on the strided view
+    np.fmin(np.fmax(rgb, 0.0, out=rgb), 1.0, out=rgb)
     rgb = srgb_encode(rgb) if encode_srgb else rgb
     return np.round(rgb * 255.0).astype(np.uint8)
 

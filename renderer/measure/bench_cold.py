@@ -120,6 +120,8 @@ def run(runs: int, progress, inline: bool = True) -> dict:
     # Python's default (bytecode cached), whatever this shell says: a clean checkout run once by a user
     # has its __pycache__; PYTHONDONTWRITEBYTECODE would make every shade start compile ~60 modules.
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    if env.pop("SHADE_SET_OPENBLAS_NUM_THREADS", None):  # set by shade's entry(), not by the user:
+        env.pop("OPENBLAS_NUM_THREADS", None)  # each child (shade or not) starts as it would from a shell
     with tempfile.TemporaryDirectory() as tmp:
         configs = configurations(tmp, inline)
         results = {name: [] for name, _, _ in configs}
