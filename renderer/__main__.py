@@ -1,5 +1,5 @@
 """``python -m renderer`` is the same as the ``shade`` command."""
 
-from renderer.app.cli import entry
+from renderer.app.start import main
 
-entry()
+main()

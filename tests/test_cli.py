@@ -359,16 +359,23 @@ def test_output_and_camera_option_errors_are_one_line(tmp_path, args, message):
 
 ENTRY_PROBE = """
 import atexit, os, sys
+seen = {}
+class Watch:  # notes OPENBLAS_NUM_THREADS at the moment NumPy is first imported (when OpenBLAS reads it)
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" and not seen:
+            seen["numpy"] = os.environ.get("OPENBLAS_NUM_THREADS")
+sys.meta_path.insert(0, Watch())
 sys.argv = ["shade", "render", "--size", "16x8", "-o", sys.argv[1]]
-atexit.register(lambda: print("atexit ran, OPENBLAS_NUM_THREADS", os.environ.get("OPENBLAS_NUM_THREADS")))
-from renderer.app.cli import entry
-entry()
+atexit.register(lambda: print("atexit ran, OPENBLAS_NUM_THREADS when NumPy came:", seen.get("numpy")))
+from renderer.app.start import main
+main()
 """
 
 
 @pytest.mark.parametrize(("env", "threads"), [({}, "1"), ({"OPENBLAS_NUM_THREADS": "3"}, "3")])
 def test_the_console_entry_flushes_runs_atexit_and_leaves_blas_threads_to_the_user(tmp_path, env, threads):
-    """entry() ends with os._exit: what it prints, its atexit handlers and its PNG must all be complete."""
+    """It ends with os._exit: what it prints, its atexit handlers and its PNG must all be complete; and it
+    chose OpenBLAS's thread count before NumPy was imported, unless the user had."""
     out = tmp_path / "e.png"
     environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     r = subprocess.run(
@@ -379,5 +386,6 @@ def test_the_console_entry_flushes_runs_atexit_and_leaves_blas_threads_to_the_us
     )
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
-    assert lines[0].startswith(f"{out}: 16x8, ") and lines[1] == f"atexit ran, OPENBLAS_NUM_THREADS {threads}"
+    assert lines[0].startswith(f"{out}: 16x8, ")
+    assert lines[1] == f"atexit ran, OPENBLAS_NUM_THREADS when NumPy came: {threads}"
     assert np.asarray(Image.open(out)).shape == (8, 16, 3)

@@ -41,16 +41,18 @@ name = "icosphere"
 mesh = {{ shape = "icosphere", subdivisions = {SUBDIVISIONS}, normals = "analytic" }}
 """
 
-# ``shade render --timings`` in a child that also reports when its own code started and finished and its
-# peak memory (VmHWM: the address space made at exec, not the parent's pages copied at fork).
+# ``shade render --timings`` through the console entry (renderer.app.start) in a child that also reports
+# when its own code started, when the command had finished (an atexit hook: the entry runs them before its
+# os._exit) and its peak memory (VmHWM: the address space made at exec, not the parent's copied at fork).
 _SHADE_CHILD = (
     "import time; t0 = time.time()\n"
-    "import sys\n"
-    "from renderer.app.cli import main\n"
-    "rc = main(sys.argv[1:]); t1 = time.time()\n"
-    "peak = [line.split()[1] for line in open('/proc/self/status') if line.startswith('VmHWM:')]\n"
-    "print('cold-child', t0, t1, int(peak[0]) / 1024 if peak else 0.0, file=sys.stderr)\n"
-    "sys.exit(rc)\n"
+    "import atexit, sys\n"
+    "def report():\n"
+    "    peak = [line.split()[1] for line in open('/proc/self/status') if line.startswith('VmHWM:')]\n"
+    "    print('cold-child', t0, time.time(), int(peak[0]) / 1024 if peak else 0.0, file=sys.stderr)\n"
+    "atexit.register(report)\n"
+    "from renderer.app.start import main\n"
+    "main()\n"
 )
 _STAGE = re.compile(r"^  (\S.*?)\s+(-?\d+\.\d) ms$")
 
@@ -84,6 +86,7 @@ def _run(cmd: list[str], env: dict) -> dict:
         out["stages_ms"] = {
             "Python start-up": 1e3 * (t0 - t),
             # from the child's first line to render's first stage: importing the CLI, parsing arguments
+            # (and the little after the last stage: the summary line, atexit handlers)
             "CLI import + arguments": 1e3 * (t1 - t0) - sum(stages.values()),
             **stages,
             "exit": 1e3 * (end - t1),
