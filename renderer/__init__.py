@@ -13,15 +13,27 @@ Role folders, each importing only those before it (``tests/test_layering.py`` en
 benchmarks), ``app`` (the command line, the demo, the turntable). ``api`` is the public surface.
 """
 
-from renderer.api import OUTPUTS, load, render, save
-from renderer.errors import ShadeError
-from renderer.scene.camera import Camera
-from renderer.scene.lights import DirectionalLight, PointLight
-from renderer.scene.materials import Interpolation, Material, ShadingModel
-from renderer.scene.meshes import Mesh
-from renderer.scene.scene import Node, Scene
-
 __version__ = "0.2.0"
+
+# The public names are resolved on first use (PEP 562), not at import: ``import renderer`` — the first
+# thing every ``shade`` start does — then pulls in neither NumPy nor wgpu, and the console entry
+# (renderer/app/start.py) can set the process up (OpenBLAS's thread count) before NumPy is imported.
+_EXPORTS = {
+    "OUTPUTS": "renderer.api",
+    "load": "renderer.api",
+    "render": "renderer.api",
+    "save": "renderer.api",
+    "ShadeError": "renderer.errors",
+    "Camera": "renderer.scene.camera",
+    "DirectionalLight": "renderer.scene.lights",
+    "PointLight": "renderer.scene.lights",
+    "Interpolation": "renderer.scene.materials",
+    "Material": "renderer.scene.materials",
+    "ShadingModel": "renderer.scene.materials",
+    "Mesh": "renderer.scene.meshes",
+    "Node": "renderer.scene.scene",
+    "Scene": "renderer.scene.scene",
+}
 
 __all__ = [
     "OUTPUTS",
@@ -39,3 +51,17 @@ __all__ = [
     "render",
     "save",
 ]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'renderer' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value  # once: later lookups are ordinary
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

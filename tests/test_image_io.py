@@ -42,19 +42,20 @@ def test_save_png_is_lossless_and_compressed(tmp_path):
     assert (tmp_path / "smooth.png").stat().st_size < 256 * 256 * 3 / 4
 
 
-@pytest.mark.parametrize("shape", [(1, 1, 3), (7, 13, 3), (5, 9, 4), (64, 257, 3)])
+@pytest.mark.parametrize("shape", [(1, 1, 3), (7, 13, 3), (5, 9, 4), (64, 257, 3), (6, 11)])
 def test_encode_png_is_read_back_exactly_by_pillow(shape):
     pixels = np.random.default_rng(sum(shape)).integers(0, 256, shape, dtype=np.uint8)
     data = image_io.encode_png(pixels)
     png = Image.open(io.BytesIO(data))
     png.verify()  # chunk CRCs and structure, by an independent reader
     png = Image.open(io.BytesIO(data))
-    assert png.mode == ("RGB" if shape[2] == 3 else "RGBA") and png.size == (shape[1], shape[0])
+    assert png.mode == {2: "L", 3: "RGB", 4: "RGBA"}[shape[2] if len(shape) == 3 else 2]
+    assert png.size == (shape[1], shape[0])
     np.testing.assert_array_equal(np.asarray(png), pixels)
 
 
 def test_encode_png_refuses_what_it_cannot_write():
     with pytest.raises(ValueError, match="uint8"):
         image_io.encode_png(np.zeros((4, 4, 3), dtype=np.float32))
-    with pytest.raises(ValueError, match=r"\(4, 4\)"):
-        image_io.encode_png(np.zeros((4, 4), dtype=np.uint8))
+    with pytest.raises(ValueError, match=r"\(4, 4, 2\)"):
+        image_io.encode_png(np.zeros((4, 4, 2), dtype=np.uint8))

@@ -70,10 +70,13 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
-    """(H, W, 3) or (H, W, 4) uint8 → a PNG file's bytes: 8 bits per channel, filter type 0 (none) on
-    every row, one zlib stream (PNG specification, ISO/IEC 15948). Pillow reads it in the tests."""
-    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
-        raise ValueError(f"expected (H, W, 3|4) uint8 pixels, got {pixels.dtype} {pixels.shape}")
+    """(H, W), (H, W, 3) or (H, W, 4) uint8 → a PNG file's bytes: grey, RGB or RGBA, 8 bits per channel,
+    filter type 0 (none) on every row, one zlib stream (PNG specification, ISO/IEC 15948). Every 8-bit
+    PNG shade writes goes through here, so the same pixels give the same bytes on every path."""
+    if pixels.dtype == np.uint8 and pixels.ndim == 2:
+        pixels = pixels[..., None]
+    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (1, 3, 4):
+        raise ValueError(f"expected (H, W[, 3|4]) uint8 pixels, got {pixels.dtype} {pixels.shape}")
     h, w, c = pixels.shape
     rows = np.zeros((h, 1 + w * c), dtype=np.uint8)  # each row: its filter byte (0), then the pixels
     rows[:, 1:].reshape(h, w, c)[...] = pixels  # one pass, from a strided view too
@@ -81,7 +84,7 @@ def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
-    colour_type = 2 if c == 3 else 6  # truecolour, truecolour with alpha
+    colour_type = {1: 0, 3: 2, 4: 6}[c]  # greyscale, truecolour, truecolour with alpha
     header = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
     return b"".join(
         [
@@ -215,11 +218,7 @@ def save_image_png(path: Path, pixels: np.ndarray) -> None:
 
         _atomic_write(path, write)
         return
-    from PIL import Image
-
-    mode = {2: "L", 3: "RGB", 4: "RGBA"}[pixels.ndim if pixels.ndim == 2 else pixels.shape[2]]
-    image = Image.fromarray(pixels, mode)
-    _atomic_write(path, lambda tmp: image.save(tmp, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
+    write_bytes(path, encode_png(pixels))
 
 
 def save_exr(path: Path, channels: dict[str, np.ndarray]) -> None:
