@@ -5,6 +5,7 @@ not drawn, closed meshes are back-face culled, and GPU objects are cached per me
 """
 
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,9 @@ class Target:
     size: tuple[int, int]
     sample_count: int = 1
     resolve_view: object | None = None
+    # Called with the frame's command encoder after the render pass, before it is finished: an offscreen
+    # target records its readback copy here, so a frame is one submit.
+    after_pass: Callable[[object], None] | None = None
     # Views for the extra outputs (pipelines.OUTPUT_FORMATS: depth, normal, id), or () for colour only.
     output_views: tuple = ()
 
@@ -80,6 +84,60 @@ class Frame:
     background: tuple[float, float, float]
 
 
+def _plain(v):
+    """A value as something ``==`` compares whatever type the user gave: numbers as floats, sequences as
+    tuples of floats, strings and None as they are, anything else (a texture) by identity."""
+    if v is None or isinstance(v, str):
+        return v
+    if isinstance(v, bool | int | float):
+        return float(v)
+    if isinstance(v, tuple | list | np.ndarray):
+        return tuple(float(x) for x in np.asarray(v, dtype=np.float64).ravel())
+    return ("object", id(v))
+
+
+def camera_key(camera) -> tuple:
+    """Everything the projection depends on (every field of the camera), as plain values."""
+    return tuple(_plain(v) for v in vars(camera).values())
+
+
+def lights_key(scene: Scene) -> tuple:
+    """Everything the Lights block and the frame's override constants depend on."""
+    lights = tuple((type(light).__name__, *map(_plain, vars(light).values())) for light in scene.lights)
+    return _plain(scene.ambient), lights
+
+
+def material_key(material) -> tuple:
+    return tuple(_plain(v) for v in vars(material).values())
+
+
+@dataclass
+class _FrameMemo:
+    """What the camera and lights gave last frame; recomputed only when their values change."""
+
+    camera: tuple
+    lights: tuple
+    size: tuple[int, int]
+    clip_from_rel: np.ndarray
+    origin: np.ndarray
+    planes: np.ndarray
+    constants: dict
+
+
+@dataclass
+class _NodeMemo:
+    """A node's per-frame work, valid while its world matrix (the same cached array) and material stay."""
+
+    world: np.ndarray
+    material: tuple
+    index: int  # the node's id output (its place in the drawable order)
+    centre: np.ndarray  # bounding sphere in world space
+    radius: float
+    culling: tuple[str, str]  # (cull mode, front face) were the mesh closed and culling on
+    constants: dict
+    written: bool = False  # its uniform blocks written (only once it is drawn: a culled node gets none)
+
+
 def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
     """(6, 4) inward planes (n, d), |n| = 1, from a reversed-Z projection (Gribb & Hartmann)."""
     r = clip_from_rel
@@ -122,6 +180,10 @@ class Renderer:
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
         self._watched: set[int] = set()
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
+        # Per-frame CPU work kept while its inputs are unchanged (a warm frame of a static scene computes
+        # no matrix, plane, norm or uniform block): measured with cProfile in the README's Speed section.
+        self._frame_memo: _FrameMemo | None = None
+        self._node_memo: dict[int, _NodeMemo] = {}
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
@@ -137,6 +199,7 @@ class Renderer:
 
     def _release(self, oid: int) -> None:
         self._watched.discard(oid)
+        self._node_memo.pop(oid, None)
         entry = self._nodes.pop(oid, None)
         if entry is not None:
             for buffer in entry[:2]:
@@ -223,6 +286,25 @@ class Renderer:
         clip_from_rel = scene.camera.clip_from_rel(size[0] / size[1], self.reversed_z, size=size)
         return clip_from_rel @ transforms.translate(-eye_in_shader)
 
+    def _frame_state(self, scene: Scene, size: tuple[int, int], stats: FrameStats) -> _FrameMemo:
+        """Projection, frustum planes, constants and the per-frame blocks, redone only when the camera,
+        the lights or the viewport's size changed."""
+        cam, lights, memo = camera_key(scene.camera), lights_key(scene), self._frame_memo
+        if memo is not None and memo.camera == cam and memo.lights == lights and memo.size == size:
+            return memo
+        clip_from_rel = self._clip_from_rel(scene, size)
+        self._write_frame(scene, clip_from_rel, stats)
+        self._frame_memo = _FrameMemo(
+            camera=cam,
+            lights=lights,
+            size=size,
+            clip_from_rel=clip_from_rel,
+            origin=self._origin(scene),
+            planes=frustum_planes(clip_from_rel),
+            constants=specialize.frame_constants(scene) if self.specialize else {},
+        )
+        return self._frame_memo
+
     def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats) -> None:
         origin = self._origin(scene)
         eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - origin
@@ -238,11 +320,28 @@ class Renderer:
 
     # --- what to draw ---------------------------------------------------------------------------------
 
-    def _visible(self, node: Node, world: np.ndarray, origin: np.ndarray, planes: np.ndarray) -> bool:
-        centre, radius = node.mesh.bounding_sphere
-        c = transforms.transform_points(world, centre[None])[0] - origin
-        r = radius * np.linalg.norm(world[:3, :3], ord=2)  # the largest stretch of the transform
-        return bool((planes[:, :3] @ c + planes[:, 3] >= -r).all())
+    def _node_memo_for(self, node: Node, world: np.ndarray, index: int) -> _NodeMemo:
+        """The node's bounding sphere in world space, winding and constants, redone only when its world
+        matrix or material changed since the last frame (then its uniform blocks are due again)."""
+        memo = self._node_memo.get(id(node))
+        material = material_key(node.material)
+        if memo is None or memo.world is not world or memo.material != material or memo.index != index:
+            centre, radius = node.mesh.bounding_sphere
+            memo = _NodeMemo(
+                world=world,
+                material=material,
+                index=index,
+                centre=transforms.transform_points(world, centre[None])[0],
+                radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
+                culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
+                constants=specialize.node_constants(node.material) if self.specialize else {},
+            )
+            self._node_memo[id(node)] = memo
+        return memo
+
+    def _visible(self, memo: _NodeMemo, origin: np.ndarray, planes: np.ndarray) -> bool:
+        c = memo.centre - origin
+        return bool((planes[:, :3] @ c + planes[:, 3] >= -memo.radius).all())
 
     @staticmethod
     def texture_of(node: Node) -> Texture | None:
@@ -254,12 +353,10 @@ class Renderer:
         return WHITE if mesh.colors is not None else None
 
     def _pipeline_key(
-        self, node, model, interpolation, target, world, frame_constants, textured: bool = False
+        self, node, model, interpolation, target, memo: _NodeMemo, frame_constants, textured: bool = False
     ) -> PipelineKey:
-        constants = {}
-        if self.specialize:
-            constants = {**frame_constants, **specialize.node_constants(node.material)}
-        cull, front = specialize.culling(self.cull and node.mesh.closed, world)
+        constants = {**frame_constants, **memo.constants} if self.specialize else {}
+        cull, front = memo.culling if self.cull and node.mesh.closed else ("none", "ccw")
         return PipelineKey(
             model, interpolation, target.color_format, target.sample_count, self.reversed_z,
             tuple(sorted(constants.items())), cull, front, textured, bool(target.output_views),
@@ -303,31 +400,31 @@ class Renderer:
         """Decide what to draw and get it onto the GPU: cull, write changed uniforms, fetch or build
         each draw's pipeline and buffers. Nothing is encoded yet."""
         updates = scene.world_matrix_updates
-        clip_from_rel = self._clip_from_rel(scene, (viewport[2], viewport[3]))
-        self._write_frame(scene, clip_from_rel, stats)
-        origin = self._origin(scene)
-        planes = frustum_planes(clip_from_rel)
-        frame_constants = specialize.frame_constants(scene) if self.specialize else {}
+        frame = self._frame_state(scene, (viewport[2], viewport[3]), stats)
+        origin, planes, frame_constants = frame.origin, frame.planes, frame.constants
         created = self.pipelines.created
         draws, drawn, keys = [], [], []
         if wireframe and target.output_views:
             raise ShadeError("the wireframe overlay cannot be drawn with depth/normal/id outputs")
         # A node's id is its index here, culled or not, so ids do not depend on the view.
         for index, (node, world) in enumerate(scene.drawables()):
-            if self.cull and not self._visible(node, world, origin, planes):
+            memo = self._node_memo_for(node, world, index)
+            if self.cull and not self._visible(memo, origin, planes):
                 stats.culled += 1
                 continue
+            if not memo.written:
+                self._write_node(node, world, index, stats)
+                memo.written = True
             # Strings work wherever the enums do (model="flat"): the enums are StrEnums, so this is a no-op
             # for enum values and a lookup (ValueError naming the value) for strings.
             node_model = ShadingModel(model or node.model or scene.model)
             node_interpolation = Interpolation(interpolation or node.interpolation or "perspective")
             if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
                 node_interpolation = Interpolation.PERSPECTIVE
-            self._write_node(node, world, index, stats)
             texture = self.texture_of(node)
             textured = texture is not None
             key = self._pipeline_key(
-                node, node_model, node_interpolation, target, world, frame_constants, textured
+                node, node_model, node_interpolation, target, memo, frame_constants, textured
             )
             mesh = self.gpu_mesh(node, vertex_layout(node_model, textured), stats)
             group = self._node_resources(node)[2]
@@ -388,8 +485,9 @@ class Renderer:
         if statistics is not None:
             statistics.begin(rp)
         vx, vy, vw, vh = frame.viewport
-        rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
-        rp.set_scissor_rect(vx, vy, vw, vh)
+        if frame.viewport != (0, 0, *target.size):  # the whole target is a pass's default
+            rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
+            rp.set_scissor_rect(vx, vy, vw, vh)
         rp.set_bind_group(0, self.frame_group)
         for draw in frame.draws + frame.wireframe:
             rp.set_pipeline(draw.pipeline)
@@ -404,4 +502,6 @@ class Renderer:
         rp.end()
         if statistics is not None:
             statistics.resolve(encoder)
+        if target.after_pass is not None:
+            target.after_pass(encoder)
         self.device.queue.submit([encoder.finish()])

@@ -84,6 +84,7 @@ class Offscreen:
                     )
                 )
                 self._output_readbacks.append(Readback(device, size, texel, f"readback {name} {w}x{h}"))
+        self._copied = False  # the last frame's command buffer already copied the image to the readback
         self.target = Target(
             output_views=tuple(t.create_view() for t in self.outputs),
             color_view=self.color.create_view(),
@@ -121,12 +122,35 @@ class Offscreen:
         if self.display:
             raise ValueError("a display target is read with read_display()")
         texel = 16 if self.format == "rgba32float" else 8
+        data = self._read(texel, np.float32 if texel == 16 else np.float16)
+        return data.astype(np.float32, copy=False)
+
+    def read_in_frame(self) -> "Offscreen":
+        """Have every frame drawn into this target copy itself into the readback buffer inside the
+        frame's own command buffer, so that ``read``/``read_display`` only map it: one submit a frame
+        instead of two. For targets read after every frame (it costs the copy when they are not)."""
+        self.target.after_pass = self._encode_copy
+        return self
+
+    def _readback_buffer(self, texel: int) -> Readback:
         if self._readback is None:
             w, h = self.size
-            self._readback = Readback(self.device, self.size, texel, f"readback {w}x{h}")
+            label = f"{'display ' if self.display else ''}readback {w}x{h}"
+            self._readback = Readback(self.device, self.size, texel, label)
             self.readbacks_created += 1
-        data = self._readback.read(self.resolve or self.color, np.float32 if texel == 16 else np.float16)
-        return data.astype(np.float32, copy=False)
+        return self._readback
+
+    def _encode_copy(self, encoder) -> None:
+        texel = 4 if self.display else (16 if self.format == "rgba32float" else 8)
+        self._readback_buffer(texel).encode(encoder, self.resolve or self.color)
+        self._copied = True
+
+    def _read(self, texel: int, dtype) -> np.ndarray:
+        readback = self._readback_buffer(texel)
+        if self._copied:
+            self._copied = False
+            return readback.read_copied(dtype)
+        return readback.read(self.resolve or self.color, dtype)
 
     def read_outputs(self) -> dict[str, np.ndarray]:
         """The last frame's extra outputs: ``depth`` float32 (H, W), ``normal`` float32 (H, W, 3) and
@@ -146,11 +170,7 @@ class Offscreen:
         it; alpha 255 where the colour was finite (see ``non_finite_pixels``). Waits for the GPU."""
         if not self.display:
             raise ValueError("a float target is read with read()")
-        if self._readback is None:
-            w, h = self.size
-            self._readback = Readback(self.device, self.size, 4, f"display readback {w}x{h}")
-            self.readbacks_created += 1
-        return self._readback.read(self.resolve or self.color, np.uint8)
+        return self._read(4, np.uint8)
 
 
 def non_finite_pixels(display: np.ndarray) -> int:

@@ -34,7 +34,9 @@ def _target(renderer, size, msaa: int, display: bool, srgb: bool, outputs: bool)
         old = [k for k in _cache if k[0] == "offscreen"]
         for k in old[: max(0, len(old) - 2)]:
             _cache.pop(k).destroy()
-        _cache[key] = Offscreen(renderer.device, size, msaa, outputs=outputs, display=display, srgb=srgb)
+        # Read after every frame: the copy goes into the frame's own command buffer (one submit).
+        target = Offscreen(renderer.device, size, msaa, outputs=outputs, display=display, srgb=srgb)
+        _cache[key] = target.read_in_frame()
     target = _cache.pop(key)
     _cache[key] = target  # most recently used last
     return target

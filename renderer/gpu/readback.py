@@ -22,19 +22,29 @@ class Readback:
             label=label, size=self.row * size[1], usage=wgpu.BufferUsage.MAP_READ | wgpu.BufferUsage.COPY_DST
         )
 
-    def read(self, texture, dtype, channels: int = 4) -> np.ndarray:
+    def encode(self, encoder, texture) -> None:
+        """Record the copy of ``texture`` into this buffer (into a frame's own encoder: one submit)."""
         w, h = self.size
-        encoder = self.device.create_command_encoder(label=f"{self.buffer.label} copy")
         encoder.copy_texture_to_buffer(
             {"texture": texture, "mip_level": 0, "origin": (0, 0, 0)},
             {"buffer": self.buffer, "offset": 0, "bytes_per_row": self.row, "rows_per_image": h},
             (w, h, 1),
         )
+
+    def read(self, texture, dtype, channels: int = 4) -> np.ndarray:
+        """Copy ``texture`` (one submit of its own) and read it."""
+        encoder = self.device.create_command_encoder(label=f"{self.buffer.label} copy")
+        self.encode(encoder, texture)
         self.device.queue.submit([encoder.finish()])
+        return self.read_copied(dtype, channels)
+
+    def read_copied(self, dtype, channels: int = 4) -> np.ndarray:
+        """Map and read what a submitted ``encode`` copied (waits for that submission)."""
+        w, h = self.size
         # "READ_NOSYNC" (wgpu-py's own mode for its read_texture/read_buffer): plain READ first submits an
         # empty command buffer, a workaround for wgpu-native #305, where data written through a *mapping*
         # reads back as zeros unless a submit comes between. This buffer is only ever written by the copy
-        # just submitted, so that submit is a wasted round trip every frame (tests/test_readback.py reads
+        # just submitted, so that submit is a wasted round trip every frame (tests/test_display.py reads
         # consecutive different frames to show each readback is its own frame).
         self.buffer.map_sync("READ_NOSYNC")
         try:

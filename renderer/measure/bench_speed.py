@@ -82,6 +82,7 @@ class ShadeSide:
         self.model = ShadingModel(spec["model"])
         self.display = spec["readback"] == "display"
         self.target = Offscreen(self.renderer.device, tuple(spec["size"]), display=self.display)
+        self.target.read_in_frame()  # as render_array / render_display do
         for _ in range(WARMUP):
             self.last = self.frame()
 
