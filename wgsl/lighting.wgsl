@@ -34,6 +34,32 @@ fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
     return normalize(v / m);
 }
 
+// Where every input is already finite — the fragment stage of Phong, whose inputs its vertex stage made
+// finite (positions are validated at load, undefined vertex normals became zero) — the exponent-bit
+// tests are dead weight: FINITE_INPUTS drops them. Vectors of any length (V, L) still divide by their
+// largest component (|v|² overflows above ≈ 1e19 and underflows below ≈ 1e-19); vectors no longer than 2
+// (the interpolated normal, L + V) need only their zero case. Measured: 0.88 of the full version's
+// Phong frame at 1,280 triangles, 512² (`shade bench speed`'s workload, the two alternated).
+override FINITE_INPUTS: bool = false;
+
+// A unit vector along v, or fallback where v is zero (or, without FINITE_INPUTS, not finite).
+fn unit(v: vec3f, fallback: vec3f) -> vec3f {
+    if !FINITE_INPUTS {
+        return safe_normalize(v, fallback);
+    }
+    let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+    return select(fallback, normalize(v / m), m > 0.0);
+}
+
+// The same for |v| ≤ 2: |v|² cannot overflow, and below 1e-30 (|v| < 1e-15) the direction is noise.
+fn unit_short(v: vec3f, fallback: vec3f) -> vec3f {
+    if !FINITE_INPUTS {
+        return safe_normalize(v, fallback);
+    }
+    let length2 = dot(v, v);
+    return select(fallback, v * inverseSqrt(length2), length2 > 1e-30);
+}
+
 // What a scene does not need is switched off per pipeline with override constants (the renderer passes
 // the same values to the vertex and the fragment stage). Each default keeps the full equation, so a
 // pipeline built without constants computes everything; the terms left out are exactly zero or one in
@@ -64,10 +90,11 @@ fn fragment_output(colour: vec3f) -> vec4f {
 }
 
 // p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
-// length, or zero where it is undefined.
+// length (at most 1 with FINITE_INPUTS: an interpolation of unit or zero vertex normals), or zero where
+// it is undefined.
 fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
-    let v = safe_normalize(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
-    let n = safe_normalize(n_in, v);  // an undefined normal faces the viewer
+    let v = unit(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
+    let n = unit_short(n_in, v);  // an undefined normal faces the viewer
     var colour = u_lights.ambient.rgb * u_material.ambient.rgb;
     var modulated = colour;
     var added = vec3f(0.0);
@@ -90,21 +117,21 @@ fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
         var fatt = 1.0;
         if is_point {
             let to_light = light.position_or_direction.xyz - p;
-            l = safe_normalize(to_light, n);  // a light exactly at the point shines head-on
+            l = unit(to_light, n);  // a light exactly at the point shines head-on
             if HAS_ATTENUATION {
                 let d = length(to_light);
                 let c = light.attenuation.xyz;
                 fatt = min(1.0, 1.0 / (c.x + c.y * d + c.z * d * d));  // 1/0 = inf → 1
             }
         } else {
-            l = -safe_normalize(light.position_or_direction.xyz, -n);
+            l = -unit(light.position_or_direction.xyz, -n);
         }
         let n_dot_l = dot(n, l);
         let diffuse = u_material.diffuse.rgb * max(n_dot_l, 0.0);
         var reflected = diffuse;
         var specular_part = vec3f(0.0);
         if HAS_SPECULAR && n_dot_l > 0.0 {
-            let h = safe_normalize(l + v, n);  // L = −V: H undefined, take N
+            let h = unit_short(l + v, n);  // L = −V: H undefined, take N
             // 0⁰ is defined as 1 (pow(0, 0) is 0 on lavapipe at run time).
             let specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
             specular_part = u_material.specular.rgb * specular;
