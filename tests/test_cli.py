@@ -202,6 +202,16 @@ def test_bench_frame_prints_a_median(tmp_path):
     assert "phong 320 triangles 64x64: median" in r.stdout
 
 
+def test_bench_frame_profile_names_where_a_frame_goes():
+    r = shade("bench", "frame", "--subdivisions", "1", "--size", "32x32", "--repeats", "5", "--profile")
+    assert r.returncode == 0, r.stderr
+    assert "cProfile of 5 warm frames" in r.stdout
+    # The renderer's own stages and the readback are in the report, counted once per frame.
+    for name in ("frame.py", "(render)", "(_collect)", "(_encode)", "readback.py"):
+        assert name in r.stdout, name
+    assert " 5 " in next(ln for ln in r.stdout.splitlines() if "(render)" in ln)
+
+
 def test_bench_speed_quick_prints_medians_and_cold_start():
     r = shade("bench", "speed", "--quick", "--models", "phong", "--readback", "display", "--frames", "1")
     assert r.returncode == 0, r.stderr

@@ -10,8 +10,15 @@ from renderer.scene.materials import ShadingModel
 
 
 def bench_frame(
-    subdivisions: int, size: tuple[int, int], model: ShadingModel, repeats: int, progress=lambda msg: None
+    subdivisions: int,
+    size: tuple[int, int],
+    model: ShadingModel,
+    repeats: int,
+    progress=lambda msg: None,
+    profile: bool = False,
 ) -> dict:
+    """``profile``: also run the timed frames under cProfile and return its report (``"profile"``): where
+    a warm frame's time goes, per function, as the claims about it in the README come from."""
     from renderer.gpu.offscreen_render import render_array
 
     t0 = time.perf_counter()
@@ -21,7 +28,24 @@ def bench_frame(
     # The readback maps the texture, so each timed frame includes finishing the GPU work.
     t = time_frames(lambda: render_array(scene, size, model=model), repeats, warmup=0, progress=progress)
     progress("")
+    report = None
+    if profile:
+        import cProfile
+        import io
+        import pstats
+
+        profiler = cProfile.Profile()
+        profiler.enable()
+        for _ in range(repeats):
+            render_array(scene, size, model=model)
+        profiler.disable()
+        out = io.StringIO()
+        stats = pstats.Stats(profiler, stream=out).sort_stats("cumulative")
+        out.write(f"cProfile of {repeats} warm frames (per-call times: divide cumtime by {repeats})\n")
+        stats.print_stats(30)
+        report = out.getvalue()
     return {
+        "profile": report,
         "triangles": scene.roots[0].mesh.triangle_count,
         "size": f"{size[0]}x{size[1]}",
         "model": model.value,

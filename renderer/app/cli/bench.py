@@ -26,6 +26,11 @@ def add_parser(sub) -> None:
     )
     f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
     f.add_argument("--repeats", type=common.count(1), default=30, help="timed frames (default 30)")
+    f.add_argument(
+        "--profile",
+        action="store_true",
+        help="then run the frames again under cProfile and print the 30 costliest functions (cumulative)",
+    )
 
     sp = bsub.add_parser(
         "speed",
@@ -240,8 +245,12 @@ def run(args) -> int:
         return 0
     from renderer.measure.bench import bench_frame, format_frame
 
-    r = bench_frame(args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress)
+    r = bench_frame(
+        args.subdivisions, args.size, ShadingModel(args.model), args.repeats, common.progress, args.profile
+    )
     print(format_frame(r))
+    if r["profile"]:
+        print(r["profile"])
     return 0
 
 
