@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
+from PIL import Image
 
 from renderer.app.cli import main
 from renderer.errors import ShadeError
@@ -306,11 +307,22 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
             "137.5,25",
             "-o",
             tmp_path / "cold.png",
+            "--float-out",
+            tmp_path / "cold.npy",
             "-q",
         ],
         check=True,
     )
+    # With a float output both draw in float and convert on the CPU: byte for byte the same file.
     assert (tmp_path / "cold.png").read_bytes() == Path(job.outputs["color"]).read_bytes()
+    # A PNG alone is drawn into the 8-bit display target (the GPU encodes): within one level of it.
+    subprocess.run(
+        [sys.executable, "-m", "renderer", "render", job.input, "--model", job.model, "--size", "48x40",
+         "--view", "137.5,25", "-o", tmp_path / "display.png", "-q"],
+        check=True,
+    )  # fmt: skip
+    display = np.asarray(Image.open(tmp_path / "display.png")).astype(int)
+    assert np.abs(display - np.asarray(Image.open(job.outputs["color"])).astype(int)).max() <= 1
 
 
 def test_corrupt_input_is_a_recorded_failure_and_the_rest_complete(cluster, tmp_path, capsys):
