@@ -72,6 +72,13 @@ def panels(scene: Scene, size) -> dict:
     return out
 
 
+def _scale(err: np.ndarray) -> float:
+    """The error maps' colour scale: the 99.5th percentile of the finite errors (a non-finite pixel,
+    +Inf in the map, shows at the top of the scale without flattening the rest), 0 when none."""
+    finite = err[np.isfinite(err)]
+    return float(np.percentile(finite, 99.5)) if finite.size else 0.0
+
+
 def _font(size):
     return ImageFont.load_default(size=size)
 
@@ -90,8 +97,7 @@ def _scale_bar(width: int, vmax: float) -> Image.Image:
 def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int] | None = None) -> dict:
     data = panels(scene, size)
     w, h = size
-    vmax = max(float(np.nanpercentile(d["error"], 99.5)) if np.isfinite(d["error"]).any() else 0.0
-               for d in data.values()) or 1e-6  # fmt: skip
+    vmax = max(_scale(d["error"]) for d in data.values()) or 1e-6
     title_h, pad = 34, 6
     rows = 3 if zoom else 2
     sheet = Image.new("RGB", (3 * w + 4 * pad, rows * (h + title_h) + 40 + pad), (255, 255, 255))
@@ -125,7 +131,7 @@ def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: in
 
     reference = render_array(refined(scene), size, model=ShadingModel.PHONG, msaa=msaa)
     err, rmse = _against(image, reference)
-    vmax = float(np.nanpercentile(err, 99.5)) if np.isfinite(err).any() else 1e-6
+    vmax = _scale(err) or 1e-6
     w, h = size
     out = Image.new("RGB", (w, h + 34), (255, 255, 255))
     out.paste(Image.fromarray(colormap(err, vmax or 1e-6)), (0, 0))
