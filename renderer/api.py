@@ -176,8 +176,8 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
 
 def _show(scene: Scene) -> bytes:
     """How a Scene shows itself in Jupyter (``Scene._repr_png_``): rendered at its size, as ``shade
-    render`` draws it. Registered here, the public surface every ``import renderer`` loads; the GPU is
-    imported only when a scene is first shown."""
+    render`` draws it. Registered here, with the public surface (``shade.load`` loads it, and so does
+    ``renderer.app.notebook``); the GPU is imported only when a scene is first shown."""
     from renderer.gpu.offscreen_render import preview_png
 
     return preview_png(scene)

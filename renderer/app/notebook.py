@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+import renderer.api  # noqa: F401  (registers Scene._repr_png_)
 from renderer.app.demo import MODELS, Demo
 from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
