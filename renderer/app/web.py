@@ -198,6 +198,11 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "light_orbit": _light_orbit(scene),
         "layouts": {s.name: uniforms.layout(s) for s in BLOCKS},
         "frame_constants": specialize.frame_constants(scene),
+        # the canvas is an 8-bit display target; readFloat's rgba32float one is not
+        "fixed_constants": {
+            kind: {m.value: specialize.fixed_constants(m, kind == "display") for m in ShadingModel}
+            for kind in ("display", "float")
+        },
         "wgsl": {m.value: load_wgsl(m.value) for m in ShadingModel},
         "entry_points": entry_points,
         "vertex_layouts": {LAYOUT_NAMES[layout]: layout.buffer_layout for layout in VertexLayout},

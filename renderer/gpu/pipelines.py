@@ -123,12 +123,10 @@ class Pipelines:
         label += "/outputs" if key.outputs else ""
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
-        constants = dict(key.constants)
-        if is_display_format(key.color_format):
-            constants["FINITE_ALPHA"] = 1.0  # the output contract of an 8-bit target, not a lighting term
-        if key.model is ShadingModel.PHONG:
-            # Phong evaluates lighting() in the fragment stage only, on inputs its vertex stage made finite.
-            constants["FINITE_INPUTS"] = 1.0
+        constants = {
+            **dict(key.constants),
+            **specialize.fixed_constants(key.model, is_display_format(key.color_format)),
+        }
         return self.device.create_render_pipeline(
             label=label,
             layout=self.textured_layout if key.textured else self.layout,

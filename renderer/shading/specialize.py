@@ -28,6 +28,16 @@ def node_constants(material: Material) -> dict[str, float]:
     }
 
 
+def fixed_constants(model: ShadingModel, display: bool) -> dict[str, float]:
+    """Override constants a pipeline sets whatever the scene: FINITE_ALPHA on an 8-bit display target
+    (its output contract: alpha 0 marks a non-finite colour), FINITE_INPUTS for Phong (lighting() runs in
+    the fragment stage only, on inputs its vertex stage made finite)."""
+    constants = {"FINITE_ALPHA": 1.0} if display else {}
+    if ShadingModel(model) is ShadingModel.PHONG:
+        constants["FINITE_INPUTS"] = 1.0
+    return constants
+
+
 def entry_points(
     model: ShadingModel, interpolation: Interpolation, textured: bool = False
 ) -> tuple[str, str]:

@@ -370,7 +370,8 @@
 
     const pipelines = new Map();
     function pipeline(node, model, targetFormat) {
-      const constants = { ...DATA.frame_constants, ...node.constants };
+      const fixed = DATA.fixed_constants[targetFormat === "rgba32float" ? "float" : "display"][model];
+      const constants = { ...DATA.frame_constants, ...node.constants, ...fixed };
       const interpolation = model === "gouraud" ? node.interpolation : "perspective";
       const textured = node.texture !== null;
       const key = JSON.stringify([model, interpolation, node.cull, node.front, constants, targetFormat, textured]);
