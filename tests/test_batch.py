@@ -118,21 +118,12 @@ def load_jobs(argv: list[str]):
 
 def render_reference(job, folder: Path) -> dict[str, Path]:
     """The same job through ``shade render``'s own code path (its options, not the batch engine's):
-    every output kind the job asks for, by kind."""
-    paths = {
-        "color": folder / f"ref-{job.index}.png",
-        "float": folder / f"ref-{job.index}.npy",
-        **{k: folder / f"ref-{job.index}.{k}.npy" for k in ("depth", "normal", "id") if k in job.outputs},
-    }
-    argv = [
-        "render",
-        *([job.input] if job.input else []),
-        "-o",
-        paths["color"],
-        "--float-out",
-        paths["float"],
-    ]
-    argv += [x for k in ("depth", "normal", "id") if k in paths for x in (f"--{k}-out", paths[k])] + ["-q"]
+    exactly the outputs the job asks for (render picks its 8-bit display path for a PNG alone), by kind."""
+    paths = {"color": folder / f"ref-{job.index}.png"}
+    paths.update({k: folder / f"ref-{job.index}.{k}.npy" for k in ("float", "depth", "normal", "id")})
+    paths = {k: p for k, p in paths.items() if k in job.outputs}
+    argv = ["render", *([job.input] if job.input else []), "-o", paths["color"], "-q"]
+    argv += [x for k in ("float", "depth", "normal", "id") if k in paths for x in (f"--{k}-out", paths[k])]
     argv += ["--size", f"{job.size[0]}x{job.size[1]}"] if job.size else []
     argv += ["--model", job.model] if job.model else []
     argv += ["--view", f"{job.view[0]!r},{job.view[1]!r}"] if job.view else []
@@ -267,22 +258,27 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
         '[defaults]\nsize = [48, 40]\noutputs = ["color", "float", "depth", "normal", "id"]\n'
         '[[jobs]]\ninput = ["scene.toml", "tetra.obj"]\nmodel = ["flat", "gouraud", "phong"]\n'
         "view = [[0.0, 0.0], [137.5, 25.0]]\n"
+        # A PNG alone: shade render draws it through its 8-bit display target, and so must the batch.
+        '[[jobs]]\ninput = "tetra.obj"\nmodel = ["flat", "phong"]\noutputs = ["color"]\nview = [30.0, 10.0]\n'
+        'name = "png-only-{model}"\n'
     )
     address = cluster.scheduler.address
     rc, stdout, err = run_cli(
         capsys, "batch", "--jobs", tmp_path / "jobs.toml", "-o", tmp_path / "out", "--scheduler", address
     )
     assert rc == 0, err
-    assert "12 done, 0 skipped (already done), 0 failed" in stdout and f"Dask cluster at {address}" in stdout
+    assert "14 done, 0 skipped (already done), 0 failed" in stdout and f"Dask cluster at {address}" in stdout
     jobs = load_jobs(["--jobs", str(tmp_path / "jobs.toml"), "-o", str(tmp_path / "out")])
     records = [json.loads(line) for line in (tmp_path / "out" / "shade-batch.jsonl").read_text().splitlines()]
-    assert {r["status"] for r in records} == {"done"} and len(records) == 12
+    assert {r["status"] for r in records} == {"done"} and len(records) == 14
     assert len({r["worker"] for r in records}) == 2  # both worker processes rendered, not this one
     ref = tmp_path / "ref"
     ref.mkdir()
     for job in jobs:
         reference = render_reference(job, ref)
         assert Path(job.outputs["color"]).read_bytes() == reference["color"].read_bytes(), job
+        if set(job.outputs) == {"color"}:
+            continue
         a = np.load(job.outputs["float"])
         assert a.dtype == np.float32 and a.shape == (40, 48, 4)
         assert np.array_equal(a, np.load(reference["float"])), job
@@ -290,8 +286,9 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
             assert np.array_equal(np.load(job.outputs[kind]), np.load(reference[kind])), (job, kind)
             assert Path(job.outputs[kind]).read_bytes() == reference[kind].read_bytes()
         assert (np.load(job.outputs["id"]) >= 0).any() and (np.load(job.outputs["depth"]) > 0).any()
-    # And one through a separate `shade render` process, cold, as a user would run it.
+    # And a PNG-only job through a separate `shade render` process, cold, as a user would run it.
     job = jobs[-1]
+    assert set(job.outputs) == {"color"} and job.view == (30.0, 10.0)
     subprocess.run(
         [
             sys.executable,
@@ -304,7 +301,7 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
             "--size",
             "48x40",
             "--view",
-            "137.5,25",
+            "30,10",
             "-o",
             tmp_path / "cold.png",
             "--float-out",

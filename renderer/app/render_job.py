@@ -39,7 +39,9 @@ def _write(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
     from renderer.io import image_io
 
     for kind, path in paths.items():
-        if kind == "color":
+        if kind == "color" and "display" in frame:
+            image_io.save_png_8bit(path, frame["display"])
+        elif kind == "color":
             image_io.save_color(
                 path,
                 frame["color"],
@@ -60,7 +62,8 @@ def render_job(job: Job, write: bool = True) -> JobResult:
     from types import SimpleNamespace
 
     from renderer.app.cli.common import apply_camera_options, load_input
-    from renderer.gpu.offscreen_render import render_array, render_outputs
+    from renderer.gpu.offscreen import non_finite_pixels
+    from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
     from renderer.measure import metrics
     from renderer.scene.materials import Interpolation, ShadingModel
 
@@ -82,12 +85,21 @@ def render_job(job: Job, write: bool = True) -> JobResult:
     model = ShadingModel(job.model) if job.model else None
     interpolation = Interpolation(job.interpolation) if job.interpolation else None
     stage("load")
-    if any(k in job.outputs for k in ("depth", "normal", "id")):
+    # As shade render decides: an 8-bit display PNG alone is drawn into the 8-bit sRGB target (clamped
+    # and encoded on the GPU, a quarter of the readback); anything measured or wider takes the float frame.
+    display = set(job.outputs) == {"color"} and job.png_bits == 8 and not job.transparent
+    if display:
+        frame = {
+            "display": render_display(scene, size, model, interpolation, job.msaa, not job.linear_png, False)
+        }
+        bad = non_finite_pixels(frame["display"])
+    elif any(k in job.outputs for k in ("depth", "normal", "id")):
         frame = render_outputs(scene, size, model, interpolation)
+        bad = metrics.nonfinite_pixels(frame["color"])
     else:
         frame = {"color": render_array(scene, size, model, interpolation, job.msaa)}
+        bad = metrics.nonfinite_pixels(frame["color"])
     stage("render")
-    bad = metrics.nonfinite_pixels(frame["color"])
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     data = None
