@@ -81,8 +81,10 @@ STAGE_FUNCTIONS = {
     # stage -> (file suffix, function) whose cumulative time in the profile is that stage; disjoint calls.
     "load (scene, options)": [("app/cli/common.py", "load_input"), ("scene/orbit.py", "orbit")],
     "render (uniforms, pipelines, draw, submit)": [("gpu/frame.py", "render")],
-    "readback (GPU wait + rgba32float copy)": [("gpu/offscreen.py", "read")],
-    "encode + write (save_color: sRGB, 8-bit, deflate, file)": [("io/image_io.py", "save_color")],
+    "readback (GPU wait + copy to NumPy)": [("gpu/offscreen.py", f) for f in ("read", "read_display")],
+    "encode + write (PNG deflate, file)": [
+        ("io/image_io.py", f) for f in ("save_color", "save_png_8bit", "save_output")
+    ],
 }
 # Inside encode + write, the filesystem's part: creating the temporary file, opening, closing, renaming.
 FILESYSTEM = {
@@ -174,5 +176,14 @@ def bench(n: int, size: tuple[int, int], rounds: int, render_procs: bool, progre
         "jobs_phase": jobs_phase,
         "start": start,
         "busy_per_job": busy,
+        # The job's own stage clocks (no profiler), per job, median over rounds: load, render (with the
+        # readback), write (encoding included).
+        "stages_per_job": {
+            s: {
+                k: statistics.median(p["stage_seconds"].get(k, 0.0) / n for p in v)
+                for k in v[0]["stage_seconds"]
+            }
+            for s, v in phases.items()
+        },
         "profile": profile,
     }

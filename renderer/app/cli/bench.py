@@ -293,6 +293,9 @@ def run_batch_bench(args) -> int:
             f"{1e3 * r['busy_per_job'][side]:.2f} ms inside the job; the rest "
             f"({1e3 * (per_job - r['busy_per_job'][side]):.2f} ms) is dispatch, results and the manifest"
         )
+    for side, stages in r["stages_per_job"].items():
+        split = ", ".join(f"{k} {1e3 * v:.2f}" for k, v in stages.items())
+        print(f"shade {side}: a job's own clocks (no profiler), ms per job: {split}")
     p = r["profile"]
     print(f"where a job's time goes (cProfile of shade batch in one process, {p['jobs']} jobs, warm):")
     for stage, seconds in p["stages"].items():
