@@ -85,15 +85,26 @@ def connect(
                 raise ShadeError(f"--scheduler {scheduler}: the cluster has no workers")
             description = f"the Dask cluster at {scheduler} ({count} workers)"
         else:
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=_dashboard_address() if dashboard else None,
-                    silence_logs=logging.ERROR,
+            import dask
+
+            # Dask's statistical profiler samples every worker thread's stack every 10 ms; on this 2-core
+            # machine a worker's jobs ran about 20 % faster without it (3 alternating pairs of 100 jobs,
+            # shared machine). The workers copy this setting when they start.
+            stack.enter_context(dask.config.set({"distributed.worker.profile.enabled": False}))
+            try:
+                cluster = stack.enter_context(
+                    LocalCluster(
+                        n_workers=workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=_dashboard_address() if dashboard else None,
+                        silence_logs=logging.ERROR,
+                    )
                 )
-            )
+            except (RuntimeError, OSError, TimeoutError) as exc:  # a worker process that could not start
+                raise ShadeError(
+                    f"could not start a local Dask cluster of {workers} workers: {exc}"
+                ) from None
             client = stack.enter_context(Client(cluster))
             count = workers
             description = f"a local Dask cluster of {workers} worker process{'es' if workers > 1 else ''}"
