@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
-from PIL import Image
 
 from renderer.app.cli import main
 from renderer.errors import ShadeError
@@ -286,40 +285,20 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
             assert np.array_equal(np.load(job.outputs[kind]), np.load(reference[kind])), (job, kind)
             assert Path(job.outputs[kind]).read_bytes() == reference[kind].read_bytes()
         assert (np.load(job.outputs["id"]) >= 0).any() and (np.load(job.outputs["depth"]) > 0).any()
-    # And a PNG-only job through a separate `shade render` process, cold, as a user would run it.
-    job = jobs[-1]
-    assert set(job.outputs) == {"color"} and job.view == (30.0, 10.0)
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "renderer",
-            "render",
-            job.input,
-            "--model",
-            job.model,
-            "--size",
-            "48x40",
-            "--view",
-            "30,10",
-            "-o",
-            tmp_path / "cold.png",
-            "--float-out",
-            tmp_path / "cold.npy",
-            "-q",
-        ],
-        check=True,
-    )
-    # With a float output both draw in float and convert on the CPU: byte for byte the same file.
-    assert (tmp_path / "cold.png").read_bytes() == Path(job.outputs["color"]).read_bytes()
-    # A PNG alone is drawn into the 8-bit display target (the GPU encodes): within one level of it.
-    subprocess.run(
-        [sys.executable, "-m", "renderer", "render", job.input, "--model", job.model, "--size", "48x40",
-         "--view", "137.5,25", "-o", tmp_path / "display.png", "-q"],
-        check=True,
-    )  # fmt: skip
-    display = np.asarray(Image.open(tmp_path / "display.png")).astype(int)
-    assert np.abs(display - np.asarray(Image.open(job.outputs["color"])).astype(int)).max() <= 1
+    # And through separate `shade render` processes, cold, as a user would run them: a PNG alone (render's
+    # 8-bit display target, and the batch's) and a PNG with its float image (both drawn in float).
+    png_only, with_float = jobs[-1], jobs[11]
+    assert set(png_only.outputs) == {"color"} and png_only.view == (30.0, 10.0)
+    assert "float" in with_float.outputs and with_float.view == (137.5, 25.0)
+    for job, extra in ((png_only, []), (with_float, ["--float-out", tmp_path / "cold.npy"])):
+        cold = tmp_path / f"cold-{job.index}.png"
+        view = f"{job.view[0]:g},{job.view[1]:g}"
+        subprocess.run(
+            [sys.executable, "-m", "renderer", "render", job.input, "--model", job.model, "--size", "48x40",
+             "--view", view, "-o", cold, *extra, "-q"],
+            check=True,
+        )  # fmt: skip
+        assert cold.read_bytes() == Path(job.outputs["color"]).read_bytes(), job
 
 
 def test_corrupt_input_is_a_recorded_failure_and_the_rest_complete(cluster, tmp_path, capsys):
