@@ -113,7 +113,7 @@ def test_errors_are_one_line(tmp_path, args, message):
     [
         ("empty.obj", b"", "file is empty"),
         ("text.stl", b"this is not a mesh at all\n" * 4, "no triangles found"),
-        ("short.stl", b"\0" * 80 + b"\xff\x00\x00\x00" + b"\0" * 60, "cannot read mesh"),
+        ("short.stl", b"\0" * 80 + b"\xff\x00\x00\x00" + b"\0" * 60, "binary STL header says 255 triangles"),
         (
             "points.ply",
             b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
@@ -346,7 +346,7 @@ def test_several_inputs_with_folder_and_stem_patterns(tmp_path):
         (["render", "--msaa", "4", "--depth-out", "d.npy"], "use --msaa 1"),
         (["render", "--normal-out", "/nonexistent-dir/n.npy"], "does not exist"),
         (["render", "-o", "y.png", "--float-out", "x.png"], "--float-out writes .npy or .exr"),
-        (["render", "-o", "x.png", "--error-map", "x.png"], "two outputs would write this one file"),
+        (["render", "-o", "x.png", "--error-map", "x.png"], "-o and --error-map would write this one file"),
         (["render", "--view", "10"], "expected AZIMUTH,ELEVATION"),
         (["render", "--view", "10,95"], "elevation must be in [-90, 90]"),
         (["render", "--fov", "200"], "--fov must be in [0.01, 179]"),

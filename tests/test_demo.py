@@ -190,3 +190,43 @@ def test_window_and_notebook_events_reach_the_same_handlers():
     assert np.linalg.norm(np.array(d.scene.camera.target) - target) > 0  # right-drag pans
     d.on_event({"event_type": "key_down", "key": "Escape", "modifiers": ()})
     assert not d.running
+
+
+# --- hostile input (issue #18): refused before GLFW or wgpu-native can abort the process -------------
+
+
+def test_window_sizes_are_checked_before_the_native_layers(display):
+    for script, message in [("resize:-1x-1", "resize needs WxH with whole numbers"),
+                            ("resize:16384x16384", "larger than the window limit 8192x8192")]:  # fmt: skip
+        with pytest.raises(ShadeError, match=message):
+            parse_script(script)
+    r = subprocess.run(
+        [sys.executable, "-m", "renderer", "demo", "--size", "16384x16384", "--script", "quit"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "DISPLAY": display},
+    )
+    assert r.returncode == 1 and r.stderr.strip().splitlines() == [
+        "shade: error: window size 16384x16384: each side must be at most 8192"
+    ], r.stderr
+
+
+def test_tiny_panels_and_endless_tessellation_stay_quiet_and_bounded(display, tmp_path):
+    shot = tmp_path / "tiny.png"
+    plus = ", ".join(["key:+"] * 12)
+    r = demo(display, f"resize:2x40, key:c, wait:1, resize:1x1, wait:1, resize:320x180, {plus}, "
+                      f"screenshot:{shot}, quit")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "Warning" not in r.stderr, r.stderr  # no divide-by-zero for panels under 3 px
+    assert "would exceed the demo's budget of 2,000,000" in r.stdout
+    assert Image.open(shot).size == (320, 180)
+
+
+def test_screenshots_in_one_second_get_their_own_names(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    d = Demo(load_default_scene())
+    names = [d.screenshot_name() for _ in range(3)]
+    assert len(set(names)) == 3
+    (tmp_path / names[0]).write_bytes(b"taken")
+    assert Demo(load_default_scene()).screenshot_name() not in names[:1]

@@ -146,7 +146,7 @@ def _truncate(src, dst, keep):
 @pytest.mark.parametrize(
     ("make", "message"),
     [
-        (lambda d: _truncate(MESHES / "featuretype.STL", d / "cut.stl", 0.5), "cannot read mesh"),
+        (lambda d: _truncate(MESHES / "featuretype.STL", d / "cut.stl", 0.5), "binary STL header says 3,476"),
         (lambda d: _truncate(MESHES / "CesiumMilkTruck.glb", d / "cut.glb", 0.3), "cannot read mesh"),
         (lambda d: _truncate(_ply(d / "full.ply"), d / "cut.ply", 0.7), "cannot read mesh"),
         (lambda d: _write(d / "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), "index 8 is out of bounds"),

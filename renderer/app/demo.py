@@ -21,7 +21,7 @@ from renderer.errors import ShadeError
 from renderer.scene import orbit as orbit_math
 from renderer.scene.lights import MAX_LIGHTS, PointLight
 from renderer.scene.materials import Interpolation, ShadingModel
-from renderer.scene.meshes import retessellated
+from renderer.scene.meshes import retessellated, retessellated_count
 from renderer.scene.scene import Scene
 
 MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
@@ -44,10 +44,30 @@ def parse_script(text: str) -> list[tuple[str, str]]:
             arg = f"{arg},{parts[i + 1]}"
             i += 1
         if name not in ("key", "orbit", "zoom", "pan", "resize", "wait", "screenshot", "quit"):
-            raise ShadeError(f"--script: unknown action {name!r}")
+            raise ShadeError(f"--script: unknown action {name[:40]!r}")
+        if name == "resize":
+            parse_window_size(arg.strip())  # refused now, before any window (GLFW asserts on negatives)
         actions.append((name, arg.strip()))
         i += 1
     return actions
+
+
+# The largest window side the demo asks for: surfaces above the device's texture limit make wgpu-native
+# panic, and a 16384² swap chain is 1 GiB per image; the surface limit of the device is checked too.
+MAX_WINDOW_SIDE = 8192
+# Tessellation keys stop here: beyond it a frame takes seconds on a CPU rasteriser and memory runs out.
+TRIANGLE_BUDGET = 2_000_000
+
+
+def parse_window_size(text: str, limit: int = MAX_WINDOW_SIDE) -> tuple[int, int]:
+    """'WxH' for resize: each side 0 (minimised) .. limit."""
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise ShadeError(f"--script: resize needs WxH with whole numbers 0..{limit}, got {text[:40]!r}")
+    w, h = (int(p) for p in parts)
+    if max(w, h) > limit:
+        raise ShadeError(f"--script: resize {w}x{h} is larger than the window limit {limit}x{limit}")
+    return w, h
 
 
 class Demo:
@@ -64,6 +84,7 @@ class Demo:
         self.light_angle = 0.0
         self._drag = None
         self._pending_screenshot: Path | None = None
+        self._shot_names: set[Path] = set()  # screenshot names handed out, so none is reused
         self._shot: Path | None = None
         self._draw_error: Exception | None = None
 
@@ -75,6 +96,10 @@ class Demo:
         ):
             raise ShadeError(
                 "no display (DISPLAY is not set): use shade render, or run the demo under xvfb-run"
+            )
+        if max(self.size) > MAX_WINDOW_SIDE:  # before GLFW and the surface, which abort on it
+            raise ShadeError(
+                f"window size {self.size[0]}x{self.size[1]}: each side must be at most {MAX_WINDOW_SIDE}"
             )
         import glfw
 
@@ -100,8 +125,19 @@ class Demo:
         self.canvas.add_event_handler(self.on_event, *EVENTS)
         self._configure()
 
+    def max_side(self) -> int:
+        """The largest window side: the demo's own cap and the device's texture (surface) limit."""
+        renderer = getattr(self, "renderer", None)
+        if renderer is None:
+            return MAX_WINDOW_SIDE
+        return min(MAX_WINDOW_SIDE, renderer.device.limits["max-texture-dimension-2d"])
+
     def _configure(self) -> None:
-        self.fb_size = tuple(int(v) for v in self.canvas.get_physical_size())
+        w, h = (int(v) for v in self.canvas.get_physical_size())
+        if max(w, h) > self.max_side():  # a window manager made it bigger: draw nothing until smaller
+            self.out(f"window {w}x{h} is larger than the surface limit {self.max_side()}; not drawing")
+            w, h = 0, 0
+        self.fb_size = (w, h)
         self.dirty = True
 
     def _poll(self) -> None:
@@ -137,8 +173,8 @@ class Demo:
         """The current view into ``target``: one model, or the three side by side (the window and the
         notebook view both draw through here)."""
         w, h = target.size
-        if self.compare:
-            third = w // 3
+        third = w // 3
+        if self.compare and third >= 1:  # below 3 px there is no panel to draw (and no aspect ratio)
             for i, model in enumerate(ShadingModel):
                 self.renderer.render(
                     self.scene,
@@ -160,12 +196,10 @@ class Demo:
 
     def _save(self, path: Path) -> None:
         """The window's own surface texture (before present) to a PNG."""
-        from PIL import Image
+        from renderer.io.image_io import check_image_output, save_png_8bit
 
-        from renderer.io.image_io import check_writable
-
-        check_writable(path)
-        Image.fromarray(self.surface.screenshot(), "RGB").save(path)
+        check_image_output(path)
+        save_png_8bit(path, self.surface.screenshot())  # through the one writer, format from the name
         self.out(f"screenshot: {path}")
 
     def title(self) -> str:
@@ -228,7 +262,7 @@ class Demo:
         elif key in ("+", "=", "-", "_"):
             self.tessellate(+1 if key in "+=" else -1)
         elif k == "s":
-            self._pending_screenshot = Path(f"shade-{time.strftime('%Y%m%d-%H%M%S')}.png")
+            self._pending_screenshot = self.screenshot_name()
         elif k == "h":
             from renderer.app.cli import DEMO_KEYS
 
@@ -239,8 +273,31 @@ class Demo:
             return
         self.dirty = True
 
+    def screenshot_name(self) -> Path:
+        """shade-YYYYmmdd-HHMMSS.png, with -2, -3 … when that name is taken (two presses in a second)."""
+        stem = f"shade-{time.strftime('%Y%m%d-%H%M%S')}"
+        path, n = Path(f"{stem}.png"), 1
+        while path in self._shot_names or path.exists():
+            n += 1
+            path = Path(f"{stem}-{n}.png")
+        self._shot_names.add(path)
+        return path
+
     def tessellate(self, step: int) -> None:
-        """Finer or coarser built-in shapes: icosphere subdivisions ±1, segment counts ×2 or ÷2."""
+        """Finer or coarser built-in shapes: icosphere subdivisions ±1, segment counts ×2 or ÷2; finer
+        only while the whole scene stays within TRIANGLE_BUDGET (counted before anything is built)."""
+        if step > 0:
+            after = sum(
+                retessellated_count(n.mesh, step) if n.mesh.shape is not None else n.mesh.triangle_count
+                for n in self.scene.walk()
+                if n.mesh is not None
+            )
+            if after > TRIANGLE_BUDGET:
+                self.out(
+                    f"tessellation: {after:,} triangles would exceed the demo's budget of "
+                    f"{TRIANGLE_BUDGET:,}; press - for coarser"
+                )
+                return
         for node in self.scene.walk():
             if node.mesh is None or node.mesh.shape is None:
                 continue
@@ -293,7 +350,7 @@ class Demo:
             elif name == "zoom":
                 self.do_zoom(float(arg))
             elif name == "resize":
-                w, h = (int(v) for v in arg.lower().split("x"))
+                w, h = parse_window_size(arg, self.max_side())
                 if w == 0 or h == 0:
                     self.glfw.iconify_window(self.window)
                 else:

@@ -35,25 +35,28 @@ def warm_up() -> None:
 
 
 def _write(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
-    """Each output through the same writers as ``shade render`` (a temporary name beside it, renamed)."""
+    """Each output through the same writers as ``shade render`` (a temporary name beside it, renamed),
+    all of a job's outputs or none (renderer/io/writer.py)."""
     from renderer.io import image_io
+    from renderer.io.writer import OutputSet
 
-    for kind, path in paths.items():
-        if kind == "color" and "display" in frame:
-            image_io.save_png_8bit(path, frame["display"])
-        elif kind == "color":
-            image_io.save_color(
-                path,
-                frame["color"],
-                bits=job.png_bits,
-                transparent=job.transparent,
-                linear=job.linear_png,
-                background=scene.background,
-            )
-        elif kind == "float":
-            image_io.save_color(path, frame["color"])
-        else:
-            image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
+    with OutputSet() as outputs, outputs.collect():
+        for kind, path in paths.items():
+            if kind == "color" and "display" in frame:
+                image_io.save_png_8bit(path, frame["display"])
+            elif kind == "color":
+                image_io.save_color(
+                    path,
+                    frame["color"],
+                    bits=job.png_bits,
+                    transparent=job.transparent,
+                    linear=job.linear_png,
+                    background=scene.background,
+                )
+            elif kind == "float":
+                image_io.save_color(path, frame["color"])
+            else:
+                image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
 
 
 def render_job(job: Job, write: bool = True) -> JobResult:

@@ -1,6 +1,9 @@
 """One wgpu adapter and device per process, with a one-line error when no Vulkan driver is present."""
 
+import atexit
 import os
+import shutil
+import stat
 import sys
 import tempfile
 from functools import cache
@@ -16,10 +19,29 @@ NO_ADAPTER_HINT = (
 def _quiet_wsi() -> None:
     # Mesa's Vulkan WSI prints "XDG_RUNTIME_DIR is invalid" on headless machines even though offscreen
     # rendering never uses it; a private runtime dir silences that without changing anything we use.
-    if not os.environ.get("XDG_RUNTIME_DIR"):
-        path = os.path.join(tempfile.gettempdir(), f"shade-runtime-{os.getuid()}")
-        os.makedirs(path, mode=0o700, exist_ok=True)
-        os.environ["XDG_RUNTIME_DIR"] = path
+    # A set XDG_RUNTIME_DIR is left alone. The folder in /tmp is used only if it is a real folder (not a
+    # link) owned by this user and closed to others: anyone may create /tmp/shade-runtime-<uid> first.
+    if os.environ.get("XDG_RUNTIME_DIR"):
+        return
+    path = os.path.join(tempfile.gettempdir(), f"shade-runtime-{os.getuid()}")
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        return  # an unwritable /tmp: the warning is harmless, leave the environment alone
+    try:
+        st = os.lstat(path)
+        private = stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o077
+    except OSError:
+        private = False
+    if not private:
+        try:
+            path = tempfile.mkdtemp(prefix="shade-runtime-")  # 0700, a fresh name: safe from squatters
+        except OSError:
+            return
+        atexit.register(shutil.rmtree, path, True)
+    os.environ["XDG_RUNTIME_DIR"] = path
 
 
 def _vulkan_only() -> None:

@@ -19,6 +19,7 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
+from renderer.scene import memory
 from renderer.scene.materials import ShadingModel
 from renderer.scene.meshes import Mesh, face_normals
 
@@ -167,7 +168,32 @@ def vertex_arrays(mesh: Mesh, layout: VertexLayout) -> tuple[np.ndarray, np.ndar
 
 
 def upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
-    """Vertex and index buffers of ``mesh`` in ``layout``; a one-line error when they exceed the device."""
+    """Vertex and index buffers of ``mesh`` in ``layout``; a one-line error when they exceed the device
+    or the memory left (estimated before building them)."""
+    per_triangle = FLAT_BYTES_PER_TRIANGLE if layout.flat else SMOOTH_BYTES_PER_TRIANGLE
+    parts = {"vertex and index arrays": per_triangle * mesh.triangle_count}
+    if device.adapter.info.get("adapter_type") == "CPU":  # lavapipe: GPU buffers live in host memory
+        parts["GPU buffers"] = 36 * mesh.triangle_count
+    memory.check_fits(
+        f"{label}: uploading {mesh.triangle_count:,} triangles", parts, "use a coarser mesh or fewer nodes"
+    )
+    try:
+        return _upload(device, mesh, layout, label)
+    except MemoryError:
+        raise ShadeError(f"{label}: out of memory building the vertex buffers; use a coarser mesh") from None
+    except wgpu.GPUError as exc:
+        from renderer.gpu.offscreen_render import gpu_reason
+
+        raise ShadeError(f"{label}: the GPU could not allocate vertex buffers ({gpu_reason(exc)})") from None
+
+
+# Peak host bytes per triangle while building the buffers (measured with tracemalloc on an icosphere):
+# flat makes provoking-vertex copies and per-face centroids and normals; smooth only converts to float32.
+FLAT_BYTES_PER_TRIANGLE = 400
+SMOOTH_BYTES_PER_TRIANGLE = 80  # with texture coordinates and tint
+
+
+def _upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
     vertices, indices = vertex_arrays(mesh, layout)
     if layout.flat:
         label = f"{label} flat"

@@ -3,6 +3,7 @@ tests) or to the 8-bit sRGB display image (``render_display``: the PNG of ``shad
 """
 
 import io
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -25,9 +26,60 @@ def get_renderer():
     return _cache["renderer"]
 
 
-def _target(renderer, size, msaa: int, display: bool, srgb: bool, outputs: bool):
-    from renderer.gpu.offscreen import Offscreen
+# Host bytes per pixel besides the GPU target, measured with tracemalloc at 1024²: the float32 readback
+# copy (16) and the PNG encoding's temporaries (to_8bit's float arrays, ~64).
+HOST_BYTES_PER_PIXEL = 80
+# depth r32float + normal rgba32float + id r32sint, each on the GPU, in a readback buffer and an array.
+OUTPUT_BYTES_PER_PIXEL = 3 * (4 + 16 + 4)
 
+
+def target_memory(device, size: tuple[int, int], msaa: int, display: bool = False) -> dict[str, int]:
+    """What a render of ``size`` allocates, by part, in bytes (textures count only where they live in
+    host memory: on a CPU adapter such as lavapipe)."""
+    from renderer.gpu.readback import padded_row
+
+    w, h = size
+    texel = 4 if display else 16 if msaa == 1 else 8  # rgba8unorm(-srgb), rgba32float, rgba16float
+    host = 8 if display else HOST_BYTES_PER_PIXEL  # the display path reads back bytes, no encoding floats
+    parts = {"readback buffer": padded_row(w, texel) * h, "image arrays": host * w * h}
+    if device.adapter.info.get("adapter_type") == "CPU":
+        colour = texel * msaa + (texel if msaa > 1 else 0)  # MSAA adds a resolve texture
+        parts["render target"] = (colour + 4 * msaa) * w * h  # + depth32float per sample
+    return parts
+
+
+def gpu_reason(exc: BaseException) -> str:
+    """The telling line of a wgpu error (its first line is often just "Validation Error")."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    telling = [line for line in lines if "memory" in line.lower()] or lines[-1:] or [type(exc).__name__]
+    return telling[0][:160]
+
+
+def new_target(
+    device, size: tuple[int, int], msaa: int, outputs: bool = False, display: bool = False, srgb: bool = True
+):
+    """An Offscreen target, refused with the numbers when it cannot fit, and any allocation failure that
+    still happens turned into one line."""
+    import wgpu
+
+    from renderer.errors import ShadeError
+    from renderer.gpu.offscreen import Offscreen
+    from renderer.scene import memory
+
+    w, h = size
+    parts = target_memory(device, size, msaa, display)
+    if outputs:  # depth, normal and id targets with their readbacks and arrays
+        parts["depth, normal and id outputs"] = OUTPUT_BYTES_PER_PIXEL * w * h
+    memory.check_fits(f"a {w}x{h} render", parts, "use a smaller --size")
+    try:
+        return Offscreen(device, size, msaa, outputs=outputs, display=display, srgb=srgb)
+    except MemoryError:
+        raise ShadeError(f"out of memory making a {w}x{h} render target; use a smaller --size") from None
+    except wgpu.GPUError as exc:
+        raise ShadeError(f"the GPU could not allocate a {w}x{h} render target ({gpu_reason(exc)})") from None
+
+
+def _target(renderer, size, msaa: int, display: bool, srgb: bool, outputs: bool):
     key = ("offscreen", size, msaa, display, srgb, outputs)
     if key not in _cache:
         # Keep the three most recent targets only: a 1080p float target with its readback is ~75 MiB.
@@ -35,7 +87,7 @@ def _target(renderer, size, msaa: int, display: bool, srgb: bool, outputs: bool)
         for k in old[: max(0, len(old) - 2)]:
             _cache.pop(k).destroy()
         # Read after every frame: the copy goes into the frame's own command buffer (one submit).
-        target = Offscreen(renderer.device, size, msaa, outputs=outputs, display=display, srgb=srgb)
+        target = new_target(renderer.device, size, msaa, outputs, display, srgb)
         _cache[key] = target.read_in_frame()
     target = _cache.pop(key)
     _cache[key] = target  # most recently used last
@@ -55,9 +107,11 @@ def render_array(
     ``renderer``: another ``Renderer`` on the same device (the stress suite's naive variants).
     """
     renderer = renderer or get_renderer()
-    target = _target(renderer, size or scene.size, msaa, display=False, srgb=True, outputs=False)
-    renderer.render(scene, target.target, model=model, interpolation=interpolation)
-    return target.read()
+    size = size or scene.size
+    target = _target(renderer, size, msaa, display=False, srgb=True, outputs=False)
+    with _one_line_failures(size):
+        renderer.render(scene, target.target, model=model, interpolation=interpolation)
+        return target.read()
 
 
 def render_display(
@@ -87,12 +141,29 @@ def render_display(
         image = np.dstack([to_8bit(linear, srgb), np.where(finite, 255, 0).astype(np.uint8)])
     else:
         renderer = get_renderer()
-        target = _target(renderer, size or scene.size, msaa, display=True, srgb=srgb, outputs=False)
-        renderer.render(scene, target.target, model=model, interpolation=interpolation)
-        image = target.read_display()
+        size = size or scene.size
+        target = _target(renderer, size, msaa, display=True, srgb=srgb, outputs=False)
+        with _one_line_failures(size):
+            renderer.render(scene, target.target, model=model, interpolation=interpolation)
+            image = target.read_display()
     if check and (bad := non_finite_pixels(image)):
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     return image
+
+
+@contextmanager
+def _one_line_failures(size: tuple[int, int]):
+    """An allocation the estimate did not foresee is still one line."""
+    import wgpu
+
+    from renderer.errors import ShadeError
+
+    try:
+        yield
+    except MemoryError:
+        raise ShadeError(f"out of memory rendering at {size[0]}x{size[1]}; use a smaller --size") from None
+    except wgpu.GPUError as exc:
+        raise ShadeError(f"the GPU failed rendering at {size[0]}x{size[1]} ({gpu_reason(exc)})") from None
 
 
 def render_outputs(
@@ -105,9 +176,11 @@ def render_outputs(
     """One frame drawn once into colour and the extra targets: ``color`` (H, W, 4) as ``render_array``,
     ``depth`` (H, W) float32 view depth, ``normal`` (H, W, 3) float32, ``id`` (H, W) int32."""
     renderer = renderer or get_renderer()
-    target = _target(renderer, size or scene.size, 1, display=False, srgb=True, outputs=True)
-    renderer.render(scene, target.target, model=model, interpolation=interpolation)
-    return {"color": target.read(), **target.read_outputs()}
+    size = size or scene.size
+    target = _target(renderer, size, 1, display=False, srgb=True, outputs=True)
+    with _one_line_failures(size):
+        renderer.render(scene, target.target, model=model, interpolation=interpolation)
+        return {"color": target.read(), **target.read_outputs()}
 
 
 def preview_png(scene: Scene) -> bytes:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import paths
 from renderer.io.textures import load_texture, texture_from_image
 from renderer.scene.textures import Texture
 
@@ -122,6 +123,7 @@ def obj_material(
         clamp = "-clamp" in statements["map_kd"] and "on" in statements["map_kd"]
         wrap = ("clamp-to-edge",) * 2 if clamp else ("repeat", "repeat")
         path = (statements["_dir"] / name).resolve()
+        paths.check_confined(path, name)  # --confine holds for a mesh file's own textures too
         if used is not None:
             used.append(path)
         texture = cached_texture(

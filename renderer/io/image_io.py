@@ -2,18 +2,23 @@
 alpha), a raw linear PNG, float32 .npy, OpenEXR (optional ``openexr`` package), and the depth, normal and
 id outputs in the formats each allows (``save_output``).
 
-Files are written to a temporary name beside the target and renamed, so a failure leaves no partial file.
+Every file goes through the one writer (``renderer.io.writer``): a temporary name in the destination's
+folder, fsync, rename; devices and FIFOs (/dev/null, /dev/stdout) written in place, never replaced; the
+umask respected; several outputs of one command all or none (``OutputSet.collect``).
+
+Colour images by extension: .png (8 or 16 bits, RGB or RGBA), .npy, .exr, and through Pillow 8-bit RGB
+.jpg/.jpeg (quality 95), .webp (lossless), .tif/.tiff, .bmp. A device output without an extension
+(``-o /dev/null``) gets PNG. Any other extension is refused before any work.
 """
 
-import os
 import struct
-import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import writer
 
 # How the PNGs are compressed, measured in CPU time on shade's 512² icosphere render (and its 768×384
 # default scene; table in docs/cffi-cold-start.md): Pillow's default, level 6 with adaptive row filters,
@@ -44,29 +49,45 @@ def to_8bit(image: np.ndarray, encode_srgb: bool = True) -> np.ndarray:
     return np.round(rgb * 255.0).astype(np.uint8)
 
 
+# 8-bit formats Pillow writes, by extension: (Pillow format, save options).
+PIL_FORMATS = {
+    ".png": ("PNG", {"compress_level": PNG_COMPRESS_LEVEL}),
+    ".jpg": ("JPEG", {"quality": 95}),
+    ".jpeg": ("JPEG", {"quality": 95}),
+    ".webp": ("WEBP", {"lossless": True}),
+    ".tif": ("TIFF", {"compression": "tiff_deflate"}),
+    ".tiff": ("TIFF", {"compression": "tiff_deflate"}),
+    ".bmp": ("BMP", {}),
+}
+
+
 def check_writable(path: Path) -> None:
-    """Fail before rendering if the output cannot be written."""
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise ShadeError(f"{path}: output folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ShadeError(f"{path}: output folder {parent} is not writable")
-    if Path(path).is_dir():
-        raise ShadeError(f"{path}: is a folder, not a file name")
+    """Fail before rendering if the output cannot be written (``renderer.io.writer.check_output``)."""
+    writer.check_output(path)
 
 
 def _atomic_write(path: Path, write) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.resolve().parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ShadeError(f"{path}: cannot write ({exc.strerror})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    """``write(name)`` fills a temporary file, which the one writer puts in place."""
+    writer.write_file(path, writer.ByName(write))
+
+
+def suffix_of(path) -> str:
+    """The extension, lower case; a device or FIFO named without one (/dev/null, /dev/stdout) is PNG."""
+    suffix = Path(path).suffix.lower()
+    if not suffix and writer.kind_of(path) == "direct":
+        return ".png"
+    return suffix
+
+
+def pil_writer(img, path):
+    """Content for the writer: a Pillow image in the format ``path``'s extension names (8-bit)."""
+    suffix = suffix_of(path)
+    if suffix not in PIL_FORMATS:
+        raise ShadeError(f"{writer._short(path)}: an image is written as {', '.join(PIL_FORMATS)}")
+    if suffix == ".png":  # every 8-bit PNG through encode_png: the same pixels give the same bytes
+        return lambda f: f.write(encode_png(np.asarray(img.convert("RGB"))))
+    fmt, options = PIL_FORMATS[suffix]
+    return lambda f: img.save(f, format=fmt, **options)
 
 
 def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
@@ -102,16 +123,22 @@ def temp_pattern(path: Path) -> str:
 
 
 def save_png(path: Path, image: np.ndarray, encode_srgb: bool = True) -> None:
-    """A linear float image (H, W, ≥3) as the display PNG (clamped, sRGB-encoded unless told not to)."""
+    """A linear float image (H, W, ≥3) as the display image (clamped, sRGB-encoded unless told not to), in
+    the format the extension names (PNG, JPEG, WebP, TIFF, BMP)."""
     save_png_8bit(path, to_8bit(image, encode_srgb))
 
 
 def save_png_8bit(path: Path, pixels: np.ndarray) -> None:
-    """An 8-bit image already in display form as an RGB PNG: (H, W, 3), or (H, W, 4) whose 4th channel
-    is dropped (encode_png copies the three channels straight into its rows)."""
+    """An 8-bit image already in display form as RGB, in the format the extension names: (H, W, 3), or
+    (H, W, 4) whose 4th channel is dropped. PNG through encode_png (the same bytes on every path)."""
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
         raise ValueError(f"expected (H, W, 3|4) uint8, got {pixels.shape} {pixels.dtype}")
-    write_bytes(path, encode_png(pixels[..., :3]))
+    if suffix_of(path) == ".png":
+        write_bytes(path, encode_png(pixels[..., :3]))
+        return
+    from PIL import Image  # deferred: only JPEG, WebP, TIFF and BMP need Pillow
+
+    writer.write_file(path, pil_writer(Image.fromarray(np.ascontiguousarray(pixels[..., :3]), "RGB"), path))
 
 
 class PngWriter:
@@ -146,22 +173,47 @@ class PngWriter:
                 self.pool.shutdown()
 
 
+save_image = save_png  # the name says what it does now: the format follows the extension
+
+
+def check_image_output(path) -> Path:
+    """The early check for an 8-bit image output (a sheet, an error map, a screenshot)."""
+    suffix = suffix_of(path)
+    if suffix not in PIL_FORMATS:
+        raise ShadeError(
+            f"{writer._short(path)}: unknown image format {suffix[:20]!r}; "
+            f"use one of {', '.join(PIL_FORMATS)}"
+        )
+    return writer.check_output(path)
+
+
+def check_float_output(path) -> Path:
+    suffix = suffix_of(path)
+    if suffix not in (".npy", ".exr"):
+        raise ShadeError(
+            f"{writer._short(path)}: the float image is written as .npy or .exr, not {suffix[:20]!r}"
+        )
+    return writer.check_output(path)
+
+
+def image_writer(image: np.ndarray, path, encode_srgb: bool = True):
+    """Content for the writer: a linear float (H, W, 4) image as 8-bit RGB in ``path``'s format."""
+    from PIL import Image
+
+    return pil_writer(Image.fromarray(to_8bit(image, encode_srgb), "RGB"), path)
+
+
+def npy_writer(image: np.ndarray):
+    return lambda f: np.save(f, image.astype(np.float32, copy=False))
+
+
 def write_bytes(path: Path, data: bytes) -> None:
     """Any file, written the same all-or-nothing way (the web page)."""
-
-    def write(tmp):
-        with open(tmp, "wb") as f:
-            f.write(data)
-
-    _atomic_write(path, write)
+    writer.write_file(path, data)
 
 
 def save_npy(path: Path, image: np.ndarray) -> None:
-    def write(tmp):
-        with open(tmp, "wb") as f:
-            np.save(f, image.astype(np.float32))
-
-    _atomic_write(path, write)
+    writer.write_file(path, npy_writer(image))
 
 
 def unpremultiply(image: np.ndarray, background) -> np.ndarray:
@@ -210,13 +262,7 @@ def _png16_bytes(pixels: np.ndarray) -> bytes:
 def save_image_png(path: Path, pixels: np.ndarray) -> None:
     """Quantized pixels (uint8 or uint16; (H, W), (H, W, 3) or (H, W, 4)) as a PNG."""
     if pixels.dtype == np.uint16:
-        data = _png16_bytes(pixels)
-
-        def write(tmp):
-            with open(tmp, "wb") as f:
-                f.write(data)
-
-        _atomic_write(path, write)
+        writer.write_file(path, _png16_bytes(pixels))
         return
     write_bytes(path, encode_png(pixels))
 
@@ -254,7 +300,7 @@ def check_exr_available(path: Path) -> None:
 
 # Which file types each output may be written as (by suffix), checked before any rendering.
 OUTPUT_SUFFIXES = {
-    "color": (".png", ".npy", ".exr"),
+    "color": (".png", ".npy", ".exr", *(s for s in PIL_FORMATS if s != ".png")),
     "depth": (".npy", ".exr", ".png"),
     "normal": (".npy", ".exr", ".png"),
     "id": (".npy", ".png"),
@@ -263,7 +309,7 @@ OUTPUT_SUFFIXES = {
 
 def check_output(path: Path, kind: str) -> None:
     """The output folder is writable and the suffix suits the output; raises a one-line ShadeError."""
-    suffix = Path(path).suffix.lower()
+    suffix = suffix_of(path)
     if suffix not in OUTPUT_SUFFIXES[kind]:
         article = "an" if kind == "id" else "a"
         raise ShadeError(f"{path}: {article} {kind} output is written as {', '.join(OUTPUT_SUFFIXES[kind])}")
@@ -281,9 +327,9 @@ def save_output(path: Path, kind: str, array: np.ndarray, depth_scale: float = 1
       (n + 1) / 2 (0 where uncovered);
     - id (H, W) int32: ``.npy``; ``.png`` 16-bit greyscale of id + 1 (0 = uncovered).
     """
-    suffix = Path(path).suffix.lower()
+    suffix = suffix_of(path)
     if suffix == ".npy":
-        _atomic_write(path, lambda tmp: _save_npy_raw(tmp, array))
+        writer.write_file(path, lambda f: np.save(f, array))
     elif suffix == ".exr":
         save_exr(path, {"Z": array} if kind == "depth" else {"RGB": array})
     elif kind == "depth":
@@ -303,11 +349,6 @@ def save_output(path: Path, kind: str, array: np.ndarray, depth_scale: float = 1
         save_image_png(path, (array + 1).astype(np.uint16))
 
 
-def _save_npy_raw(tmp, array: np.ndarray) -> None:
-    with open(tmp, "wb") as f:
-        np.save(f, array)
-
-
 def save_color(
     path: Path,
     image: np.ndarray,
@@ -319,7 +360,7 @@ def save_color(
     """A colour frame (H, W, 4) by suffix: ``.png`` display image (sRGB unless ``linear``; 8 or 16
     ``bits``; RGBA with straight coverage alpha when ``transparent``, the colour recovered from a frame
     drawn over ``background``), ``.npy`` float32, ``.exr`` RGBA float32 (linear, unclamped)."""
-    suffix = Path(path).suffix.lower()
+    suffix = suffix_of(path)
     if bits not in (8, 16):
         raise ShadeError(f"{path}: PNG bits must be 8 or 16, got {bits!r}")
     if suffix == ".npy":
@@ -332,5 +373,9 @@ def save_color(
         if transparent:
             image = unpremultiply(image, background)
         save_image_png(path, quantize(image, bits, encode_srgb=not linear, alpha=transparent))
+    elif suffix in PIL_FORMATS and bits == 8 and not transparent:
+        save_png(path, image, encode_srgb=not linear)
+    elif suffix in PIL_FORMATS:
+        raise ShadeError(f"{path}: --png-bits 16 and --transparent write .png (or .exr), not {suffix}")
     else:
-        raise ShadeError(f"{path}: a colour image is written as .png, .npy or .exr")
+        raise ShadeError(f"{path}: a colour image is written as {', '.join(OUTPUT_SUFFIXES['color'])}")

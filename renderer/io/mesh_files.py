@@ -7,7 +7,10 @@ sharp edges and a smooth scan stays smooth; ``file`` insists on stored normals; 
 ``angle`` and ``flat`` compute them (renderer/normals.py), with an optional crease angle.
 
 Faces with a repeated vertex or exactly zero area are dropped (and counted in the notes): they cover no
-pixel and have no normal. Loaded files are cached per process by path, size, mtime and normal options.
+pixel and have no normal. Loaded files are cached per process by path, size, mtime and normal options
+(the 8 most recently used, at most 512 MiB of arrays). Vertices far from their own origin are moved to
+their box centre in float64 and the offset goes into the node's transform (see ``_recentre``). The node
+hierarchy must be a tree: a cycle or a node with two parents is an error naming the node.
 
 Texture coordinates (OBJ ``vt``, glTF ``TEXCOORD_0``, PLY ``s,t`` / ``u,v``) and vertex colours (glTF
 ``COLOR_0``, PLY/OBJ colours) are kept per vertex and converted to WebGPU's convention (t = 1 − v: OBJ
@@ -16,6 +19,7 @@ a UV seam stays split (normals.carry_attributes). Materials: renderer/io/file_ma
 """
 
 import os
+from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +27,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.io import file_materials
+from renderer.io.paths import resolve_input, short, show
 from renderer.scene import normals as normals_module
 from renderer.scene.meshes import Mesh, validate
 from renderer.scene.textures import srgb_to_linear
@@ -59,24 +64,68 @@ class MeshFile:
         return sum(n.mesh.triangle_count for n in self.nodes if n.mesh is not None)
 
 
-_cache: dict = {}
+# Loaded files, most recently used last: at most CACHE_FILES entries and CACHE_BYTES of arrays, so a long
+# process re-reading files that change (a watch loop, a service) does not grow without bound.
+_cache: "OrderedDict[tuple, MeshFile]" = OrderedDict()
+CACHE_FILES = 8
+CACHE_BYTES = 512 * 2**20
+MAX_FILE_NODES = 1_000_000  # glTF nodes per file: beyond that, refuse rather than walk for minutes
+
+
+def _nbytes(mesh_file: "MeshFile") -> int:
+    return sum(m.positions.nbytes + m.normals.nbytes + m.faces.nbytes for m in mesh_file.meshes())
+
+
+def _remember(key: tuple, mesh_file: "MeshFile") -> None:
+    _cache[key] = mesh_file
+    _cache.move_to_end(key)
+    while len(_cache) > CACHE_FILES or (len(_cache) > 1 and sum(map(_nbytes, _cache.values())) > CACHE_BYTES):
+        _cache.popitem(last=False)
 
 
 def load_mesh_file(path: Path, normals: str = "auto", crease: float | None = None) -> MeshFile:
     path = Path(path)
     if normals not in FILE_NORMALS:
         raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
+    resolve_input(path, Path.cwd())  # a NUL byte or a link loop: say so, not "no such file"
     if not path.is_file():
-        raise ShadeError(f"{path}: no such file")
+        raise ShadeError(f"{short(path)}: no such file")
     if path.suffix.lower() not in SUFFIXES:
         raise ShadeError(f"{path}: unsupported mesh format; supported: {', '.join(sorted(SUFFIXES))}")
     st = path.stat()
     if st.st_size == 0:
         raise ShadeError(f"{path}: file is empty")
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, normals, crease)
-    if key not in _cache or _signature(_cache[key].dependencies) != _cache[key].dependencies:
-        _cache[key] = _load(path, normals, crease)
-    return _cache[key]
+    if key in _cache and _signature(_cache[key].dependencies) == _cache[key].dependencies:
+        _cache.move_to_end(key)
+        return _cache[key]
+    if path.suffix.lower() == ".stl":
+        _check_stl(path, st.st_size)
+    mesh_file = _load(path, normals, crease)
+    _remember(key, mesh_file)
+    return mesh_file
+
+
+def _check_stl(path: Path, size: int) -> None:
+    """A binary STL's header states its triangle count, so its size is known: say when it lies (trimesh
+    would fall back to parsing it as text and fail on an optional module it lacks)."""
+    with open(path, "rb") as f:
+        head = f.read(1024)
+    if b"\0" not in head:
+        try:
+            head.decode("ascii")
+            return  # text (an ASCII STL, or not an STL): trimesh's text parser reports its own errors
+        except UnicodeDecodeError:
+            pass
+    if size < 84:
+        raise ShadeError(f"{short(path)}: not an STL file ({size} bytes; a binary STL header alone is 84)")
+    count = int.from_bytes(head[80:84], "little")
+    expected = 84 + 50 * count
+    if size != expected:
+        raise ShadeError(
+            f"{short(path)}: binary STL header says {count:,} triangles ({expected:,} bytes) but the file "
+            f"has {size:,} bytes (truncated or not an STL)"
+        )
 
 
 def _signature(files) -> tuple:
@@ -97,9 +146,7 @@ def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
     try:
         loaded = trimesh.load(str(path), process=False)
     except Exception as exc:  # trimesh raises many types for corrupt files; all mean "can't read"
-        text = str(exc).strip()
-        first = text.splitlines()[0][:160] if text else type(exc).__name__
-        raise ShadeError(f"{path}: cannot read mesh ({first})") from None
+        raise ShadeError(f"{short(path)}: cannot read mesh ({_cause(exc)})") from None
     out = MeshFile(path, [])
     suffix = path.suffix.lower()
     ctx = {
@@ -135,9 +182,10 @@ def _from_loaded(
     if isinstance(loaded, trimesh.Scene):
         _from_scene(loaded, path, normals, crease, out, ctx)
     else:
-        mesh = _convert(loaded, str(path), normals, crease, out, ctx["kind"])
-        material = _material(loaded, str(path), out, ctx) if mesh is not None else None
-        out.nodes.append(FileNode(path.stem, None, np.eye(4), mesh, material))
+        mesh, offset = _convert(loaded, short(path), normals, crease, out, ctx["kind"])
+        material = _material(loaded, short(path), out, ctx) if mesh is not None else None
+        matrix = np.eye(4) if offset is None else _translation(offset)
+        out.nodes.append(FileNode(path.stem, None, matrix, mesh, material))
     if not any(n.mesh is not None for n in out.nodes):
         raise ShadeError(f"{path}: no triangles found (not a mesh file, a point cloud, or an empty mesh?)")
     return out
@@ -160,6 +208,17 @@ def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
     return material or None
 
 
+def _cause(exc: BaseException) -> str:
+    """The first line of the real error: a missing optional module of trimesh's (charset_normalizer, say)
+    is only what its fallback tripped on, so the error it was handling is reported instead."""
+    while isinstance(exc, ImportError) and exc.__context__ is not None:
+        exc = exc.__context__
+    if isinstance(exc, UnicodeDecodeError):
+        return "not a valid binary file, and not text either"
+    text = str(exc).strip()
+    return text.splitlines()[0][:160] if text else type(exc).__name__
+
+
 def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dict | None = None) -> None:
     """glTF nodes (or OBJ objects) become FileNodes; each geometry is converted once and shared."""
     ctx = ctx or {
@@ -176,33 +235,67 @@ def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dic
         if parent == child == scene.graph.base_frame:
             continue  # trimesh < 4.5 lists the base frame as its own child: its artefact, not a cycle
         children.setdefault(parent, []).append((child, data))
-    queue = [
-        (scene.graph.base_frame, child, data) for child, data in children.get(scene.graph.base_frame, [])
-    ]
+    base = scene.graph.base_frame
+    parent_of = {base: None}
+    queue = deque((base, child, data) for child, data in children.get(base, []))
     while queue:  # breadth first, so a parent's index is known before its children's
-        parent, child, data = queue.pop(0)
-        queue += [(child, c, d) for c, d in children.get(child, [])]
+        parent, child, data = queue.popleft()
+        if child in parent_of:  # a node reached twice: the hierarchy is not a tree
+            ancestor, cycle = parent, False
+            while ancestor is not None:
+                cycle = cycle or ancestor == child
+                ancestor = parent_of.get(ancestor)
+            what = "is its own ancestor (a cycle in the node hierarchy)" if cycle else "has two parents"
+            raise ShadeError(f"{short(path)}: node {show(str(child))} {what}")
+        parent_of[child] = parent
+        if len(parent_of) > MAX_FILE_NODES:
+            raise ShadeError(f"{short(path)}: more than {MAX_FILE_NODES:,} nodes (shade's limit per file)")
+        queue.extend((child, c, d) for c, d in children.get(child, []))
         geometry_name = data.get("geometry")
-        mesh = None
+        mesh, offset = None, None
         if geometry_name is not None:
             if geometry_name not in converted:
                 geom = scene.geometry[geometry_name]
-                source = f"{path}: mesh {geometry_name!r}"
+                source = f"{short(path)}: mesh {show(geometry_name)}"
                 converted[geometry_name] = (
                     _convert(geom, source, normals, crease, out, ctx["kind"])
                     if hasattr(geom, "faces")
-                    else None
+                    else (None, None)
                 )
-                if converted[geometry_name] is None:
-                    out.notes.append(f"{path}: skipped {geometry_name!r}, which has no triangles")
+                if converted[geometry_name][0] is None:
+                    out.notes.append(f"{short(path)}: skipped {show(geometry_name)}, which has no triangles")
                     materials[geometry_name] = None
                 else:
                     materials[geometry_name] = _material(geom, source, out, ctx)
-            mesh = converted[geometry_name]
+            mesh, offset = converted[geometry_name]
         matrix = np.asarray(data.get("matrix", np.eye(4)), dtype=np.float64)
+        if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
+            raise ShadeError(
+                f"{short(path)}: node {show(str(child))}: transform matrix is not finite: "
+                f"{show(matrix.tolist())}"
+            )
+        if offset is not None:
+            matrix = matrix @ _translation(offset)
         index[child] = len(out.nodes)
         material = materials.get(geometry_name) if geometry_name is not None else None
         out.nodes.append(FileNode(str(child), index.get(parent), matrix, mesh, material))
+
+
+def _translation(offset: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = offset
+    return m
+
+
+def _recentre(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Vertices far from their own origin (further than the mesh is large) lose their shape as float32
+    (at 1e7 the spacing is 1): move them to the box centre in float64 and return that offset, which the
+    node's transform carries (its translation travels to the GPU as a high + low float32 pair)."""
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    centre = (lo + hi) / 2.0
+    if not np.abs(centre).max() > max(float((hi - lo).max()), 0.0):
+        return positions, None
+    return positions - centre, centre
 
 
 def _vertex_attributes(geom, source: str, kind: str, out: MeshFile) -> tuple[np.ndarray | None, ...]:
@@ -238,15 +331,21 @@ def _vertex_attributes(geom, source: str, kind: str, out: MeshFile) -> tuple[np.
     return uvs, colors
 
 
-def _convert(
-    geom, source: str, normals: str, crease: float | None, out: MeshFile, kind: str = ""
-) -> Mesh | None:
+def _convert(geom, source: str, normals: str, crease: float | None, out: MeshFile, kind: str = ""):
+    """(Mesh, offset its vertices were moved by, or None), or (None, None) without triangles."""
     vertices, faces = getattr(geom, "vertices", None), getattr(geom, "faces", None)
     if vertices is None or faces is None or len(faces) == 0:
-        return None
+        return None, None
     positions = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
     validate(positions, faces, source)
+    positions, offset = _recentre(positions)
+    return _with_normals(geom, positions, faces, source, normals, crease, out, kind), offset
+
+
+def _with_normals(
+    geom, positions, faces, source: str, normals: str, crease, out: MeshFile, kind: str
+) -> Mesh:
     _, twice_area = normals_module.face_normals(positions, faces)
     repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
     keep = (twice_area > 0) & ~repeated

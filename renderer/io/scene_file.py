@@ -15,6 +15,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
+from renderer.io.paths import resolve_input, short, show
 from renderer.io.textures import load_texture
 from renderer.scene import transforms
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
@@ -38,6 +39,7 @@ class _Table:
         self.data, self.where, self.origin, self.seen = data, where, origin, set()
 
     def _path(self, key: str) -> str:
+        key = key if len(key) <= 60 else f"{key[:40]}…({len(key):,} chars)"  # a key is echoed, cut it
         return f"{self.where}.{key}" if self.where else key
 
     def error(self, key: str, message: str) -> ShadeError:
@@ -55,19 +57,19 @@ class _Table:
     ) -> float:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise self.error(key, f"expected a finite number, got {value!r}")
+            raise self.error(key, f"expected a finite number, got {show(value)}")
         if abs(value) > max_value:
-            raise self.error(key, f"must be at most {max_value:g} in magnitude, got {value!r}")
+            raise self.error(key, f"must be at most {max_value:g} in magnitude, got {show(value)}")
         if positive and not value > 0:
-            raise self.error(key, f"must be positive, got {value!r}")
+            raise self.error(key, f"must be positive, got {show(value)}")
         if min_value is not None and value < min_value:
-            raise self.error(key, f"must be at least {min_value}, got {value!r}")
+            raise self.error(key, f"must be at least {min_value}, got {show(value)}")
         return float(value)
 
     def integer(self, key: str, default: int) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"expected an integer, got {value!r}")
+            raise self.error(key, f"expected an integer, got {show(value)}")
         return value
 
     def vector(self, key: str, default, length: int = 3, colour: bool = False) -> tuple[float, ...]:
@@ -80,10 +82,10 @@ class _Table:
                 not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x) for x in value
             )
         if not ok:
-            raise self.error(key, f"expected {length} finite numbers, got {value!r}")
+            raise self.error(key, f"expected {length} finite numbers, got {show(value)}")
         lo, hi = (0.0, COLOUR_MAX) if colour else (-COORD_MAX, COORD_MAX)
         if not all(lo <= x <= hi for x in value):
-            raise self.error(key, f"each value must be in [{lo:g}, {hi:g}], got {list(value)}")
+            raise self.error(key, f"each value must be in [{lo:g}, {hi:g}], got {show(list(value))}")
         return tuple(float(x) for x in value)
 
     def string(self, key: str, default: str | None, choices=None) -> str | None:
@@ -91,9 +93,9 @@ class _Table:
         if value is None and default is None:
             return None
         if not isinstance(value, str):
-            raise self.error(key, f"expected a string, got {value!r}")
+            raise self.error(key, f"expected a string, got {show(value)}")
         if choices is not None and value not in choices:
-            raise self.error(key, f"must be one of {', '.join(choices)}; got {value!r}")
+            raise self.error(key, f"must be one of {', '.join(choices)}; got {show(value)}")
         return value
 
     def table(self, key: str) -> "_Table":
@@ -124,7 +126,7 @@ def parse_size(text: str) -> tuple[int, int]:
     """'WxH' → (W, H), each 1..MAX_SIZE."""
     parts = text.lower().split("x")
     if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-        raise ShadeError(f"size must look like 512x512, got {text!r}")
+        raise ShadeError(f"size must look like 512x512, got {show(text)}")
     w, h = (int(p) for p in parts)
     check_size(w, h)
     return w, h
@@ -135,19 +137,23 @@ def check_size(w: int, h: int, maximum: int = MAX_SIZE) -> None:
         raise ShadeError(f"size {w}x{h} is out of range: each side must be 1..{maximum}")
 
 
-def load_scene_file(path: Path) -> Scene:
+def load_scene_file(path: Path, confine: Path | None = None) -> Scene:
+    """A scene file; ``confine``: the folder every mesh it names must resolve inside (--confine)."""
     path = Path(path)
+    resolve_input(path, Path.cwd())  # a NUL byte or a link loop: say so, not "no such file"
     if not path.is_file():
-        raise ShadeError(f"{path}: no such file")
+        raise ShadeError(f"{short(path)}: no such file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise ShadeError(f"{path}: TOML syntax error: {exc}") from None
+        raise ShadeError(f"{path}: TOML syntax error: {str(exc)[:200]}") from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise ShadeError(f"{path}: TOML nested too deeply (hundreds of levels of arrays or tables)") from None
     except UnicodeDecodeError:
         raise ShadeError(f"{path}: not a UTF-8 text file") from None
     except OSError as exc:
         raise ShadeError(f"{path}: cannot read ({exc.strerror})") from None
-    return scene_from_dict(data, origin=str(path), base=path.parent)
+    return scene_from_dict(data, origin=str(path), base=path.parent, confine=confine)
 
 
 def load_default_scene() -> Scene:
@@ -155,13 +161,13 @@ def load_default_scene() -> Scene:
     return scene_from_dict(tomllib.loads(text), origin="default scene", base=Path.cwd())
 
 
-def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
+def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = None) -> Scene:
     top = _Table(data, "", origin)
     scene = Scene()
     if top.has("size"):
         size = top.raw("size")
         if not (isinstance(size, list) and len(size) == 2 and all(type(v) is int for v in size)):
-            raise top.error("size", f"expected [width, height] integers, got {size!r}")
+            raise top.error("size", f"expected [width, height] integers, got {show(size)}")
         try:
             check_size(*size)
         except ShadeError as exc:
@@ -174,7 +180,7 @@ def scene_from_dict(data: dict, origin: str, base: Path) -> Scene:
     scene.ambient = ambient.vector("color", scene.ambient, colour=True)
     ambient.done()
     scene.lights = [_light(t) for t in top.array_of_tables("lights")]
-    _nodes(top.array_of_tables("nodes"), scene, base)
+    _nodes(top.array_of_tables("nodes"), scene, base, confine)
     top.done()
     scene.validate()
     return scene
@@ -238,7 +244,9 @@ def _light(t: _Table):
     if kind == "point":
         attenuation = t.vector("attenuation", _default(PointLight, "attenuation"))
         if min(attenuation) < 0 or sum(attenuation) <= 0:
-            raise t.error("attenuation", f"c0, c1, c2 must be ≥ 0 and not all 0, got {list(attenuation)}")
+            raise t.error(
+                "attenuation", f"c0, c1, c2 must be ≥ 0 and not all 0, got {show(list(attenuation))}"
+            )
         light = PointLight(t.vector("position", None), color, attenuation)
     else:
         direction = t.vector("direction", None)
@@ -269,7 +277,7 @@ def _material(t: _Table, base: Path) -> tuple[Material, dict]:
         raise t.error("texture_wrap", "only with texture = 'image.png'")
     if texture is not None:
         try:
-            m.texture = load_texture((base / texture).resolve(), (wrap, wrap))
+            m.texture = load_texture(resolve_input(texture, base), (wrap, wrap))
         except ShadeError as exc:
             raise t.error("texture", str(exc)) from None
     t.done()
@@ -277,7 +285,7 @@ def _material(t: _Table, base: Path) -> tuple[Material, dict]:
     return m, overrides
 
 
-def _mesh(t: _Table, base: Path):
+def _mesh(t: _Table, base: Path, confine: Path | None = None):
     """A built-in shape's Mesh, a file's MeshFile, or None; file options are node keys."""
     value = t.raw("mesh")
     if isinstance(value, str):
@@ -286,7 +294,7 @@ def _mesh(t: _Table, base: Path):
         if crease is not None and crease > 180:
             raise t.error("crease", f"must be in (0, 180] degrees, got {crease:g}")
         try:
-            return load_mesh_file((base / value).resolve(), normals, crease)
+            return load_mesh_file(resolve_input(value, base, confine), normals, crease)
         except ShadeError as exc:
             raise t.error("mesh", str(exc)) from None
     for key in ("normals", "crease"):
@@ -313,15 +321,15 @@ def _mesh(t: _Table, base: Path):
         raise t.error("mesh", str(exc)) from None
 
 
-def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
+def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None = None) -> None:
     nodes, parents = {}, {}
     for t in tables:
         name = t.string("name", f"node{len(nodes)}")
         if name in nodes:
-            raise t.error("name", f"duplicate node name {name!r}")
+            raise t.error("name", f"duplicate node name {show(name)}")
         model = t.string("model", None, MODELS)
         interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
-        mesh = _mesh(t, base)
+        mesh = _mesh(t, base, confine)
         material, overrides = _material(t.table("material"), base)
         if material.texture is not None and isinstance(mesh, Mesh) and mesh.uvs is None:
             raise t.error(
@@ -351,16 +359,21 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path) -> None:
         if parent is None:
             scene.add(nodes[name])
         elif parent not in nodes:
-            raise t.error("parent", f"no node named {parent!r}")
+            raise t.error("parent", f"no node named {show(parent)}")
         else:
             nodes[parent].add(nodes[name])
-    for name in nodes:  # a cycle has no root, so walking up from any of its nodes never ends
-        seen, cur = set(), nodes[name]
-        while cur is not None:
-            if cur.name in seen:
-                raise ShadeError(f"{tables[0].origin}: nodes: parent cycle through {cur.name!r}")
-            seen.add(cur.name)
-            cur = cur.parent
+    # A cycle has no root, so walking up from one of its nodes never ends. Each node is walked at most
+    # once (the walk stops at a node already known to reach a root): linear in the number of nodes.
+    reaches_root: set[str] = set()
+    for name in nodes:
+        path, on_path, cur = [], set(), name
+        while cur is not None and cur not in reaches_root:
+            if cur in on_path:
+                raise ShadeError(f"{tables[0].origin}: nodes: parent cycle through {show(cur)}")
+            path.append(cur)
+            on_path.add(cur)
+            cur = parents[cur][0]
+        reaches_root.update(path)
 
 
 def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = None) -> Scene:
@@ -396,7 +409,15 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
         float(np.linalg.norm(transforms.transform_points(world, node.mesh.positions) - centre, axis=1).max())
         for node, world in scene.drawables()
     )
-    radius = max(radius, 1e-12 * max(1.0, float(np.abs(centre).max())))
+    # Too small to frame: float64 camera maths resolves about 1e-12 of the distance from the origin,
+    # and float32 positions in the shader stop being normal numbers near 1e-38 (so keep far above it).
+    distance = float(np.abs(centre).max())
+    smallest = max(1e-30, 1e-12 * distance)
+    if not radius >= smallest:
+        raise ShadeError(
+            f"the scene is too small to frame: {2 * radius:.3g} across at {distance:.3g} from the origin "
+            f"(at least {2 * smallest:.3g} there); scale it up"
+        )
     cam = scene.camera
     fov = cam.fov_y
     if cam.has_intrinsics:  # the narrower of the two fields of view the intrinsics give

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from renderer.io.image_io import to_8bit
+from renderer.io import writer
+from renderer.io.image_io import pil_writer, to_8bit
 from renderer.measure import metrics, seeing
 from renderer.measure.timing import time_frames
 from renderer.scene.materials import ShadingModel
@@ -33,9 +34,7 @@ def colormap(values: np.ndarray, vmax: float) -> np.ndarray:
 
 def refined(scene: Scene) -> Scene:
     """A copy of the scene with its built-in shapes tessellated 16× finer (the error maps' reference)."""
-    import copy
-
-    fine = copy.deepcopy(scene)
+    fine = scene.copy()
     for node in fine.walk():
         if node.mesh is not None and node.mesh.shape is not None:
             node.mesh = retessellated(node.mesh, 2)
@@ -95,6 +94,14 @@ def _scale_bar(width: int, vmax: float) -> Image.Image:
 
 
 def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int] | None = None) -> dict:
+    """Render the panels and write the sheet to ``path`` (through the writer); returns the panel data."""
+    sheet, data = contact_sheet_image(scene, size, zoom)
+    writer.write_file(path, pil_writer(sheet, path))
+    return data
+
+
+def contact_sheet_image(scene: Scene, size, zoom: tuple[int, int, int, int] | None = None):
+    """(the sheet as a Pillow image, the panel data)."""
     data = panels(scene, size)
     w, h = size
     vmax = max(_scale(d["error"]) for d in data.values()) or 1e-6
@@ -120,13 +127,19 @@ def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int
             draw.text((x, 2 * (title_h + h) + 4), f"zoom x{k} at {zx},{zy}", fill=(0, 0, 0), font=font)
             sheet.paste(crop.resize((zw * k, zh * k), Image.NEAREST), (x, 3 * title_h + 2 * h))
     sheet.paste(_scale_bar(min(3 * w, 420), vmax), (pad, rows * (h + title_h) + 4))
-    sheet.save(path)
-    return data
+    return sheet, data
 
 
 def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: int = 1) -> float:
-    """Write |image − reference| with a scale bar (the reference drawn with the same MSAA, so edges
-    compare like with like); returns the RMSE."""
+    """Write |image − reference| with a scale bar to ``path``; returns the RMSE."""
+    out, rmse = error_map_image(image, scene, size, msaa)
+    writer.write_file(path, pil_writer(out, path))
+    return rmse
+
+
+def error_map_image(image: np.ndarray, scene: Scene, size, msaa: int = 1):
+    """(|image − reference| with a scale bar as a Pillow image, RMSE); the reference is drawn with the
+    same MSAA, so edges compare like with like."""
     from renderer.gpu.offscreen_render import render_array
 
     reference = render_array(refined(scene), size, model=ShadingModel.PHONG, msaa=msaa)
@@ -136,8 +149,7 @@ def single_error_map(image: np.ndarray, scene: Scene, size, path: Path, msaa: in
     out = Image.new("RGB", (w, h + 34), (255, 255, 255))
     out.paste(Image.fromarray(colormap(err, vmax or 1e-6)), (0, 0))
     out.paste(_scale_bar(w, vmax or 1e-6), (0, h))
-    out.save(path)
-    return rmse
+    return out, rmse
 
 
 def format_panels(data: dict) -> list[str]:

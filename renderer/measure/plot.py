@@ -87,6 +87,15 @@ def _panel(draw: ImageDraw.ImageDraw, x0: int, title: str, points: list[dict], t
 
 
 def pareto_plot(results: list[dict], path: Path, time_key: str = "render_ms", note: str = "") -> None:
+    """Write the plot to ``path`` (through the one writer; format from the extension)."""
+    from renderer.io.image_io import pil_writer
+    from renderer.io.writer import write_file
+
+    img = pareto_image(results, time_key, note)
+    write_file(path, pil_writer(img, path))
+
+
+def pareto_image(results: list[dict], time_key: str = "render_ms", note: str = "") -> Image.Image:
     """Write the plot of ``results`` (dicts as in accuracy.Result) to ``path`` (PNG)."""
     surfaces = list(dict.fromkeys(r["surface"] for r in results))
     legend_h = 46
@@ -113,4 +122,4 @@ def pareto_plot(results: list[dict], path: Path, time_key: str = "render_ms", no
     draw.text((x + 20, y), "Pareto front", fill=(0, 0, 0), font=font)
     if note:
         draw.text((12, PANEL_H + 26), note, fill=(80, 80, 80), font=font)
-    img.save(path)
+    return img

@@ -94,18 +94,25 @@ def summary_lines(results: list[Result]) -> list[str]:
 
 
 def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str, Path]:
-    from renderer.measure.plot import pareto_plot
+    """accuracy.csv, .json and .png in ``out_dir``, written together (all three or none)."""
+    import io
+
+    from renderer.io.image_io import pil_writer
+    from renderer.io.writer import OutputSet
+    from renderer.measure.plot import pareto_image
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / f"accuracy.{k}" for k in ("csv", "json", "png")}
-    with open(paths["csv"], "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[fl.name for fl in fields(Result)])
-        w.writeheader()
-        w.writerows({**d, "params": format_params(d["params"])} for d in as_dicts(results))  # flat text
+    table = io.StringIO(newline="")
+    w = csv.DictWriter(table, fieldnames=[fl.name for fl in fields(Result)])
+    w.writeheader()
+    w.writerows({**d, "params": format_params(d["params"])} for d in as_dicts(results))  # flat text
     doc = {"meta": meta, "summary": summary(results), "results": as_dicts(results)}
-    paths["json"].write_text(json.dumps(doc, indent=1))
     note = f"{meta['size']}, {meta['machine']['adapter']}, median of {meta['repeats']} frames"
-    pareto_plot(as_dicts(results), paths["png"], note=note)
+    with OutputSet() as out:
+        out.add(paths["csv"], table.getvalue().encode("utf-8"))
+        out.add(paths["json"], json.dumps(doc, indent=1).encode("utf-8"))
+        out.add(paths["png"], pil_writer(pareto_image(as_dicts(results), note=note), paths["png"]))
     return paths
 
 

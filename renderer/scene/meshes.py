@@ -12,6 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene import memory
 from renderer.scene import normals as normals_module
 from renderer.scene.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
 
@@ -232,13 +233,23 @@ def retessellated(mesh: Mesh, step: int) -> Mesh | None:
     if mesh.shape is None:
         return None
     shape, params, normals, crease = mesh.shape
+    return build_shape(shape, _retessellated_params(shape, params, step), normals, crease)
+
+
+def retessellated_count(mesh: Mesh, step: int) -> int:
+    """How many triangles ``retessellated(mesh, step)`` would make, without making them."""
+    shape, params = mesh.shape[0], mesh.shape[1]
+    return triangle_count(shape, _retessellated_params(shape, params, step))
+
+
+def _retessellated_params(shape: str, params: dict, step: int) -> dict:
     params = dict(params)
     if shape == "icosphere":
         params["subdivisions"] = max(0, min(7, params.get("subdivisions", 3) + step))
     for key, default in SEGMENT_PARAMS.get(shape, {}).items():
         value = params.get(key, default) * 2.0**step
         params[key] = int(max(1 if shape == "plane" else 3, min(4096, round(value))))
-    return build_shape(shape, params, normals, crease)
+    return params
 
 
 # Guards against a typo making a shape of billions of triangles: past this the user must load a file.
@@ -253,7 +264,7 @@ def build_shape(shape: str, params: dict, normals: str = "analytic", crease: flo
     if shape not in SHAPES:
         raise ShadeError(f"unknown shape {shape!r}; built-in shapes: {', '.join(SHAPES)}")
     fn, _ = SHAPES[shape]
-    _check_shape_size(shape, params)
+    _check_shape_size(shape, params, normals)
     p, f, n = fn(**params)
     if normals not in SHAPE_NORMALS:
         raise ShadeError(f"mesh normals must be one of {', '.join(SHAPE_NORMALS)}, got {normals!r}")
@@ -271,7 +282,7 @@ def build_shape(shape: str, params: dict, normals: str = "analytic", crease: flo
     return mesh
 
 
-def _check_shape_size(shape: str, params: dict) -> None:
+def _check_shape_size(shape: str, params: dict, normals: str = "analytic") -> None:
     for key, value in params.items():
         if (
             key.endswith(("segments", "rings", "subdivisions"))
@@ -288,6 +299,17 @@ def _check_shape_size(shape: str, params: dict) -> None:
         raise ShadeError(
             f"shape {shape}: {estimate:,} triangles is more than the {MAX_SHAPE_TRIANGLES:,} allowed"
         )
+    per_triangle = BUILD_BYTES_PER_TRIANGLE["analytic" if normals == "analytic" else "computed"]
+    memory.check_fits(
+        f"shape {shape} ({estimate:,} triangles)",
+        {"vertices, faces and normals": per_triangle * estimate},
+        "use fewer segments or subdivisions",
+    )
+
+
+# Peak bytes per triangle while building a shape (tracemalloc, 200k triangles): computed normals weld,
+# sort and scatter; analytic ones only evaluate the surface.
+BUILD_BYTES_PER_TRIANGLE = {"analytic": 140, "computed": 340}
 
 
 def triangle_count(shape: str, params: dict) -> int:

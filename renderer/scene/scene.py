@@ -1,5 +1,6 @@
 """The scene graph: nodes with local transforms and children, plus camera, lights and ambient (no GPU)."""
 
+import itertools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -12,6 +13,9 @@ from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import Mesh
 
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
+
+_TOKENS = itertools.count()
+_IDENTITY = np.eye(4)
 
 
 @dataclass(eq=False)
@@ -52,6 +56,26 @@ class Node:
 DISPLAY_PNG: list = []
 
 
+# A world position travels to the GPU as a float32 high + low pair, good to about 2^-48 of its magnitude;
+# a mesh must be at least 1e4 times that large (a tenth of a pixel at 16384 pixels across) to keep its
+# shape. Beyond that an image would be silently wrong, so it is refused.
+PAIR_RESOLUTION = 2.0**-48
+PRECISION_MARGIN = 1e4
+
+
+def check_precision(name: str, mesh: Mesh, world_from_model: np.ndarray) -> None:
+    centre, radius = mesh.bounding_sphere
+    where = transforms.transform_points(world_from_model, centre[None])[0]
+    distance = float(np.abs(where).max())
+    size = 2.0 * radius * float(np.linalg.norm(world_from_model[:3, :3], ord=2))
+    if size < distance * PAIR_RESOLUTION * PRECISION_MARGIN:
+        raise ShadeError(
+            f"node {name[:80]!r}: {size:.3g} across at {distance:.3g} from the origin is beyond the GPU's "
+            f"position precision (about {distance * PAIR_RESOLUTION:.2g} there); move it nearer the origin "
+            "or scale it up"
+        )
+
+
 @dataclass(eq=False)
 class Scene:
     camera: Camera = field(default_factory=Camera)
@@ -83,22 +107,49 @@ class Scene:
 
     def drawables(self) -> list[tuple[Node, np.ndarray]]:
         """(node, world_from_model) for every node with a mesh. World matrices are cached per node and
-        recomputed only where the node or one of its ancestors changed (a version chain as cache key)."""
-        out, stack = [], [(root, np.eye(4), ()) for root in reversed(self.roots)]
+        recomputed only where the node or one of its ancestors changed: the cache key is the parent's
+        token (a number that changes whenever the parent's world matrix is recomputed) and the node's
+        own version, so the check is O(1) per node however deep the tree."""
+        out, stack = [], [(root, _IDENTITY, -1) for root in reversed(self.roots)]
         while stack:
-            node, world_from_parent, parent_key = stack.pop()
-            key = (*parent_key, id(node), node._version)
+            node, world_from_parent, parent_token = stack.pop()
+            key = (parent_token, node._version)
             cached = node.__dict__.get("_world")
             if cached is not None and cached[0] == key:
-                world = cached[1]
+                world, token = cached[1], cached[2]
             else:
                 world = world_from_parent @ node.parent_from_model()
-                object.__setattr__(node, "_world", (key, world))
+                token = next(_TOKENS)
+                object.__setattr__(node, "_world", (key, world, token))
                 self.world_matrix_updates += 1
             if node.mesh is not None:
                 out.append((node, world))
-            stack.extend((child, world, key) for child in reversed(node.children))
+            stack.extend((child, world, token) for child in reversed(node.children))
         return out
+
+    def copy(self) -> "Scene":
+        """A copy with its own node tree (nodes copied, meshes and materials shared), made without
+        recursion so any depth of hierarchy copies."""
+        import copy
+
+        twin = copy.copy(self)
+        twin.camera = copy.deepcopy(self.camera)
+        twin.lights = copy.deepcopy(self.lights)
+        twin.notes = list(self.notes)
+        twin.roots = []
+        stack = [(root, None) for root in reversed(self.roots)]
+        while stack:
+            node, parent = stack.pop()
+            clone = copy.copy(node)
+            object.__setattr__(clone, "children", [])
+            object.__setattr__(clone, "parent", None)
+            clone.__dict__.pop("_world", None)
+            if parent is None:
+                twin.add(clone)
+            else:
+                parent.add(clone)
+            stack.extend((child, clone) for child in reversed(node.children))
+        return twin
 
     def attach_file(self, node: Node, mesh_file, overrides: dict | None = None) -> None:
         """Hang a loaded file's node tree under ``node`` (a single untransformed mesh goes on it directly).
@@ -140,7 +191,8 @@ class Scene:
             try:
                 transforms.normal_from_model(world)
             except ShadeError as exc:
-                raise ShadeError(f"node {node.name!r}: {exc}") from None
+                raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
+            check_precision(node.name, node.mesh, world)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of all meshes (float64)."""

@@ -35,6 +35,8 @@ def rotate_xyz(degrees) -> np.ndarray:
 
 def trs(t, r_degrees, s) -> np.ndarray:
     """Local transform: scale, then rotate, then translate."""
+    if tuple(r_degrees) == (0.0, 0.0, 0.0) and tuple(s) == (1.0, 1.0, 1.0):
+        return translate(t)  # the common case, without two matrix products (large hierarchies)
     return translate(t) @ rotate_xyz(r_degrees) @ scale(s)
 
 

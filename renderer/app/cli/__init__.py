@@ -52,10 +52,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    from renderer.io.writer import Terminated, signal_cleanup
+
     try:
-        return COMMANDS[args.command].run(args)
+        with signal_cleanup():  # SIGINT/SIGTERM remove temporary files, then end the command below
+            return COMMANDS[args.command].run(args)
     except common.ShadeError as exc:
-        print(f"shade: error: {exc}", file=sys.stderr)
+        message = str(exc)
+        if len(message) > 400 or "\n" in message:  # one line, whatever a message echoed
+            message = message.replace("\n", " ")
+            message = message if len(message) <= 400 else f"{message[:300]} … {message[-80:]}"
+        print(f"shade: error: {message}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # the reader went away (| head): stop quietly, as other command-line tools do
         import os
@@ -66,5 +73,15 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"shade: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
+    except RecursionError:  # a structure nested beyond reason (TOML, glTF) that a library walked
+        print("shade: error: input nested too deeply to read", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print("shade: error: out of memory (try a smaller --size or a coarser mesh)", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print("shade: interrupted", file=sys.stderr)
+        print("shade: interrupted; nothing half-written", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("shade: terminated; nothing half-written", file=sys.stderr)
+        return 143

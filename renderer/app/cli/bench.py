@@ -306,7 +306,9 @@ def run_batch_bench(args) -> int:
         f"{1e3 * p['filesystem'] / p['jobs']:.2f} ms)"
     )
     if args.json:
-        args.json.write_text(json.dumps(r, indent=1))
+        from renderer.io.writer import write_file
+
+        write_file(args.json, json.dumps(r, indent=1).encode("utf-8"), "--json")
     return 0
 
 
@@ -317,9 +319,9 @@ def run_speed(args) -> int:
     from renderer.measure import bench_speed
 
     if args.json:
-        from renderer.io.image_io import check_writable
+        from renderer.io.writer import check_output
 
-        check_writable(args.json)  # before the benchmark, not after it
+        check_output(args.json)  # before the benchmark, not after it
     if args.cold_only:
         from renderer.measure import bench_cold
 
@@ -328,7 +330,9 @@ def run_speed(args) -> int:
         for line in bench_cold.report(cold):
             print(line)
         if args.json:
-            args.json.write_text(json.dumps({"cold": cold}, indent=1))
+            from renderer.io.writer import write_file
+
+            write_file(args.json, json.dumps({"cold": cold}, indent=1).encode("utf-8"), "--json")
         return 0
     configs = [(s, size) for size in bench_speed.SIZES for s in bench_speed.SUBDIVISIONS]
     if args.quick:
@@ -372,7 +376,9 @@ def run_speed(args) -> int:
     for name in result["missing"]:
         print(f"{name} is not installed (pip install -e '.[peers]'): no {name} figures")
     if args.json:
-        args.json.write_text(json.dumps(result, indent=1))
+        from renderer.io.writer import write_file
+
+        write_file(args.json, json.dumps(result, indent=1).encode("utf-8"), "--json")
     return 0
 
 
@@ -410,9 +416,9 @@ def _distributed(workers: int | None, scheduler: str | None, sweep):
 
 
 def run_accuracy(args) -> int:
-    import shutil
 
     from renderer.io import image_io
+    from renderer.io.writer import write_file
     from renderer.measure import accuracy, report
 
     if args.quick:
@@ -449,6 +455,6 @@ def run_accuracy(args) -> int:
     paths = report.write_outputs(results, args.output, report.metadata(args.size, args.repeats))
     print("(* = on the Pareto front)  wrote " + ", ".join(str(p) for p in paths.values()))
     if args.save_table is not None:
-        shutil.copyfile(paths["json"], args.save_table)
+        write_file(args.save_table, paths["json"].read_bytes(), "--save-table")
         print(f"saved the table for --error-budget: use --accuracy-table {args.save_table}")
     return 0

@@ -106,12 +106,31 @@ def choices(allowed: list[str]):
     return parse
 
 
-def load_input(path: Path | None, normals: str = "auto", crease: float | None = None):
+def load_input(
+    path: Path | None, normals: str = "auto", crease: float | None = None, confine: Path | None = None
+):
+    """INPUT as a Scene: the default scene, a scene file, or a framed mesh file. ``confine``: the folder
+    every mesh a scene file names must resolve inside (``--confine``)."""
+    from renderer.io.paths import confined_root, confinement, show
+
+    if path is not None and "\0" in str(path):
+        raise ShadeError(f"{show(str(path))}: a path cannot contain a NUL byte")
+    if confine is not None:
+        confine = confined_root(confine)
+    with confinement(confine):
+        return _load_input(path, normals, crease, confine)
+
+
+def _load_input(path: Path | None, normals: str, crease: float | None, confine: Path | None):
     from renderer.io import scene_file
     from renderer.io.mesh_files import SUFFIXES
+    from renderer.io.paths import short
 
     if path is None or path.suffix.lower() == ".toml":
-        scene = scene_file.load_default_scene() if path is None else scene_file.load_scene_file(path)
+        if path is None:
+            scene = scene_file.load_default_scene()
+        else:
+            scene = scene_file.load_scene_file(path, confine=confine)
         if normals != "auto" or crease is not None:
             scene.notes.append(
                 "--normals and --crease apply to a mesh-file INPUT; in a scene file set "
@@ -123,8 +142,8 @@ def load_input(path: Path | None, normals: str = "auto", crease: float | None = 
             raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
         return scene_file.scene_for_mesh(path, normals, crease)
     if not path.exists():
-        raise ShadeError(f"{path}: no such file")
-    raise ShadeError(f"{path}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
+        raise ShadeError(f"{short(path)}: no such file")
+    raise ShadeError(f"{short(path)}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
 
 
 def progress(message: str) -> None:

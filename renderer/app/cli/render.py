@@ -135,6 +135,13 @@ def add_parser(sub) -> None:
         metavar="FILE.png",
         help="also write |image − reference| (Phong on 16× finer built-in shapes), colour-mapped",
     )
+    r.add_argument(
+        "--confine",
+        type=Path,
+        metavar="DIR",
+        help="every mesh and texture a scene file names must resolve inside DIR, links followed: for "
+        "rendering scene files you did not write (a scene file is otherwise trusted like a script)",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     common.add_camera_options(r)
 
@@ -173,16 +180,18 @@ def output_paths(args) -> list[dict[str, Path]]:
             image_io.check_output(path, kind)
             if attr == "float_out" and path.suffix.lower() not in (".npy", ".exr"):
                 raise ShadeError(f"{path}: --float-out writes .npy or .exr (the PNG is -o)")
-            if attr in ("output", "error_map") and path.suffix.lower() != ".png":
-                raise ShadeError(f"{path}: {'-o' if attr == 'output' else '--error-map'} writes a PNG")
+            if attr in ("output", "error_map") and image_io.suffix_of(path) not in image_io.PIL_FORMATS:
+                option = "-o" if attr == "output" else "--error-map"
+                raise ShadeError(f"{path}: {option} writes an image: {', '.join(image_io.PIL_FORMATS)}")
             plan[attr] = path
     seen: dict[Path, str] = {}
     for plan in plans:
         for attr, path in plan.items():
             key = path.resolve()
+            option = "-o" if attr == "output" else f"--{attr.replace('_', '-')}"
             if key in seen:
-                raise ShadeError(f"{path}: two outputs would write this one file ({seen[key]} and {attr})")
-            seen[key] = attr
+                raise ShadeError(f"{path}: {seen[key]} and {option} would write this one file")
+            seen[key] = option
     return plans
 
 
@@ -203,12 +212,16 @@ def run(args) -> int:
     if extras and args.msaa != 1:
         raise ShadeError("--depth-out, --normal-out and --id-out are values at pixel centres: use --msaa 1")
     plans = output_paths(args)
+    from renderer.io.writer import OutputSet, writes_stdout
+
+    if writes_stdout(*(p for plan in plans for p in plan.values())):
+        args.quiet = True  # the image is the output: no summary line mixed into it
     inputs = args.inputs or [None]
     model = ShadingModel(args.model) if args.model else None
     interpolation = Interpolation(args.interpolation) if args.interpolation else None
     scenes = []
     for path in inputs:  # every INPUT loaded and checked before the first frame
-        scene = common.load_input(path, args.normals, args.crease)
+        scene = common.load_input(path, args.normals, args.crease, confine=args.confine)
         common.apply_camera_options(scene, args)
         if args.background is not None:
             scene.background = args.background
@@ -248,28 +261,33 @@ def run(args) -> int:
             raise ShadeError(
                 f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written"
             )
-        if display:
-            image_io.save_png_8bit(plan["output"], pixels)
-        else:
-            image_io.save_color(
-                plan["output"],
-                image,
-                bits=args.png_bits,
-                transparent=args.transparent,
-                linear=args.linear_png,
-                background=scene.background,
-            )
-        if "float_out" in plan:
-            image_io.save_color(plan["float_out"], image)
-        for attr, kind in (("depth_out", "depth"), ("normal_out", "normal"), ("id_out", "id")):
-            if attr in plan:
-                image_io.save_output(plan[attr], kind, frame[kind], depth_scale=args.depth_scale)
-        if "error_map" in plan:
-            from renderer.measure.compare import single_error_map
+        # Every output of this INPUT is written, or none (a failing --error-map leaves no PNG).
+        with OutputSet() as outputs, outputs.collect():
+            if display:
+                image_io.save_png_8bit(plan["output"], pixels)
+            else:
+                image_io.save_color(
+                    plan["output"],
+                    image,
+                    bits=args.png_bits,
+                    transparent=args.transparent,
+                    linear=args.linear_png,
+                    background=scene.background,
+                )
+            if "float_out" in plan:
+                image_io.save_color(plan["float_out"], image)
+            for attr, kind in (("depth_out", "depth"), ("normal_out", "normal"), ("id_out", "id")):
+                if attr in plan:
+                    image_io.save_output(plan[attr], kind, frame[kind], depth_scale=args.depth_scale)
+            if "error_map" in plan:
+                from renderer.measure.compare import single_error_map
 
-            rmse = single_error_map(image, scene, size, plan["error_map"], args.msaa)
-            if not args.quiet:
-                print(f"{plan['error_map']}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
+                rmse = single_error_map(image, scene, size, plan["error_map"], args.msaa)
+                if not args.quiet:
+                    print(
+                        f"{plan['error_map']}: error map, RMSE {rmse:.2e} against Phong on finer "
+                        "tessellations"
+                    )
         stage(f"encode and write {_stem(path)}")
         if not args.quiet:
             nodes = [n for n, _ in scene.drawables()]

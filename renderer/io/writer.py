@@ -1,0 +1,534 @@
+"""The one way shade writes a file: every output of every command goes through here.
+
+Use it like this (a command with several outputs writes all of them or none)::
+
+    from renderer.io.writer import OutputSet
+
+    with OutputSet() as out:
+        out.claim(args.output, "-o")               # optional: check a destination before long work
+        ...                                        # render
+        out.add(args.output, png_bytes, "-o")      # bytes, or a function that writes to a binary file
+        out.add(args.float_out, lambda f: np.save(f, image), "--float-out")
+    # leaving the block without an exception commits; an exception (or SIGINT/SIGTERM) leaves every
+    # destination as it was and removes the temporary files
+
+``write_file(path, content)`` is the one-output shorthand and ``check_output(path)`` the early check.
+Inside ``with out.collect():`` every ``write_file`` (from any helper, e.g. ``image_io.save_color``) joins
+the set ``out`` instead of committing on its own, so existing save functions become all-or-nothing.
+``ByName(fn)`` is content for a library that insists on opening the file itself: ``fn(name)``.
+
+What happens to a destination depends on what it is *now* (looked at again when writing):
+
+- a regular file, or nothing yet: the content goes to a temporary file ``.NAME.XXXXXXXX.tmp`` in the
+  destination's own folder, is flushed to disk (fsync), and is renamed over the name. A new file gets the
+  mode a plain ``open()`` would give it (0666 less the umask); a replaced file keeps its mode (and, as root,
+  its owner). All temporaries of a set are written before the first rename, so a failure while writing
+  (disk full, an encoder error, a signal) changes no destination.
+- a symbolic link: the link itself is replaced by the new file, in the link's folder; its target is never
+  written to, and no file is made outside the folder the name is in (as ``sed -i`` and ``rsync`` do).
+- a character device or a FIFO (``/dev/null``, a named pipe), and any name under ``/dev`` or ``/proc``
+  (``/dev/stdout``, ``/dev/fd/3``): written to directly, in place, after the regular files' temporaries;
+  never replaced, never created. ``/dev/stdout``, ``/dev/stderr`` and ``/dev/fd/N`` write to the process's
+  own descriptor (so ``>>`` appends and a pipe gets the bytes). A FIFO nobody reads is an error, not a hang.
+- a folder, a block device or a socket: refused, in one line.
+
+Naming one file twice in a set is refused. Errors are ``ShadeError`` lines naming the destination (never
+the temporary). While a set is open in the main thread (and for the whole of a ``shade`` command, which
+wraps itself in ``signal_cleanup()``), SIGINT and SIGTERM remove the temporary files and end the process
+with status 130 / 143; a signal arriving while a set renames is held until the renames are done.
+"""
+
+import errno
+import io
+import os
+import signal
+import stat
+import tempfile
+import threading
+from collections.abc import Callable
+from contextlib import contextmanager, suppress
+from contextvars import ContextVar
+from pathlib import Path
+from typing import BinaryIO
+
+from renderer.errors import ShadeError
+
+
+class ByName:
+    """Content written by ``fn(file_name)`` (OpenEXR opens the file itself)."""
+
+    def __init__(self, fn: Callable[[str], None]):
+        self.fn = fn
+
+
+Content = bytes | bytearray | memoryview | Callable[[BinaryIO], None] | ByName
+_collecting: ContextVar["OutputSet | None"] = ContextVar("shade_output_set", default=None)
+
+# Names under these folders are never replaced or created, only written to.
+_SPECIAL_ROOTS = ("/dev/", "/proc/")
+_FD_NAMES = {"/dev/stdout": 1, "/dev/stderr": 2}
+
+_live: set[str] = set()  # temporary files not yet renamed or removed, for the signal handler
+_lock = threading.Lock()
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread so ``with`` blocks clean up; ``shade`` exits 143."""
+
+
+def _short(path) -> str:
+    text = str(path)
+    return text if len(text) <= 120 else text[:80] + "…" + text[-30:]
+
+
+def _oserror(path, exc: OSError, doing: str = "cannot write") -> ShadeError:
+    reason = exc.strerror or str(exc)
+    if exc.errno is None and _disk_full(path):  # numpy's fwrite says only "N requested and M written"
+        reason = f"No space left on device: {reason}"
+    return ShadeError(f"{_short(path)}: {doing} ({reason})")
+
+
+def _disk_full(path) -> bool:
+    try:
+        st = os.statvfs(_folder(os.fspath(path)))
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < 1 << 20
+
+
+# --- what a destination is --------------------------------------------------------------------------
+
+
+def _fd_of(path: str) -> int | None:
+    """The descriptor a /dev/stdout-like name stands for, or None."""
+    absolute = os.path.abspath(path)
+    if absolute in _FD_NAMES:
+        return _FD_NAMES[absolute]
+    for prefix in ("/dev/fd/", "/proc/self/fd/", f"/proc/{os.getpid()}/fd/"):
+        if absolute.startswith(prefix) and absolute[len(prefix) :].isdigit():
+            return int(absolute[len(prefix) :])
+    return None
+
+
+def kind_of(path) -> str:
+    """'file' (replace or create by rename), 'direct' (write in place) or a ShadeError for the rest."""
+    path = os.fspath(path)
+    if "\0" in path:
+        raise ShadeError(f"{_short(path)!r}: a file name cannot contain a NUL byte")
+    if not path:
+        raise ShadeError("empty output file name")
+    absolute = os.path.abspath(path)
+    special = absolute.startswith(_SPECIAL_ROOTS) or _fd_of(path) is not None
+    try:
+        st = os.stat(path)  # follows links: what would be written to
+    except FileNotFoundError:
+        if special:
+            raise ShadeError(f"{_short(path)}: does not exist (nothing is made in /dev, /proc)") from None
+        return "file"  # nothing there, or a dangling link (replaced by the file)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ShadeError(f"{_short(path)}: symbolic link loop") from None
+        raise _oserror(path, exc, "cannot use as output") from None
+    mode = st.st_mode
+    if stat.S_ISDIR(mode):
+        raise ShadeError(f"{_short(path)}: is a folder, not a file name")
+    if stat.S_ISBLK(mode):
+        raise ShadeError(f"{_short(path)}: is a block device; shade does not write to disks")
+    if stat.S_ISSOCK(mode):
+        raise ShadeError(f"{_short(path)}: is a socket; not a file shade can write")
+    if special or stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        return "direct"
+    return "file"
+
+
+def _folder(path: str) -> str:
+    # The folder the *name* is in: a symbolic link is replaced where it is, never followed elsewhere.
+    return os.path.dirname(os.path.abspath(path)) or "/"
+
+
+def check_output(path) -> Path:
+    """Fail now (before long work) if ``path`` cannot be written; returns it as a Path."""
+    path = Path(path)
+    if kind_of(path) == "file":
+        folder = _folder(os.fspath(path))
+        if not os.path.isdir(folder):
+            raise ShadeError(f"{_short(path)}: output folder {_short(folder)} does not exist")
+        if not os.access(folder, os.W_OK):
+            raise ShadeError(f"{_short(path)}: output folder {_short(folder)} is not writable")
+    return path
+
+
+def _identity(path: str) -> tuple:
+    """Equal for two names of one file (an existing file by device and inode)."""
+    if _fd_of(path) is not None:
+        return ("fd", _fd_of(path))
+    try:
+        st = os.stat(path)
+        return ("inode", st.st_dev, st.st_ino)
+    except OSError:
+        return ("name", os.path.join(os.path.realpath(_folder(path)), os.path.basename(path)))
+
+
+# --- permissions --------------------------------------------------------------------------------------
+
+
+def _umask() -> int:
+    try:  # Linux says it without changing it (os.umask would, briefly, for every thread)
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    with _lock:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def _settle_mode(fd: int, path: str) -> None:
+    """What ``open()`` would leave: an existing file's mode (and owner, as root), else 0666 & ~umask."""
+    try:
+        old = os.lstat(path)
+    except OSError:
+        old = None
+    if old is not None and stat.S_ISREG(old.st_mode):
+        os.fchmod(fd, stat.S_IMODE(old.st_mode) & 0o777)
+        if os.geteuid() == 0 and (old.st_uid, old.st_gid) != (0, 0):
+            with suppress(OSError):
+                os.fchown(fd, old.st_uid, old.st_gid)
+    else:
+        os.fchmod(fd, 0o666 & ~_umask())
+
+
+# --- signals ------------------------------------------------------------------------------------------
+
+
+class _SignalState:
+    def __init__(self):
+        self.depth = 0
+        self.previous: dict = {}
+        self.holding = 0  # > 0 while a set renames: a signal then waits until the renames are done
+        self.pending: int | None = None
+
+
+_signals = _SignalState()
+
+
+def _remove_live() -> None:
+    for tmp in list(_live):
+        with suppress(OSError):
+            os.unlink(tmp)
+        _live.discard(tmp)
+
+
+def _raise_for(signum: int):
+    _remove_live()
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Terminated(signum)
+
+
+def _on_signal(signum, frame) -> None:
+    if _signals.holding:
+        _signals.pending = signum
+        return
+    _raise_for(signum)
+
+
+@contextmanager
+def signal_cleanup():
+    """SIGINT → KeyboardInterrupt, SIGTERM → ``Terminated``, both after removing every temporary file.
+
+    Nests; does nothing outside the main thread (Python delivers signals to the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if _signals.depth == 0:
+        _signals.previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    _signals.depth += 1
+    try:
+        yield
+    finally:
+        _signals.depth -= 1
+        if _signals.depth == 0:
+            for s, handler in _signals.previous.items():
+                signal.signal(s, handler)
+
+
+@contextmanager
+def _holding_signals():
+    _signals.holding += 1
+    try:
+        yield
+    finally:
+        _signals.holding -= 1
+        if not _signals.holding and _signals.pending is not None:
+            signum, _signals.pending = _signals.pending, None
+            _raise_for(signum)
+
+
+# --- writing ------------------------------------------------------------------------------------------
+
+
+def _in_memory(content: Content) -> Content:
+    """Content as bytes, for destinations that cannot seek (stdout, devices)."""
+    if isinstance(content, ByName):
+        fd, tmp = tempfile.mkstemp(prefix=".shade-", suffix=".tmp")
+        os.close(fd)
+        _live.add(tmp)
+        try:
+            content.fn(tmp)
+            with open(tmp, "rb") as f:
+                return f.read()
+        finally:
+            _live.discard(tmp)
+            os.unlink(tmp)
+    if callable(content):  # encoders may seek: encode to memory, then write
+        buf = io.BytesIO()
+        content(buf)
+        return buf.getbuffer()
+    return content
+
+
+def _write_content(f: BinaryIO, content: Content) -> None:
+    if callable(content):
+        content(f)
+    else:
+        f.write(content)
+
+
+class _FdFile:
+    """A minimal binary file over a descriptor we do not own (stdout): write() loops over short writes."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+
+    def write(self, data) -> int:
+        view = memoryview(data).cast("B")
+        done = 0
+        while done < len(view):
+            done += os.write(self.fd, view[done:])
+        return done
+
+    def flush(self) -> None:
+        pass
+
+    def seekable(self) -> bool:
+        return False
+
+    def tell(self) -> int:
+        raise OSError(errno.ESPIPE, "not seekable")
+
+
+def _write_direct(path: str, content: Content) -> None:
+    fd = _fd_of(path)
+    if fd is not None:
+        import sys
+
+        for stream in (sys.stdout, sys.stderr):  # text already printed goes first
+            with suppress(OSError, ValueError):
+                stream.flush()
+        _FdFile(fd).write(_in_memory(content))
+        return
+    try:
+        # O_NONBLOCK: opening a FIFO with no reader fails (ENXIO) instead of waiting for ever.
+        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:
+            raise ShadeError(f"{_short(path)}: no process is reading this FIFO") from None
+        raise
+    import fcntl
+
+    fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+    try:
+        content = _in_memory(content)
+        _FdFile(fd).write(content)
+    finally:
+        os.close(fd)
+
+
+class _Item:
+    __slots__ = ("content", "kind", "path", "tmp", "what")
+
+    def __init__(self, path: str, what: str | None, kind: str):
+        self.path, self.what, self.kind = path, what, kind
+        self.content: Content | None = None
+        self.tmp: str | None = None
+
+
+class OutputSet:
+    """Outputs committed together: all of them, or (on any exception or signal) none. See the module doc."""
+
+    def __init__(self):
+        self._items: list[_Item] = []
+        self._done = False
+        self._signals = None
+
+    # context manager: commit on success, abort on any exception
+    def __enter__(self) -> "OutputSet":
+        self._signals = signal_cleanup()
+        self._signals.__enter__()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self.commit()
+            else:
+                self.abort()
+        finally:
+            signals, self._signals = self._signals, None
+            if signals is not None:
+                signals.__exit__(None, None, None)
+
+    @contextmanager
+    def collect(self):
+        """While active (in this thread), ``write_file`` adds to this set instead of committing alone."""
+        token = _collecting.set(self)
+        try:
+            yield self
+        finally:
+            _collecting.reset(token)
+
+    def _find(self, path: str) -> _Item | None:
+        ident = _identity(path)
+        for item in self._items:
+            if _identity(item.path) == ident:
+                return item
+        return None
+
+    def claim(self, path, what: str | None = None) -> Path:
+        """Reserve ``path`` (``what``: how the user named it, e.g. ``--float-out``) and check it now."""
+        path = check_output(path)
+        name = os.fspath(path)
+        other = self._find(name)
+        if other is not None:
+            if other.path == name and other.what == what:
+                return path
+            a = f"{other.what} {_short(other.path)}" if other.what else _short(other.path)
+            b = f"{what} {_short(name)}" if what else _short(name)
+            raise ShadeError(f"{b} and {a} name the same file: give each output its own name")
+        self._items.append(_Item(name, what, kind_of(name)))
+        return path
+
+    def add(self, path, content: Content, what: str | None = None) -> None:
+        """Stage one output. A regular file's content is written (to its temporary) now; a device's at
+        commit. ``content``: bytes, or ``fn(binary_file)`` that writes them (and may seek, except to a
+        device or stdout)."""
+        if self._done:
+            raise RuntimeError("OutputSet already committed or aborted")
+        self.claim(path, what)
+        item = self._find(os.fspath(path))
+        if item.content is not None or item.tmp is not None:
+            raise ShadeError(f"{_short(path)}: written twice")
+        item.kind = kind_of(item.path)  # again: it may have changed since claim()
+        if item.kind == "direct":
+            item.content = content
+            return
+        try:
+            self._write_temp(item, content)
+        except BaseException:
+            self.abort()
+            raise
+
+    def _write_temp(self, item: _Item, content: Content) -> None:
+        folder, name = _folder(item.path), os.path.basename(item.path)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=folder)
+        except OSError as exc:
+            raise _oserror(item.path, exc) from None
+        _live.add(tmp)
+        item.tmp = tmp
+        try:
+            with os.fdopen(fd, "wb") as f:
+                _settle_mode(f.fileno(), item.path)
+                if not isinstance(content, ByName):
+                    _write_content(f, content)
+                    f.flush()
+                    os.fsync(f.fileno())
+            if isinstance(content, ByName):  # the library opens (and replaces) the file itself
+                content.fn(tmp)
+                with open(tmp, "rb+") as f:
+                    _settle_mode(f.fileno(), item.path)
+                    os.fsync(f.fileno())
+        except OSError as exc:
+            raise _oserror(item.path, exc) from None
+
+    def commit(self) -> list[Path]:
+        """Write the devices, then rename every temporary over its name; returns the paths written."""
+        if self._done:
+            return [Path(i.path) for i in self._items]
+        try:
+            for item in self._items:
+                if item.kind == "direct" and item.content is not None:
+                    try:
+                        _write_direct(item.path, item.content)
+                    except OSError as exc:
+                        if isinstance(exc, BrokenPipeError):
+                            raise
+                        raise _oserror(item.path, exc) from None
+            folders = set()
+            with _holding_signals():
+                for item in self._items:
+                    if item.tmp is None:
+                        continue
+                    try:
+                        os.replace(item.tmp, item.path)
+                    except OSError as exc:
+                        raise _oserror(item.path, exc) from None
+                    _live.discard(item.tmp)
+                    item.tmp = None
+                    folders.add(_folder(item.path))
+            for folder in folders:  # the renames themselves reach the disk
+                try:
+                    dfd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+                except OSError:
+                    continue
+                try:
+                    os.fsync(dfd)
+                except OSError:
+                    pass
+                finally:
+                    os.close(dfd)
+        except BaseException:
+            self.abort()
+            raise
+        self._done = True
+        return [Path(i.path) for i in self._items if i.content is not None or i.kind == "file"]
+
+    def abort(self) -> None:
+        """Remove every temporary; no destination is touched."""
+        for item in self._items:
+            if item.tmp is not None:
+                with suppress(OSError):
+                    os.unlink(item.tmp)
+                _live.discard(item.tmp)
+                item.tmp = None
+        self._done = True
+
+
+def write_file(path, content: Content, what: str | None = None) -> Path:
+    """One output, written as an ``OutputSet`` of one (or added to the set being collected)."""
+    active = _collecting.get()
+    if active is not None:
+        active.add(path, content, what)
+        return Path(path)
+    with OutputSet() as out:
+        out.add(path, content, what)
+    return Path(path)
+
+
+def writes_stdout(*paths) -> bool:
+    """Whether any of ``paths`` is the process's standard output (messages should then go to stderr)."""
+    for p in paths:
+        if p is None:
+            continue
+        if _fd_of(os.fspath(p)) == 1:
+            return True
+        try:
+            if os.path.samestat(os.stat(p), os.fstat(1)):
+                return True
+        except (OSError, ValueError):
+            pass
+    return False
