@@ -14,21 +14,11 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
-from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.materials import Interpolation, ShadingModel, as_enum
 from renderer.scene.scene import Scene
 
 OUTPUTS = ("color", "depth", "normal", "id")
 _ALIASES = {"colour": "color", "normals": "normal", "ids": "id"}
-
-
-def _enum(kind, value, what: str):
-    """An enum member from itself or its string value, or a one-line error listing the choices."""
-    if value is None or isinstance(value, kind):
-        return value
-    try:
-        return kind(str(value).lower())
-    except ValueError:
-        raise ShadeError(f"{what} must be one of {', '.join(m.value for m in kind)}; got {value!r}") from None
 
 
 def load(
@@ -104,26 +94,39 @@ def render(
     ``msaa=4`` smooths edges (colour only: depth, normals and ids are values at pixel centres).
     """
     from renderer.gpu.offscreen_render import render_array, render_outputs
-    from renderer.io.scene_file import check_size
+    from renderer.io.scene_file import check_size, frame_for_size
 
+    if not isinstance(scene, Scene):
+        raise ShadeError(f"render() takes a Scene (shade.load(...) makes one), got {type(scene).__name__}")
+    if camera is not None and not isinstance(camera, Camera):
+        raise ShadeError(f"camera must be a shade.Camera, got {type(camera).__name__}")
     single = isinstance(outputs, str)
     names = [outputs] if single else list(outputs)
     names = [_ALIASES.get(n, n) if isinstance(n, str) else n for n in names]
     bad = [n for n in names if n not in OUTPUTS]
     if bad or not names:
         raise ShadeError(f"outputs: {bad[0] if bad else 'none'!r} is not one of {', '.join(OUTPUTS)}")
-    model = _enum(ShadingModel, model, "model")
-    interpolation = _enum(Interpolation, interpolation, "interpolation")
+    model = as_enum(ShadingModel, model, "model")
+    interpolation = as_enum(Interpolation, interpolation, "interpolation")
     if msaa not in (1, 4):
         raise ShadeError(f"msaa must be 1 or 4, got {msaa!r}")
     extra = [n for n in names if n != "color"]
     if extra and msaa != 1:
         raise ShadeError(f"{', '.join(extra)}: values at pixel centres, rendered with msaa=1 only")
     if size is not None:
-        if len(size) != 2 or not all(isinstance(v, int | np.integer) for v in size):
+        if (
+            not isinstance(size, tuple | list)
+            or len(size) != 2
+            or not all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in size)
+        ):
             raise ShadeError(f"size must be (width, height) integers, got {size!r}")
         size = (int(size[0]), int(size[1]))
         check_size(*size)
+        if scene.framing is not None and camera is None and size != tuple(scene.size):
+            # A mesh framed for its default size is framed again for this one (on a shallow copy), so a
+            # portrait render is not cropped; the caller's scene is left as it was.
+            scene = replace(scene)
+            frame_for_size(scene, size)
     if camera is not None:
         scene = replace(scene, camera=camera)  # a shallow copy: the nodes (and their GPU caches) are shared
     scene.camera.validate()
@@ -141,7 +144,9 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
 
     ``kind`` ("color", "depth", "normal", "id") is guessed from the array's shape and type when omitted.
     Colour: ``.png`` (sRGB, 8 bits; ``bits=16``; ``transparent=True`` for RGBA with coverage alpha;
-    ``linear=True`` for no sRGB), ``.npy`` (float32), ``.exr`` (RGBA float32, needs ``openexr``).
+    ``linear=True`` for no sRGB; with ``transparent=True`` pass ``background=scene.background`` when it is
+    not black, since edge pixels are un-mixed from it), ``.npy`` (float32), ``.exr`` (RGBA float32, needs
+    ``openexr``). An (H, W, 3) array needs ``kind="normal"``; non-finite values are refused.
     Depth, normal, id: see ``renderer.io.image_io.save_output`` (``.npy``, ``.exr``, 16-bit ``.png``;
     ``depth_scale=1000`` for a depth PNG).
     """
@@ -153,7 +158,10 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
         if array.ndim == 3 and array.shape[2] == 4:
             kind = "color"
         elif array.ndim == 3 and array.shape[2] == 3:
-            kind = "normal"
+            # RGB colour or a normal map? Guessing wrong writes (n+1)/2 of a colour: make the caller say.
+            raise ShadeError(
+                "save: an (H, W, 3) array may be colour or normals: pass kind='normal' (or RGBA)"
+            )
         elif array.ndim == 2:
             kind = "id" if np.issubdtype(array.dtype, np.integer) else "depth"
         else:
@@ -162,6 +170,9 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
     if kind not in OUTPUTS:
         raise ShadeError(f"save: kind must be one of {', '.join(OUTPUTS)}; got {kind!r}")
     image_io.check_output(path, kind)
+    if np.issubdtype(array.dtype, np.floating) and not np.isfinite(array).all():
+        bad = int((~np.isfinite(array)).sum())
+        raise ShadeError(f"save: the {kind} array holds {bad} non-finite values; nothing written")
     if kind != "color":
         unknown = set(options) - {"depth_scale"}
         if unknown:

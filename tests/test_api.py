@@ -119,14 +119,15 @@ def test_every_format_round_trips(tmp_path):
 
     scene = shade.load(None)
     color, depth, normal, ids = shade.render(scene, (48, 32), outputs=("color", "depth", "normal", "id"))
-    for name, array in [("c.npy", color), ("d.npy", depth), ("n.npy", normal), ("i.npy", ids)]:
-        shade.save(tmp_path / name, array)
+    for name, array, kind in [("c.npy", color, None), ("d.npy", depth, None), ("n.npy", normal, "normal"),
+                              ("i.npy", ids, None)]:  # fmt: skip
+        shade.save(tmp_path / name, array, kind)
         loaded = np.load(tmp_path / name)
         assert loaded.dtype == array.dtype
         np.testing.assert_array_equal(loaded, array)
     shade.save(tmp_path / "c.exr", color)
     shade.save(tmp_path / "d.exr", depth)
-    shade.save(tmp_path / "n.exr", normal)
+    shade.save(tmp_path / "n.exr", normal, "normal")
     with OpenEXR.File(str(tmp_path / "c.exr")) as f:
         np.testing.assert_array_equal(f.channels()["RGBA"].pixels, color)
     with OpenEXR.File(str(tmp_path / "d.exr")) as f:
@@ -152,7 +153,7 @@ def test_every_format_round_trips(tmp_path):
     rgba = np.asarray(Image.open(tmp_path / "t.png"))
     assert rgba.shape == (32, 48, 4)
     np.testing.assert_array_equal(rgba[..., 3], np.round(color[..., 3] * 255))
-    shade.save(tmp_path / "n16.png", normal)
+    shade.save(tmp_path / "n16.png", normal, "normal")
     n16 = _png16(tmp_path / "n16.png")
     covered = ids >= 0
     np.testing.assert_allclose(n16[covered] / 65535 * 2 - 1, normal[covered], atol=2e-5)
@@ -182,3 +183,59 @@ def test_save_errors_are_one_line(tmp_path):
         shade.save(tmp_path / "d.png", depth + 100.0)
     with pytest.raises(shade.ShadeError, match="unknown option 'bits'"):
         shade.save(tmp_path / "d.npy", depth, bits=16)
+
+
+def test_api_mistakes_are_one_line_errors_not_tracebacks(tmp_path):
+    scene = shade.load(None)
+    cases = [
+        (lambda: shade.render("meshes/spot.obj"), "render() takes a Scene"),
+        (lambda: shade.render(scene, camera={"eye": (0, 0, 3)}), "camera must be a shade.Camera"),
+        (lambda: shade.render(scene, size=16), "size must be (width, height)"),
+        (lambda: shade.render(scene, size=(16.0, 8)), "size must be (width, height)"),
+        (lambda: shade.render(scene, camera=shade.Camera(eye=(0, 4))), "camera.eye: expected 3 finite"),
+        (lambda: shade.render(scene, camera=shade.Camera(fov_y="40")), "camera.fov_y: expected a finite"),
+        (lambda: shade.save(tmp_path / "x.png", np.zeros((4, 4, 3), np.float32)), "pass kind='normal'"),
+        (lambda: shade.save(tmp_path / "d.npy", np.full((4, 4), np.nan, np.float32)), "16 non-finite"),
+    ]
+    for call, message in cases:
+        with pytest.raises(shade.ShadeError, match=re.escape(message)):
+            call()
+    assert not list(tmp_path.iterdir())  # nothing written by a refused save
+
+
+def test_models_as_strings_in_any_case_and_bad_ones_named():
+    scene = shade.load(None)
+    scene.model = "FLAT"
+    for node in scene.walk():
+        node.model = None
+    flat = shade.render(scene, (32, 24))
+    np.testing.assert_array_equal(flat, shade.render(shade.load(None), (32, 24), model="flat"))
+    next(iter(scene.walk())).model = "bogus"
+    with pytest.raises(shade.ShadeError, match="model must be one of flat, gouraud, phong; got 'bogus'"):
+        shade.render(scene, (8, 8))
+
+
+@pytest.mark.parametrize(
+    ("light", "message"),
+    [
+        (shade.PointLight(position=(float("nan"), 0, 0)), "lights[0].position: expected 3 finite"),
+        (shade.PointLight(position=(0, 0, 3), color=(float("inf"), 1, 1)), "lights[0].color: expected 3"),
+        (shade.PointLight(position=(0, 0, 3), color=(-1, 1, 1)), "lights[0].color: each channel"),
+        (shade.DirectionalLight(direction=(0, 0, 0)), "lights[0].direction: must be non-zero"),
+    ],
+)
+def test_lights_the_gpu_would_get_wrong_are_refused(light, message):
+    scene = shade.load(None)
+    scene.lights = [light]
+    with pytest.raises(shade.ShadeError, match=re.escape(message)):
+        shade.render(scene, (8, 8))
+
+
+def test_a_mesh_framed_for_one_aspect_is_framed_again_for_another():
+    scene = shade.load("meshes/spot.obj")
+    before = (scene.size, scene.camera)
+    for size in [(40, 160), (160, 40)]:  # portrait and panoramic: the whole mesh, nothing cut at an edge
+        alpha = shade.render(scene, size)[..., 3]
+        assert alpha.any()
+        assert not (alpha[0].any() or alpha[-1].any() or alpha[:, 0].any() or alpha[:, -1].any()), size
+    assert (scene.size, scene.camera) == before  # framed on a copy: the caller's scene is untouched

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import MESHES, ROOT
 from PIL import Image
 
 from renderer.io.image_io import to_8bit
@@ -399,3 +399,16 @@ def test_the_console_entry_flushes_runs_atexit_and_leaves_blas_threads_to_the_us
     assert lines[0].startswith(f"{out}: 16x8, ")
     assert lines[1] == f"atexit ran, OPENBLAS_NUM_THREADS when NumPy came: {threads}"
     assert np.asarray(Image.open(out)).shape == (8, 16, 3)
+
+
+def test_an_eye_moved_far_away_still_sees_the_mesh(tmp_path):
+    # --eye keeps the framing's target; the near/far planes chosen for the framing's own eye used to cut
+    # the whole mesh away (rc 0, an empty image). They are widened to hold the bounds instead.
+    from renderer.app.cli import main
+
+    for eye in ("0,0,10", "0,0,25", "0.1,0.2,0.3"):  # far, farther, inside the bounding sphere
+        out = tmp_path / f"ids_{eye}.npy"
+        rc = main(["render", str(MESHES / "spot.obj"), "--size", "32x32", "--eye", eye, "-o",
+                   str(tmp_path / "x.png"), "--id-out", str(out), "-q"])  # fmt: skip
+        assert rc == 0
+        assert (np.load(out) >= 0).any(), eye

@@ -419,7 +419,9 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
             f"(at least {2 * smallest:.3g} there); scale it up"
         )
     cam = scene.camera
-    fov = cam.fov_y
+    # The narrower of the vertical and horizontal fields of view: a portrait image must not crop the sides.
+    w, h = scene.size
+    fov = math.degrees(2.0 * math.atan(math.tan(math.radians(cam.fov_y) / 2.0) * min(1.0, w / h)))
     if cam.has_intrinsics:  # the narrower of the two fields of view the intrinsics give
         w, h = cam.intrinsics_size or scene.size
         fov = math.degrees(2.0 * math.atan(min(w / (2.0 * cam.fx), h / (2.0 * cam.fy))))
@@ -437,3 +439,34 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
         far=(dist + radius) * 2.0,
         ortho_height=2.1 * radius * max(1.0, scene.size[1] / scene.size[0]),
     )
+    scene.framing = (view,)
+
+
+def frame_for_size(scene: Scene, size: tuple[int, int]) -> None:
+    """Render ``scene`` at ``size``: a scene framed to fit its bounds is framed again for that aspect
+    (same view direction), so a portrait or panoramic image holds the whole mesh; others keep their camera."""
+    if scene.framing is not None and tuple(size) != tuple(scene.size):
+        scene.size = (int(size[0]), int(size[1]))
+        frame(scene, scene.framing[0])
+
+
+def fit_depth_range(scene: Scene) -> None:
+    """Widen the camera's near and far planes (never narrow them) until the scene's bounding sphere lies
+    between them, seen from the camera's eye: after ``--eye``/``--target`` moved it, the planes the framing
+    chose may cut the mesh away (a silently empty image)."""
+    if not scene.drawables():
+        return
+    lo, hi = scene.bounds()
+    centre = (lo + hi) / 2.0
+    radius = max(
+        float(np.linalg.norm(transforms.transform_points(world, node.mesh.positions) - centre, axis=1).max())
+        for node, world in scene.drawables()
+    )
+    cam = scene.camera
+    dist = float(np.linalg.norm(np.asarray(cam.eye, dtype=np.float64) - centre))
+    far = max(cam.far, (dist + radius) * 1.05)
+    # Inside the sphere the nearest surface can be arbitrarily close: reversed Z keeps a tiny near precise.
+    nearest = dist - radius if dist > radius else 1e-4 * max(radius, 1e-12)
+    near = min(cam.near, max(nearest * 0.5, far * 1e-7))
+    if (near, far) != (cam.near, cam.far):
+        scene.camera = replace(cam, near=near, far=far)

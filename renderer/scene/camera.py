@@ -25,6 +25,22 @@ from renderer.scene import transforms
 PROJECTIONS = ("perspective", "orthographic")
 
 
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def vector(value, what: str, n: int = 3) -> np.ndarray:
+    """``value`` as n finite float64s, else a one-line ShadeError naming ``what``."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != (n,) or not np.isfinite(array).all():
+        raise ShadeError(f"{what}: expected {n} finite numbers, got {_short(value)}")
+    return array
+
+
 def _check_projection(projection: str) -> None:
     if projection not in PROJECTIONS:
         raise ShadeError(f"camera: unknown projection {projection!r}; choose {' or '.join(PROJECTIONS)}")
@@ -75,6 +91,21 @@ class Camera:
 
     def validate(self) -> None:
         """Fail now, naming the camera's problem, rather than at the first frame."""
+        for name in ("eye", "target", "up"):
+            vector(getattr(self, name), f"camera.{name}")
+        for name in ("fov_y", "near", "far", "ortho_height", "fx", "fy", "cx", "cy"):
+            value = getattr(self, name, None)
+            if value is not None and not (
+                isinstance(value, int | float | np.floating | np.integer)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+            ):
+                raise ShadeError(f"camera.{name}: expected a finite number, got {_short(value)}")
+        size = self.intrinsics_size
+        if size is not None and not (
+            len(size) == 2 and all(isinstance(v, int | np.integer) and v > 0 for v in size)
+        ):
+            raise ShadeError(f"camera.intrinsics_size: expected (width, height) > 0, got {_short(size)}")
         _check_projection(self.projection)
         if self.has_intrinsics:
             if any(v is None for v in (self.fx, self.fy, self.cx, self.cy)):

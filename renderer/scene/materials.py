@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 from enum import StrEnum
 
+from renderer.errors import ShadeError
 from renderer.scene.textures import Texture
 
 
@@ -30,3 +31,14 @@ class Material:
     shininess: float = 32.0  # n; 0 means max(N·H, 0)^0 = 1 (0⁰ defined as 1)
     # T: multiplies ka and kd (never ke or ks), sampled per fragment; needs the mesh's texture coordinates.
     texture: Texture | None = None
+
+
+def as_enum(kind, value, what: str):
+    """An enum member from itself or its value in any case ("Phong", "FLAT"); None stays None; anything
+    else is a one-line ShadeError listing the choices (strings work wherever the enums do)."""
+    if value is None or isinstance(value, kind):
+        return value
+    try:
+        return kind(str(value).lower())
+    except ValueError:
+        raise ShadeError(f"{what} must be one of {', '.join(m.value for m in kind)}; got {value!r}") from None

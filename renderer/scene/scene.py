@@ -7,9 +7,9 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.scene import transforms
-from renderer.scene.camera import Camera
+from renderer.scene.camera import Camera, vector
 from renderer.scene.lights import MAX_LIGHTS, Light
-from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
 from renderer.scene.meshes import Mesh
 
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
@@ -86,6 +86,9 @@ class Scene:
     size: tuple[int, int] = (512, 512)
     roots: list[Node] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
+    # Set by io.scene_file.frame: the scene's camera was placed to fit its bounds (the view it used, or
+    # (None,) for the default direction), so a render at another aspect can frame it again, not crop it.
+    framing: tuple | None = None
     # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
     world_matrix_updates: int = field(default=0, init=False, repr=False)
 
@@ -185,8 +188,26 @@ class Scene:
             made.append(child)
 
     def validate(self) -> None:
+        """Fail now, in one line naming the problem, for what the GPU would silently get wrong: models
+        given as strings are normalised ("FLAT" → flat), lights must be finite and within float32 reach."""
         if len(self.lights) > MAX_LIGHTS:
             raise ShadeError(f"scene has {len(self.lights)} lights; at most {MAX_LIGHTS} are supported")
+        self.model = as_enum(ShadingModel, self.model, "scene.model")
+        for node in self.walk():
+            if node.model is not None:
+                node.model = as_enum(ShadingModel, node.model, f"node {node.name!r}: model")
+            if node.interpolation is not None:
+                node.interpolation = as_enum(
+                    Interpolation, node.interpolation, f"node {node.name!r}: interpolation"
+                )
+        for i, light in enumerate(self.lights):
+            where = "position" if hasattr(light, "position") else "direction"
+            point = vector(getattr(light, where), f"lights[{i}].{where}")
+            if np.abs(point).max() > 1e30 or (where == "direction" and not point.any()):
+                raise ShadeError(f"lights[{i}].{where}: must be non-zero and within ±1e30")
+            color = vector(light.color, f"lights[{i}].color")
+            if color.min() < 0 or color.max() > 1e6:
+                raise ShadeError(f"lights[{i}].color: each channel must be in [0, 1e6]")
         for node, world in self.drawables():
             try:
                 transforms.normal_from_model(world)

@@ -175,7 +175,12 @@ def add_camera_options(p) -> None:
         help="look from this direction, degrees: azimuth about +Y from +Z toward +X, elevation up from the "
         "XZ plane; the camera is placed to fit the scene's bounds (default for a mesh file: 19.3,15.9)",
     )
-    g.add_argument("--eye", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="camera position (world)")
+    g.add_argument(
+        "--eye",
+        type=numbers(3, "X,Y,Z"),
+        metavar="X,Y,Z",
+        help="camera position (world); near and far are widened as needed to hold the scene's bounds",
+    )
     g.add_argument("--target", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="point looked at (world)")
     g.add_argument("--up", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="up direction (world)")
     g.add_argument(
@@ -191,8 +196,10 @@ def apply_camera_options(scene, args) -> None:
     before any rendering."""
     from dataclasses import replace
 
-    from renderer.io.scene_file import frame
+    from renderer.io.scene_file import fit_depth_range, frame, frame_for_size
 
+    if getattr(args, "size", None):  # a mesh file framed for its default size is framed for this one
+        frame_for_size(scene, args.size)
     cam = scene.camera
     if args.fov is not None:
         if not 0.01 <= args.fov <= 179.0:
@@ -206,6 +213,7 @@ def apply_camera_options(scene, args) -> None:
     changes = {k: tuple(getattr(args, k)) for k in ("eye", "target", "up") if getattr(args, k) is not None}
     if changes:
         scene.camera = replace(scene.camera, **changes)
+        fit_depth_range(scene)  # the framing's near/far were chosen for its own eye
     try:
         scene.camera.validate()
     except ShadeError as exc:
