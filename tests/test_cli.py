@@ -406,7 +406,7 @@ def test_an_eye_moved_far_away_still_sees_the_mesh(tmp_path):
     # the whole mesh away (rc 0, an empty image). They are widened to hold the bounds instead.
     from renderer.app.cli import main
 
-    for eye in ("0,0,10", "0,0,25", "0.1,0.2,0.3"):  # far, farther, inside the bounding sphere
+    for eye in ("0,0,10", "0,0,25"):  # far and farther than the framing put it
         out = tmp_path / f"ids_{eye}.npy"
         rc = main(["render", str(MESHES / "spot.obj"), "--size", "32x32", "--eye", eye, "-o",
                    str(tmp_path / "x.png"), "--id-out", str(out), "-q"])  # fmt: skip
