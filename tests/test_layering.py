@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / "renderer"
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "renderer"
 
 # role -> roles it must never import. ``errors`` and ``wgsl`` are shared by all.
 FORBIDDEN = {
@@ -18,36 +19,63 @@ FORBIDDEN = {
     "oracle": {"gpu", "measure", "app"},
     "gpu": {"measure", "app"},
     "measure": {"app"},
-    "wgsl": {"io", "gpu", "measure", "app"},
+    "wgsl": {"io", "gpu", "measure", "app", "api"},
+    # The public API is a facade over everything below the applications: only app may use it.
+    "api": {"measure", "app"},
 }
+for _role in ("scene", "io", "shading", "oracle", "gpu", "measure"):
+    FORBIDDEN[_role].add("api")
+# Modules directly in renderer/: the shared error type and the package's lazy front door.
+TOP_LEVEL = {"errors", "api", "wgsl", "__main__"}
 # Only these roles may import wgpu itself: the GPU side, and the peers (other engines, own processes).
 WGPU_ALLOWED = ("renderer.gpu", "renderer.measure.peers")
 
 
+ROLES = {"scene", "io", "shading", "oracle", "gpu", "measure", "app"}
+
+
 def role_of(module: str) -> str | None:
+    """The role a ``renderer.…`` name belongs to; ``renderer`` itself and its lazy re-exported names
+    (``from renderer import render``) are the public API."""
     parts = module.split(".")
-    return parts[1] if len(parts) > 1 and parts[0] == "renderer" else None
+    if parts[0] != "renderer":
+        return None
+    if len(parts) == 1 or (parts[1] not in ROLES and parts[1] not in TOP_LEVEL):
+        return "api"
+    return parts[1]
 
 
-def imports_of(source: str, module: str) -> list[tuple[int, str]]:
-    """(line, imported module) for every import in the source, relative imports resolved."""
+_DYNAMIC = {"import_module", "__import__"}
+
+
+def imports_of(source: str, module: str, is_package: bool = False) -> list[tuple[int, str]]:
+    """(line, imported module) for every import in the source, relative imports resolved (from a package's
+    ``__init__`` one dot is the package itself), and ``importlib.import_module("…")``/``__import__("…")``
+    with a literal name."""
     found = []
+    package = module.split(".") if is_package else module.split(".")[:-1]
     for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
+        if isinstance(node, ast.Call):
+            func = node.func
+            name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", None)
+            arg = node.args[0] if node.args else None
+            if name in _DYNAMIC and isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                found.append((node.lineno, arg.value))
+        elif isinstance(node, ast.Import):
             found += [(node.lineno, a.name) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                base = ".".join(module.split(".")[: -node.level] + ([base] if base else []))
+                base = ".".join(package[: len(package) - (node.level - 1)] + ([base] if base else []))
             # `from renderer.io import image_io` imports the module renderer.io.image_io
             found += [(node.lineno, f"{base}.{a.name}" if base.count(".") < 2 else base) for a in node.names]
     return found
 
 
-def violations(source: str, module: str) -> list[str]:
+def violations(source: str, module: str, is_package: bool = False) -> list[str]:
     role = role_of(module)
     bad = []
-    for line, name in imports_of(source, module):
+    for line, name in imports_of(source, module, is_package):
         target = role_of(name)
         if target == "app" and role != "app" and module != "renderer.__main__":
             bad.append(f"{module}:{line} imports {name}: nothing outside app imports the applications")
@@ -62,21 +90,22 @@ def all_modules():
     for path in sorted(PACKAGE.rglob("*.py")):
         parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
         yield path, ".".join(p for p in parts if p != "__init__")
+    # wgsl/ sits at the top level but is installed as renderer.wgsl: its loader is checked too.
+    for path in sorted((ROOT / "wgsl").glob("*.py")):
+        yield path, "renderer.wgsl" + ("" if path.stem == "__init__" else f".{path.stem}")
 
 
 def test_the_layering_holds():
-    bad = [v for path, module in all_modules() for v in violations(path.read_text(), module)]
+    bad = [
+        v
+        for path, module in all_modules()
+        for v in violations(path.read_text(), module, path.name == "__init__.py")
+    ]
     assert not bad, "\n".join(bad)
 
 
 def test_every_module_lives_in_a_role_folder():
-    loose = [
-        m
-        for _, m in all_modules()
-        if m.count(".") == 1
-        and m not in {"renderer.__main__", "renderer.errors", "renderer.api"}
-        and role_of(m) not in {*FORBIDDEN, "app"}
-    ]
+    loose = [m for _, m in all_modules() if m.count(".") == 1 and m.split(".")[1] not in ROLES | TOP_LEVEL]
     assert not loose, f"modules outside a role folder: {loose}"
 
 
@@ -93,10 +122,34 @@ def test_every_module_lives_in_a_role_folder():
         ("renderer.measure.bench", "from renderer.app.cli import main", "nothing outside app"),
         ("renderer.scene.scene", "import wgpu", "imports wgpu"),
         ("renderer.oracle.analytic", "from ..gpu import device", "oracle must not import gpu"),
+        ("renderer.scene.scene", "from renderer.api import render", "scene must not import api"),
+        ("renderer.io.scene_file", "from renderer import render", "io must not import api"),
+        ("renderer.io.scene_file", "import renderer", "io must not import api"),
+        (
+            "renderer.measure.bench",
+            "import importlib\nimportlib.import_module('renderer.app.cli')",
+            "outside app",
+        ),
+        ("renderer.scene.camera", "__import__('wgpu')", "imports wgpu"),
+        ("renderer.wgsl", "from renderer.gpu import device", "wgsl must not import gpu"),
     ],
 )
 def test_a_forbidden_import_is_caught(module, source, expected):
     assert any(expected in v for v in violations(source, module))
+
+
+def test_relative_imports_in_a_package_init_resolve_from_the_package():
+    # In renderer/scene/__init__.py one dot is renderer.scene itself, two dots renderer.
+    assert imports_of("from ..gpu import device", "renderer.scene", is_package=True) == [
+        (1, "renderer.gpu.device")
+    ]
+    assert imports_of("from . import camera", "renderer.scene", is_package=True) == [
+        (1, "renderer.scene.camera")
+    ]
+    assert any(
+        "scene must not import gpu" in v
+        for v in violations("from ..gpu import device", "renderer.scene", True)
+    )
 
 
 def test_allowed_imports_pass():
