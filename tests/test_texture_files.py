@@ -16,7 +16,7 @@ from PIL import Image
 
 from renderer.errors import ShadeError
 from renderer.gpu.offscreen_render import render_array
-from renderer.io import mesh_files
+from renderer.io import file_materials, mesh_files
 from renderer.io.scene_file import load_scene_file, scene_for_mesh
 from renderer.io.textures import load_texture
 from renderer.oracle.texture_reference import bilinear
@@ -429,3 +429,30 @@ def test_scene_file_texture_keys(tmp_path, extra, outcome):
     else:
         with pytest.raises(ShadeError, match=outcome):
             load_scene_file(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize(
+    ("tokens", "options", "name"),
+    [
+        (["quadrants.png"], {}, "quadrants.png"),
+        (["spot", "texture.png"], {}, "spot texture.png"),  # a name with a space
+        (["tex\\quadrants.png"], {}, "tex/quadrants.png"),  # a Windows exporter's separator
+        (["-s", "4", "4", "1", "-clamp", "on", "a.png"], {"-s": ["4", "4", "1"], "-clamp": ["on"]}, "a.png"),
+        (["-o", "0.5", "a", "b.png"], {"-o": ["0.5"]}, "a b.png"),  # -o takes only the numbers it is given
+        (["-bm", "0.2", "-mm", "0", "1", "n.png"], {"-bm": ["0.2"], "-mm": ["0", "1"]}, "n.png"),
+    ],
+)
+def test_map_statements_split_into_options_and_a_file_name(tokens, options, name):
+    assert file_materials.split_map_statement(tokens) == (options, name)
+
+
+def test_map_kd_with_spaces_backslashes_and_options_loads_the_texture(tmp_path):
+    (tmp_path / "tex dir").mkdir()
+    _png(tmp_path / "tex dir" / "my quadrants.png")
+    path = _obj_quad(tmp_path, map_kd="-s 4 4 1 -clamp on tex dir\\my quadrants.png")
+    mesh_files.clear_cache()
+    f = mesh_files.load_mesh_file(path)
+    texture = f.nodes[0].material["texture"]
+    np.testing.assert_array_equal(texture.texels, QUADRANTS)
+    assert texture.wrap == ("clamp-to-edge", "clamp-to-edge")
+    assert any("map_Kd -s 4 4 1 (UV scale/offset) is not applied" in n for n in f.notes)

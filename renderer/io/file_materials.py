@@ -99,6 +99,39 @@ def parse_mtl_files(obj_path: Path, notes: list[str], used: list[Path] | None = 
     return materials
 
 
+# MTL texture-map options and how many arguments each takes (-o, -s, -t take one to three numbers).
+_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-bm": 1, "-boost": 1, "-cc": 1, "-clamp": 1, "-imfchan": 1,
+                "-mm": 2, "-texres": 1, "-type": 1, "-o": 3, "-s": 3, "-t": 3}  # fmt: skip
+
+
+def split_map_statement(tokens: list[str]) -> tuple[dict[str, list[str]], str]:
+    """``map_Kd [options] file name`` → ({option: its arguments}, the file name). What follows the options
+    is the name, spaces included; backslashes (Windows exporters) are folder separators."""
+    options: dict[str, list[str]] = {}
+    i = 0
+    while i < len(tokens) and tokens[i].lower() in _MAP_OPTIONS:
+        option, most = tokens[i].lower(), _MAP_OPTIONS[tokens[i].lower()]
+        args = []
+        i += 1
+        while (
+            i < len(tokens)
+            and len(args) < most
+            and (option not in ("-o", "-s", "-t") or _is_number(tokens[i]))
+        ):
+            args.append(tokens[i])
+            i += 1
+        options[option] = args
+    return options, " ".join(tokens[i:]).replace("\\", "/")
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
 def obj_material(
     statements: dict, source: str, textures: dict, notes: list[str], used: list[Path] | None = None
 ) -> dict:
@@ -118,10 +151,18 @@ def obj_material(
         else:
             notes.append(f"{source}: ignored Ns {statements['ns']!r} (not a finite number in [0, 1e6])")
     if "map_kd" in statements:
-        # Options (-s, -o, -clamp ...) come before the file name; the name is the last token.
-        name = statements["map_kd"][-1]
-        clamp = "-clamp" in statements["map_kd"] and "on" in statements["map_kd"]
+        options, name = split_map_statement(statements["map_kd"])
+        if not name:
+            notes.append(f"{source}: map_Kd names no file; the material is untextured")
+            return out
+        clamp = (options.get("-clamp") or ["off"])[0].lower() == "on"
         wrap = ("clamp-to-edge",) * 2 if clamp else ("repeat", "repeat")
+        for option, default in (("-s", 1.0), ("-o", 0.0)):
+            values = [float(v) for v in options.get(option, [])]
+            if any(v != default for v in values):
+                given = " ".join(options[option])
+                notes.append(f"{source}: map_Kd {option} {given} (UV scale/offset) is not applied; the "
+                             "texture is sampled at the file's own UVs")  # fmt: skip
         path = (statements["_dir"] / name).resolve()
         paths.check_confined(path, name)  # --confine holds for a mesh file's own textures too
         if used is not None:
