@@ -270,13 +270,9 @@ def save_image_png(path: Path, pixels: np.ndarray) -> None:
 def save_exr(path: Path, channels: dict[str, np.ndarray]) -> None:
     """float32 channels (``{"RGBA": (H, W, 4)}``, ``{"Z": (H, W)}``, …) as a ZIP-compressed scanline
     OpenEXR file, through the OpenEXR project's own Python bindings (``pip install openexr``)."""
-    try:
-        import OpenEXR
-    except ImportError:
-        raise ShadeError(
-            f"{path}: writing .exr needs the optional OpenEXR bindings: pip install 'shade[exr]' "
-            "(or pip install openexr)"
-        ) from None
+    check_exr_available(path)
+    import OpenEXR
+
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     data = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in channels.items()}
 
@@ -293,7 +289,7 @@ def check_exr_available(path: Path) -> None:
         import OpenEXR  # noqa: F401
     except ImportError:
         raise ShadeError(
-            f"{path}: writing .exr needs the optional OpenEXR bindings: pip install 'shade[exr]' "
+            f"{path}: writing .exr needs the optional OpenEXR bindings: pip install 'shade-wgpu[exr]' "
             "(or pip install openexr)"
         ) from None
 

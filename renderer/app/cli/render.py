@@ -25,7 +25,7 @@ clamps and encodes); with any other output the frame is drawn in float and the P
 For measuring, --float-out writes the unclamped linear float32 array (H×W×4: RGB, alpha = coverage: 1
 where geometry covers the pixel centre, 0 elsewhere; with --msaa 4 it is the fraction of samples
 covered, and the colour has half-float precision); .exr writes the same as OpenEXR (pip install
-'shade[exr]').
+'shade-wgpu[exr]').
 
 --depth-out, --normal-out and --id-out come from the same draw as the colour (msaa 1):
   depth   float32 H×W, view-space distance along the viewing direction (world units), 0 uncovered;
