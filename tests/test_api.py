@@ -166,7 +166,7 @@ def test_exr_without_the_optional_package_is_a_one_line_error(tmp_path, monkeypa
     from renderer.io import image_io
 
     monkeypatch.setitem(sys.modules, "OpenEXR", None)  # as if not installed: import raises ImportError
-    with pytest.raises(shade.ShadeError, match=r"pip install 'shade\[exr\]'"):
+    with pytest.raises(shade.ShadeError, match=r"pip install 'shade-wgpu\[exr\]'"):
         image_io.check_output(tmp_path / "d.exr", "depth")  # what the CLI checks before rendering
     with pytest.raises(shade.ShadeError, match="needs the optional OpenEXR bindings"):
         shade.save(tmp_path / "c.exr", np.zeros((2, 2, 4), np.float32))
