@@ -157,8 +157,22 @@ def load_scene_file(path: Path, confine: Path | None = None) -> Scene:
 
 
 def load_default_scene() -> Scene:
-    text = resources.files("renderer.io.scenes").joinpath("default.toml").read_text(encoding="utf-8")
-    return scene_from_dict(tomllib.loads(text), origin="default scene", base=Path.cwd())
+    return load_packaged_scene("default")
+
+
+def packaged_scenes() -> list[str]:
+    """The names of the scenes shipped in renderer/io/scenes (``default``, ``three_colours``, …)."""
+    files = resources.files("renderer.io.scenes").iterdir()
+    return sorted(f.name[: -len(".toml")] for f in files if f.name.endswith(".toml"))
+
+
+def load_packaged_scene(name: str) -> Scene:
+    """A shipped scene by name (what an INPUT without suffix that is not a file names)."""
+    if name not in packaged_scenes():
+        raise ShadeError(f"{name}: no such file, nor a built-in scene ({', '.join(packaged_scenes())})")
+    text = resources.files("renderer.io.scenes").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    origin = "default scene" if name == "default" else f"built-in scene {name}"
+    return scene_from_dict(tomllib.loads(text), origin=origin, base=Path.cwd())
 
 
 def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = None) -> Scene:

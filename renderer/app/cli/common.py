@@ -142,6 +142,8 @@ def _load_input(path: Path | None, normals: str, crease: float | None, confine: 
             raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
         return scene_file.scene_for_mesh(path, normals, crease)
     if not path.exists():
+        if not path.suffix and len(path.parts) == 1:  # a shipped scene's name: `shade demo three_colours`
+            return scene_file.load_packaged_scene(str(path))
         raise ShadeError(f"{short(path)}: no such file")
     raise ShadeError(f"{short(path)}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
 
