@@ -93,31 +93,58 @@ def _scale_bar(width: int, vmax: float) -> Image.Image:
     return bar
 
 
-def contact_sheet(scene: Scene, size, path: Path, zoom: tuple[int, int, int, int] | None = None) -> dict:
+def contact_sheet(
+    scene: Scene,
+    size,
+    path: Path,
+    zoom: tuple[int, int, int, int] | None = None,
+    profile: tuple[float, float, float, float] | None = None,
+) -> dict:
     """Render the panels and write the sheet to ``path`` (through the writer); returns the panel data."""
-    sheet, data = contact_sheet_image(scene, size, zoom)
+    sheet, data = contact_sheet_image(scene, size, zoom, profile)
     writer.write_file(path, pil_writer(sheet, path))
     return data
 
 
-def contact_sheet_image(scene: Scene, size, zoom: tuple[int, int, int, int] | None = None):
-    """(the sheet as a Pillow image, the panel data)."""
+def contact_sheet_image(
+    scene: Scene,
+    size,
+    zoom: tuple[int, int, int, int] | None = None,
+    profile: tuple[float, float, float, float] | None = None,
+):
+    """(the sheet as a Pillow image, the panel data), with each model's ``"profile"`` along ``profile``
+    (x0, y0, x1, y1 in panel pixels) when given: the line drawn on each image, the plot under the sheet."""
     data = panels(scene, size)
     w, h = size
+    if profile is not None:
+        from renderer.measure.profile import luminance_profile
+        from renderer.measure.seeing import screen_edges
+
+        edges = screen_edges(scene, size)
+        for d in data.values():
+            d["profile"] = luminance_profile(scene, d["image"], profile[:2], profile[2:], edges=edges)
     vmax = max(_scale(d["error"]) for d in data.values()) or 1e-6
-    title_h, pad = 34, 6
+    title_h, pad = 50, 6
     rows = 3 if zoom else 2
-    sheet = Image.new("RGB", (3 * w + 4 * pad, rows * (h + title_h) + 40 + pad), (255, 255, 255))
+    plot_h = 220 if profile is not None else 0
+    sheet = Image.new("RGB", (3 * w + 4 * pad, rows * (h + title_h) + 40 + pad + plot_h), (255, 255, 255))
     draw = ImageDraw.Draw(sheet)
     font = _font(12)
     for i, (model, d) in enumerate(data.items()):
         x = pad + i * (w + pad)
         e = d["edges"].summary()
-        title = f"{model.value}: RMSE {d['rmse']:.2e}, {d['ms']:.1f} ms"
+        label = f"{model.title}: {model.caption}"
+        title = f"RMSE {d['rmse']:.2e}, {d['ms']:.1f} ms"
         sub = f"edges: jump {e['intensity_jump']['mean']:.1e}, gradient jump {e['gradient_jump']['mean']:.1e}"
-        draw.text((x, 2), title, fill=(0, 0, 0), font=font)
-        draw.text((x, 17), sub, fill=(70, 70, 70), font=_font(11))
-        sheet.paste(Image.fromarray(to_8bit(d["image"])), (x, title_h))
+        draw.text((x, 2), label, fill=(0, 0, 0), font=_font(13))
+        draw.text((x, 19), title, fill=(0, 0, 0), font=font)
+        draw.text((x, 34), sub, fill=(70, 70, 70), font=_font(11))
+        image = Image.fromarray(to_8bit(d["image"]))
+        if profile is not None:
+            line = ImageDraw.Draw(image)
+            line.line(list(profile), fill=(0, 0, 0), width=3)
+            line.line(list(profile), fill=(255, 230, 40), width=1)
+        sheet.paste(image, (x, title_h))
         draw.text((x, title_h + h + 4), f"|{model.value} - reference|", fill=(0, 0, 0), font=font)
         sheet.paste(Image.fromarray(colormap(d["error"], vmax)), (x, 2 * title_h + h))
         if zoom:
@@ -127,6 +154,12 @@ def contact_sheet_image(scene: Scene, size, zoom: tuple[int, int, int, int] | No
             draw.text((x, 2 * (title_h + h) + 4), f"zoom x{k} at {zx},{zy}", fill=(0, 0, 0), font=font)
             sheet.paste(crop.resize((zw * k, zh * k), Image.NEAREST), (x, 3 * title_h + 2 * h))
     sheet.paste(_scale_bar(min(3 * w, 420), vmax), (pad, rows * (h + title_h) + 4))
+    if profile is not None:
+        from renderer.measure.profile_plot import profile_plot
+
+        plot = profile_plot({m.value: d["profile"] for m, d in data.items()}, (3 * w + 2 * pad, plot_h))
+        plot_image = Image.fromarray(plot, "RGBA")
+        sheet.paste(plot_image, (pad, rows * (h + title_h) + 40), plot_image)
     return sheet, data
 
 

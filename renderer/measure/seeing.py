@@ -70,8 +70,22 @@ def luminance(image: np.ndarray) -> np.ndarray:
     return image[..., :3].astype(np.float64) @ LUMA
 
 
-def edge_visibility(scene: Scene, image: np.ndarray, min_length_px: float = 6.0) -> EdgeReport:
-    h, w = image.shape[:2]
+@dataclass
+class ScreenEdges:
+    """Every interior mesh edge of a scene projected to an image of ``size`` pixels (x right, y down,
+    pixel (i, j) covering [i, i+1) × [j, j+1)), and the float64 rasterization saying who owns each pixel."""
+
+    a: np.ndarray  # (k, 2) one end of each edge, pixels
+    b: np.ndarray  # (k, 2) the other end
+    third: np.ndarray  # (k, 2) the third vertex of face 1 (which side face 1 lies on)
+    face1: np.ndarray  # (k,) the two faces' indices among all drawn triangles
+    face2: np.ndarray
+    raster: object  # raster_reference.Raster: .tri[y, x] is the triangle covering a pixel, −1 none
+    size: tuple[int, int]
+
+
+def screen_edges(scene: Scene, size: tuple[int, int]) -> ScreenEdges:
+    w, h = size
     tris, blocks = scene_triangles(scene)
     clip = (
         np.concatenate([tris, np.ones((*tris.shape[:2], 1))], axis=-1)
@@ -84,47 +98,70 @@ def edge_visibility(scene: Scene, image: np.ndarray, min_length_px: float = 6.0)
     screen = np.stack(
         [(clip[..., 0] / clip[..., 3] * 0.5 + 0.5) * w, (0.5 - clip[..., 1] / clip[..., 3] * 0.5) * h], -1
     )
+    a, b, third, f1s, f2s = [], [], [], [], []
+    for start, welded_faces in blocks:
+        for va, vb, f1, f2 in interior_edges(welded_faces):
+            g1 = start + f1
+            corners = list(welded_faces[f1])
+            ka, kb = corners.index(va), corners.index(vb)
+            a.append(screen[g1, ka])
+            b.append(screen[g1, kb])
+            third.append(screen[g1, 3 - ka - kb])
+            f1s.append(g1)
+            f2s.append(start + f2)
+    k = len(a)
+
+    def pts(v):
+        return np.asarray(v, dtype=np.float64).reshape(k, 2)
+
+    faces = (np.asarray(f1s, dtype=np.int64), np.asarray(f2s, dtype=np.int64))
+    return ScreenEdges(pts(a), pts(b), pts(third), *faces, raster, size)
+
+
+def measure_edge(
+    tri: np.ndarray, lum: np.ndarray, pa: np.ndarray, pb: np.ndarray, third1: np.ndarray, g1: int, g2: int
+) -> tuple[float, float] | None:
+    """(intensity jump, gradient jump per pixel) across one edge from ``pa`` to ``pb`` between face ``g1``
+    (on the side of ``third1``) and ``g2``, or None where a sample pixel is not one of the two faces
+    (occluded, off the image, or too thin). ``tri``: the owner of each pixel; ``lum``: luminance."""
+    h, w = lum.shape
+    d = pb - pa
+    length = float(np.hypot(*d))
+    n = np.array([-d[1], d[0]]) / length
+    if np.dot(third1 - pa, n) > 0:
+        n = -n  # n points from face 1 into face 2
+    mid = pa + 0.5 * d
+    along = d / length
+    samples = {g1: [], g2: []}
+    for t in ALONG:
+        base = pa + t * d
+        for sign, face in ((-1, g1), (1, g2)):
+            for off in OFFSETS:
+                q = base + sign * off * n
+                px, py = int(np.floor(q[0])), int(np.floor(q[1]))
+                if not (0 <= px < w and 0 <= py < h) or tri[py, px] != face:
+                    return None
+                rel = np.array([px + 0.5, py + 0.5]) - mid
+                samples[face].append((np.dot(rel, n), np.dot(rel, along), lum[py, px]))
+    # A plane I = c + gx·x + gy·y per side (x across the edge, y along it): the pixel centres are not
+    # exactly on the profile lines, so the gradient along the edge must be fitted too.
+    (c1, gx1), (c2, gx2) = (_plane(samples[g])[:2] for g in (g1, g2))
+    return abs(c2 - c1), abs(gx2 - gx1)
+
+
+def edge_visibility(scene: Scene, image: np.ndarray, min_length_px: float = 6.0) -> EdgeReport:
+    h, w = image.shape[:2]
+    edges = screen_edges(scene, (w, h))
     lum = luminance(image)
     jumps, grads = [], []
-    for start, welded_faces in blocks:
-        for a, b, f1, f2 in interior_edges(welded_faces):
-            g1, g2 = start + f1, start + f2
-            k1 = list(welded_faces[f1]).index(a)
-            pa, pb = screen[g1, k1], screen[g1, list(welded_faces[f1]).index(b)]
-            third1 = screen[g1, 3 - k1 - list(welded_faces[f1]).index(b)]
-            d = pb - pa
-            length = float(np.hypot(*d))
-            if length < min_length_px:
-                continue
-            n = np.array([-d[1], d[0]]) / length
-            if np.dot(third1 - pa, n) > 0:
-                n = -n  # n points from face 1 into face 2
-            mid = pa + 0.5 * d
-            along = d / length
-            samples = {g1: [], g2: []}
-            ok = True
-            for t in ALONG:
-                base = pa + t * d
-                for sign, face in ((-1, g1), (1, g2)):
-                    for off in OFFSETS:
-                        q = base + sign * off * n
-                        px, py = int(np.floor(q[0])), int(np.floor(q[1]))
-                        if not (0 <= px < w and 0 <= py < h) or raster.tri[py, px] != face:
-                            ok = False
-                            break
-                        rel = np.array([px + 0.5, py + 0.5]) - mid
-                        samples[face].append((np.dot(rel, n), np.dot(rel, along), lum[py, px]))
-                    if not ok:
-                        break
-                if not ok:
-                    break
-            if not ok:
-                continue
-            # A plane I = c + gx·x + gy·y per side (x across the edge, y along it): the pixel centres are
-            # not exactly on the profile lines, so the gradient along the edge must be fitted too.
-            (c1, gx1), (c2, gx2) = (_plane(samples[g])[:2] for g in (g1, g2))
-            jumps.append(abs(c2 - c1))
-            grads.append(abs(gx2 - gx1))
+    for i in range(len(edges.face1)):
+        pa, pb = edges.a[i], edges.b[i]
+        if float(np.hypot(*(pb - pa))) < min_length_px:
+            continue
+        m = measure_edge(edges.raster.tri, lum, pa, pb, edges.third[i], edges.face1[i], edges.face2[i])
+        if m is not None:
+            jumps.append(m[0])
+            grads.append(m[1])
     return EdgeReport(len(jumps), np.array(jumps), np.array(grads))
 
 

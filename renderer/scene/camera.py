@@ -190,3 +190,20 @@ def view_direction(azimuth_degrees: float, elevation_degrees: float) -> tuple[np
     direction = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
     up = np.array([-math.sin(az) * math.sin(el), math.cos(el), -math.cos(az) * math.sin(el)])
     return direction, up
+
+
+def widened(camera: Camera, from_aspect: float, to_aspect: float) -> Camera:
+    """The camera that shows in a narrower view (``to_aspect`` = width / height) at least the width
+    ``camera`` shows at ``from_aspect``: a perspective camera moves back along its view (same field of
+    view, so the same perspective), an orthographic one gets a taller ``ortho_height``. A camera with
+    intrinsics, or a view that is not narrower, is returned as it is. Side by side panels use it, so a
+    third of the window shows the whole scene instead of cutting it at the panel's borders."""
+    from dataclasses import replace
+
+    k = from_aspect / to_aspect
+    if k <= 1.0 or camera.has_intrinsics:
+        return camera
+    if camera.projection == "orthographic":
+        return replace(camera, ortho_height=camera.ortho_height * k)
+    eye, target = np.asarray(camera.eye, dtype=np.float64), np.asarray(camera.target, dtype=np.float64)
+    return replace(camera, eye=tuple(target + (eye - target) * k), far=camera.far * k)

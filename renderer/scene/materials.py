@@ -14,6 +14,23 @@ class ShadingModel(StrEnum):
     GOURAUD = "gouraud"  # per vertex, colour interpolated
     PHONG = "phong"  # per fragment, normal interpolated and renormalized
 
+    @property
+    def title(self) -> str:
+        """The model's name as a label shows it: "Flat", "Gouraud", "Phong"."""
+        return self.value.capitalize()
+
+    @property
+    def caption(self) -> str:
+        """One line of what the model computes where (the labels of the demo and the compare sheet)."""
+        return CAPTIONS[self]
+
+
+CAPTIONS = {
+    ShadingModel.FLAT: "per triangle, centroid",
+    ShadingModel.GOURAUD: "per vertex, colours interpolated",
+    ShadingModel.PHONG: "per fragment, normals interpolated",
+}
+
 
 class Interpolation(StrEnum):
     """How Gouraud's vertex colours are interpolated across a triangle."""

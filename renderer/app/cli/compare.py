@@ -28,7 +28,26 @@ def add_parser(sub) -> None:
     c.add_argument(
         "--zoom", type=common.rect, metavar="X,Y,W,H", help="also show this region of each panel magnified"
     )
+    c.add_argument(
+        "--profile",
+        type=_line,
+        metavar="X0,Y0,X1,Y1",
+        help="the Mach-band figure: the linear luminance of each model along this line (panel pixels, x "
+        "right, y down) plotted under the sheet, the mesh edges it crosses marked, and the intensity and "
+        "gradient jump at each edge printed (the same measurement as edge visibility)",
+    )
     common.add_camera_options(c)
+
+
+def _line(text: str) -> tuple[float, float, float, float]:
+    import argparse
+
+    from renderer.measure.profile import parse_line
+
+    try:
+        return parse_line(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def run(args) -> int:
@@ -43,9 +62,17 @@ def run(args) -> int:
     size = args.size or (320, max(1, round(320 * scene.size[1] / scene.size[0])))
     if args.zoom and (args.zoom[0] + args.zoom[2] > size[0] or args.zoom[1] + args.zoom[3] > size[1]):
         raise ShadeError(f"--zoom {','.join(map(str, args.zoom))} lies outside the {size[0]}x{size[1]} panel")
-    sheet, data = contact_sheet_image(scene, size, args.zoom)
+    if args.profile and not all(0 <= v <= lim for v, lim in zip(args.profile, size * 2, strict=True)):
+        line = ",".join(f"{v:g}" for v in args.profile)
+        raise ShadeError(f"--profile {line} lies outside the {size[0]}x{size[1]} panel")
+    sheet, data = contact_sheet_image(scene, size, args.zoom, args.profile)
     write_file(args.output, pil_writer(sheet, args.output), "-o")
     say = sys.stderr if writes_stdout(args.output) else sys.stdout  # the sheet itself may be stdout
     print("\n".join(format_panels(data)), file=say)
+    if args.profile:
+        from renderer.measure.profile import summary_lines
+
+        for model, d in data.items():
+            print("\n".join(summary_lines(model.value, d["profile"])), file=say)
     print(f"wrote {args.output}", file=say)
     return 0
