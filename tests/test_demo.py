@@ -19,6 +19,7 @@ from renderer.scene.camera import Camera
 from renderer.scene.materials import ShadingModel
 
 SIZE = "320x180"
+LABEL_ROWS = 52  # a panel's label box: two lines of text from row 4
 
 
 @pytest.fixture(scope="module")
@@ -46,10 +47,10 @@ def display():
     proc.wait(timeout=10)
 
 
-def demo(display, script, *args, env_extra=None):
+def demo(display, script, *args, env_extra=None, size=SIZE):
     env = {**os.environ, "DISPLAY": display, **(env_extra or {})}
     return subprocess.run(
-        [sys.executable, "-m", "renderer", "demo", "--size", SIZE, *args, "--script", script],
+        [sys.executable, "-m", "renderer", "demo", "--size", size, *args, "--script", script],
         capture_output=True,
         text=True,
         timeout=120,
@@ -74,6 +75,9 @@ def test_window_matches_the_offscreen_render(display, tmp_path):
     assert r2.returncode == 0, r2.stderr
     a, b = _img(shot), _img(ref)
     assert a.shape == b.shape == (180, 320, 3)
+    # The label (model name and what it computes where) sits in the top-left corner; the rest is the frame.
+    assert np.abs(a[4:44, 4:200] - b[4:44, 4:200]).max() > 100
+    a, b = a[LABEL_ROWS:], b[LABEL_ROWS:]
     diff = np.abs(a - b).max(axis=2)
     # The window's sRGB surface encodes in hardware, the PNG in NumPy: at most a level of rounding.
     assert (diff <= 1).mean() > 0.999 and diff.max() <= 2, f"max {diff.max()}"
@@ -230,3 +234,173 @@ def test_screenshots_in_one_second_get_their_own_names(tmp_path, monkeypatch):
     assert len(set(names)) == 3
     (tmp_path / names[0]).write_bytes(b"taken")
     assert Demo(load_default_scene()).screenshot_name() not in names[:1]
+
+
+# --- what a student sees: labels, help, profile (issue #20) -------------------------------------------
+
+
+def _label_box(lines, panel_w):
+    """The label as the demo draws it: the largest of its font sizes that fits the panel."""
+    from renderer.io.text import text_box
+
+    for size in (14, 12, 10):
+        box = text_box(lines, size=size)
+        if box.shape[1] <= panel_w - 8:
+            return box
+    return box[:, : panel_w - 8]
+
+
+def _glyphs_drawn(shot, box, at):
+    """Fraction of the label's opaque white glyph pixels that are white in the screenshot at ``at``."""
+    x, y = at
+    glyph = (box[..., 3] == 255) & (box[..., :3].min(axis=2) == 255)
+    region = shot[y : y + box.shape[0], x : x + box.shape[1]]
+    return (region[glyph].min(axis=1) >= 250).mean(), int(glyph.sum())
+
+
+def test_each_panel_is_labelled_and_framed_as_the_offscreen_render(display, tmp_path):
+    from renderer.gpu.offscreen_render import render_array
+    from renderer.io.image_io import to_8bit
+    from renderer.scene.camera import widened
+
+    shot = tmp_path / "side.png"
+    r = demo(display, f"key:c, screenshot:{shot}, quit", size="900x300")
+    assert r.returncode == 0, r.stderr
+    img = _img(shot)
+    expected = {
+        ShadingModel.FLAT: ["Flat", "per triangle, centroid"],
+        ShadingModel.GOURAUD: ["Gouraud", "per vertex, colours interpolated"],
+        ShadingModel.PHONG: ["Phong", "per fragment, normals interpolated"],
+    }
+    scene = load_default_scene()
+    panel_cam = widened(scene.camera, scene.size[0] / scene.size[1], 300 / 300)  # the scene's own aspect
+    boxes = [_label_box(lines, 300) for lines in expected.values()]
+    for i, model in enumerate(ShadingModel):
+        drawn, count = _glyphs_drawn(img, boxes[i], (300 * i + 4, 4))
+        assert count > 100 and drawn > 0.99, f"{model.value}: label glyphs {drawn:.2f} of {count}"
+        for j in range(3):  # another panel's label is not what this one shows
+            if j != i:
+                assert _glyphs_drawn(img, boxes[j], (300 * i + 4, 4))[0] < 0.9
+        # Below the label the panel is the offscreen render of the panel's own (widened) camera.
+        scene.camera = panel_cam
+        ref = to_8bit(render_array(scene, (300, 300), model=model)).astype(int)
+        panel = img[:, 300 * i : 300 * (i + 1)]
+        # Without the label and the divider lines between panels (a column each side of a border).
+        diff = np.abs(panel[LABEL_ROWS:, 1:-1] - ref[LABEL_ROWS:, 1:-1]).max(axis=2)
+        assert (diff <= 1).mean() > 0.999 and diff.max() <= 2, f"{model.value}: max {diff.max()}"
+    # Widened: every sphere is whole in every panel (no sphere cut at a panel border as before).
+    for node, world in scene.drawables():
+        if node.mesh.shape is not None and node.mesh.shape[0] == "icosphere":
+            right = np.cross(panel_cam.forward(), (0.0, 1.0, 0.0))
+            sides = world[:3, 3] + np.outer((-1.0, 1.0), right / np.linalg.norm(right))
+            assert (panel_cam.project(sides, (300, 300))[:, 0] > 2).all()
+            assert (panel_cam.project(sides, (300, 300))[:, 0] < 297).all()
+    # A divider between the panels: dark and light columns at each border.
+    for x in (300, 600):
+        assert img[:, x - 1].max() <= 1 and img[:, x].min() >= 230
+
+
+def test_help_overlay_appears_and_disappears(display, tmp_path):
+    from renderer.app.cli.demo import DEMO_KEYS
+    from renderer.io.text import text_box
+
+    a, b, c = (tmp_path / f"{k}.png" for k in "abc")
+    r = demo(
+        display, f"key:3, screenshot:{a}, key:h, screenshot:{b}, key:h, screenshot:{c}, quit", size="800x400"
+    )
+    assert r.returncode == 0, r.stderr
+    assert DEMO_KEYS.splitlines()[0] in r.stdout  # printed too
+    ia, ib, ic = _img(a), _img(b), _img(c)
+    lines = ["shade demo: keys and mouse (H hides this)", "", *DEMO_KEYS.splitlines()]
+    box = text_box(lines, size=13, background=(0, 0, 0, 225), pad=10)
+    at = ((800 - box.shape[1]) // 2, max(4, (400 - box.shape[0]) // 2))
+    drawn, count = _glyphs_drawn(ib, box, at)
+    assert count > 1000 and drawn > 0.99
+    assert _glyphs_drawn(ia, box, at)[0] < 0.5 and _glyphs_drawn(ic, box, at)[0] < 0.5
+    assert np.abs(ia - ic).max() <= 1  # gone again: the frame as it was
+
+
+def _edges_crossed(scene, node_name, size, p0, p1):
+    """Independent reference: the node's mesh edges between two front-facing faces, projected with the
+    camera (pixel centres at +0.5), where the segment p0-p1 crosses them: distances along it."""
+    node, world = next((n, w) for n, w in scene.drawables() if n.name == node_name)
+    pos = (np.c_[node.mesh.positions, np.ones(len(node.mesh.positions))] @ world.T)[:, :3]
+    px = scene.camera.project(pos, size) + 0.5
+    centre = pos.mean(axis=0)
+    faces = node.mesh.faces
+    normal = np.cross(pos[faces[:, 1]] - pos[faces[:, 0]], pos[faces[:, 2]] - pos[faces[:, 0]])
+    centroid = pos[faces].mean(axis=1)
+    normal *= np.sign(np.einsum("ij,ij->i", normal, centroid - centre))[:, None]  # outward
+    front = np.einsum("ij,ij->i", normal, centroid - np.asarray(scene.camera.eye)) < 0
+    owners = {}
+    for f, tri in enumerate(faces):
+        for k in range(3):
+            e = tuple(sorted((tri[k], tri[(k + 1) % 3])))
+            owners.setdefault(e, []).append(f)
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    r = p1 - p0
+    out = []
+    for (va, vb), fs in owners.items():
+        if len(fs) != 2 or not front[fs].all():
+            continue
+        a, e = px[va], px[vb] - px[va]
+        den = r[0] * e[1] - r[1] * e[0]
+        if abs(den) < 1e-12:
+            continue
+        q = a - p0
+        s, u = (q[0] * e[1] - q[1] * e[0]) / den, (q[0] * r[1] - q[1] * r[0]) / den
+        if 0 <= s <= 1 and 0 <= u <= 1:
+            near_vertex = min(u, 1 - u) * np.hypot(*e) < 1.5
+            out.append((s * np.hypot(*r), near_vertex))
+    return sorted(out)
+
+
+def test_profile_samples_the_float_image_and_marks_the_meshs_edges(display, tmp_path):
+    import json
+
+    from renderer.gpu.offscreen_render import render_array
+    from renderer.measure.seeing import luminance
+    from renderer.scene.camera import widened
+
+    side, single, shot = tmp_path / "side.json", tmp_path / "single.json", tmp_path / "profile.png"
+    script = (
+        "key:c, key:p, profile:30,200,180,110, "
+        f"saveprofile:{side}, key:c, key:3, profile:250,118,350,130, saveprofile:{single}, "
+        f"screenshot:{shot}, quit"
+    )
+    r = demo(display, script, size="600x400")
+    assert r.returncode == 0, r.stderr
+    assert "edges crossed" in r.stdout  # the numbers are printed
+    plot_h = 152  # the plot under the image: 38 % of 400 rows
+    scene = load_default_scene()
+    camera = scene.camera
+    # Side by side: each model's profile is its panel's float image (widened camera) along the line.
+    data = json.loads(side.read_text())
+    assert set(data) == {"flat", "gouraud", "phong"}
+    scene.camera = widened(camera, scene.size[0] / scene.size[1], 200 / (400 - plot_h))
+    for model in ShadingModel:
+        lum = luminance(render_array(scene, (200, 400 - plot_h), model=model))
+        p = data[model.value]
+        px = np.array(p["pixels"])
+        np.testing.assert_array_equal(np.array(p["luminance"], dtype=float), lum[px[:, 1], px[:, 0]])
+        assert p["start"] == [30, 200] and p["end"] == [180, 110]
+    assert len({len(p["crossings"]) for p in data.values()}) == 1  # the same edges for every model
+    # One model: the crossed edges are the middle sphere's projected edges the line crosses.
+    data = json.loads(single.read_text())["phong"]
+    scene.camera = camera
+    lum = luminance(render_array(scene, (600, 400 - plot_h), model=ShadingModel.PHONG))
+    px = np.array(data["pixels"])
+    np.testing.assert_array_equal(np.array(data["luminance"], dtype=float), lum[px[:, 1], px[:, 0]])
+    found = sorted(c["distance"] for c in data["crossings"])
+    reference = _edges_crossed(scene, "gouraud", (600, 400 - plot_h), (250, 118), (350, 130))
+    assert len(reference) >= 8
+    for d in found:
+        assert min(abs(d - r) for r, _ in reference) < 1e-6, f"marked edge at {d} is not a mesh edge"
+    for d, near_vertex in reference:
+        if not near_vertex:
+            assert min(abs(d - f) for f in found) < 1e-6, f"mesh edge crossed at {d} not marked"
+    # Phong: the intensity jumps are small beside flat's (measured as edge_visibility measures them).
+    jumps = [c["intensity_jump"] for c in data["crossings"] if c["intensity_jump"] is not None]
+    assert jumps and max(jumps) < 0.02
+    # The screenshot shows the plot under the image: a light panel in the bottom rows.
+    assert _img(shot)[400 - plot_h + 5 :].mean() > 180

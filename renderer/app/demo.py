@@ -5,9 +5,14 @@ through ``renderer/gpu/surface.CanvasTarget`` and take input through ``Demo.on_e
 
 Scripted input (``--script``) drives the same handlers as the keyboard and mouse, for tests under Xvfb
 and for reproducible screenshots: ``key:2, orbit:30,0, zoom:0.8, pan:0.1,0, resize:640x360, wait:2,
-screenshot:out.png, quit``.
+key:p, profile:40,90,280,90, saveprofile:p.json, screenshot:out.png, quit``.
+
+What is drawn over the frame (panel labels, the help, the profile line and plot) goes through the GPU
+overlay (renderer/gpu/overlay.py) as RGBA images made here with Pillow, so screenshots show it too.
 """
 
+import copy
+import json
 import math
 import os
 import sys
@@ -18,13 +23,17 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.measure.profile import summary_lines
 from renderer.scene import orbit as orbit_math
+from renderer.scene.camera import widened
 from renderer.scene.lights import MAX_LIGHTS, PointLight
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import retessellated, retessellated_count
 from renderer.scene.scene import Scene
 
 MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
+ACTIONS = ("key", "orbit", "zoom", "pan", "resize", "wait", "screenshot", "profile", "saveprofile", "quit")
+NUMBERS = {"orbit": 2, "pan": 2, "profile": 4}  # actions whose argument is several comma-separated numbers
 # The rendercanvas events the demo handles (on_event).
 EVENTS = ("char", "key_down", "pointer_down", "pointer_move", "pointer_up", "wheel", "resize")
 
@@ -38,12 +47,15 @@ def parse_script(text: str) -> list[tuple[str, str]]:
             i += 1
             continue
         name, _, arg = parts[i].partition(":")
-        if name in ("orbit", "pan"):  # two numbers: the next part is the second
-            if i + 1 >= len(parts):
-                raise ShadeError(f"--script: {name} needs two numbers, as {name}:30,0")
-            arg = f"{arg},{parts[i + 1]}"
-            i += 1
-        if name not in ("key", "orbit", "zoom", "pan", "resize", "wait", "screenshot", "quit"):
+        if name in NUMBERS:  # several numbers: the next parts are the others
+            k = NUMBERS[name]
+            if i + k > len(parts):
+                example = "30,0" if k == 2 else "40,90,280,90"
+                count = "two" if k == 2 else "four"
+                raise ShadeError(f"--script: {name} needs {count} numbers, as {name}:{example}")
+            arg = ",".join([arg, *parts[i + 1 : i + k]])
+            i += k - 1
+        if name not in ACTIONS:
             raise ShadeError(f"--script: unknown action {name[:40]!r}")
         if name == "resize":
             parse_window_size(arg.strip())  # refused now, before any window (GLFW asserts on negatives)
@@ -87,6 +99,15 @@ class Demo:
         self._shot_names: set[Path] = set()  # screenshot names handed out, so none is reused
         self._shot: Path | None = None
         self._draw_error: Exception | None = None
+        self.help_visible = self.profile_mode = False
+        # The profile line in the coordinates of a panel (the whole image, or each third side by side).
+        self.profile_line: tuple[float, float, float, float] | None = None
+        self.profiles: dict = {}  # model name → measure.profile.Profile of the current line and view
+        self._profile_key = None  # what the profiles were computed for
+        self._line_drag = False
+        self.overlay = None  # made on the first frame, for the target's colour format
+        self.overlays = True  # labels, help and profile over the frame (the notebook view turns them off)
+        self.view_size = size  # the size of what is drawn into (the window's framebuffer)
 
     # --- window ---------------------------------------------------------------------------------------
 
@@ -137,7 +158,7 @@ class Demo:
         if max(w, h) > self.max_side():  # a window manager made it bigger: draw nothing until smaller
             self.out(f"window {w}x{h} is larger than the surface limit {self.max_side()}; not drawing")
             w, h = 0, 0
-        self.fb_size = (w, h)
+        self.fb_size = self.view_size = (w, h)
         self.dirty = True
 
     def _poll(self) -> None:
@@ -170,29 +191,205 @@ class Demo:
             self._draw_error = exc
 
     def render_into(self, target) -> None:
-        """The current view into ``target``: one model, or the three side by side (the window and the
-        notebook view both draw through here)."""
-        w, h = target.size
-        third = w // 3
-        if self.compare and third >= 1:  # below 3 px there is no panel to draw (and no aspect ratio)
-            for i, model in enumerate(ShadingModel):
-                self.renderer.render(
-                    self.scene,
-                    target,
-                    model=model,
-                    interpolation=self.interpolation,
-                    viewport=(i * third, 0, third, h),
-                    clear=i == 0,
-                    wireframe=self.wireframe,
-                )
-        else:
+        """The current view into ``target``: one model, or the three side by side, with the labels, help
+        and profile over it (the window and the notebook view both draw through here)."""
+        self.view_size = target.size
+        for i, (viewport, model, scene) in enumerate(self.panels()):
             self.renderer.render(
-                self.scene,
+                scene,
                 target,
-                model=self.model,
+                model=model,
                 interpolation=self.interpolation,
+                viewport=viewport,
+                clear=i == 0,
                 wireframe=self.wireframe,
             )
+        if not self.overlays:
+            return
+        self._refresh_profiles()
+        self._update_overlay(target.color_format)
+        self.overlay.draw(target)
+
+    # --- layout: panels, labels, help, profile ------------------------------------------------------
+
+    def image_height(self) -> int:
+        """Rows of the window the scene is drawn in: all of them, less the plot's in the profile view."""
+        h = self.view_size[1]
+        return h - self.plot_height() if self.profile_mode else h
+
+    def plot_height(self) -> int:
+        h = self.view_size[1]
+        return max(1, min(h // 2, max(110, round(0.38 * h)), 260))
+
+    def panels(self) -> list[tuple[tuple[int, int, int, int], ShadingModel | None, Scene]]:
+        """(viewport, model, scene) per panel. Side by side each panel's camera is widened to the panel's
+        aspect: a third of the window shows the width the camera shows at the scene's own size (its
+        file's ``size``), as the author framed it, not a cut of it."""
+        w, h = self.view_size[0], self.image_height()
+        third = w // 3
+        if not self.compare or third < 1:  # below 3 px there is no panel to draw (and no aspect ratio)
+            return [((0, 0, w, h), self.model, self.scene)]
+        framed = copy.copy(self.scene)
+        sw, sh = self.scene.size
+        framed.camera = widened(self.scene.camera, sw / sh, third / h)
+        return [((i * third, 0, third, h), model, framed) for i, model in enumerate(ShadingModel)]
+
+    def labels(self) -> list[tuple[tuple[int, int], list[str]]]:
+        """(top-left corner, lines) of each panel's label: the model and what it computes where."""
+        out = []
+        for (x, y, _, _), model, _ in self.panels():
+            if model is None:
+                out.append(((x, y), ["each sphere its own model", "1 2 3: one for all, C: side by side"]))
+            else:
+                interp = " (linear)" if model is ShadingModel.GOURAUD and self.linear else ""
+                out.append(((x, y), [model.title + interp, model.caption]))
+        return out
+
+    @property
+    def linear(self) -> bool:
+        return self.interpolation is Interpolation.LINEAR
+
+    def _update_overlay(self, color_format: str) -> None:
+        from renderer.gpu.overlay import Overlay
+        from renderer.io.text import text_box
+
+        if self.overlay is None or self.overlay.color_format != color_format:
+            self.overlay = Overlay(self.renderer.device, color_format)
+
+        w, h = self.view_size
+        for name in self.overlay.names():  # the panels may have changed: labels and lines are re-set
+            if name.startswith(("label", "line")):
+                self.overlay.remove(name)
+        for i, ((x, y), lines) in enumerate(self.labels()):
+            panel_w = self.panels()[i][0][2]
+            box = None
+            for size in (14, 12, 10):  # the largest that fits the panel
+                box = text_box(lines, size=size)
+                if box.shape[1] <= panel_w - 8:
+                    break
+            self.overlay.set(f"label {i}", box[:, : max(1, panel_w - 8)], (x + 4, y + 4))
+        for i, ((x, _, _, ph), _, _) in enumerate(self.panels()[1:], 1):  # a divider between panels
+            divider = np.zeros((ph, 2, 4), np.uint8)
+            divider[:, 0], divider[:, 1] = (0, 0, 0, 255), (235, 235, 235, 255)
+            self.overlay.set(f"line divider {i}", divider, (x - 1, 0))
+        if self.profile_mode:
+            self._update_profile_overlay()
+        else:
+            self.overlay.remove("plot")
+        if self.help_visible:
+            from renderer.app.cli.demo import DEMO_KEYS
+
+            lines = ["shade demo: keys and mouse (H hides this)", "", *DEMO_KEYS.splitlines()]
+            box = text_box(lines, size=13, background=(0, 0, 0, 225), pad=10)
+            box = box[: max(1, h - 8), : max(1, w - 8)]
+            self.overlay.set("help", box, ((w - box.shape[1]) // 2, max(4, (h - box.shape[0]) // 2)))
+        else:
+            self.overlay.remove("help")
+
+    def _update_profile_overlay(self) -> None:
+        from PIL import Image, ImageDraw
+
+        from renderer.measure.profile_plot import profile_plot
+
+        w, h_img = self.view_size[0], self.image_height()
+        if self.profile_line is not None:
+            for i, ((x, y, pw, ph), _, _) in enumerate(self.panels()):
+                line = Image.new("RGBA", (pw, ph), (0, 0, 0, 0))
+                d = ImageDraw.Draw(line)
+                x0, y0, x1, y1 = self.profile_line
+                d.line([x0, y0, x1, y1], fill=(0, 0, 0, 200), width=4)
+                d.line([x0, y0, x1, y1], fill=(255, 230, 40, 255), width=2)
+                first = next(iter(self.profiles.values()), None)
+                for c in first.crossings if first is not None and not self._line_drag else []:
+                    cx, cy = c.point
+                    d.ellipse([cx - 2.5, cy - 2.5, cx + 2.5, cy + 2.5], outline=(255, 255, 255, 255))
+                self.overlay.set(f"line {i}", np.asarray(line), (x, y))
+        if self.profiles and not self._line_drag:
+            plot = profile_plot(self.profiles, (w, self.plot_height()))
+        else:
+            from renderer.io.text import text_box
+
+            hint = "profile view: drag a line across the image (left button); P leaves"
+            plot = np.full((self.plot_height(), w, 4), (250, 250, 250, 235), np.uint8)
+            box = text_box([hint], size=13, colour=(40, 40, 40), background=(0, 0, 0, 0))
+            plot = _paste(plot, box, (8, 8))
+        self.overlay.set("plot", plot, (0, h_img))
+
+    def set_profile_line(self, line: tuple[float, float, float, float] | None) -> None:
+        """The profile line in panel pixels (x right, y down), clamped into the panel."""
+        if line is not None:
+            (_, _, pw, ph), _, _ = self.panels()[0]
+            x0, y0, x1, y1 = line
+            clamp = lambda v, hi: min(max(float(v), 0.0), float(hi))  # noqa: E731
+            line = (clamp(x0, pw), clamp(y0, ph), clamp(x1, pw), clamp(y1, ph))
+        self.profile_line = line
+        self.dirty = True
+
+    def compute_profiles(self) -> dict:
+        """The luminance profile of each panel along the line, measured on the offscreen float image of
+        that panel's view (the window's own surface is 8-bit sRGB): what the plot and the numbers show."""
+        from renderer.gpu.offscreen_render import render_array
+        from renderer.measure.profile import luminance_profile
+        from renderer.measure.seeing import screen_edges
+
+        if self.profile_line is None or self.profile_line[:2] == self.profile_line[2:]:
+            self.profiles = {}
+            return self.profiles
+        out = {}
+        edges = None
+        for (_, _, pw, ph), model, scene in self.panels():
+            size = (max(1, pw), max(1, ph))
+            image = render_array(scene, size, model=model, interpolation=self.interpolation)
+            if edges is None:  # the panels share one view: one set of projected edges
+                edges = screen_edges(scene, size)
+            name = model.value if model is not None else "scene"
+            line = self.profile_line
+            out[name] = luminance_profile(scene, image, line[:2], line[2:], edges=edges)
+        self.profiles = out
+        return out
+
+    def _refresh_profiles(self) -> None:
+        """Recompute the profiles when what they show changed (view, models, line, light, size)."""
+        if not self.profile_mode or self._line_drag:
+            return
+        cam = self.scene.camera
+        lights = [(type(light).__name__, vars(light).copy()) for light in self.scene.lights]
+        tris = sum(n.mesh.triangle_count for n, _ in self.scene.drawables())
+        key = (repr(cam), repr(lights), tris, self.compare, self.model, self.interpolation, self.profile_line,
+               self.view_size)  # fmt: skip
+        if key != self._profile_key:
+            self._profile_key = key
+            for name, p in self.compute_profiles().items():
+                for line in summary_lines(name, p):
+                    self.out(line)
+
+    def save_profile(self, path: Path) -> None:
+        """The profiles as JSON (per model: the line, distance, pixels, luminance, crossed edges)."""
+        self._refresh_profiles()
+        data = {
+            name: {
+                "start": p.start,
+                "end": p.end,
+                "distance": p.distance.tolist(),
+                "pixels": p.pixels.tolist(),
+                "luminance": [None if not np.isfinite(v) else float(v) for v in p.luminance],
+                "crossings": [
+                    {
+                        "distance": c.distance,
+                        "point": c.point,
+                        "intensity_jump": c.intensity_jump,
+                        "gradient_jump": c.gradient_jump,
+                    }
+                    for c in p.crossings
+                ],
+            }
+            for name, p in self.profiles.items()
+        }
+        from renderer.io.image_io import check_writable
+
+        check_writable(Path(path))
+        Path(path).write_text(json.dumps(data), encoding="utf-8")
+        self.out(f"profile: {path}")
 
     def _save(self, path: Path) -> None:
         """The window's own surface texture (before present) to a PNG."""
@@ -228,9 +425,21 @@ class Demo:
             self.running = False
         elif kind == "pointer_down":
             pan = event.get("button") == 2 or "Shift" in event.get("modifiers", ())
+            if self.profile_mode and not pan:  # the left button draws the profile line
+                x, y = self._panel_point(event["x"], event["y"])
+                self._line_drag = True
+                self._drag = ("line", (x, y))
+                self.set_profile_line((x, y, x, y))
+                return
             self._drag = ("pan" if pan else "orbit", (event["x"], event["y"]))
         elif kind == "pointer_up":
+            if self._drag is not None and self._drag[0] == "line":
+                self._line_drag = False
+                self.dirty = True
             self._drag = None
+        elif kind == "pointer_move" and self._drag is not None and self._drag[0] == "line":
+            x0, y0 = self._drag[1]
+            self.set_profile_line((x0, y0, *self._panel_point(event["x"], event["y"])))
         elif kind == "pointer_move" and self._drag is not None:
             drag, (x0, y0) = self._drag
             dx, dy = event["x"] - x0, event["y"] - y0
@@ -264,9 +473,13 @@ class Demo:
         elif k == "s":
             self._pending_screenshot = self.screenshot_name()
         elif k == "h":
-            from renderer.app.cli import DEMO_KEYS
+            from renderer.app.cli.demo import DEMO_KEYS
 
+            self.help_visible = not self.help_visible
             self.out(DEMO_KEYS)
+        elif k == "p":
+            self.profile_mode = not self.profile_mode
+            self._profile_key = None
         elif key == "\x1b":
             self.running = False
         else:
@@ -308,6 +521,19 @@ class Demo:
                 continue
             self.renderer.forget(node)
             node.mesh = mesh
+
+    def _panel_point(self, x: float, y: float) -> tuple[float, float]:
+        """A pointer position (logical pixels) in the framebuffer pixels of the panel under it."""
+        scale = 1.0
+        canvas = getattr(self, "canvas", None)
+        if canvas is not None:  # HiDPI: physical pixels per logical one
+            logical = canvas.get_logical_size()[0]
+            scale = self.view_size[0] / logical if logical else 1.0
+        x, y = x * scale, y * scale
+        for (vx, _, vw, _), _, _ in self.panels():
+            if vx <= x < vx + vw:
+                return x - vx, y
+        return x, y
 
     def do_orbit(self, yaw: float, pitch: float) -> None:
         self.scene.camera = orbit_math.orbit(self.scene.camera, yaw, pitch)
@@ -365,6 +591,14 @@ class Demo:
                     self.draw()
             elif name == "screenshot":
                 self.draw(screenshot=Path(arg))
+            elif name == "profile":
+                from renderer.measure.profile import parse_line
+
+                self.profile_mode = True
+                self.set_profile_line(parse_line(arg))
+                self.draw()
+            elif name == "saveprofile":
+                self.save_profile(Path(arg))
             elif name == "quit":
                 self.running = False
         except ValueError:
@@ -393,6 +627,21 @@ class Demo:
         finally:
             self.canvas.close()
             glfw.terminate()
+
+
+def _paste(base: np.ndarray, image: np.ndarray, at: tuple[int, int]) -> np.ndarray:
+    """``image`` (RGBA) alpha-composited onto ``base`` (RGBA) at (x, y), cropped to it."""
+    x, y = at
+    h, w = min(image.shape[0], base.shape[0] - y), min(image.shape[1], base.shape[1] - x)
+    if h <= 0 or w <= 0:
+        return base
+    src, dst = image[:h, :w].astype(np.float64), base[y : y + h, x : x + w].astype(np.float64)
+    a = src[..., 3:4] / 255.0
+    dst[..., :3] = src[..., :3] * a + dst[..., :3] * (1 - a)
+    dst[..., 3:4] = np.maximum(dst[..., 3:4], src[..., 3:4])
+    base = base.copy()
+    base[y : y + h, x : x + w] = dst.round().astype(np.uint8)
+    return base
 
 
 def run_demo(scene: Scene, size, script: str | None, out: Callable = print) -> int:

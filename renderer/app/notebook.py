@@ -103,6 +103,9 @@ class View:
 
         self.messages: list[str] = []
         self.demo = Demo(scene, size, out=self.messages.append)
+        # The widgets under the canvas name the model; the window's overlay (labels, help, profile) is
+        # not drawn here, so the canvas stays the frame that tests compare with shade render.
+        self.demo.overlays = False
         self.demo.renderer = get_renderer()
         self.canvas = RenderCanvas(size=size, title="", update_mode="ondemand")
         # The frontend reports the widget's real size when it shows it; until then (or without one, as in
