@@ -32,8 +32,10 @@ def test_render_without_arguments_writes_the_default_scene(tmp_path):
     f = np.load(tmp_path / "f.npy")
     assert f.dtype == np.float32 and f.shape == (384, 768, 4)
     assert set(np.unique(f[..., 3])) == {0.0, 1.0}  # coverage of the pixel centre, no MSAA
-    # The PNG is exactly the float image clamped and sRGB-encoded.
-    np.testing.assert_array_equal(png, to_8bit(f))
+    # The PNG is the float image clamped and sRGB-encoded — by the GPU's display path, which rounds its own
+    # way: within one level of the CPU's exact encoding, and most pixels equal.
+    diff = np.abs(png.astype(int) - to_8bit(f).astype(int))
+    assert diff.max() <= 1 and (diff == 0).mean() > 0.9
     assert len(np.unique(png.reshape(-1, 3), axis=0)) > 500
 
 
@@ -412,3 +414,16 @@ def test_an_eye_moved_far_away_still_sees_the_mesh(tmp_path):
                    str(tmp_path / "x.png"), "--id-out", str(out), "-q"])  # fmt: skip
         assert rc == 0
         assert (np.load(out) >= 0).any(), eye
+
+
+def test_the_png_is_the_same_whatever_else_is_asked_for(tmp_path):
+    # A PNG-only render takes the GPU's 8-bit sRGB path; asking for --float-out or depth too must not
+    # change the PNG (it used to come from the CPU conversion then: ~6 % of pixels one level off).
+    from renderer.app.cli import main
+
+    spot = str(MESHES / "spot.obj")
+    assert main(["render", spot, "--size", "64x64", "-o", str(tmp_path / "a.png"), "-q"]) == 0
+    assert main(["render", spot, "--size", "64x64", "-o", str(tmp_path / "b.png"), "--float-out",
+                 str(tmp_path / "f.npy"), "--depth-out", str(tmp_path / "d.npy"), "-q"]) == 0  # fmt: skip
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    assert np.load(tmp_path / "f.npy").shape == (64, 64, 4)

@@ -88,20 +88,27 @@ def render_job(job: Job, write: bool = True) -> JobResult:
     model = ShadingModel(job.model) if job.model else None
     interpolation = Interpolation(job.interpolation) if job.interpolation else None
     stage("load")
-    # As shade render decides: an 8-bit display PNG alone is drawn into the 8-bit sRGB target (clamped
-    # and encoded on the GPU, a quarter of the readback); anything measured or wider takes the float frame.
-    display = set(job.outputs) == {"color"} and job.png_bits == 8 and not job.transparent
+    # As shade render decides: an opaque 8-bit PNG always comes from the 8-bit sRGB target (the same PNG
+    # whatever else the job asks for); float, depth, normals and ids come from a float frame beside it.
+    colour = job.outputs.get("color")
+    display = (
+        colour is not None
+        and Path(colour).suffix.lower() == ".png"
+        and job.png_bits == 8
+        and not job.transparent
+    )
+    frame, bad = {}, 0
     if display:
-        frame = {
-            "display": render_display(scene, size, model, interpolation, job.msaa, not job.linear_png, False)
-        }
+        frame["display"] = render_display(
+            scene, size, model, interpolation, job.msaa, not job.linear_png, False
+        )
         bad = non_finite_pixels(frame["display"])
-    elif any(k in job.outputs for k in ("depth", "normal", "id")):
-        frame = render_outputs(scene, size, model, interpolation)
-        bad = metrics.nonfinite_pixels(frame["color"])
-    else:
-        frame = {"color": render_array(scene, size, model, interpolation, job.msaa)}
-        bad = metrics.nonfinite_pixels(frame["color"])
+    if not display or set(job.outputs) != {"color"}:
+        if any(k in job.outputs for k in ("depth", "normal", "id")):
+            frame.update(render_outputs(scene, size, model, interpolation))
+        else:
+            frame["color"] = render_array(scene, size, model, interpolation, job.msaa)
+        bad = max(bad, metrics.nonfinite_pixels(frame["color"]))
     stage("render")
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")

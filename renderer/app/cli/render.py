@@ -242,22 +242,24 @@ def run(args) -> int:
                     print(line)
         first = len(scenes) == 1 or path is inputs[0]
         drawn = ("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)"
-        # Only an 8-bit display PNG wanted: draw into the 8-bit sRGB target (clamped and encoded on the
-        # GPU, a quarter of the readback); anything measured or wider takes the float frame.
-        display = plan.keys() == {"output"} and not extras and args.png_bits == 8 and not args.transparent
-        display = display and Path(plan["output"]).suffix.lower() == ".png"
+        # An opaque 8-bit PNG always comes from the 8-bit sRGB target (clamped and encoded on the GPU, a
+        # quarter of the readback), so the same scene gives the same PNG whatever else is asked for; what is
+        # measured (float, depth, normals, ids, error map) or wider comes from a float frame drawn beside it.
+        display = (
+            args.png_bits == 8 and not args.transparent and Path(plan["output"]).suffix.lower() == ".png"
+        )
+        bad = 0
         if display:
             pixels = render_display(scene, size, model, interpolation, args.msaa, not args.linear_png, False)
-            stage(drawn)
             bad = non_finite_pixels(pixels)
-        else:
+        if not display or plan.keys() != {"output"} or extras:
             if extras:
                 frame = render_outputs(scene, size, model, interpolation)
             else:
                 frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
             image = frame["color"]
-            stage(drawn)
-            bad = metrics.nonfinite_pixels(image)
+            bad = max(bad, metrics.nonfinite_pixels(image))
+        stage(drawn)
         if bad:
             raise ShadeError(
                 f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written"
