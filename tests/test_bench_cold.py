@@ -14,7 +14,7 @@ from renderer.io.scene_file import load_scene_file
 from renderer.measure import bench_cold
 
 
-@pytest.mark.skipif(importlib.util.find_spec("moderngl") is None, reason="moderngl: pip install '.[peers]'")
+@pytest.mark.skipif(importlib.util.find_spec("moderngl") is None, reason="pip install -e '.[peers]'")
 def test_the_lean_script_renders_shades_icosphere_scene(tmp_path):
     scene_path = tmp_path / "icosphere.toml"
     scene_path.write_text(bench_cold.ICOSPHERE_TOML)

@@ -170,7 +170,7 @@ def report(result: dict) -> list[str]:
             f"{peak:>8}"
         )
     if lean is None:
-        lines.append("moderngl is not installed (pip install '.[peers]'): no lean-script figures or ratios")
+        lines.append("moderngl is not installed (pip install -e '.[peers]'): no lean-script figures")
     for name, c in configs.items():
         if c["stages_median_ms"]:
             parts = ", ".join(f"{k} {v:.0f}" for k, v in c["stages_median_ms"].items())
