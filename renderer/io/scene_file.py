@@ -17,7 +17,6 @@ from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import resolve_input, short, show
 from renderer.io.textures import load_texture
-from renderer.scene import transforms
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import DirectionalLight, PointLight
 from renderer.scene.materials import Interpolation, Material, ShadingModel
@@ -416,13 +415,7 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
     projection is kept: a perspective one is moved back until the sphere fits its field of view, an
     orthographic one gets an ``ortho_height`` that holds the sphere, intrinsics keep their pixels.
     """
-    lo, hi = scene.bounds()
-    centre = (lo + hi) / 2.0
-    # The sphere around the box centre that holds every vertex: tighter than the box's own sphere.
-    radius = max(
-        float(np.linalg.norm(transforms.transform_points(world, node.mesh.positions) - centre, axis=1).max())
-        for node, world in scene.drawables()
-    )
+    centre, radius = scene.bounding_sphere()
     # Too small to frame: float64 camera maths resolves about 1e-12 of the distance from the origin,
     # and float32 positions in the shader stop being normal numbers near 1e-38 (so keep far above it).
     distance = float(np.abs(centre).max())
@@ -470,12 +463,7 @@ def fit_depth_range(scene: Scene) -> None:
     chose may cut the mesh away (a silently empty image)."""
     if not scene.drawables():
         return
-    lo, hi = scene.bounds()
-    centre = (lo + hi) / 2.0
-    radius = max(
-        float(np.linalg.norm(transforms.transform_points(world, node.mesh.positions) - centre, axis=1).max())
-        for node, world in scene.drawables()
-    )
+    centre, radius = scene.bounding_sphere()
     cam = scene.camera
     dist = float(np.linalg.norm(np.asarray(cam.eye, dtype=np.float64) - centre))
     far = max(cam.far, (dist + radius) * 1.05)

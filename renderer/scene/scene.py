@@ -215,6 +215,15 @@ class Scene:
                 raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
             check_precision(node.name, node.mesh, world)
 
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """(centre, radius): the centre of the world-space bounds and the sphere about it that holds every
+        vertex — tighter than the box's own sphere. Each node's vertices are transformed once."""
+        points = [transforms.transform_points(world, node.mesh.positions) for node, world in self.drawables()]
+        lo = np.minimum.reduce([p.min(axis=0) for p in points])
+        hi = np.maximum.reduce([p.max(axis=0) for p in points])
+        centre = (lo + hi) / 2.0
+        return centre, max(float(np.linalg.norm(p - centre, axis=1).max()) for p in points)
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of all meshes (float64)."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
