@@ -59,15 +59,55 @@ def _write(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
                 image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
 
 
+def draw_frames(
+    scene,
+    size: tuple[int, int],
+    model,
+    interpolation,
+    msaa: int,
+    *,
+    color_path: str | Path | None,
+    png_bits: int,
+    transparent: bool,
+    linear: bool,
+    extras: bool,
+    measured: bool,
+) -> tuple[dict, int]:
+    """The frames one render (``shade render`` of one INPUT, or one batch job) needs, each drawn once, and
+    the number of non-finite pixels. An opaque 8-bit PNG at ``color_path`` always comes from the 8-bit sRGB
+    target (clamped and encoded on the GPU, a quarter of the readback): the same scene gives the same PNG
+    whatever else is asked for. Anything ``measured`` (float, error map), the ``extras`` (depth, normals,
+    ids: drawn in the same frame) and wider or other colour formats come from a float frame drawn beside
+    it. Keys: ``display`` (uint8 RGBA), ``color`` (float32 RGBA) and the extras' names."""
+    from renderer.gpu.offscreen import non_finite_pixels
+    from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
+    from renderer.measure import metrics
+
+    display = (
+        color_path is not None
+        and Path(color_path).suffix.lower() == ".png"
+        and png_bits == 8
+        and not transparent
+    )
+    frame, bad = {}, 0
+    if display:
+        frame["display"] = render_display(scene, size, model, interpolation, msaa, not linear, False)
+        bad = non_finite_pixels(frame["display"])
+    if not display or measured or extras:
+        if extras:
+            frame.update(render_outputs(scene, size, model, interpolation))
+        else:
+            frame["color"] = render_array(scene, size, model, interpolation, msaa)
+        bad = max(bad, metrics.nonfinite_pixels(frame["color"]))
+    return frame, bad
+
+
 def render_job(job: Job, write: bool = True) -> JobResult:
     """Render ``job`` with the steps of ``shade render`` and write its outputs, or, with ``write=False``,
     return their bytes (written to a private temporary folder here). Raises ShadeError / OSError."""
     from types import SimpleNamespace
 
     from renderer.app.cli.common import apply_camera_options, load_input
-    from renderer.gpu.offscreen import non_finite_pixels
-    from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
-    from renderer.measure import metrics
     from renderer.scene.materials import Interpolation, ShadingModel
 
     clock = [time.perf_counter()]
@@ -88,27 +128,19 @@ def render_job(job: Job, write: bool = True) -> JobResult:
     model = ShadingModel(job.model) if job.model else None
     interpolation = Interpolation(job.interpolation) if job.interpolation else None
     stage("load")
-    # As shade render decides: an opaque 8-bit PNG always comes from the 8-bit sRGB target (the same PNG
-    # whatever else the job asks for); float, depth, normals and ids come from a float frame beside it.
-    colour = job.outputs.get("color")
-    display = (
-        colour is not None
-        and Path(colour).suffix.lower() == ".png"
-        and job.png_bits == 8
-        and not job.transparent
+    frame, bad = draw_frames(
+        scene,
+        size,
+        model,
+        interpolation,
+        job.msaa,
+        color_path=job.outputs.get("color"),
+        png_bits=job.png_bits,
+        transparent=job.transparent,
+        linear=job.linear_png,
+        extras=any(k in job.outputs for k in ("depth", "normal", "id")),
+        measured=set(job.outputs) != {"color"},
     )
-    frame, bad = {}, 0
-    if display:
-        frame["display"] = render_display(
-            scene, size, model, interpolation, job.msaa, not job.linear_png, False
-        )
-        bad = non_finite_pixels(frame["display"])
-    if not display or set(job.outputs) != {"color"}:
-        if any(k in job.outputs for k in ("depth", "normal", "id")):
-            frame.update(render_outputs(scene, size, model, interpolation))
-        else:
-            frame["color"] = render_array(scene, size, model, interpolation, job.msaa)
-        bad = max(bad, metrics.nonfinite_pixels(frame["color"]))
     stage("render")
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")

@@ -203,10 +203,9 @@ def run(args) -> int:
     def stage(name: str) -> None:
         stages.append((name, time.perf_counter()))
 
-    from renderer.gpu.offscreen import non_finite_pixels
-    from renderer.gpu.offscreen_render import get_renderer, render_array, render_display, render_outputs
+    from renderer.app.render_job import draw_frames
+    from renderer.gpu.offscreen_render import get_renderer
     from renderer.io import image_io
-    from renderer.measure import metrics
 
     stage("imports")
     extras = [a for a in ("depth_out", "normal_out", "id_out") if getattr(args, a) is not None]
@@ -242,23 +241,20 @@ def run(args) -> int:
                     print(line)
         first = len(scenes) == 1 or path is inputs[0]
         drawn = ("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)"
-        # An opaque 8-bit PNG always comes from the 8-bit sRGB target (clamped and encoded on the GPU, a
-        # quarter of the readback), so the same scene gives the same PNG whatever else is asked for; what is
-        # measured (float, depth, normals, ids, error map) or wider comes from a float frame drawn beside it.
-        display = (
-            args.png_bits == 8 and not args.transparent and Path(plan["output"]).suffix.lower() == ".png"
+        frame, bad = draw_frames(
+            scene,
+            size,
+            model,
+            interpolation,
+            args.msaa,
+            color_path=plan["output"],
+            png_bits=args.png_bits,
+            transparent=args.transparent,
+            linear=args.linear_png,
+            extras=bool(extras),
+            measured=plan.keys() != {"output"},
         )
-        bad = 0
-        if display:
-            pixels = render_display(scene, size, model, interpolation, args.msaa, not args.linear_png, False)
-            bad = non_finite_pixels(pixels)
-        if not display or plan.keys() != {"output"} or extras:
-            if extras:
-                frame = render_outputs(scene, size, model, interpolation)
-            else:
-                frame = {"color": render_array(scene, size, model, interpolation, args.msaa)}
-            image = frame["color"]
-            bad = max(bad, metrics.nonfinite_pixels(image))
+        image = frame.get("color")
         stage(drawn)
         if bad:
             raise ShadeError(
@@ -266,8 +262,8 @@ def run(args) -> int:
             )
         # Every output of this INPUT is written, or none (a failing --error-map leaves no PNG).
         with OutputSet() as outputs, outputs.collect():
-            if display:
-                image_io.save_png_8bit(plan["output"], pixels)
+            if "display" in frame:
+                image_io.save_png_8bit(plan["output"], frame["display"])
             else:
                 image_io.save_color(
                     plan["output"],
