@@ -439,3 +439,15 @@ def test_the_readme_job_files_parse(tmp_path):
     assert len(jobs) == 2 * 2 * 8 + 2
     assert jobs[0].outputs["float"] == str(tmp_path / "out" / "spot" / "gouraud-00.npy")
     assert len(load_jobs(["--jobs", str(tmp_path / "jobs.jsonl")])) == 2
+
+
+def test_a_portrait_job_is_framed_as_shade_render_frames_it(tmp_path):
+    # shade render frames a mesh for the size it renders at (a portrait image must not crop the sides);
+    # a batch job of the same size must be framed the same way, or its PNG is not shade render's.
+    from conftest import MESHES
+
+    spot = str(MESHES / "spot.obj")
+    assert main(["batch", spot, "--size", "40x100", "-o", str(tmp_path / "out"), "-q"]) == 0
+    assert main(["render", spot, "--size", "40x100", "-o", str(tmp_path / "r.png"), "-q"]) == 0
+    (batch_png,) = (tmp_path / "out").glob("*.png")
+    assert batch_png.read_bytes() == (tmp_path / "r.png").read_bytes()
