@@ -119,10 +119,8 @@ def render_job(job: Job, write: bool = True) -> JobResult:
         clock[0] = now
 
     start = clock[0]
-    scene = load_input(None if job.input is None else Path(job.input), job.normals, job.crease)
-    camera = SimpleNamespace(
-        size=job.size, view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov
-    )
+    scene = load_input(None if job.input is None else Path(job.input), job.normals, job.crease, size=job.size)
+    camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
     apply_camera_options(scene, camera)
     if job.background is not None:
         scene.background = job.background

@@ -107,18 +107,27 @@ def choices(allowed: list[str]):
 
 
 def load_input(
-    path: Path | None, normals: str = "auto", crease: float | None = None, confine: Path | None = None
+    path: Path | None,
+    normals: str = "auto",
+    crease: float | None = None,
+    confine: Path | None = None,
+    size: tuple[int, int] | None = None,
 ):
-    """INPUT as a Scene: the default scene, a scene file, or a framed mesh file. ``confine``: the folder
-    every mesh a scene file names must resolve inside (``--confine``)."""
+    """INPUT as a Scene: the default scene, a scene file, or a mesh file framed for ``size`` (the size it
+    will be rendered at, when not its default: a portrait image must not crop the sides). ``confine``: the
+    folder every mesh a scene file names must resolve inside (``--confine``)."""
     from renderer.io.paths import confined_root, confinement, show
+    from renderer.io.scene_file import frame_for_size
 
     if path is not None and "\0" in str(path):
         raise ShadeError(f"{show(str(path))}: a path cannot contain a NUL byte")
     if confine is not None:
         confine = confined_root(confine)
     with confinement(confine):
-        return _load_input(path, normals, crease, confine)
+        scene = _load_input(path, normals, crease, confine)
+    if size:
+        frame_for_size(scene, size)
+    return scene
 
 
 def _load_input(path: Path | None, normals: str, crease: float | None, confine: Path | None):
@@ -198,10 +207,8 @@ def apply_camera_options(scene, args) -> None:
     before any rendering."""
     from dataclasses import replace
 
-    from renderer.io.scene_file import fit_depth_range, frame, frame_for_size
+    from renderer.io.scene_file import fit_depth_range, frame
 
-    if getattr(args, "size", None):  # a mesh file framed for its default size is framed for this one
-        frame_for_size(scene, args.size)
     cam = scene.camera
     if args.fov is not None:
         if not 0.01 <= args.fov <= 179.0:

@@ -56,7 +56,7 @@ def run(args) -> int:
     from renderer.measure.compare import contact_sheet_image, format_panels
 
     check_image_output(args.output)
-    scene = common.load_input(args.input)
+    scene = common.load_input(args.input, size=args.size)
     common.apply_camera_options(scene, args)
     # Panels keep the scene's aspect ratio, 320 pixels wide unless --size says otherwise.
     size = args.size or (320, max(1, round(320 * scene.size[1] / scene.size[0])))

@@ -221,7 +221,7 @@ def run(args) -> int:
     interpolation = Interpolation(args.interpolation) if args.interpolation else None
     scenes = []
     for path in inputs:  # every INPUT loaded and checked before the first frame
-        scene = common.load_input(path, args.normals, args.crease, confine=args.confine)
+        scene = common.load_input(path, args.normals, args.crease, confine=args.confine, size=args.size)
         common.apply_camera_options(scene, args)
         if args.background is not None:
             scene.background = args.background

@@ -29,7 +29,7 @@ def run(args) -> int:
     from renderer.app.turntable import turntable
 
     common.make_folder(args.output)
-    scene = common.load_input(args.input)
+    scene = common.load_input(args.input, size=args.size)
     common.apply_camera_options(scene, args)
     size = args.size or scene.size
     model = ShadingModel(args.model) if args.model else None

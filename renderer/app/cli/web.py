@@ -59,7 +59,7 @@ def run(args) -> int:
     from renderer.io.image_io import check_writable
 
     check_writable(args.output)
-    scene = common.load_input(args.input, args.normals, args.crease)
+    scene = common.load_input(args.input, args.normals, args.crease, size=args.size)
     size = args.size or scene.size
     title = args.input.name if args.input else "the built-in scene"
     page = build_page(scene, size, title, args.model)
