@@ -239,3 +239,15 @@ def test_a_mesh_framed_for_one_aspect_is_framed_again_for_another():
         assert alpha.any()
         assert not (alpha[0].any() or alpha[-1].any() or alpha[:, 0].any() or alpha[:, -1].any()), size
     assert (scene.size, scene.camera) == before  # framed on a copy: the caller's scene is untouched
+
+
+def test_a_camera_set_by_hand_is_never_reframed():
+    # Re-framing for another aspect applies only to the camera the framing made; one the caller set since
+    # is theirs, at any size.
+    from dataclasses import replace
+
+    scene = shade.load("meshes/spot.obj")
+    scene.camera = replace(scene.camera, eye=(0.0, 0.0, 6.0))
+    np.testing.assert_array_equal(
+        shade.render(scene, (40, 100)), shade.render(scene, (40, 100), camera=scene.camera)
+    )

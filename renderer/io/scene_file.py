@@ -446,13 +446,14 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
         far=(dist + radius) * 2.0,
         ortho_height=2.1 * radius * max(1.0, scene.size[1] / scene.size[0]),
     )
-    scene.framing = (view,)
+    scene.framing = (view, scene.camera)
 
 
 def frame_for_size(scene: Scene, size: tuple[int, int]) -> None:
     """Render ``scene`` at ``size``: a scene framed to fit its bounds is framed again for that aspect
     (same view direction), so a portrait or panoramic image holds the whole mesh; others keep their camera."""
-    if scene.framing is not None and tuple(size) != tuple(scene.size):
+    # Only while the camera is still the one framing made: a camera set since is the caller's.
+    if scene.framing is not None and scene.framing[1] == scene.camera and tuple(size) != tuple(scene.size):
         scene.size = (int(size[0]), int(size[1]))
         frame(scene, scene.framing[0])
 

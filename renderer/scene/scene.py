@@ -86,8 +86,8 @@ class Scene:
     size: tuple[int, int] = (512, 512)
     roots: list[Node] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
-    # Set by io.scene_file.frame: the scene's camera was placed to fit its bounds (the view it used, or
-    # (None,) for the default direction), so a render at another aspect can frame it again, not crop it.
+    # Set by io.scene_file.frame: (the view it used, None for the default direction; the camera it made), so
+    # a render at another aspect can frame it again, not crop it, while that camera is still the scene's.
     framing: tuple | None = None
     # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
     world_matrix_updates: int = field(default=0, init=False, repr=False)
