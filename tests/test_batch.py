@@ -451,3 +451,13 @@ def test_a_portrait_job_is_framed_as_shade_render_frames_it(tmp_path):
     assert main(["render", spot, "--size", "40x100", "-o", str(tmp_path / "r.png"), "-q"]) == 0
     (batch_png,) = (tmp_path / "out").glob("*.png")
     assert batch_png.read_bytes() == (tmp_path / "r.png").read_bytes()
+
+
+@pytest.mark.parametrize("argv", [["batch", "x.obj"], ["bench", "accuracy", "--quick"]])
+def test_a_worker_count_out_of_range_is_refused_before_any_work(tmp_path, capsys, argv):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "-o", str(out), "--workers", "0"])
+    assert exc.value.code == 2
+    assert "argument --workers: must be 1..1024, got 0" in capsys.readouterr().err
+    assert not out.exists()  # nothing made, nothing printed of a sweep

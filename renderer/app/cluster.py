@@ -13,6 +13,7 @@ import socket
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
+from renderer.app.cli.common import MAX_WORKERS
 from renderer.errors import ShadeError
 
 DASHBOARD_PORT = 8787
@@ -66,8 +67,8 @@ def connect(
         return
     if workers is not None and scheduler is not None:
         raise ShadeError("give --workers or --scheduler, not both (a scheduler has its own workers)")
-    if workers is not None and not 1 <= workers <= 1024:
-        raise ShadeError(f"--workers must be 1..1024, got {workers}")
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:  # callers other than the command line
+        raise ShadeError(f"--workers must be 1..{MAX_WORKERS}, got {workers}")
     try:
         from distributed import Client, LocalCluster
     except ImportError:

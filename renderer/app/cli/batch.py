@@ -86,7 +86,12 @@ def add_parser(sub) -> None:
         "(default: {stem}-{model}[-v{view:02d}])",
     )
     where = b.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N", help="a local Dask cluster of N worker processes")
+    where.add_argument(
+        "--workers",
+        type=common.count(1, common.MAX_WORKERS),
+        metavar="N",
+        help="a local Dask cluster of N worker processes",
+    )
     where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://host:8786)")
     b.add_argument(
         "--gather",

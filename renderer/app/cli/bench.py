@@ -190,7 +190,7 @@ def add_parser(sub) -> None:
     where = a.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=int,
+        type=common.count(1, common.MAX_WORKERS),
         metavar="N",
         help="spread the sweep over a local Dask cluster of N worker processes (errors identical to a local "
         "run; times are measured on workers sharing the machine)",

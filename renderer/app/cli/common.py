@@ -49,6 +49,10 @@ def msaa(text: str) -> int:
     return int(text)
 
 
+# The most worker processes a local Dask cluster may have (--workers of batch and bench accuracy).
+MAX_WORKERS = 1024
+
+
 def count(low: int = 1, high: int | None = None):
     """An integer option in low..high (``high`` None: no upper bound)."""
 
