@@ -75,6 +75,7 @@ def render(
     outputs: str | Iterable[str] = "color",
     camera: Camera | None = None,
     msaa: int = 1,
+    views: Iterable[Camera] | None = None,
 ):
     """Render ``scene`` offscreen and return NumPy arrays (row 0 at the top).
 
@@ -92,6 +93,9 @@ def render(
       nothing is covered.
 
     ``msaa=4`` smooths edges (colour only: depth, normals and ids are values at pixel centres).
+
+    ``views``: a sequence or iterator of cameras; each array then gains a leading axis, one frame per
+    camera, each identical to ``render(scene, size, camera=c)``, drawn many per submit (docs/views.md).
     """
     from renderer.gpu.offscreen_render import render_array, render_outputs
     from renderer.io.scene_file import check_size, frame_for_size
@@ -100,6 +104,8 @@ def render(
         raise ShadeError(f"render() takes a Scene (shade.load(...) makes one), got {type(scene).__name__}")
     if camera is not None and not isinstance(camera, Camera):
         raise ShadeError(f"camera must be a shade.Camera, got {type(camera).__name__}")
+    if views is not None and camera is not None:
+        raise ShadeError("give camera= (one frame) or views= (one frame per camera), not both")
     single = isinstance(outputs, str)
     names = [outputs] if single else list(outputs)
     names = [_ALIASES.get(n, n) if isinstance(n, str) else n for n in names]
@@ -131,6 +137,11 @@ def render(
         scene = replace(scene, camera=camera)  # a shallow copy: the nodes (and their GPU caches) are shared
     scene.camera.validate()
     scene.validate()
+    if views is not None:
+        from renderer.gpu import views as multi
+
+        stacks = multi.render_stacked(scene, size or scene.size, views, names, model, interpolation, msaa)
+        return stacks[0] if single else stacks
     if extra:
         frame = render_outputs(scene, size, model, interpolation)
     else:

@@ -82,6 +82,7 @@ class Frame:
     wireframe: list[Draw]  # line draws of every drawn mesh's edges, over the shaded ones
     viewport: tuple[int, int, int, int]
     background: tuple[float, float, float]
+    frame_group: object  # group 0 (u_camera, u_lights) of the view's slot
 
 
 def _plain(v):
@@ -125,6 +126,16 @@ class _FrameMemo:
 
 
 @dataclass
+class _FrameSlot:
+    """One view's u_camera and u_lights blocks, their bind group, and what they were last written from."""
+
+    camera_buffer: object
+    lights_buffer: object
+    frame_group: object
+    memo: _FrameMemo | None = None
+
+
+@dataclass
 class _NodeMemo:
     """A node's per-frame work, valid while its world matrix (the same cached array) and material stay."""
 
@@ -164,17 +175,11 @@ class Renderer:
         self.specialize, self.cull = specialize, cull
         self.pipelines = Pipelines(device)
         self.textures = GpuTextures(device, self.pipelines.texture_layout)
-        usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
-        self.camera_buffer = device.create_buffer(label="u_camera", size=uniforms.CAMERA.size, usage=usage)
-        self.lights_buffer = device.create_buffer(label="u_lights", size=uniforms.LIGHTS.size, usage=usage)
-        self.frame_group = device.create_bind_group(
-            label="frame bind group",
-            layout=self.pipelines.frame_layout,
-            entries=[
-                {"binding": 0, "resource": {"buffer": self.camera_buffer}},
-                {"binding": 1, "resource": {"buffer": self.lights_buffer}},
-            ],
-        )
+        # One camera + lights block per view of a multi-view submit (render_views); a single frame uses
+        # the first. Each view needs its own: queue writes land before the submit, so views sharing one
+        # buffer would all see the last camera.
+        self._slots: list[_FrameSlot] = []
+        self._frame_slot(0)
         self._meshes: dict[tuple[int, VertexLayout], GpuMesh] = {}  # (id(mesh), layout) → its buffers
         self._edges: dict[int, tuple[object, int]] = {}  # id(mesh) → (line-list index buffer, count)
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
@@ -182,8 +187,27 @@ class Renderer:
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
         # Per-frame CPU work kept while its inputs are unchanged (a warm frame of a static scene computes
         # no matrix, plane, norm or uniform block): measured with cProfile in the README's Speed section.
-        self._frame_memo: _FrameMemo | None = None
+        # The frame's part is kept per slot (_FrameSlot.memo).
         self._node_memo: dict[int, _NodeMemo] = {}
+
+    def _frame_slot(self, index: int) -> "_FrameSlot":
+        """The ``index``-th set of per-view blocks (u_camera, u_lights and their bind group), made on first
+        use and kept."""
+        while len(self._slots) <= index:
+            n = len(self._slots)
+            usage = wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+            camera = self.device.create_buffer(label=f"u_camera {n}", size=uniforms.CAMERA.size, usage=usage)
+            lights = self.device.create_buffer(label=f"u_lights {n}", size=uniforms.LIGHTS.size, usage=usage)
+            group = self.device.create_bind_group(
+                label=f"frame bind group {n}",
+                layout=self.pipelines.frame_layout,
+                entries=[
+                    {"binding": 0, "resource": {"buffer": camera}},
+                    {"binding": 1, "resource": {"buffer": lights}},
+                ],
+            )
+            self._slots.append(_FrameSlot(camera, lights, group))
+        return self._slots[index]
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
@@ -286,15 +310,17 @@ class Renderer:
         clip_from_rel = scene.camera.clip_from_rel(size[0] / size[1], self.reversed_z, size=size)
         return clip_from_rel @ transforms.translate(-eye_in_shader)
 
-    def _frame_state(self, scene: Scene, size: tuple[int, int], stats: FrameStats) -> _FrameMemo:
-        """Projection, frustum planes, constants and the per-frame blocks, redone only when the camera,
-        the lights or the viewport's size changed."""
-        cam, lights, memo = camera_key(scene.camera), lights_key(scene), self._frame_memo
+    def _frame_state(
+        self, scene: Scene, size: tuple[int, int], stats: FrameStats, slot: "_FrameSlot"
+    ) -> _FrameMemo:
+        """Projection, frustum planes, constants and the slot's per-frame blocks, redone only when the
+        camera, the lights or the viewport's size changed since the slot's last frame."""
+        cam, lights, memo = camera_key(scene.camera), lights_key(scene), slot.memo
         if memo is not None and memo.camera == cam and memo.lights == lights and memo.size == size:
             return memo
         clip_from_rel = self._clip_from_rel(scene, size)
-        self._write_frame(scene, clip_from_rel, stats)
-        self._frame_memo = _FrameMemo(
+        self._write_frame(scene, clip_from_rel, stats, slot)
+        slot.memo = _FrameMemo(
             camera=cam,
             lights=lights,
             size=size,
@@ -303,15 +329,15 @@ class Renderer:
             planes=frustum_planes(clip_from_rel),
             constants=specialize.frame_constants(scene) if self.specialize else {},
         )
-        return self._frame_memo
+        return slot.memo
 
-    def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats) -> None:
+    def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats, slot) -> None:
         origin = self._origin(scene)
         eye_in_shader = np.asarray(scene.camera.eye, dtype=np.float64) - origin
         forward = scene.camera.forward()
         cam = uniforms.pack_camera(clip_from_rel, eye_in_shader, origin, forward)
-        self._write(self.camera_buffer, cam, stats)
-        self._write(self.lights_buffer, uniforms.pack_lights(scene.lights, scene.ambient, origin), stats)
+        self._write(slot.camera_buffer, cam, stats)
+        self._write(slot.lights_buffer, uniforms.pack_lights(scene.lights, scene.ambient, origin), stats)
 
     def _write_node(self, node: Node, world_from_model: np.ndarray, index: int, stats: FrameStats) -> None:
         model_buffer, material_buffer, _ = self._node_resources(node, stats)
@@ -381,8 +407,37 @@ class Renderer:
         is there, for side-by-side views); ``wireframe`` overlays every mesh edge."""
         stats = FrameStats()
         w, h = target.size
-        frame = self._collect(scene, target, model, interpolation, viewport or (0, 0, w, h), wireframe, stats)
+        viewport = viewport or (0, 0, w, h)
+        frame = self._collect(scene, target, model, interpolation, viewport, wireframe, stats, self._slots[0])
         self._encode(frame, target, clear, statistics)
+        return self._held(stats)
+
+    def encode_views(
+        self,
+        scenes: list[Scene],
+        targets: list[Target],
+        model: ShadingModel | None = None,
+        interpolation: Interpolation | None = None,
+        after_passes: Callable[[object], None] | None = None,
+        viewports: list[tuple[int, int, int, int]] | None = None,
+    ):
+        """One frame per (scene, target) recorded into ONE command buffer, returned for the caller to
+        submit: each view has its own camera and light blocks (a slot), so the scenes may differ in
+        camera, lights or nodes. ``after_passes(encoder)`` records what follows the last pass (the views'
+        readback copy); ``viewports`` place the views in a shared target (an atlas). Each view is drawn as
+        ``render`` would draw it alone: the same pipelines, draws and blocks."""
+        encoder = self.device.create_command_encoder(label=f"{len(scenes)} views encoder")
+        for i, (scene, target) in enumerate(zip(scenes, targets, strict=True)):
+            stats = FrameStats()
+            viewport = viewports[i] if viewports else (0, 0, *target.size)
+            slot = self._frame_slot(i)
+            frame = self._collect(scene, target, model, interpolation, viewport, False, stats, slot)
+            self._encode(frame, target, True, None, encoder)
+        if after_passes is not None:
+            after_passes(encoder)
+        return encoder.finish()
+
+    def _held(self, stats: FrameStats) -> FrameStats:
         stats.meshes_held, stats.nodes_held = len(self._meshes), len(self._nodes)
         stats.textures_held = self.textures.held
         return stats
@@ -396,11 +451,12 @@ class Renderer:
         viewport: tuple[int, int, int, int],
         wireframe: bool,
         stats: FrameStats,
+        slot: _FrameSlot,
     ) -> Frame:
         """Decide what to draw and get it onto the GPU: cull, write changed uniforms, fetch or build
         each draw's pipeline and buffers. Nothing is encoded yet."""
         updates = scene.world_matrix_updates
-        frame = self._frame_state(scene, (viewport[2], viewport[3]), stats)
+        frame = self._frame_state(scene, (viewport[2], viewport[3]), stats, slot)
         origin, planes, frame_constants = frame.origin, frame.planes, frame.constants
         created = self.pipelines.created
         draws, drawn, keys = [], [], []
@@ -448,11 +504,14 @@ class Renderer:
         stats.pipelines_created = self.pipelines.created - created
         stats.pipeline_keys = tuple(keys)
         stats.world_matrices = scene.world_matrix_updates - updates
-        return Frame(draws, lines, viewport, scene.background)
+        return Frame(draws, lines, viewport, scene.background, slot.frame_group)
 
-    def _encode(self, frame: Frame, target: Target, clear: bool, statistics) -> None:
-        """Record the collected draws into one render pass and submit it."""
-        encoder = self.device.create_command_encoder(label="frame encoder")
+    def _encode(self, frame: Frame, target: Target, clear: bool, statistics, encoder=None) -> None:
+        """Record the collected draws into one render pass and submit it; into ``encoder`` (not
+        submitted, no after_pass: render_views does both) when one is given."""
+        own = encoder is None
+        if own:
+            encoder = self.device.create_command_encoder(label="frame encoder")
         bg = frame.background
         colour = {
             "view": target.color_view,
@@ -488,7 +547,7 @@ class Renderer:
         if frame.viewport != (0, 0, *target.size):  # the whole target is a pass's default
             rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
             rp.set_scissor_rect(vx, vy, vw, vh)
-        rp.set_bind_group(0, self.frame_group)
+        rp.set_bind_group(0, frame.frame_group)
         for draw in frame.draws + frame.wireframe:
             rp.set_pipeline(draw.pipeline)
             rp.set_bind_group(1, draw.group)
@@ -502,6 +561,8 @@ class Renderer:
         rp.end()
         if statistics is not None:
             statistics.resolve(encoder)
+        if not own:
+            return
         if target.after_pass is not None:
             target.after_pass(encoder)
         self.device.queue.submit([encoder.finish()])

@@ -1,0 +1,121 @@
+"""Many views per submit (renderer/gpu/views.py): every frame byte-identical to the one-view path (float,
+8-bit display, depth and ids, MSAA), across batch boundaries and the readback ring; views differing in
+more than the camera kept apart; hostile ``views=`` arguments refused in one line."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import renderer as shade
+from renderer.gpu import views as multi
+from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
+from renderer.scene.lights import PointLight
+from renderer.scene.orbit import orbit
+
+SIZE = (48, 32)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return shade.load()
+
+
+def _cameras(scene, n: int):
+    return [orbit(scene.camera, 360.0 * i / n, 15.0 * (i % 3 - 1)) for i in range(n)]
+
+
+def _scenes(scene, n: int):
+    return [dataclasses.replace(scene, camera=c) for c in _cameras(scene, n)]
+
+
+def test_api_views_equal_one_render_per_camera(scene):
+    cameras = _cameras(scene, 7)
+    stack = shade.render(scene, SIZE, views=cameras)
+    assert stack.shape == (7, SIZE[1], SIZE[0], 4) and stack.dtype == np.float32
+    for frame, camera in zip(stack, cameras, strict=True):
+        assert frame.tobytes() == shade.render(scene, SIZE, camera=camera).tobytes()
+    assert len({frame.tobytes() for frame in stack}) == 7  # the views differ: each got its own camera
+
+
+@pytest.mark.parametrize("display", [False, True], ids=["float", "8-bit"])
+def test_batches_and_ring_wrap_give_each_view_its_own_frame(scene, display):
+    # 8 views, 3 per submit, 2 submits in flight: three batches, the last one short, buffer 0 reused.
+    scenes = _scenes(scene, 8)
+    frames = list(multi.render_views(scenes, SIZE, display=display, batch=3, ring=2))
+    for frame, s in zip(frames, scenes, strict=True):
+        alone = render_display(s, SIZE, check=False) if display else render_array(s, SIZE)
+        assert frame.dtype == alone.dtype and frame.tobytes() == alone.tobytes()
+
+
+def test_views_that_differ_in_lights_and_model_stay_apart(scene):
+    # Each view's light block is its own (a slot per view): a moved light must not leak into a neighbour.
+    a, b = _scenes(scene, 2)
+    b = dataclasses.replace(b, lights=[PointLight(position=(-4.0, 1.0, 3.0))])
+    for model in ("flat", "gouraud"):
+        frames = list(multi.render_views([a, b, a], SIZE, model=shade.ShadingModel(model), batch=3))
+        for frame, s in zip(frames, [a, b, a], strict=True):
+            assert frame.tobytes() == render_array(s, SIZE, model=shade.ShadingModel(model)).tobytes()
+
+
+def test_separate_targets_layout_is_identical_too(scene):
+    renderer = shade_renderer()
+    scenes = _scenes(scene, 3)
+    targets = multi.ViewTargets(renderer.device, SIZE, 2, display=True, layout="separate")
+    try:
+        frames = list(multi.stream(renderer, targets, scenes))
+    finally:
+        targets.destroy()
+    for frame, s in zip(frames, scenes, strict=True):
+        assert frame.tobytes() == render_display(s, SIZE, check=False).tobytes()
+
+
+def shade_renderer():
+    from renderer.gpu.offscreen_render import get_renderer
+
+    return get_renderer()
+
+
+def test_outputs_and_msaa_through_views(scene):
+    cameras = _cameras(scene, 2)
+    color, depth, ids = shade.render(scene, SIZE, views=iter(cameras), outputs=("color", "depth", "id"))
+    assert depth.shape == (2, SIZE[1], SIZE[0]) and ids.dtype == np.int32
+    for i, s in enumerate(_scenes(scene, 2)):
+        alone = render_outputs(s, SIZE)
+        for name, array in (("color", color), ("depth", depth), ("id", ids)):
+            assert array[i].tobytes() == alone[name].tobytes()
+    smooth = shade.render(scene, SIZE, views=cameras, msaa=4)
+    assert smooth[1].tobytes() == render_array(_scenes(scene, 2)[1], SIZE, msaa=4).tobytes()
+
+
+@pytest.mark.parametrize(
+    "views, message",
+    [
+        ([], "views is empty"),
+        (iter([]), "views is empty"),
+        ([1], r"views\[0\]: expected a shade.Camera, got int"),
+        ("abc", "views must be a sequence or iterator of shade.Camera, got str"),
+        ({"eye": (0, 0, 1)}, "got dict"),
+        (5, "got int"),
+        ("one camera", "for one camera use camera="),
+        ("nan", r"views\[1\]: camera.eye: expected 3 finite numbers"),
+        ("huge", "10000 views of 256x256 needs about 9.8 GiB"),
+    ],
+)
+def test_hostile_views_are_one_line_errors(scene, views, message, monkeypatch):
+    monkeypatch.setenv("SHADE_MEMORY_LIMIT", str(1 << 30))
+    size = SIZE
+    if views == "one camera":
+        views = scene.camera
+    elif views == "nan":
+        views = [scene.camera, dataclasses.replace(scene.camera, eye=(np.nan, 0.0, 3.0))]
+    elif views == "huge":
+        views, size = [scene.camera] * 10_000, (256, 256)
+    with pytest.raises(shade.ShadeError, match=message) as info:
+        shade.render(scene, size, views=views)
+    assert "\n" not in str(info.value)
+
+
+def test_camera_and_views_together_are_refused(scene):
+    with pytest.raises(shade.ShadeError, match="not both"):
+        shade.render(scene, SIZE, camera=scene.camera, views=[scene.camera])
