@@ -11,6 +11,7 @@ cannot be read is a note and the geometry renders untextured.
 """
 
 import json
+import os
 import struct
 from pathlib import Path
 
@@ -65,26 +66,24 @@ def _finite_colour(values, what: str, source: str, notes: list[str]):
 # --- OBJ / MTL ------------------------------------------------------------------------------------------
 
 
-def parse_mtl_files(obj_path: Path, notes: list[str], used: list[Path] | None = None) -> dict[str, dict]:
-    """name → raw MTL statements (lower-case key → list of tokens) of every ``mtllib`` the OBJ names;
-    the libraries' paths are appended to ``used`` (the mesh cache watches them)."""
+def parse_mtl_files(obj_path: Path, obj_bytes: bytes, notes: list[str]) -> dict[str, dict]:
+    """name → raw MTL statements (lower-case key → list of tokens) of every ``mtllib`` the OBJ (whose
+    bytes are given) names, each library read through ``paths.read_input``."""
     libs = []
-    try:
-        with open(obj_path, "rb") as f:
-            for raw in f:
-                if raw.startswith(b"mtllib"):
-                    libs += raw.decode("utf-8", "replace").split()[1:]
-    except OSError:
-        return {}
+    for raw in obj_bytes.splitlines():
+        if raw.startswith(b"mtllib"):
+            libs += raw.decode("utf-8", "replace").split()[1:]
     materials: dict[str, dict] = {}
     for lib in libs:
-        mtl = obj_path.parent / lib
-        if used is not None:
-            used.append(mtl)
+        mtl = paths.named_file(obj_path.parent, lib)
         try:
-            text = mtl.read_text(encoding="utf-8", errors="replace")
-        except OSError:
-            notes.append(f"{obj_path}: material library {lib} not found; its materials are not used")
+            text = paths.read_input(mtl, what="material library").decode("utf-8", errors="replace")
+        except paths.OutsideConfinement:
+            raise
+        except ShadeError as exc:
+            missing = not os.path.lexists(mtl) if "\0" not in str(mtl) else False
+            reason = "not found" if missing else str(exc).removeprefix(f"{paths.short(mtl)}: ")
+            notes.append(f"{obj_path}: material library {lib} {reason}; its materials are not used")
             continue
         current = None
         for line in text.splitlines():
@@ -132,9 +131,7 @@ def _is_number(token: str) -> bool:
     return True
 
 
-def obj_material(
-    statements: dict, source: str, textures: dict, notes: list[str], used: list[Path] | None = None
-) -> dict:
+def obj_material(statements: dict, source: str, textures: dict, notes: list[str]) -> dict:
     out: dict = {}
     for key, field in (("kd", "diffuse"), ("ka", "ambient"), ("ks", "specular"), ("ke", "emissive")):
         if key in statements:
@@ -163,10 +160,7 @@ def obj_material(
                 given = " ".join(options[option])
                 notes.append(f"{source}: map_Kd {option} {given} (UV scale/offset) is not applied; the "
                              "texture is sampled at the file's own UVs")  # fmt: skip
-        path = (statements["_dir"] / name).resolve()
-        paths.check_confined(path, name)  # --confine holds for a mesh file's own textures too
-        if used is not None:
-            used.append(path)
+        path = paths.named_file(statements["_dir"], name)  # read (and confined) by load_texture
         texture = cached_texture(
             textures, ("file", str(path), wrap), lambda: load_texture(path, wrap), source, notes
         )
@@ -181,6 +175,8 @@ def cached_texture(textures: dict, key, load, source: str, notes: list[str]) -> 
         try:
             textures[key] = load()
             notes += textures[key].notes
+        except paths.OutsideConfinement:
+            raise  # not a note: nothing from outside --confine is used
         except ShadeError as exc:
             notes.append(f"{source}: {exc}; rendering it untextured")
             textures[key] = None
@@ -190,17 +186,16 @@ def cached_texture(textures: dict, key, load, source: str, notes: list[str]) -> 
 # --- glTF -----------------------------------------------------------------------------------------------
 
 
-def gltf_json(path: Path) -> dict:
-    """The glTF JSON of a .gltf or .glb (trimesh has already validated the file)."""
+def gltf_json(data: bytes) -> dict:
+    """The glTF JSON of a .gltf or .glb file's bytes (trimesh has already validated the file)."""
     try:
-        data = path.read_bytes()
         if data[:4] == b"glTF":
             length, kind = struct.unpack("<II", data[12:20])
             if kind != 0x4E4F534A:
                 return {}
             return json.loads(data[20 : 20 + length])
         return json.loads(data)
-    except (OSError, ValueError, struct.error):
+    except (ValueError, struct.error, RecursionError):
         return {}
 
 

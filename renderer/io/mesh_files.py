@@ -19,6 +19,7 @@ a UV seam stays split (normals.carry_attributes). Materials: renderer/io/file_ma
 """
 
 import os
+import stat
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.io import file_materials
+from renderer.io import file_materials, paths
 from renderer.io.paths import resolve_input, short, show
 from renderer.scene import normals as normals_module
 from renderer.scene.meshes import Mesh, validate
@@ -52,8 +53,9 @@ class MeshFile:
     path: Path
     nodes: list[FileNode]
     notes: list[str] = field(default_factory=list)
-    # (path, mtime, size) of the other files it was made from (MTL libraries, textures): the cache
-    # reloads when one changes, appears or goes.
+    # Every file it was read from (itself, MTL libraries, textures, buffers) with the SHA-256 of the bytes
+    # used, and their stat signature: the cache reloads when one changes, appears or goes.
+    reads: paths.Reads = field(default_factory=paths.Reads)
     dependencies: tuple = ()
 
     def meshes(self) -> list[Mesh]:
@@ -83,34 +85,47 @@ def _remember(key: tuple, mesh_file: "MeshFile") -> None:
         _cache.popitem(last=False)
 
 
-def load_mesh_file(path: Path, normals: str = "auto", crease: float | None = None) -> MeshFile:
+def load_mesh_file(
+    path: Path, normals: str = "auto", crease: float | None = None, confined: bool = True
+) -> MeshFile:
+    """A mesh file, read (with every file it names) through ``paths.read_input``: regular files only,
+    bounded, confined when a ``--confine`` is active (the file itself only when ``confined``: a mesh a
+    scene file names, not the user's INPUT); trimesh gets the bytes, never a path to open."""
     path = Path(path)
     if normals not in FILE_NORMALS:
         raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
-    resolve_input(path, Path.cwd())  # a NUL byte or a link loop: say so, not "no such file"
-    if not path.is_file():
-        raise ShadeError(f"{short(path)}: no such file")
+    resolve_input(path, Path.cwd(), check=False)  # a NUL byte or a link loop: say so, not "no such file"
     if path.suffix.lower() not in SUFFIXES:
+        if not os.path.lexists(path):
+            raise ShadeError(f"{short(path)}: no such file")
         raise ShadeError(f"{path}: unsupported mesh format; supported: {', '.join(sorted(SUFFIXES))}")
-    st = path.stat()
-    if st.st_size == 0:
-        raise ShadeError(f"{path}: file is empty")
-    key = (str(path.resolve()), st.st_size, st.st_mtime_ns, normals, crease)
-    if key in _cache and _signature(_cache[key].dependencies) == _cache[key].dependencies:
-        _cache.move_to_end(key)
-        return _cache[key]
-    if path.suffix.lower() == ".stl":
-        _check_stl(path, st.st_size)
-    mesh_file = _load(path, normals, crease)
-    _remember(key, mesh_file)
+    try:
+        st = path.stat()
+    except OSError:
+        st = None
+    if st is not None and stat.S_ISREG(st.st_mode):
+        key = (str(path.resolve()), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        key += (normals, crease, paths.confinement_root(), confined)
+        cached = _cache.get(key)
+        if cached is not None and _signature(cached.reads.files) == cached.dependencies:
+            _cache.move_to_end(key)
+            paths.replay(cached.reads)  # what it was made from, for a batch job's digest
+            return cached
+    with paths.recording() as reads:
+        data = paths.read_input(path, what="file", confined=confined)
+        mesh_file = _load(path, data, normals, crease)
+    mesh_file.reads = reads
+    mesh_file.dependencies = _signature(reads.files)
+    paths.replay(reads)
+    if st is not None and stat.S_ISREG(st.st_mode):
+        _remember(key, mesh_file)
     return mesh_file
 
 
-def _check_stl(path: Path, size: int) -> None:
+def _check_stl(path: Path, data: bytes) -> None:
     """A binary STL's header states its triangle count, so its size is known: say when it lies (trimesh
     would fall back to parsing it as text and fail on an optional module it lacks)."""
-    with open(path, "rb") as f:
-        head = f.read(1024)
+    head, size = data[:1024], len(data)
     if b"\0" not in head:
         try:
             head.decode("ascii")
@@ -129,35 +144,89 @@ def _check_stl(path: Path, size: int) -> None:
 
 
 def _signature(files) -> tuple:
+    """(path, device, inode, size, mtime, ctime) of each file a load looked at: a cached load is used
+    only while every one of them is unchanged (ctime cannot be set back by a user)."""
     out = []
-    for entry in files:
-        p = Path(entry[0])
+    for name in files:
         try:
-            st = p.stat()
-            out.append((str(p), st.st_mtime_ns, st.st_size))
+            st = os.stat(name)
+            out.append((name, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
         except OSError:
-            out.append((str(p), None, None))
+            out.append((name, None))
     return tuple(out)
 
 
-def _load(path: Path, normals: str, crease: float | None) -> MeshFile:
+def _resolver(folder: Path, file_name: str, notes: list[ShadeError]):
+    """A trimesh resolver that reads what a mesh file names (an OBJ's MTL and images, a glTF's buffers
+    and images) through ``paths.read_input``: trimesh never opens a file itself. A name is looked for
+    beside the file, then by its last component there (exporters write absolute paths)."""
+    from trimesh.resolvers import Resolver
+
+    class ReadInput(Resolver):
+        def __init__(self):
+            self.file_name = file_name
+
+        def get(self, name: str) -> bytes:
+            try:
+                return paths.read_input(paths.named_file(folder, name), folder, what="file")
+            except ShadeError as exc:  # trimesh may swallow it: kept, and raised or noted after the load
+                notes.append(exc)
+                raise OSError(str(exc)) from None
+
+        def write(self, name, data):
+            raise OSError("shade never writes beside an input")
+
+        def namespaced(self, namespace: str):
+            return _resolver(folder / namespace, file_name, notes)
+
+        def keys(self):
+            return iter(())
+
+    return ReadInput()
+
+
+def _refuse_outside(path: Path, unread: list[ShadeError]) -> None:
+    """A file named outside ``--confine`` is an error, even where trimesh would go on without it."""
+    for exc in unread:
+        if isinstance(exc, paths.OutsideConfinement):
+            raise ShadeError(f"{short(path)}: {exc}") from None
+
+
+def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFile:
+    import io
+
     import trimesh  # deferred: it costs start-up time that a built-in scene does not need
 
-    try:
-        loaded = trimesh.load(str(path), process=False)
-    except Exception as exc:  # trimesh raises many types for corrupt files; all mean "can't read"
-        raise ShadeError(f"{short(path)}: cannot read mesh ({_cause(exc)})") from None
-    out = MeshFile(path, [])
+    from renderer.io.writer import guarded
+
     suffix = path.suffix.lower()
+    if suffix == ".stl":
+        _check_stl(path, data)
+    out = MeshFile(path, [])
+    unread: list[ShadeError] = []
+    try:
+        with guarded():  # trimesh catches BaseException: a signal inside it still ends the command
+            loaded = trimesh.load(
+                io.BytesIO(data),
+                file_type=suffix[1:],
+                resolver=_resolver(path.parent, path.name, unread),
+                process=False,
+            )
+    except Exception as exc:  # trimesh raises many types for corrupt files; all mean "can't read"
+        _refuse_outside(path, unread)
+        ours = [str(e) for e in unread if str(e) == str(exc)]  # a file it names, as read_input said
+        raise ShadeError(f"{short(path)}: cannot read mesh ({ours[0] if ours else _cause(exc)})") from None
+    _refuse_outside(path, unread)
     ctx = {
         "kind": "gltf" if suffix in (".glb", ".gltf") else suffix[1:],
         "used": [],
-        "doc": file_materials.gltf_json(path) if suffix in (".glb", ".gltf") else {},
+        "doc": file_materials.gltf_json(data) if suffix in (".glb", ".gltf") else {},
         "textures": {},
     }
-    ctx["mtl"] = file_materials.parse_mtl_files(path, out.notes, ctx["used"]) if suffix == ".obj" else {}
+    ctx["mtl"] = file_materials.parse_mtl_files(path, data, out.notes) if suffix == ".obj" else {}
     _from_loaded(loaded, path, normals, crease, out, ctx)
-    out.dependencies = _signature([(str(p),) for p in dict.fromkeys(ctx["used"])])
+    if ctx["kind"] == "gltf":  # an OBJ's MTL and textures are read (and noted) by file_materials too
+        out.notes += [f"{short(path)}: {line}" for line in dict.fromkeys(map(str, unread))]
     return out
 
 
@@ -199,9 +268,7 @@ def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
         name = getattr(getattr(geom.visual, "material", None), "name", None)
         statements = ctx["mtl"].get(name)
         material = (
-            file_materials.obj_material(statements, source, ctx["textures"], out.notes, ctx.get("used"))
-            if statements
-            else {}
+            file_materials.obj_material(statements, source, ctx["textures"], out.notes) if statements else {}
         )
     else:
         material = {}

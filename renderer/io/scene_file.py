@@ -15,7 +15,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
-from renderer.io.paths import resolve_input, short, show
+from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import DirectionalLight, PointLight
@@ -26,6 +26,7 @@ from renderer.scene.textures import WRAP_MODES
 
 COORD_MAX = 1e30  # positions, directions, scales: far inside float32 once made camera-relative
 COLOUR_MAX = 1e6  # colours, intensities and shininess
+MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 MiB
 MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
 
 
@@ -139,20 +140,17 @@ def check_size(w: int, h: int, maximum: int = MAX_SIZE) -> None:
 def load_scene_file(path: Path, confine: Path | None = None) -> Scene:
     """A scene file; ``confine``: the folder every mesh it names must resolve inside (--confine)."""
     path = Path(path)
-    resolve_input(path, Path.cwd())  # a NUL byte or a link loop: say so, not "no such file"
-    if not path.is_file():
-        raise ShadeError(f"{short(path)}: no such file")
+    text = read_text_input(path, what="file", confined=False, limit=MAX_SCENE_BYTES)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ShadeError(f"{path}: TOML syntax error: {str(exc)[:200]}") from None
     except RecursionError:  # tomllib recurses once per nesting level
         raise ShadeError(f"{path}: TOML nested too deeply (hundreds of levels of arrays or tables)") from None
-    except UnicodeDecodeError:
-        raise ShadeError(f"{path}: not a UTF-8 text file") from None
-    except OSError as exc:
-        raise ShadeError(f"{path}: cannot read ({exc.strerror})") from None
-    return scene_from_dict(data, origin=str(path), base=path.parent, confine=confine)
+    if confine is None:
+        return scene_from_dict(data, origin=str(path), base=path.parent)
+    with confinement(confined_root(confine)):  # checked on each open file too, not only on its name
+        return scene_from_dict(data, origin=str(path), base=path.parent, confine=confine)
 
 
 def load_default_scene() -> Scene:
@@ -290,7 +288,7 @@ def _material(t: _Table, base: Path) -> tuple[Material, dict]:
         raise t.error("texture_wrap", "only with texture = 'image.png'")
     if texture is not None:
         try:
-            m.texture = load_texture(resolve_input(texture, base), (wrap, wrap))
+            m.texture = load_texture(Path(base) / texture, (wrap, wrap))  # read_input resolves it
         except ShadeError as exc:
             raise t.error("texture", str(exc)) from None
     t.done()
@@ -389,9 +387,13 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
         reaches_root.update(path)
 
 
-def scene_for_mesh(path: Path, normals: str = "auto", crease: float | None = None) -> Scene:
-    """A mesh file (with its node hierarchy) framed by a default camera, a key light and an ambient term."""
-    return scene_for_mesh_file(load_mesh_file(Path(path), normals, crease))
+def scene_for_mesh(
+    path: Path, normals: str = "auto", crease: float | None = None, confined: bool = False
+) -> Scene:
+    """A mesh file (with its node hierarchy) framed by a default camera, a key light and an ambient term.
+    ``confined``: the file itself obeys an active ``--confine`` (not for the user's own INPUT; the files
+    it names always do)."""
+    return scene_for_mesh_file(load_mesh_file(Path(path), normals, crease, confined=confined))
 
 
 def scene_for_mesh_file(mesh_file: MeshFile) -> Scene:

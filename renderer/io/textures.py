@@ -28,19 +28,16 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0][:160] if text else type(exc).__name__
 
 
-def load_texture(path: Path, wrap: tuple[str, str] = ("repeat", "repeat")) -> Texture:
+MAX_TEXTURE_BYTES = 512 * 2**20  # an uncompressed 8192² RGBA image of 16-bit channels is 512 MiB
 
-    path = Path(path)
-    if not path.is_file():
-        raise ShadeError(f"{path}: no such texture file")
-    if path.stat().st_size == 0:
-        raise ShadeError(f"{path}: texture file is empty")
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-        return texture_from_bytes(data, str(path), wrap)
-    except OSError as exc:
-        raise ShadeError(f"{path}: cannot read texture ({exc.strerror or exc})") from None
+
+def load_texture(path: Path, wrap: tuple[str, str] = ("repeat", "repeat")) -> Texture:
+    """A texture file, read through ``paths.read_input`` (regular files only, bounded, confined when a
+    ``--confine`` is active) and decoded from memory."""
+    from renderer.io.paths import read_input
+
+    data = read_input(path, what="texture file", limit=MAX_TEXTURE_BYTES)
+    return texture_from_bytes(data, str(path), wrap)
 
 
 def texture_from_bytes(data: bytes, source: str, wrap: tuple[str, str] = ("repeat", "repeat")) -> Texture:

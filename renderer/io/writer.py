@@ -210,6 +210,8 @@ class _SignalState:
         self.previous: dict = {}
         self.holding = 0  # > 0 while a set renames: a signal then waits until the renames are done
         self.pending: int | None = None
+        self.received = 0  # signals handled so far, and the last one: guarded() re-raises a swallowed one
+        self.last: int | None = None
 
 
 _signals = _SignalState()
@@ -230,6 +232,8 @@ def _raise_for(signum: int):
 
 
 def _on_signal(signum, frame) -> None:
+    _signals.received += 1
+    _signals.last = signum
     if _signals.holding:
         _signals.pending = signum
         return
@@ -254,6 +258,18 @@ def signal_cleanup():
         if _signals.depth == 0:
             for s, handler in _signals.previous.items():
                 signal.signal(s, handler)
+
+
+@contextmanager
+def guarded():
+    """Around third-party code that may swallow a signal's exception (trimesh catches ``BaseException``
+    in its loaders): a SIGINT or SIGTERM that arrives inside is raised again when the block returns, so
+    it still ends the command (130 / 143) instead of being lost."""
+    with signal_cleanup():
+        before = _signals.received
+        yield
+        if _signals.received != before and threading.current_thread() is threading.main_thread():
+            _raise_for(_signals.last)
 
 
 @contextmanager

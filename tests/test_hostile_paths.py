@@ -1,0 +1,109 @@
+"""Every path a file names, through the one open function (renderer/io/paths.read_input): the hostile
+corpus in tests/hostile/corpus.py through ``shade render`` (issue #23). Each case runs in its own
+process with a timeout, so a hang fails the test instead of blocking the suite."""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+from hostile.corpus import CASES, obj_with_mtl
+
+TIMEOUT = 60  # seconds; every case ends in about one
+
+
+def shade(*args, cwd: Path, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-m", "renderer", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
+
+
+def _build(case, tmp_path: Path) -> tuple[Path, Path]:
+    d = tmp_path / "in"
+    d.mkdir()
+    return d, case.build(d)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.klass}-{c.id}" for c in CASES])
+def test_render_refuses_or_notes_each_hostile_path(case, tmp_path):
+    d, input_path = _build(case, tmp_path)
+    out = tmp_path / "out.png"
+    options = ["--confine", d] if case.confine else []
+    r = shade("render", input_path, "-o", out, "--size", "16x16", *options, *case.options, cwd=d)
+    assert "Traceback" not in r.stderr, r.stderr
+    if case.expect == "error":
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 1 and len(lines) == 1 and lines[0].startswith("shade: error: "), r.stderr
+        assert re.search(case.pattern, lines[0]), lines[0]
+        assert not out.exists()
+    else:
+        assert r.returncode == 0, r.stderr
+        notes = [line for line in r.stderr.splitlines() if line.startswith("shade: note: ")]
+        assert any(re.search(case.pattern, n) for n in notes), r.stderr
+        assert out.exists()
+
+
+def test_a_signal_that_trimesh_swallows_still_ends_the_render(tmp_path):
+    """trimesh catches BaseException around the reads it makes (an MTL, an image): a SIGTERM delivered
+    inside them must still end shade render with 143 and no image (the guard re-raises it)."""
+    obj_with_mtl(tmp_path)
+    script = (
+        "import os, signal, sys\n"
+        "from renderer.io import paths\n"
+        "real = paths.read_input\n"
+        "def hooked(value, *a, **k):\n"
+        "    if str(value).endswith('.mtl'):\n"
+        "        os.kill(os.getpid(), signal.SIG%s)\n"
+        "    return real(value, *a, **k)\n"
+        "paths.read_input = hooked\n"
+        "from renderer.app.cli import main\n"
+        "sys.exit(main(['render', 'quad.obj', '-o', 'out.png', '--size', '16x16']))\n"
+    )
+    for name, status in (("TERM", 143), ("INT", 130)):
+        r = subprocess.run(
+            [sys.executable, "-c", script % name],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT,
+            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        )
+        assert r.returncode == status, (name, r.returncode, r.stderr)
+        assert not (tmp_path / "out.png").exists()
+        assert "Traceback" not in r.stderr
+
+
+def test_a_fifo_texture_cannot_stall_a_render_that_is_then_signalled(tmp_path):
+    """The old hang: a FIFO as an MTL texture blocked inside trimesh and SIGTERM was swallowed. Now the
+    render ends on its own; a SIGTERM sent to a render still gives 143."""
+    os.mkfifo(tmp_path / "p.png")
+    obj_with_mtl(tmp_path, map_kd="p.png")
+    r = shade("render", "quad.obj", "-o", "out.png", "--size", "16x16", cwd=tmp_path)
+    assert r.returncode == 0 and "p.png: is a FIFO" in r.stderr, r.stderr
+    p = subprocess.Popen(
+        [sys.executable, "-m", "renderer", "render", "quad.obj", "-o", "b.png", "--size", "16x16"],
+        cwd=tmp_path,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        import time
+
+        time.sleep(0.3)  # somewhere in start-up, imports or the load: wherever, it must end with 143
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=TIMEOUT)
+    finally:
+        p.kill()
+    assert p.returncode in (143, -signal.SIGTERM), (p.returncode, err)
+    assert "Traceback" not in err
