@@ -428,9 +428,8 @@ def test_bench_accuracy_on_workers_matches_a_local_run(tmp_path, capsys):
     assert len(local) > 10 and local == dask
 
 
-def test_the_readme_job_files_parse(tmp_path):
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    section = readme.split("## Batch rendering", 1)[1]
+def test_the_documented_job_files_parse(tmp_path):
+    section = (Path(__file__).resolve().parent.parent / "docs" / "batch.md").read_text()
     toml = section.split("```toml\n", 1)[1].split("```", 1)[0]
     jsonl = section.split("```\n{", 1)[1].split("```", 1)[0]
     (tmp_path / "jobs.toml").write_text(toml)

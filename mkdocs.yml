@@ -1,0 +1,49 @@
+# The docs site: `python -m mkdocs build --strict` (tests/test_docs.py builds it into a temporary folder,
+# warnings as errors). The pages are docs/*.md. This file sits at the top level because MkDocs refuses a
+# docs_dir that is the config file's own folder (docs/mkdocs.yml with docs_dir "." fails its check); the
+# built site goes to site/ (ignored by git).
+site_name: shade
+site_description: Flat, Gouraud and Phong shading on wgpu, offscreen, measured
+docs_dir: docs
+site_dir: site
+theme:
+  name: mkdocs
+  navigation_depth: 3
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+markdown_extensions:
+  - toc:
+      permalink: true
+  - tables
+  - admonition
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
+            members_order: source
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Command line: cli.md
+  - Python API: api.md
+  - Scene format: scene-format.md
+  - Cameras and outputs: cameras-outputs.md
+  - The course: course.md
+  - Demo, browser, notebook: interactive.md
+  - Batch rendering: batch.md
+  - Benchmarks: benchmarks.md
+  - What is promised: reliability.md
+  - Notes:
+      - Numerical stability: stability.md
+      - The cold start: cffi-cold-start.md
+  - Contributing: contributing.md
