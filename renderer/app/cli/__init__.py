@@ -4,10 +4,11 @@ builds the parser and turns every error into one line. The work happens in the o
 import argparse
 import sys
 
-from renderer.app.cli import batch, bench, common, compare, demo, render, stress, turntable, web
+from renderer.app.cli import batch, bench, common, compare, demo, diff, render, stress, turntable, web
 
 COMMANDS = {
-    m.__name__.rsplit(".", 1)[1]: m for m in (render, compare, demo, turntable, web, batch, bench, stress)
+    m.__name__.rsplit(".", 1)[1]: m
+    for m in (render, compare, diff, demo, turntable, web, batch, bench, stress)
 }
 
 

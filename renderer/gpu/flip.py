@@ -1,0 +1,262 @@
+"""Runs the ꟻLIP compute passes of wgsl/flip.wgsl on a pair of images and reads back the error map, its
+sum, maximum and histogram, the magma-coloured map and (HDR) the exposure map.
+
+The metric's numbers — filter weights, radii, colour-difference scale, exposures, tone curve — come in a
+``FlipPlan`` made by ``renderer.measure.flip``; this module only allocates, dispatches and reads. Every
+stage runs on the GPU: one command buffer for the whole evaluation, or (``timed=True``, for ``shade bench
+flip``) one submission per stage with a wait after each, so each stage's time can be told apart.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import wgpu
+
+from renderer.errors import ShadeError
+from renderer.scene.memory import check_fits
+from renderer.wgsl import load_wgsl
+
+HISTOGRAM_BINS = 100
+REDUCE_SPAN = 256 * 16  # error values one reduce_main workgroup sums (REDUCE_GROUP · REDUCE_PER_THREAD)
+TILE = 8  # the 2-D passes' workgroup side
+# Bytes per pixel on the device: two inputs, YCxCz, the two x-filtered images (16 B per texel, each for
+# reference and test), error, exposure and magma maps, and the readback copies of those three.
+DEVICE_BYTES_PER_PIXEL = 2 * 16 + 3 * 2 * 16 + 3 * 4 + 3 * 4
+
+# The bindings each entry point uses (its layout is derived from the shader: "auto").
+BINDINGS = {
+    "prepare_main": (0, 1, 2, 3),
+    "filter_x_main": (0, 3, 4, 5, 6, 7),
+    "filter_y_main": (0, 4, 5, 6, 7, 8, 9),
+    "reduce_main": (0, 8, 10, 11),
+    "reduce_final_main": (10, 11),
+    "magma_main": (0, 8, 12, 13),
+}
+
+
+@dataclass(frozen=True)
+class FlipPlan:
+    """One evaluation's parameters, as the reference computes them (renderer.measure.flip.plan)."""
+
+    size: tuple[int, int]  # width, height
+    spatial_weights: np.ndarray  # (2·r + 1, 4) float32: Y, Cx, Cz₁, Cz₂
+    feature_weights: np.ndarray  # (2·r + 1, 4) float32: G, G', G'', 0
+    cmax: float
+    pccmax: float
+    srgb_input: bool
+    tone_mapper: int  # 0: none (LDR), 1: Reinhard, 2: rational curve (tone_num / tone_den)
+    tone_num: tuple[float, float, float]
+    tone_den: tuple[float, float, float]
+    exposure_scales: tuple[float, ...]  # 2^exposure for each exposure; (1.0,) for LDR-FLIP
+    magma: np.ndarray  # (256, 3) float32
+    want_magma: bool = True
+
+    @property
+    def constants(self) -> dict:
+        return {
+            "SPATIAL_RADIUS": len(self.spatial_weights) // 2,
+            "FEATURE_RADIUS": len(self.feature_weights) // 2,
+            "CMAX": self.cmax,
+            "PCCMAX": self.pccmax,
+            "SRGB_INPUT": self.srgb_input,
+            "TONE_MAPPER": self.tone_mapper,
+        }
+
+
+@dataclass
+class FlipMaps:
+    error: np.ndarray  # (H, W) float32, the per-pixel ꟻLIP values
+    total: float  # the errors' sum (float32 tree sum on the GPU)
+    maximum: float
+    histogram: np.ndarray  # (100,) pixel counts over [0, 1]
+    magma: np.ndarray | None = None  # (H, W, 4) uint8
+    exposure: np.ndarray | None = None  # (H, W) float32, HDR: i / (n − 1) of the worst exposure
+    stages: dict[str, float] = field(default_factory=dict)  # seconds per stage (timed runs)
+
+
+_modules: dict = {}
+_pipelines: dict = {}
+
+
+def _pipeline(device, entry: str, constants: dict):
+    key = (id(device), entry, tuple(sorted(constants.items())))
+    if key not in _pipelines:
+        if id(device) not in _modules:
+            _modules[id(device)] = device.create_shader_module(label="flip", code=load_wgsl("flip"))
+        _pipelines[key] = device.create_compute_pipeline(
+            label=f"flip {entry}",
+            layout="auto",
+            compute={"module": _modules[id(device)], "entry_point": entry, "constants": constants},
+        )
+    return _pipelines[key]
+
+
+def check_size(device, size: tuple[int, int]) -> None:
+    """Refuse, before allocating, an image the device's buffers or this machine's memory cannot hold."""
+    w, h = size
+    n = w * h
+    limit = min(device.limits["max-storage-buffer-binding-size"], device.limits["max-buffer-size"])
+    if 2 * n * 16 > limit:
+        raise ShadeError(
+            f"{w}x{h} is too large for FLIP on this device: its buffers hold at most {limit // 32:,} pixels"
+        )
+    if max(w, h) > 65535 * TILE:
+        raise ShadeError(f"{w}x{h}: FLIP dispatches at most {65535 * TILE} pixels per side")
+    check_fits(
+        f"FLIP of a {w}x{h} pair",
+        {"device buffers": n * DEVICE_BYTES_PER_PIXEL, "host copies": n * 48},
+        "compare smaller images (or crops)",
+    )
+
+
+class _Run:
+    """The buffers and bind groups of one evaluation."""
+
+    def __init__(self, device, plan: FlipPlan, reference: np.ndarray, test: np.ndarray):
+        self.device, self.plan = device, plan
+        w, h = plan.size
+        n = w * h
+        s, copy = wgpu.BufferUsage.STORAGE, wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+        self.groups_2d = ((w + TILE - 1) // TILE, (h + TILE - 1) // TILE)
+        self.reduce_groups = (n + REDUCE_SPAN - 1) // REDUCE_SPAN
+
+        def data(label, array, usage=s):
+            return device.create_buffer_with_data(label=f"flip {label}", data=array, usage=usage)
+
+        def empty(label, nbytes, usage=s):
+            return device.create_buffer(label=f"flip {label}", size=max(4, nbytes), usage=usage)
+
+        self.buffers = {
+            1: data("reference", _texels(reference)),
+            2: data("test", _texels(test)),
+            3: empty("YCxCz", 2 * n * 16),
+            4: data("spatial weights", np.ascontiguousarray(plan.spatial_weights, np.float32)),
+            5: data("feature weights", np.ascontiguousarray(plan.feature_weights, np.float32)),
+            6: empty("spatial x", 2 * n * 16),
+            7: empty("feature x", 2 * n * 16),
+            8: empty("error", n * 4, s | copy),
+            9: empty("exposure", n * 4, s | copy),
+            10: empty("partial sums", self.reduce_groups * 4),
+            11: empty("stats", (2 + HISTOGRAM_BINS) * 4, s | copy),
+            12: empty("magma", n * 4, s | copy),
+            13: data("magma table", _magma_table(plan.magma), wgpu.BufferUsage.UNIFORM),
+        }
+        # One small uniform buffer per exposure: the passes of exposure i bind the i-th.
+        count = len(plan.exposure_scales)
+        self.params = [
+            data(f"params {i}", _params(plan, scale, i / max(1, count - 1)), wgpu.BufferUsage.UNIFORM)
+            for i, scale in enumerate(plan.exposure_scales)
+        ]
+
+    def bind_group(self, pipeline, entry: str, params):
+        resources = {**self.buffers, 0: params}
+        return self.device.create_bind_group(
+            label=f"flip {entry}",
+            layout=pipeline.get_bind_group_layout(0),
+            entries=[{"binding": b, "resource": {"buffer": resources[b]}} for b in BINDINGS[entry]],
+        )
+
+    def dispatch(self, encoder, entry: str, groups, params=None) -> None:
+        pipeline = _pipeline(self.device, entry, self.plan.constants)
+        p = encoder.begin_compute_pass(label=f"flip {entry}")
+        p.set_pipeline(pipeline)
+        p.set_bind_group(0, self.bind_group(pipeline, entry, params or self.params[0]))
+        p.dispatch_workgroups(*groups)
+        p.end()
+
+    def stage_list(self):
+        """(stage name, encode function) in order; the per-exposure passes come once per exposure."""
+        stages = [("clear", lambda e: [e.clear_buffer(self.buffers[b]) for b in (8, 9, 11)])]
+        for i, params in enumerate(self.params):
+            suffix = f" {i}" if len(self.params) > 1 else ""
+            for entry, name in (("prepare_main", "colour"), ("filter_x_main", "filter x")):
+                stages.append((name + suffix, self._pass(entry, self.groups_2d, params)))
+            stages.append(("filter y + error" + suffix, self._pass("filter_y_main", self.groups_2d, params)))
+        stages.append(("mean, max, histogram", self._reduce))
+        if self.plan.want_magma:
+            stages.append(("magma", self._pass("magma_main", self.groups_2d)))
+        return stages
+
+    def _pass(self, entry, groups, params=None):
+        return lambda e: self.dispatch(e, entry, groups, params)
+
+    def _reduce(self, encoder) -> None:
+        self.dispatch(encoder, "reduce_main", (self.reduce_groups, 1))
+        self.dispatch(encoder, "reduce_final_main", (1, 1))
+
+
+def _texels(image: np.ndarray) -> np.ndarray:
+    """(H, W, 3|4) float32 → contiguous (H·W, 4) float32 (the shader reads RGB, ignores the 4th)."""
+    h, w, c = image.shape
+    if c == 4 and image.dtype == np.float32 and image.flags.c_contiguous:
+        return image.reshape(h * w, 4)
+    out = np.zeros((h * w, 4), np.float32)
+    out[:, :3] = image[..., :3].reshape(h * w, 3)
+    return out
+
+
+def _magma_table(magma: np.ndarray) -> np.ndarray:
+    table = np.zeros((256, 4), np.float32)
+    table[:, :3] = magma
+    return table
+
+
+def _params(plan: FlipPlan, scale: float, index: float) -> np.ndarray:
+    w, h = plan.size
+    head = np.array([w, h], np.uint32).tobytes() + np.array([scale, index], np.float32).tobytes()
+    tone = np.array([*plan.tone_num, 0.0, *plan.tone_den, 0.0], np.float32).tobytes()
+    return np.frombuffer(head + tone, np.uint8)
+
+
+def run_flip(device, plan: FlipPlan, reference: np.ndarray, test: np.ndarray, timed: bool = False):
+    """The ꟻLIP maps of one (H, W, 3|4) float32 pair, shaped as ``plan.size``."""
+    check_size(device, plan.size)
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    run = _Run(device, plan, reference, test)
+    if timed:
+        _wait(device, run)
+        times["upload"] = time.perf_counter() - t0
+    encoder = device.create_command_encoder(label="flip")
+    for name, encode in run.stage_list():
+        if timed:
+            t = time.perf_counter()
+            encoder = device.create_command_encoder(label=f"flip {name}")
+            encode(encoder)
+            device.queue.submit([encoder.finish()])
+            _wait(device, run)
+            times[name] = time.perf_counter() - t
+        else:
+            encode(encoder)
+    if not timed:
+        device.queue.submit([encoder.finish()])
+    t = time.perf_counter()
+    maps = _read(device, run)
+    times["readback"] = time.perf_counter() - t
+    maps.stages = times if timed else {}
+    return maps
+
+
+def _wait(device, run: _Run) -> None:
+    # A mapped read waits for the work submitted before it (on_submitted_work_done_sync does not).
+    device.queue.read_buffer(run.buffers[11], 0, 4)
+
+
+def _read(device, run: _Run) -> FlipMaps:
+    w, h = run.plan.size
+    stats = np.frombuffer(device.queue.read_buffer(run.buffers[11]), np.uint32)
+    error = np.frombuffer(device.queue.read_buffer(run.buffers[8]), np.float32)[: w * h].reshape(h, w)
+    maps = FlipMaps(
+        error=error,
+        total=float(stats[:1].view(np.float32)[0]),
+        maximum=float(stats[1:2].view(np.float32)[0]),
+        histogram=stats[2:].astype(np.int64),
+    )
+    if run.plan.want_magma:
+        raw = np.frombuffer(device.queue.read_buffer(run.buffers[12]), np.uint8)[: w * h * 4]
+        maps.magma = raw.reshape(h, w, 4)
+    if len(run.plan.exposure_scales) > 1:
+        maps.exposure = np.frombuffer(device.queue.read_buffer(run.buffers[9]), np.float32)[: w * h]
+        maps.exposure = maps.exposure.reshape(h, w)
+    return maps
