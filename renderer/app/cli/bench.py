@@ -1,4 +1,5 @@
-"""``shade bench frame|speed|skips|textures|highlights|accuracy|outputs``: benchmarks that print figures."""
+"""``shade bench frame|speed|skips|textures|highlights|accuracy|outputs|flip``: benchmarks that print
+figures."""
 
 from pathlib import Path
 
@@ -103,6 +104,14 @@ def add_parser(sub) -> None:
         "highlight capture in a large triangle, the Mach-band ratio, Lambert on a cube, and the two Lambert "
         "implementations under a near light. 256x256 on linear float output.",
     )
+    fl = bsub.add_parser(
+        "flip",
+        help="FLIP on the GPU beside flip-evaluator (the reference, C++ on the CPU), paired in one run",
+        description="Warm LDR-FLIP of a 1920x1080 and a 512x512 pair by shade's compute passes and by "
+        "flip-evaluator, alternated round by round in one process: median wall and CPU time, their "
+        "ratio, the two means, and the stages of one GPU run (each submitted alone and waited for).",
+    )
+    fl.add_argument("--rounds", type=common.count(1), default=5, help="alternated rounds (default 5)")
     bsub.add_parser(
         "skips",
         help="what pipeline specialisation and culling save, side by side",
@@ -218,6 +227,11 @@ def run(args) -> int:
         return 0
     if args.bench == "batch":
         return run_batch_bench(args)
+    if args.bench == "flip":
+        from renderer.measure.flip_bench import report as flip_report
+
+        print("\n".join(flip_report(args.rounds)))
+        return 0
     if args.bench == "skips":
         from renderer.measure.bench import bench_skips, format_skip_counts, format_skips, skip_counts
 
