@@ -42,6 +42,7 @@ nav:
   - Demo, browser, notebook: interactive.md
   - Batch rendering: batch.md
   - Benchmarks: benchmarks.md
+  - Perceptual error (FLIP): flip.md
   - What is promised: reliability.md
   - Notes:
       - Numerical stability: stability.md

@@ -22,11 +22,13 @@ FORBIDDEN = {
     "wgsl": {"io", "gpu", "measure", "app", "api"},
     # The public API is a facade over everything below the applications: only app may use it.
     "api": {"measure", "app"},
+    # renderer.testing, the image-regression helper for users' tests: everything below the applications.
+    "testing": {"app", "api"},
 }
 for _role in ("scene", "io", "shading", "oracle", "gpu", "measure"):
     FORBIDDEN[_role].add("api")
 # Modules directly in renderer/: the shared error type and the package's lazy front door.
-TOP_LEVEL = {"errors", "api", "wgsl", "__main__"}
+TOP_LEVEL = {"errors", "api", "wgsl", "testing", "__main__"}
 # Only these roles may import wgpu itself: the GPU side, and the peers (other engines, own processes).
 WGPU_ALLOWED = ("renderer.gpu", "renderer.measure.peers")
 
