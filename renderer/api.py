@@ -3,8 +3,25 @@ drawn once), save the arrays. Re-exported from ``renderer`` (``import renderer a
 
 The GPU device is made on the first ``render`` and kept for the process, with its pipelines and uploaded
 meshes: rendering many views or scenes in a loop costs only the frames (see the README).
+
+Threads: safe to call from several at once. There is one device per process and ``render`` serialises
+on it (``renderer.gpu.offscreen_render.DEVICE_LOCK``, held from validation to readback): lavapipe
+already draws one frame on every core, so a device per thread would add memory, not speed. ``load`` may
+run in parallel (its file cache is locked).
+
+Ownership: ``load`` returns objects the caller owns: its own scene, nodes, materials, cameras and lights,
+and meshes and textures whose arrays are read-only and shared with the file cache (nothing is copied;
+assign a new array to change one, which affects that object alone). Editing what ``load`` returned never
+changes what a later ``load`` returns.
+
+Bad input: every argument and every field of a scene is checked before any GPU work
+(``renderer.scene.checks`` and ``Scene.validate``); anything wrong is a ``ShadeError`` whose message
+names the parameter, never another exception and never a quietly wrong image. ``save`` refuses what the
+format cannot hold faithfully.
 """
 
+import copy
+import os
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
@@ -12,10 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene import checks
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
-from renderer.scene.materials import Interpolation, ShadingModel, as_enum
+from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
+from renderer.scene.meshes import Mesh
 from renderer.scene.scene import Scene
+from renderer.scene.textures import Texture
 
 OUTPUTS = ("color", "depth", "normal", "id")
 _ALIASES = {"colour": "color", "normals": "normal", "ids": "id"}
@@ -35,35 +55,111 @@ def load(
     - a ``trimesh.Trimesh`` or ``trimesh.Scene`` already in memory (framed and lit the same way);
     - ``None``: the built-in default scene.
 
-    ``normals`` and ``crease`` choose vertex normals of a mesh (as ``shade render --normals/--crease``);
-    ``view=(azimuth, elevation)`` in degrees re-frames the scene from that direction (as ``--view``).
+    ``normals`` and ``crease`` choose vertex normals of a mesh (as ``shade render --normals/--crease``;
+    a scene file sets them per node); ``view=(azimuth, elevation)`` in degrees re-frames the scene from
+    that direction (as ``--view``). The scene is the caller's own: editing it never changes a later load.
     """
+
+    _check_load_options(source, normals, crease, view)
+    with np.errstate(all="ignore"):  # what a file holds is checked, and refused in a ShadeError
+        return _owned(_load(source, normals, crease, view))
+
+
+def _load(source, normals: str, crease: float | None, view) -> Scene:
     from renderer.io import mesh_files, scene_file
 
     if source is None:
         scene = scene_file.load_default_scene()
-    elif isinstance(source, str | Path):
-        path = Path(source)
-        if path.suffix.lower() == ".toml":
-            scene = scene_file.load_scene_file(path)
-        elif path.suffix.lower() in mesh_files.SUFFIXES:
-            scene = scene_file.scene_for_mesh(path, normals, crease)
-        elif not path.exists():
-            raise ShadeError(f"{path}: no such file")
-        else:
-            kinds = ", ".join(sorted(mesh_files.SUFFIXES))
-            raise ShadeError(f"{path}: not a scene (.toml) or mesh file ({kinds})")
+    elif isinstance(source, str | os.PathLike):
+        scene = _load_path(source, normals, crease)
     elif type(source).__module__.split(".")[0] == "trimesh":
-        name = getattr(source, "metadata", {}).get("name") or type(source).__name__.lower()
-        mesh_file = mesh_files.from_trimesh(source, Path(str(name)), normals, crease)
+        name = getattr(source, "metadata", None)
+        name = (name.get("name") if isinstance(name, dict) else None) or type(source).__name__.lower()
+        try:
+            mesh_file = mesh_files.from_trimesh(source, Path(str(name)), normals, crease)
+        except ShadeError:
+            raise
+        except Exception as exc:  # an object trimesh made but cannot describe (no vertices, say)
+            raise ShadeError(
+                f"source: cannot read this {type(source).__name__} ({checks.short(exc)})"
+            ) from None
         scene = scene_file.scene_for_mesh_file(mesh_file)
     else:
         raise ShadeError(
             f"load() takes a path, a trimesh.Trimesh or trimesh.Scene, or None; got {type(source).__name__}"
         )
     if view is not None:
-        scene_file.frame(scene, tuple(view))
+        scene_file.frame(scene, view)
     return scene
+
+
+def _check_load_options(source, normals, crease, view) -> None:
+    from renderer.io.mesh_files import FILE_NORMALS
+
+    checks.choice(normals, "normals", FILE_NORMALS)
+    if crease is not None:
+        checks.number(crease, "crease", 0.0, 180.0, positive=True)
+    is_scene = source is None or (isinstance(source, str | os.PathLike) and _suffix(source) == ".toml")
+    if is_scene and (normals != "auto" or crease is not None):
+        raise ShadeError(
+            "normals, crease: for mesh files and trimesh objects; a scene file sets them per node"
+        )
+    if view is not None:
+        _azimuth, elevation = checks.vector(view, "view (azimuth, elevation)", 2, -1e6, 1e6)
+        checks.number(elevation, "view: elevation", -90.0, 90.0)
+
+
+def _suffix(source) -> str:
+    try:
+        return Path(source).suffix.lower()
+    except TypeError:  # a PathLike whose __fspath__ returns bytes
+        raise ShadeError(f"source: expected a str or pathlib.Path, got {type(source).__name__}") from None
+
+
+def _load_path(source, normals: str, crease: float | None) -> Scene:
+    from renderer.io import mesh_files, scene_file
+    from renderer.io.paths import resolve_input, short
+
+    suffix = _suffix(source)
+    path = Path(source)
+    resolve_input(path, Path.cwd())  # a NUL byte, a link loop or an over-long name: one line
+    if suffix == ".toml":
+        return scene_file.load_scene_file(path)
+    if suffix in mesh_files.SUFFIXES:
+        return scene_file.scene_for_mesh(path, normals, crease)
+    if not path.exists():
+        raise ShadeError(f"{short(path)}: no such file")
+    kinds = ", ".join(sorted(mesh_files.SUFFIXES))
+    raise ShadeError(f"{short(path)}: not a scene (.toml) or mesh file ({kinds})")
+
+
+def _owned(scene: Scene) -> Scene:
+    """The scene with every node, material, mesh and texture object its own (what the file cache holds is
+    shared no more): meshes and textures are shallow copies, so their read-only arrays, derived values
+    and GPU uploads are shared, and assigning a new array changes that copy alone. Objects shared inside
+    the scene stay shared (one copy each)."""
+    twin = scene.copy()  # its own nodes, camera, lights and notes
+    copies: dict[int, object] = {}
+
+    def own(obj):
+        if obj is None:
+            return None
+        if id(obj) not in copies:
+            clone = copy.copy(obj)
+            copies[id(obj)] = clone
+            if isinstance(clone, Mesh) and clone.shape is not None:
+                shape, params, normals, crease = clone.shape
+                object.__setattr__(clone, "shape", (shape, dict(params), normals, crease))
+            if isinstance(clone, Material):
+                object.__setattr__(clone, "texture", own(clone.texture))
+            if isinstance(clone, Texture):
+                object.__setattr__(clone, "notes", list(clone.notes))
+        return copies[id(obj)]
+
+    for node in twin.walk():
+        object.__setattr__(node, "mesh", own(node.mesh))
+        object.__setattr__(node, "material", own(node.material))
+    return twin
 
 
 def render(
@@ -96,58 +192,78 @@ def render(
 
     ``views``: a sequence or iterator of cameras; each array then gains a leading axis, one frame per
     camera, each identical to ``render(scene, size, camera=c)``, drawn many per submit (docs/views.md).
-    """
-    from renderer.gpu.offscreen_render import render_array, render_outputs
-    from renderer.io.scene_file import check_size, frame_for_size
 
+    Safe from several threads: calls are serialised on the process's one device (see the module).
+    """
+    from renderer.gpu.offscreen_render import DEVICE_LOCK, render_array, render_outputs
+    from renderer.io.scene_file import frame_for_size
+
+    single, names, model, interpolation, msaa, size = check_render_options(
+        scene, size, model, interpolation, outputs, camera, msaa, views
+    )
+    with DEVICE_LOCK:  # from validation to readback: the scene is not changed by another call meanwhile
+        if size is not None and scene.framing is not None and camera is None and size != tuple(scene.size):
+            # A mesh framed for its default size is framed again for this one (on a shallow copy), so a
+            # portrait render is not cropped; the caller's scene is left as it was.
+            scene = replace(scene)
+            frame_for_size(scene, size)
+        if camera is not None:  # a shallow copy: the nodes (and their GPU caches) are shared
+            scene = replace(scene, camera=camera)
+        scene.validate()
+        if views is not None:
+            from renderer.gpu import views as multi
+
+            stacks = multi.render_stacked(scene, size or scene.size, views, names, model, interpolation, msaa)
+            return stacks[0] if single else stacks
+        if any(n != "color" for n in names):
+            frame = render_outputs(scene, size, model, interpolation)
+        else:
+            frame = {"color": render_array(scene, size, model, interpolation, msaa)}
+    arrays = tuple(frame[n] for n in names)
+    return arrays[0] if single else arrays
+
+
+def check_render_options(scene, size, model, interpolation, outputs, camera, msaa, views=None):
+    """The arguments of ``render`` checked and normalised: (single, output names, model, interpolation,
+    msaa, size or None). Every entry point that renders a Scene for the API calls this first; the scene
+    itself is checked by ``Scene.validate`` (each camera of ``views`` as it is drawn)."""
     if not isinstance(scene, Scene):
         raise ShadeError(f"render() takes a Scene (shade.load(...) makes one), got {type(scene).__name__}")
     if camera is not None and not isinstance(camera, Camera):
         raise ShadeError(f"camera must be a shade.Camera, got {type(camera).__name__}")
-    if views is not None and camera is not None:
-        raise ShadeError("give camera= (one frame) or views= (one frame per camera), not both")
-    single = isinstance(outputs, str)
-    names = [outputs] if single else list(outputs)
-    names = [_ALIASES.get(n, n) if isinstance(n, str) else n for n in names]
-    bad = [n for n in names if n not in OUTPUTS]
-    if bad or not names:
-        raise ShadeError(f"outputs: {bad[0] if bad else 'none'!r} is not one of {', '.join(OUTPUTS)}")
+    if views is not None:
+        from renderer.gpu.views import check_views
+
+        if camera is not None:
+            raise ShadeError("give camera= (one frame) or views= (one frame per camera), not both")
+        check_views(views)
+    single, names = _output_names(outputs)
     model = as_enum(ShadingModel, model, "model")
     interpolation = as_enum(Interpolation, interpolation, "interpolation")
+    msaa = checks.integer(msaa, "msaa", 1, 4)
     if msaa not in (1, 4):
         raise ShadeError(f"msaa must be 1 or 4, got {msaa!r}")
     extra = [n for n in names if n != "color"]
     if extra and msaa != 1:
         raise ShadeError(f"{', '.join(extra)}: values at pixel centres, rendered with msaa=1 only")
     if size is not None:
-        if (
-            not isinstance(size, tuple | list)
-            or len(size) != 2
-            or not all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in size)
-        ):
-            raise ShadeError(f"size must be (width, height) integers, got {size!r}")
-        size = (int(size[0]), int(size[1]))
-        check_size(*size)
-        if scene.framing is not None and camera is None and size != tuple(scene.size):
-            # A mesh framed for its default size is framed again for this one (on a shallow copy), so a
-            # portrait render is not cropped; the caller's scene is left as it was.
-            scene = replace(scene)
-            frame_for_size(scene, size)
-    if camera is not None:
-        scene = replace(scene, camera=camera)  # a shallow copy: the nodes (and their GPU caches) are shared
-    scene.camera.validate()
-    scene.validate()
-    if views is not None:
-        from renderer.gpu import views as multi
+        size = checks.size(size, "size")
+    return single, names, model, interpolation, msaa, size
 
-        stacks = multi.render_stacked(scene, size or scene.size, views, names, model, interpolation, msaa)
-        return stacks[0] if single else stacks
-    if extra:
-        frame = render_outputs(scene, size, model, interpolation)
+
+def _output_names(outputs) -> tuple[bool, list[str]]:
+    if isinstance(outputs, str):
+        single, names = True, [outputs]
+    elif isinstance(outputs, list | tuple):
+        single, names = False, list(outputs)
     else:
-        frame = {"color": render_array(scene, size, model, interpolation, msaa)}
-    arrays = tuple(frame[n] for n in names)
-    return arrays[0] if single else arrays
+        raise ShadeError(f"outputs: expected a name or a list/tuple of names, got {checks.short(outputs)}")
+    bad = [n for n in names if not isinstance(n, str) or _ALIASES.get(n, n) not in OUTPUTS]
+    if bad or not names:
+        raise ShadeError(
+            f"outputs: {checks.short(bad[0]) if bad else 'none'} is not one of {', '.join(OUTPUTS)}"
+        )
+    return single, [_ALIASES.get(n, n) for n in names]
 
 
 def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
@@ -157,43 +273,124 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
     Colour: ``.png`` (sRGB, 8 bits; ``bits=16``; ``transparent=True`` for RGBA with coverage alpha;
     ``linear=True`` for no sRGB; with ``transparent=True`` pass ``background=scene.background`` when it is
     not black, since edge pixels are un-mixed from it), ``.npy`` (float32), ``.exr`` (RGBA float32, needs
-    ``openexr``). An (H, W, 3) array needs ``kind="normal"``; non-finite values are refused.
+    ``openexr``). An (H, W, 3) array needs ``kind="normal"``.
     Depth, normal, id: see ``renderer.io.image_io.save_output`` (``.npy``, ``.exr``, 16-bit ``.png``;
     ``depth_scale=1000`` for a depth PNG).
+
+    Refused, with nothing written: non-finite values; an empty (0-pixel) image; values a 16-bit PNG
+    cannot hold (a depth below 0 or above 65535 after ``depth_scale``, which must be positive; an id
+    below −1 or from 65535 up; a normal component outside [−1, 1]); ids that are not integers.
     """
     from renderer.io import image_io
 
-    path = Path(path)
-    array = np.asarray(array)
-    if kind is None:
-        if array.ndim == 3 and array.shape[2] == 4:
-            kind = "color"
-        elif array.ndim == 3 and array.shape[2] == 3:
-            # RGB colour or a normal map? Guessing wrong writes (n+1)/2 of a colour: make the caller say.
-            raise ShadeError(
-                "save: an (H, W, 3) array may be colour or normals: pass kind='normal' (or RGBA)"
-            )
-        elif array.ndim == 2:
-            kind = "id" if np.issubdtype(array.dtype, np.integer) else "depth"
-        else:
-            raise ShadeError(f"save: cannot tell what a {array.dtype} array of shape {array.shape} is")
-    kind = _ALIASES.get(kind, kind)
-    if kind not in OUTPUTS:
-        raise ShadeError(f"save: kind must be one of {', '.join(OUTPUTS)}; got {kind!r}")
+    path = _save_path(path)
+    array = _save_array(array)
+    kind = _save_kind(array, kind)
+    _check_save_shape(array, kind)
     image_io.check_output(path, kind)
-    if np.issubdtype(array.dtype, np.floating) and not np.isfinite(array).all():
-        bad = int((~np.isfinite(array)).sum())
-        raise ShadeError(f"save: the {kind} array holds {bad} non-finite values; nothing written")
     if kind != "color":
         unknown = set(options) - {"depth_scale"}
         if unknown:
             raise ShadeError(f"save: unknown option {sorted(unknown)[0]!r} for a {kind} output")
-        image_io.save_output(path, kind, array, **options)
+        scale = checks.number(options.get("depth_scale", 1000.0), "save: depth_scale", positive=True)
+        _check_png16(path, kind, array, scale)
+        image_io.save_output(path, kind, array, depth_scale=scale)
         return
     unknown = set(options) - {"bits", "transparent", "linear", "background"}
     if unknown:
         raise ShadeError(f"save: unknown option {sorted(unknown)[0]!r} for a colour image")
+    if "bits" in options:
+        checks.integer(options["bits"], "save: bits", 8, 16)
+    for flag in ("transparent", "linear"):
+        if flag in options and not isinstance(options[flag], bool):
+            raise ShadeError(f"save: {flag}: expected True or False, got {checks.short(options[flag])}")
+    if "background" in options:
+        options["background"] = checks.colour(options["background"], "save: background")
     image_io.save_color(path, array, **options)
+
+
+def _save_path(path) -> Path:
+    from renderer.io.paths import resolve_input
+
+    if not isinstance(path, str | os.PathLike):
+        raise ShadeError(f"save: path: expected a str or pathlib.Path, got {type(path).__name__}")
+    try:
+        path = Path(path)
+    except TypeError:  # a PathLike whose __fspath__ returns bytes
+        raise ShadeError(f"save: path: expected a str or pathlib.Path, got {type(path).__name__}") from None
+    if str(path) in ("", "."):
+        raise ShadeError("save: path: not a file name")
+    resolve_input(path, Path.cwd())  # a NUL byte, a link loop or an over-long name: one line
+    return path
+
+
+def _save_array(array) -> np.ndarray:
+    try:
+        array = np.asarray(array)
+    except Exception:  # ragged lists, objects NumPy cannot hold
+        raise ShadeError(f"save: array: expected a NumPy array, got {type(array).__name__}") from None
+    if array.dtype.kind not in "iuf":
+        raise ShadeError(f"save: array: expected numbers, got a {array.dtype} array")
+    if array.ndim < 2 or min(array.shape) < 1:
+        raise ShadeError(f"save: array: an image needs at least 1x1 pixels, got shape {array.shape}")
+    if array.dtype.kind == "f" and not np.isfinite(array).all():
+        bad = int((~np.isfinite(array)).sum())
+        raise ShadeError(f"save: the array holds {bad} non-finite values; nothing written")
+    return array
+
+
+def _save_kind(array: np.ndarray, kind) -> str:
+    if kind is None:
+        if array.ndim == 3 and array.shape[2] == 4:
+            return "color"
+        if array.ndim == 3 and array.shape[2] == 3:
+            # RGB colour or a normal map? Guessing wrong writes (n+1)/2 of a colour: make the caller say.
+            raise ShadeError(
+                "save: an (H, W, 3) array may be colour or normals: pass kind='normal' (or RGBA)"
+            )
+        if array.ndim == 2:
+            return "id" if np.issubdtype(array.dtype, np.integer) else "depth"
+        raise ShadeError(f"save: cannot tell what a {array.dtype} array of shape {array.shape} is")
+    if not isinstance(kind, str) or _ALIASES.get(kind, kind) not in OUTPUTS:
+        raise ShadeError(f"save: kind must be one of {', '.join(OUTPUTS)}; got {checks.short(kind)}")
+    return _ALIASES.get(kind, kind)
+
+
+# What each kind of array is: (ndim, channels or None).
+_LAYOUTS = {"color": (3, 4), "depth": (2, None), "normal": (3, 3), "id": (2, None)}
+
+
+def _check_save_shape(array: np.ndarray, kind: str) -> None:
+    ndim, channels = _LAYOUTS[kind]
+    if array.ndim != ndim or (channels is not None and array.shape[2] != channels):
+        layout = "(H, W)" if channels is None else f"(H, W, {channels})"
+        raise ShadeError(f"save: a {kind} array is {layout}, got shape {array.shape}")
+    if kind == "id" and array.dtype.kind not in "iu":
+        raise ShadeError(f"save: ids are integers (render's int32), got a {array.dtype} array")
+
+
+def _check_png16(path: Path, kind: str, array: np.ndarray, scale: float) -> None:
+    """What a 16-bit PNG cannot hold faithfully is refused (the file would wrap or clip it silently)."""
+    from renderer.io.image_io import suffix_of
+
+    if suffix_of(path) != ".png":
+        return
+    name = checks.short(str(path))
+    if kind == "depth":
+        lo, hi = float(array.min()), float(array.max())
+        if lo < 0:
+            raise ShadeError(f"{name}: depth {lo:g} is negative; a 16-bit PNG holds 0..65535 (write .npy)")
+        if not round(hi * scale) <= 65535:
+            raise ShadeError(
+                f"{name}: depth up to {hi:g} times depth_scale {scale:g} exceeds 16 bits (65535); lower "
+                "depth_scale or write .npy/.exr"
+            )
+    elif kind == "id":
+        lo, hi = int(array.min()), int(array.max())
+        if lo < -1 or hi >= 65535:
+            raise ShadeError(f"{name}: ids {lo}..{hi} do not fit a 16-bit PNG (-1..65534); write .npy")
+    elif kind == "normal" and (top := float(np.abs(array).max())) > 1.0 + 1e-5:  # float32 unit length
+        raise ShadeError(f"{name}: normal components must be in [-1, 1] for a PNG, got {top:g}")
 
 
 def _show(scene: Scene) -> bytes:

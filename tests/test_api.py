@@ -190,8 +190,8 @@ def test_api_mistakes_are_one_line_errors_not_tracebacks(tmp_path):
     cases = [
         (lambda: shade.render("meshes/spot.obj"), "render() takes a Scene"),
         (lambda: shade.render(scene, camera={"eye": (0, 0, 3)}), "camera must be a shade.Camera"),
-        (lambda: shade.render(scene, size=16), "size must be (width, height)"),
-        (lambda: shade.render(scene, size=(16.0, 8)), "size must be (width, height)"),
+        (lambda: shade.render(scene, size=16), "size: must be (width, height)"),
+        (lambda: shade.render(scene, size=(16.0, 8)), "size[0] (width): expected an integer"),
         (lambda: shade.render(scene, camera=shade.Camera(eye=(0, 4))), "camera.eye: expected 3 finite"),
         (lambda: shade.render(scene, camera=shade.Camera(fov_y="40")), "camera.fov_y: expected a finite"),
         (lambda: shade.save(tmp_path / "x.png", np.zeros((4, 4, 3), np.float32)), "pass kind='normal'"),

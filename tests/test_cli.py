@@ -351,11 +351,11 @@ def test_several_inputs_with_folder_and_stem_patterns(tmp_path):
         (["render", "-o", "x.png", "--error-map", "x.png"], "-o and --error-map would write this one file"),
         (["render", "--view", "10"], "expected AZIMUTH,ELEVATION"),
         (["render", "--view", "10,95"], "elevation must be in [-90, 90]"),
-        (["render", "--fov", "200"], "--fov must be in [0.01, 179]"),
+        (["render", "--fov", "200"], "argument --fov: expected a number in [0.01, 179] degrees"),
         (["render", "--eye", "0,0,0", "--target", "0,0,0"], "eye and target are the same point"),
         (["render", "--up", "0,0,1", "--eye", "0,0,5"], "up is parallel"),
         (["compare", "--view", "x,y"], "expected AZIMUTH,ELEVATION"),
-        (["turntable", "--fov", "0", "--frames", "2"], "--fov must be in"),
+        (["turntable", "--fov", "0", "--frames", "2"], "argument --fov: expected a number in"),
     ],
 )
 def test_output_and_camera_option_errors_are_one_line(tmp_path, args, message):

@@ -214,3 +214,77 @@ def test_confine_refuses_meshes_outside_the_folder(tmp_path, capsys):
     scene.write_text('[[nodes]]\nmesh = "../secret/m.obj"\n')
     rc, _, err = run(capsys, "render", scene, "--size", "16x16", "-o", tmp_path / "a.png")
     assert rc == 0, err
+
+
+# Every numeric option is checked by the parser: a bad value exits 2 (the README's code for a bad option)
+# in one line, before any work, whatever other options are given (one rule for --background with and
+# without --float-out: finite and in [0, 1e6], as scene files and the API have it).
+BAD_NUMERIC_OPTIONS = [
+    ["render", "--fov", "0"],
+    ["render", "--fov", "nan"],
+    ["render", "--fov", "180"],
+    ["render", "--crease", "0"],
+    ["render", "--crease", "200"],
+    ["render", "--background", "1e308,0,0"],
+    ["render", "--background", "1e308,0,0", "--float-out", "f.npy"],
+    ["render", "--background", "-1,0,0"],
+    ["render", "--eye", "1e31,0,0"],
+    ["render", "--target", "inf,0,0"],
+    ["render", "--view", "0,95"],
+    ["render", "--depth-scale", "0"],
+    ["render", "--error-budget", "inf"],
+    ["render", "--size", "0x0"],
+    ["render", "--msaa", "2"],
+    ["render", "--png-bits", "12"],
+    ["compare", "--fov", "-5"],
+    ["turntable", "--fov", "1e400"],
+    ["turntable", "--frames", "0"],
+    ["web", "--crease", "-1"],
+    ["batch", "x.obj", "-o", "out", "--crease", "0"],
+    ["batch", "x.obj", "-o", "out", "--views", "0"],
+    ["batch", "x.obj", "-o", "out", "--depth-scale", "-2"],
+    ["batch", "x.obj", "-o", "out", "--background", "nan,0,0"],
+    ["batch", "x.obj", "-o", "out", "--workers", "0"],
+    ["bench", "frame", "--subdivisions", "99"],
+    ["bench", "frame", "--repeats", "0"],
+    ["bench", "batch", "--jobs", "0"],
+    ["bench", "batch", "--rounds", "-1"],
+]
+
+
+@pytest.mark.parametrize("argv", BAD_NUMERIC_OPTIONS, ids=[" ".join(a) for a in BAD_NUMERIC_OPTIONS])
+def test_every_bad_numeric_option_exits_2_in_one_line(argv, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    _, err = capsys.readouterr()
+    assert exit_info.value.code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "error: argument --" in lines[0], err
+    assert not list(tmp_path.iterdir())
+
+
+def test_no_numpy_warning_before_an_error_and_a_reduced_texture_says_so(tmp_path):
+    # A normal of 1e300 overflows NumPy's norm (a RuntimeWarning printed before the one-line error), and
+    # a scene file's texture wider than 8192 is reduced to a mip level with the note the README promises.
+    (tmp_path / "n.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1e300 1e300 1e300\nf 1//1 2//1 3//1\n")
+    Image.new("RGB", (8200, 2), (128, 128, 128)).save(tmp_path / "wide.png")
+    (tmp_path / "wide.toml").write_text(
+        '[[nodes]]\nmesh = { shape = "plane" }\nrotate = [90, 0, 0]\nmaterial = { texture = "wide.png" }\n'
+    )
+    script = textwrap.dedent(
+        """
+        import sys
+        from renderer.app.cli import main
+        print("rc", main(["render", "n.obj", "--normals", "file", "-o", "n.png"]), file=sys.stderr)
+        print("rc", main(["render", "wide.toml", "--size", "16x16", "-o", "w.png", "-q"]), file=sys.stderr)
+        """
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    lines = r.stderr.strip().splitlines()
+    assert lines[0].startswith("shade: error: n.obj: stored vertex normal 0") and lines[1] == "rc 1", r.stderr
+    assert "Warning" not in r.stderr
+    assert "wide.png: texture is 8200x2, more than 8192 per side; using its mip level 1 (4100x1)" in lines[2]
+    assert lines[3] == "rc 0" and len(lines) == 4, r.stderr

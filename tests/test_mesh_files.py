@@ -223,7 +223,7 @@ def test_gltf_with_external_buffer(tmp_path):
     ("args", "message"),
     [
         (["--normals", "file"], "stores no vertex normals"),
-        (["--crease", "0"], "--crease must be in (0, 180]"),
+        (["--crease", "0"], "argument --crease: expected a number in (0, 180] degrees"),
         (["--normals", "smooth"], "invalid choice: 'smooth'"),
     ],
 )

@@ -249,3 +249,23 @@ def test_fast_mip_chain_matches_the_float64_box_filter(shape):
     diffs = [np.abs(a.astype(int) - b.astype(int)) for a, b in zip(fast, reference, strict=True)]
     assert max(d.max() for d in diffs) <= 1
     assert np.mean(np.concatenate([d.ravel() for d in diffs]) > 0) < 0.01
+
+
+def test_fractional_mip_level_blends_the_two_levels_around_it():
+    """192×192 random texels on 64×64 pixels: the level of detail is log2(3) = 1.585, between levels 1
+    (96²) and 2 (48²), which differ at every pixel. Trilinear filtering blends their bilinear lookups
+    0.415 : 0.585 (the float64 reference); nearest-mip filtering would show one level alone, 0.09–0.12
+    away. Measured on lavapipe: 4.6e-3 from the reference, its blend weight fitted at 0.564 (its log2
+    is approximate), plus its approximate sRGB decode (test_srgb_decode_on_the_gpu)."""
+    texture = _random_texture(192, 192, seed=3)
+    image = render_array(_plane_scene(texture), SIZE, model=ShadingModel.PHONG)[..., :3]
+    k = np.asarray(KD) * np.asarray(IS)
+    lod = np.log2(192 / SIZE[0])
+    level1, level2 = (bilinear(texture.linear[i], _pixel_uvs())[..., :3] for i in (1, 2))
+    trilinear = k * ((2.0 - lod) * level1 + (lod - 1.0) * level2)
+    assert np.abs(image - trilinear).max() < 1e-2
+    for one_level in (level1, level2):  # what a nearest-mip sampler would show
+        assert np.abs(image - k * one_level).max() > 0.05
+    # The blend weight of level 2 fitted to the image lies strictly between the levels (nearest-mip: 0 or 1).
+    weight = np.sum((image / k - level1) * (level2 - level1)) / np.sum((level2 - level1) ** 2)
+    assert 0.45 < weight < 0.7, weight

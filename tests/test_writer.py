@@ -273,3 +273,50 @@ def test_stdout_gets_the_bytes_and_keeps_append_mode(tmp_path):
         subprocess.run([sys.executable, "-c", code], stdout=f, check=True)
     assert out.read_bytes() == b"start\nPNGDATA"
     assert writer.writes_stdout("/dev/stdout") and not writer.writes_stdout(tmp_path / "x.png")
+
+
+@pytest.mark.parametrize("how", ["bytes", "stream", "by name"])
+def test_every_temporary_is_fsynced_before_its_rename_and_the_folder_after(tmp_path, monkeypatch, how):
+    """Durability, not only atomicity: a rename that reaches the disk before the file's data leaves an
+    empty or torn file after a power cut. Each temporary's own descriptor is fsynced after its last byte
+    and before the rename; the folder is fsynced after the renames. (Without these fsyncs every other
+    test here still passes.)"""
+    events: list[tuple] = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(("fsync", os.path.realpath(f"/proc/self/fd/{fd}"), os.fstat(fd).st_size))
+        return real_fsync(fd)
+
+    def replace(src, dst, **kwargs):
+        events.append(("replace", os.path.realpath(src), os.path.realpath(dst)))
+        return real_replace(src, dst, **kwargs)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    payload = b"x" * 70_000
+
+    def stream(f):
+        for i in range(0, len(payload), 10_000):
+            f.write(payload[i : i + 10_000])
+
+    def by_name(name):
+        with open(name, "wb") as f:
+            f.write(payload)
+
+    content = {"bytes": payload, "stream": stream, "by name": writer.ByName(by_name)}[how]
+    (tmp_path / "b.bin").write_bytes(b"old")  # one replaced, one new
+    with OutputSet() as out:
+        out.add(tmp_path / "a.bin", content)
+        out.add(tmp_path / "b.bin", content)
+    assert (tmp_path / "a.bin").read_bytes() == payload == (tmp_path / "b.bin").read_bytes()
+    renames = [i for i, e in enumerate(events) if e[0] == "replace"]
+    assert len(renames) == 2
+    for i in renames:
+        temp = events[i][1]
+        synced = [j for j, e in enumerate(events[:i]) if e[0] == "fsync" and e[1] == temp]
+        assert synced, f"{temp} renamed without an fsync of its own"
+        assert events[synced[-1]][2] == len(payload)  # after the last byte, not before it
+    folder = str(tmp_path.resolve())
+    after = [e for e in events[renames[-1] :] if e[0] == "fsync"]
+    assert any(e[1] == folder for e in after), "the folder is not fsynced after the renames"

@@ -137,8 +137,10 @@ class _FrameSlot:
 
 @dataclass
 class _NodeMemo:
-    """A node's per-frame work, valid while its world matrix (the same cached array) and material stay."""
+    """A node's per-frame work, valid while its world matrix (the same cached array), material and mesh
+    contents stay."""
 
+    content: object  # the mesh's Content it was made for
     world: np.ndarray
     material: tuple
     index: int  # the node's id output (its place in the drawable order)
@@ -180,8 +182,10 @@ class Renderer:
         # buffer would all see the last camera.
         self._slots: list[_FrameSlot] = []
         self._frame_slot(0)
-        self._meshes: dict[tuple[int, VertexLayout], GpuMesh] = {}  # (id(mesh), layout) → its buffers
-        self._edges: dict[int, tuple[object, int]] = {}  # id(mesh) → (line-list index buffer, count)
+        # Meshes by their Content (renderer/scene/content.py): copies of a loaded mesh share one upload,
+        # and a mesh given new arrays is uploaded again.
+        self._meshes: dict[tuple[int, VertexLayout], GpuMesh] = {}  # (id(content), layout) → its buffers
+        self._edges: dict[int, tuple[object, int]] = {}  # id(content) → (line-list index buffer, count)
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
         self._watched: set[int] = set()
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
@@ -239,17 +243,17 @@ class Renderer:
 
     def gpu_mesh(self, node: Node, layout: VertexLayout, stats: FrameStats | None = None) -> GpuMesh:
         """The node's mesh in ``layout`` on the GPU, uploaded on first use (counted in ``stats``)."""
-        key = (id(node.mesh), layout)
+        key = (id(node.mesh.content), layout)
         if key not in self._meshes:
             self._meshes[key] = upload(self.device, node.mesh, layout, label=node.name)
-            self._watch(node.mesh)
+            self._watch(node.mesh.content)
             if stats is not None:
                 stats.meshes_uploaded += 1
         return self._meshes[key]
 
     def edge_buffer(self, node: Node) -> tuple[object, int]:
         """(index buffer, count) of the mesh's unique edges, as line-list pairs."""
-        key = id(node.mesh)
+        key = id(node.mesh.content)
         if key not in self._edges:
             f = node.mesh.faces
             edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
@@ -258,14 +262,14 @@ class Renderer:
                 label=f"{node.name} edges", data=edges, usage=wgpu.BufferUsage.INDEX
             )
             self._edges[key] = (buf, edges.size)
-            self._watch(node.mesh)
+            self._watch(node.mesh.content)
         return self._edges[key]
 
     def forget(self, node: Node) -> None:
         """Release a node's uniform buffers and its mesh's buffers now (when replacing its mesh)."""
         self._release(id(node))
         if node.mesh is not None:
-            self._release(id(node.mesh))
+            self._release(id(node.mesh.content))
 
     def _node_resources(self, node: Node, stats: FrameStats | None = None):
         if id(node) not in self._nodes:
@@ -351,9 +355,17 @@ class Renderer:
         matrix or material changed since the last frame (then its uniform blocks are due again)."""
         memo = self._node_memo.get(id(node))
         material = material_key(node.material)
-        if memo is None or memo.world is not world or memo.material != material or memo.index != index:
+        content = node.mesh.content  # another mesh, or new arrays: another bounding sphere
+        if (
+            memo is None
+            or memo.world is not world
+            or memo.material != material
+            or memo.index != index
+            or memo.content is not content
+        ):
             centre, radius = node.mesh.bounding_sphere
             memo = _NodeMemo(
+                content=content,
                 world=world,
                 material=material,
                 index=index,

@@ -1,8 +1,14 @@
 """Render a scene offscreen: to a linear float32 array (``render_array``: measuring, ``--float-out``, the
 tests) or to the 8-bit sRGB display image (``render_display``: the PNG of ``shade render``, the turntable).
+
+One device per process, used by one thread at a time: every function here holds ``DEVICE_LOCK`` while it
+touches the device, its cached targets or the renderer's per-frame state (wgpu-native aborts the process
+when two threads record into shared objects at once). Serialising costs no parallelism worth having here:
+lavapipe already rasterises one frame on every core, and a second device would double the memory.
 """
 
 import io
+import threading
 from contextlib import contextmanager
 
 import numpy as np
@@ -12,12 +18,20 @@ from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
 
 _cache: dict = {}
+# Held around every use of the device; re-entrant, so a caller may hold it across several renders (the
+# Python API holds it from validation to readback, so a scene is not changed by another call meanwhile).
+DEVICE_LOCK = threading.RLock()
 # A scene shown in Jupyter is rendered at its own size, scaled to at most this width.
 PREVIEW_WIDTH = 768
 
 
 def get_renderer():
     """The process's device and renderer, made on first use (pipelines and buffers are cached in it)."""
+    with DEVICE_LOCK:
+        return _get_renderer()
+
+
+def _get_renderer():
     if "renderer" not in _cache:
         from renderer.gpu.device import get_device
         from renderer.gpu.frame import Renderer
@@ -106,12 +120,13 @@ def render_array(
 
     ``renderer``: another ``Renderer`` on the same device (the stress suite's naive variants).
     """
-    renderer = renderer or get_renderer()
-    size = size or scene.size
-    target = _target(renderer, size, msaa, display=False, srgb=True, outputs=False)
-    with _one_line_failures(size):
-        renderer.render(scene, target.target, model=model, interpolation=interpolation)
-        return target.read()
+    with DEVICE_LOCK:
+        renderer = renderer or get_renderer()
+        size = size or scene.size
+        target = _target(renderer, size, msaa, display=False, srgb=True, outputs=False)
+        with _one_line_failures(size):
+            renderer.render(scene, target.target, model=model, interpolation=interpolation)
+            return target.read()
 
 
 def render_display(
@@ -140,12 +155,13 @@ def render_display(
         finite = np.isfinite(linear[..., :3]).all(axis=2)
         image = np.dstack([to_8bit(linear, srgb), np.where(finite, 255, 0).astype(np.uint8)])
     else:
-        renderer = get_renderer()
-        size = size or scene.size
-        target = _target(renderer, size, msaa, display=True, srgb=srgb, outputs=False)
-        with _one_line_failures(size):
-            renderer.render(scene, target.target, model=model, interpolation=interpolation)
-            image = target.read_display()
+        with DEVICE_LOCK:
+            renderer = get_renderer()
+            size = size or scene.size
+            target = _target(renderer, size, msaa, display=True, srgb=srgb, outputs=False)
+            with _one_line_failures(size):
+                renderer.render(scene, target.target, model=model, interpolation=interpolation)
+                image = target.read_display()
     if check and (bad := non_finite_pixels(image)):
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     return image
@@ -175,12 +191,13 @@ def render_outputs(
 ) -> dict[str, np.ndarray]:
     """One frame drawn once into colour and the extra targets: ``color`` (H, W, 4) as ``render_array``,
     ``depth`` (H, W) float32 view depth, ``normal`` (H, W, 3) float32, ``id`` (H, W) int32."""
-    renderer = renderer or get_renderer()
-    size = size or scene.size
-    target = _target(renderer, size, 1, display=False, srgb=True, outputs=True)
-    with _one_line_failures(size):
-        renderer.render(scene, target.target, model=model, interpolation=interpolation)
-        return {"color": target.read(), **target.read_outputs()}
+    with DEVICE_LOCK:
+        renderer = renderer or get_renderer()
+        size = size or scene.size
+        target = _target(renderer, size, 1, display=False, srgb=True, outputs=True)
+        with _one_line_failures(size):
+            renderer.render(scene, target.target, model=model, interpolation=interpolation)
+            return {"color": target.read(), **target.read_outputs()}
 
 
 def preview_png(scene: Scene) -> bytes:

@@ -1,8 +1,8 @@
 """Textures on the GPU: an rgba8unorm-srgb texture with the CPU-built mip chain, a trilinear sampler with
 the texture's wrap modes, and the bind group (group 2) textured pipelines read them through.
 
-One upload per ``Texture`` object (the truck's body and wheels share one), released when the Texture is
-garbage-collected, like the renderer's other caches.
+One upload per set of texels and wrap modes (the truck's body and wheels share one; so do copies of a
+loaded texture), released when those texels are garbage-collected, like the renderer's other caches.
 """
 
 import weakref
@@ -16,7 +16,9 @@ from renderer.scene.textures import Texture
 class GpuTextures:
     def __init__(self, device, layout):
         self.device, self.layout = device, layout
-        self._entries: dict[int, tuple[object, object]] = {}  # id(texture) → (GPU texture, bind group)
+        # By the texels' Content and the wrap modes (the sampler's): copies of a loaded texture share one
+        # upload; new texels or another wrap mode are uploaded again.
+        self._entries: dict[tuple, tuple[object, object]] = {}  # (id(content), wrap) → (texture, group)
         self.bytes_uploaded = 0
 
     @property
@@ -24,13 +26,14 @@ class GpuTextures:
         return len(self._entries)
 
     def bind_group(self, texture: Texture):
-        if id(texture) not in self._entries:
-            self._entries[id(texture)] = self._upload(texture)
-            weakref.finalize(texture, self._release, id(texture)).atexit = False
-        return self._entries[id(texture)][1]
+        key = (id(texture.content), tuple(texture.wrap))
+        if key not in self._entries:
+            self._entries[key] = self._upload(texture)
+            weakref.finalize(texture.content, self._release, key).atexit = False
+        return self._entries[key][1]
 
-    def _release(self, oid: int) -> None:
-        entry = self._entries.pop(oid, None)
+    def _release(self, key: tuple) -> None:
+        entry = self._entries.pop(key, None)
         if entry is not None:
             entry[0].destroy()
 

@@ -20,6 +20,7 @@ a UV seam stays split (normals.carry_attributes). Materials: renderer/io/file_ma
 
 import os
 import stat
+import threading
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,6 +73,7 @@ _cache: "OrderedDict[tuple, MeshFile]" = OrderedDict()
 CACHE_FILES = 8
 CACHE_BYTES = 512 * 2**20
 MAX_FILE_NODES = 1_000_000  # glTF nodes per file: beyond that, refuse rather than walk for minutes
+_cache_lock = threading.Lock()  # the cache is shared by every thread of the process (shade.load)
 
 
 def _nbytes(mesh_file: "MeshFile") -> int:
@@ -79,6 +81,11 @@ def _nbytes(mesh_file: "MeshFile") -> int:
 
 
 def _remember(key: tuple, mesh_file: "MeshFile") -> None:
+    with _cache_lock:
+        _remember_locked(key, mesh_file)
+
+
+def _remember_locked(key: tuple, mesh_file: "MeshFile") -> None:
     _cache[key] = mesh_file
     _cache.move_to_end(key)
     while len(_cache) > CACHE_FILES or (len(_cache) > 1 and sum(map(_nbytes, _cache.values())) > CACHE_BYTES):
@@ -106,9 +113,13 @@ def load_mesh_file(
     if st is not None and stat.S_ISREG(st.st_mode):
         key = (str(path.resolve()), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
         key += (normals, crease, paths.confinement_root(), confined)
-        cached = _cache.get(key)
-        if cached is not None and _signature(cached.reads.files) == cached.dependencies:
-            _cache.move_to_end(key)
+        with _cache_lock:
+            cached = _cache.get(key)
+            if cached is not None and _signature(cached.reads.files) == cached.dependencies:
+                _cache.move_to_end(key)
+            else:
+                cached = None
+        if cached is not None:
             paths.replay(cached.reads)  # what it was made from, for a batch job's digest
             return cached
     with paths.recording() as reads:
@@ -477,7 +488,8 @@ def _stored_normals(geom) -> np.ndarray | None:
 
 
 def clear_cache() -> None:
-    _cache.clear()
+    with _cache_lock:
+        _cache.clear()
 
 
 def describe(mesh_file: MeshFile) -> str:

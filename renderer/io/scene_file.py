@@ -17,6 +17,7 @@ from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
+from renderer.scene import checks
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import DirectionalLight, PointLight
 from renderer.scene.materials import Interpolation, Material, ShadingModel
@@ -24,10 +25,10 @@ from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import WRAP_MODES
 
-COORD_MAX = 1e30  # positions, directions, scales: far inside float32 once made camera-relative
-COLOUR_MAX = 1e6  # colours, intensities and shininess
+# The bounds of renderer.scene.checks, the one place they are written: coordinates within ±1e30,
+# colours, intensities and shininess in [0, 1e6], sides up to 16384.
+COORD_MAX, COLOUR_MAX, MAX_SIZE = checks.COORD_MAX, checks.COLOUR_MAX, checks.MAX_SIZE
 MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 MiB
-MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
 
 
 class _Table:
@@ -193,8 +194,19 @@ def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = 
     scene.lights = [_light(t) for t in top.array_of_tables("lights")]
     _nodes(top.array_of_tables("nodes"), scene, base, confine)
     top.done()
+    _texture_notes(scene)
     scene.validate()
     return scene
+
+
+def _texture_notes(scene: Scene) -> None:
+    """What loading a ``texture =`` image changed (a side over 8192 reduced to a mip level) joins the
+    scene's notes, once per note, as a mesh file's own textures' notes do."""
+    for node in scene.walk():
+        texture = node.material.texture
+        for note in texture.notes if texture is not None else ():
+            if note not in scene.notes:
+                scene.notes.append(note)
 
 
 def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:

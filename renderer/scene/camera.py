@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.scene import transforms
+from renderer.scene import checks, transforms
 
 PROJECTIONS = ("perspective", "orthographic")
 
@@ -92,20 +92,14 @@ class Camera:
     def validate(self) -> None:
         """Fail now, naming the camera's problem, rather than at the first frame."""
         for name in ("eye", "target", "up"):
-            vector(getattr(self, name), f"camera.{name}")
+            checks.vector(getattr(self, name), f"camera.{name}")
         for name in ("fov_y", "near", "far", "ortho_height", "fx", "fy", "cx", "cy"):
             value = getattr(self, name, None)
-            if value is not None and not (
-                isinstance(value, int | float | np.floating | np.integer)
-                and not isinstance(value, bool)
-                and math.isfinite(value)
-            ):
-                raise ShadeError(f"camera.{name}: expected a finite number, got {_short(value)}")
+            if value is not None or name in ("fov_y", "near", "far", "ortho_height"):
+                checks.number(value, f"camera.{name}", -checks.COORD_MAX, checks.COORD_MAX)
         size = self.intrinsics_size
-        if size is not None and not (
-            len(size) == 2 and all(isinstance(v, int | np.integer) and v > 0 for v in size)
-        ):
-            raise ShadeError(f"camera.intrinsics_size: expected (width, height) > 0, got {_short(size)}")
+        if size is not None:
+            checks.size(size, "camera.intrinsics_size")
         _check_projection(self.projection)
         if self.has_intrinsics:
             if any(v is None for v in (self.fx, self.fy, self.cx, self.cy)):

@@ -14,6 +14,7 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.scene import memory
 from renderer.scene import normals as normals_module
+from renderer.scene.content import Content
 from renderer.scene.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
 
 __all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "face_normals", "make_mesh"]
@@ -22,8 +23,44 @@ __all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
+# Each array field: (dtype, columns, what kinds of input are accepted). Positions must not be bool, faces
+# must be integers (a float index would be truncated without a word).
+_ARRAY_FIELDS = {
+    "positions": (np.float64, 3, "fiu"),
+    "normals": (np.float64, 3, "fiu"),
+    "faces": (np.int64, 3, "iu"),
+    "uvs": (np.float64, 2, "fiu"),
+    "colors": (np.float64, 3, "fiu"),
+}
+_OPTIONAL = {"uvs", "colors"}
+
+
+def frozen_array(value, what: str, dtype, columns: int, kinds: str) -> np.ndarray:
+    """``value`` as a read-only C-contiguous (n, columns) array of ``dtype`` (a view when it already is
+    one, else a converted copy), or a one-line ShadeError naming ``what``."""
+    try:
+        array = np.asarray(value)
+    except Exception:  # ragged lists, objects NumPy cannot hold
+        array = None
+    if array is None or array.dtype.kind not in kinds or array.ndim != 2 or array.shape[1] != columns:
+        got = f"{array.dtype} array of shape {array.shape}" if array is not None else type(value).__name__
+        kind = "integers" if kinds == "iu" else "numbers"
+        raise ShadeError(f"{what}: expected an (n, {columns}) array of {kind}, got {got}")
+    array = np.ascontiguousarray(array, dtype=dtype)
+    if array.flags.writeable:
+        array = array.view()
+        array.flags.writeable = False
+    return array
+
+
 @dataclass
 class Mesh:
+    """Vertex positions, unit normals and counter-clockwise faces, with optional texture coordinates and
+    vertex colours. The arrays are read-only (views of what is given, converted to float64 / int64): to
+    change a mesh, assign a new array (``mesh.positions = mesh.positions * 2``), which drops what was
+    derived from the old one and has the renderer upload it again. Contents are checked when a scene is
+    validated (``shade.render`` does it): finite values, indices within range."""
+
     positions: np.ndarray  # (n, 3) float64
     normals: np.ndarray  # (n, 3) float64, unit length
     faces: np.ndarray  # (m, 3) int64, counter-clockwise front
@@ -33,6 +70,15 @@ class Mesh:
     uvs: np.ndarray | None = None
     # Per-vertex linear RGB (n, 3) float64 that multiplies ka and kd like a texture (a file's vertex colours).
     colors: np.ndarray | None = None
+
+    def __setattr__(self, name, value):
+        if name in _ARRAY_FIELDS:
+            if not (value is None and name in _OPTIONAL):
+                value = frozen_array(value, f"mesh.{name}", *_ARRAY_FIELDS[name])
+            for derived in ("closed", "bounding_sphere", "_checked"):
+                self.__dict__.pop(derived, None)
+            object.__setattr__(self, "content", Content())
+        object.__setattr__(self, name, value)
 
     @property
     def triangle_count(self) -> int:

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.scene import transforms
-from renderer.scene.camera import Camera, vector
+from renderer.scene import checks, transforms, validation
+from renderer.scene.camera import Camera
 from renderer.scene.lights import MAX_LIGHTS, Light
 from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
 from renderer.scene.meshes import Mesh
@@ -49,6 +49,31 @@ class Node:
         if self.matrix is not None:
             return self.matrix
         return transforms.trs(self.translate, self.rotate, self.scale)
+
+
+def _check_node(node: Node) -> None:
+    """One node's fields (its children are checked as nodes of their own)."""
+    if not isinstance(node.name, str):
+        raise ShadeError(f"node.name: expected a string, got {checks.short(node.name)}")
+    what = f"node {node.name[:80]!r}"
+    if node.mesh is not None:
+        validation.check_mesh(node.mesh, f"{what}: mesh")
+    checks.vector(node.translate, f"{what}: translate")
+    checks.vector(node.rotate, f"{what}: rotate")
+    checks.vector(node.scale, f"{what}: scale")
+    if node.matrix is not None:
+        m = np.asarray(node.matrix) if isinstance(node.matrix, np.ndarray | list | tuple) else None
+        if m is None or m.shape != (4, 4) or m.dtype.kind not in "iuf" or not np.isfinite(m).all():
+            raise ShadeError(f"{what}: matrix: expected a finite 4x4 array, got {checks.short(node.matrix)}")
+        if np.abs(m).max() > checks.COORD_MAX:
+            raise ShadeError(f"{what}: matrix: values must be within ±1e30")
+    validation.check_material(node.material, f"{what}: material")
+    if node.model is not None:
+        node.model = as_enum(ShadingModel, node.model, f"{what}: model")
+    if node.interpolation is not None:
+        node.interpolation = as_enum(Interpolation, node.interpolation, f"{what}: interpolation")
+    if node.parent is not None and not isinstance(node.parent, Node):
+        raise ShadeError(f"{what}: parent: expected a shade.Node or None, got {type(node.parent).__name__}")
 
 
 # How a Scene shows itself in Jupyter (``Scene._repr_png_``): the public API registers the function that
@@ -188,32 +213,50 @@ class Scene:
             made.append(child)
 
     def validate(self) -> None:
-        """Fail now, in one line naming the problem, for what the GPU would silently get wrong: models
-        given as strings are normalised ("FLAT" → flat), lights must be finite and within float32 reach."""
+        """Fail now, in one line naming the field, for anything the GPU would get wrong or a later step
+        would trip over (every field of every part: renderer/scene/checks.py and validation.py); models
+        given as strings are normalised ("FLAT" → flat). ``shade.render`` calls it before any GPU work."""
+        checks.instance(self.camera, "scene.camera", Camera, "a shade.Camera")
+        self.camera.validate()
+        if not isinstance(self.lights, list | tuple):
+            raise ShadeError(f"scene.lights: expected a list of lights, got {type(self.lights).__name__}")
         if len(self.lights) > MAX_LIGHTS:
             raise ShadeError(f"scene has {len(self.lights)} lights; at most {MAX_LIGHTS} are supported")
-        self.model = as_enum(ShadingModel, self.model, "scene.model")
-        for node in self.walk():
-            if node.model is not None:
-                node.model = as_enum(ShadingModel, node.model, f"node {node.name!r}: model")
-            if node.interpolation is not None:
-                node.interpolation = as_enum(
-                    Interpolation, node.interpolation, f"node {node.name!r}: interpolation"
-                )
         for i, light in enumerate(self.lights):
-            where = "position" if hasattr(light, "position") else "direction"
-            point = vector(getattr(light, where), f"lights[{i}].{where}")
-            if np.abs(point).max() > 1e30 or (where == "direction" and not point.any()):
-                raise ShadeError(f"lights[{i}].{where}: must be non-zero and within ±1e30")
-            color = vector(light.color, f"lights[{i}].color")
-            if color.min() < 0 or color.max() > 1e6:
-                raise ShadeError(f"lights[{i}].color: each channel must be in [0, 1e6]")
+            validation.check_light(light, f"lights[{i}]")
+        checks.colour(self.ambient, "scene.ambient")
+        checks.colour(self.background, "scene.background")
+        checks.size(self.size, "scene.size")
+        if self.model is None:
+            raise ShadeError("scene.model must be one of flat, gouraud, phong; got None")
+        self.model = as_enum(ShadingModel, self.model, "scene.model")
+        if not isinstance(self.roots, list):
+            raise ShadeError(f"scene.roots: expected a list of nodes, got {type(self.roots).__name__}")
+        for node in self._checked_nodes():
+            _check_node(node)
         for node, world in self.drawables():
             try:
                 transforms.normal_from_model(world)
             except ShadeError as exc:
                 raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
             check_precision(node.name, node.mesh, world)
+
+    def _checked_nodes(self) -> list[Node]:
+        """Every node, each reached once: a node reached twice (a cycle, or one node under two parents)
+        is refused, since walking it would never end or draw it twice."""
+        seen: set[int] = set()
+        out, stack = [], list(reversed(self.roots))
+        while stack:
+            node = stack.pop()
+            checks.instance(node, "scene node", Node, "a shade.Node")
+            if id(node) in seen:
+                raise ShadeError(f"node {checks.short(node.name)}: reached twice (a cycle, or two parents)")
+            seen.add(id(node))
+            out.append(node)
+            if not isinstance(node.children, list):
+                raise ShadeError(f"node {checks.short(node.name)}.children: expected a list of nodes")
+            stack.extend(reversed(node.children))
+        return out
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """(centre, radius): the centre of the world-space bounds and the sphere about it that holds every

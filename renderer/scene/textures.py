@@ -17,6 +17,9 @@ from functools import cached_property
 
 import numpy as np
 
+from renderer.errors import ShadeError
+from renderer.scene.content import Content
+
 WRAP_MODES = ("repeat", "clamp-to-edge", "mirror-repeat")
 
 
@@ -106,14 +109,43 @@ def _encode_fast(linear_rgba: np.ndarray) -> np.ndarray:
     return out
 
 
+def _frozen_texels(value) -> np.ndarray:
+    try:
+        array = np.asarray(value)
+    except Exception:
+        array = None
+    if array is None or array.dtype != np.uint8 or array.ndim != 3 or array.shape[2] != 4:
+        got = f"{array.dtype} array of shape {array.shape}" if array is not None else type(value).__name__
+        raise ShadeError(f"texture.texels: expected an (h, w, 4) uint8 array, got {got}")
+    if min(array.shape[:2]) < 1:
+        raise ShadeError(
+            f"texture.texels: an image of at least 1x1 texels, got {array.shape[1]}x{array.shape[0]}"
+        )
+    array = np.ascontiguousarray(array)
+    if array.flags.writeable:
+        array = array.view()
+        array.flags.writeable = False
+    return array
+
+
 @dataclass(eq=False)
 class Texture:
-    """An sRGB-encoded RGBA8 image (row 0 at the top) with its wrap modes (u, then v)."""
+    """An sRGB-encoded RGBA8 image (row 0 at the top) with its wrap modes (u, then v). ``texels`` is
+    read-only (a view of what is given): assign a new array to change it, which drops the mip chain made
+    from the old one and has the renderer upload it again."""
 
     texels: np.ndarray  # (h, w, 4) uint8, sRGB-encoded colour, linear alpha
     source: str  # where it came from, for messages and labels
     wrap: tuple[str, str] = ("repeat", "repeat")
     notes: list[str] = field(default_factory=list)
+
+    def __setattr__(self, name, value):
+        if name == "texels":
+            value = _frozen_texels(value)
+            for derived in ("mips", "linear"):
+                self.__dict__.pop(derived, None)
+            object.__setattr__(self, "content", Content())
+        object.__setattr__(self, name, value)
 
     @property
     def size(self) -> tuple[int, int]:

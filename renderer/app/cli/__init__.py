@@ -2,6 +2,7 @@
 builds the parser and turns every error into one line. The work happens in the other packages."""
 
 import argparse
+import contextlib
 import sys
 
 from renderer.app.cli import batch, bench, common, compare, demo, diff, render, stress, turntable, web
@@ -47,6 +48,20 @@ def build_parser() -> common.Parser:
     return parser
 
 
+@contextlib.contextmanager
+def _quiet_numpy():
+    """No NumPy floating-point warnings on stderr while a command runs: every result that matters is
+    checked for NaN and Inf and refused in one line naming the input, so a RuntimeWarning (an overflow
+    in the norm of a hostile normal, say) would only print two misleading lines before that one."""
+    import warnings
+
+    import numpy as np
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"numpy(\.|$)")
+        yield
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -56,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     from renderer.io.writer import Terminated, signal_cleanup
 
     try:
-        with signal_cleanup():  # SIGINT/SIGTERM remove temporary files, then end the command below
+        with signal_cleanup(), _quiet_numpy():  # SIGINT/SIGTERM remove temporaries, then end the command
             return COMMANDS[args.command].run(args)
     except common.ShadeError as exc:
         message = str(exc)

@@ -53,7 +53,7 @@ def add_parser(sub) -> None:
     )
     b.add_argument(
         "--views",
-        type=int,
+        type=common.count(1, 3600),
         metavar="N",
         help="N views per input from azimuths 360°/N apart at elevation 0, each framed to fit, as "
         "shade render --view AZ,0 (default: the input's own camera)",
@@ -66,7 +66,7 @@ def add_parser(sub) -> None:
         choices=["auto", "file", "averaged", "area", "angle", "flat"],
         help="vertex normals of mesh-file inputs (as for render)",
     )
-    b.add_argument("--crease", type=float, metavar="DEG", help="crease angle of mesh-file inputs")
+    b.add_argument("--crease", type=common.crease, metavar="DEG", help="crease angle of mesh-file inputs")
     b.add_argument("--background", type=common.rgb, metavar="R,G,B", help="linear background colour")
     b.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
     b.add_argument(
@@ -78,7 +78,7 @@ def add_parser(sub) -> None:
     )
     b.add_argument("--transparent", action="store_true", help="RGBA PNG, alpha = coverage")
     b.add_argument("--png-bits", type=int, choices=(8, 16), help="bits per PNG channel (default 8)")
-    b.add_argument("--depth-scale", type=float, metavar="S", help="depth PNG scale (default 1000)")
+    b.add_argument("--depth-scale", type=common.positive, metavar="S", help="depth PNG scale (default 1000)")
     b.add_argument(
         "--name",
         metavar="PATTERN",

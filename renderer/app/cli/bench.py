@@ -21,7 +21,12 @@ def add_parser(sub) -> None:
         description="Median, min and max wall time of warm frames of one icosphere under one point light, "
         "including the rgba32float readback (which also waits for the GPU), after one untimed first frame.",
     )
-    f.add_argument("--subdivisions", type=int, default=6, help="icosphere subdivisions (6: 81,920 triangles)")
+    f.add_argument(
+        "--subdivisions",
+        type=common.count(0, 9),
+        default=6,
+        help="icosphere subdivisions (6: 81,920 triangles)",
+    )
     f.add_argument(
         "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
     )
@@ -146,11 +151,13 @@ def add_parser(sub) -> None:
         "timed from start to exit, rounds alternating; then where a job's time goes, from a cProfile of "
         "the in-process batch.",
     )
-    bb.add_argument("--jobs", type=int, default=200, help="jobs per side (default 200)")
+    bb.add_argument("--jobs", type=common.count(1, 100_000), default=200, help="jobs per side (default 200)")
     bb.add_argument(
         "--size", type=common.size, default=(128, 128), metavar="WxH", help="image size (default 128x128)"
     )
-    bb.add_argument("--rounds", type=int, default=1, help="rounds, alternating the sides (default 1)")
+    bb.add_argument(
+        "--rounds", type=common.count(1, 100), default=1, help="rounds, alternating the sides (default 1)"
+    )
     bb.add_argument("--no-render", action="store_true", help="skip the N shade render processes (slow)")
     bb.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 

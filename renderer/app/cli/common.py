@@ -1,6 +1,7 @@
 """What every command shares: the one-line-error parser, argument validators, input loading, progress."""
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -22,13 +23,43 @@ def size(text: str) -> tuple[int, int]:
 
 
 def rgb(text: str) -> tuple[float, float, float]:
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != 3 or not all(v == v and abs(v) != float("inf") for v in values):
+    """A linear colour: three finite numbers in [0, 1e6], the one rule of scene files and the API
+    (renderer.scene.checks), whatever else is asked for (--float-out or not)."""
+    from renderer.scene.checks import COLOUR_MAX
+
+    values = _floats(text)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"expected R,G,B (three finite numbers), got {text!r}")
+    if not all(0.0 <= v <= COLOUR_MAX for v in values):
+        raise argparse.ArgumentTypeError(f"each channel must be in [0, {COLOUR_MAX:g}], got {text!r}")
     return values
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        return ()
+
+
+def number(low: float, high: float, low_open: bool = False, unit: str = ""):
+    """A finite number in [low, high] (``low_open``: in (low, high]): every numeric option is checked by
+    the parser, so a bad value exits 2 with one line, like any other bad option."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        inside = (low < value if low_open else low <= value) and value <= high
+        if not inside:
+            left = "(" if low_open else "["
+            raise argparse.ArgumentTypeError(
+                f"expected a number in {left}{low:g}, {high:g}]{unit}, got {text!r}"
+            )
+        return value
+
+    return parse
 
 
 def rect(text: str) -> tuple[int, int, int, int]:
@@ -67,6 +98,11 @@ def count(low: int = 1, high: int | None = None):
         return value
 
     return parse
+
+
+# A crease angle (--crease of render, batch and web): degrees in (0, 180].
+def crease(text: str) -> float:
+    return number(0.0, 180.0, low_open=True, unit=" degrees")(text)
 
 
 def positive(text: str) -> float:
@@ -168,16 +204,26 @@ def progress(message: str) -> None:
 
 
 def numbers(count: int, what: str):
+    """``count`` finite comma-separated numbers within ±1e30 (coordinates, as scene files have them)."""
+    from renderer.scene.checks import COORD_MAX
+
     def parse(text: str) -> tuple[float, ...]:
-        try:
-            values = tuple(float(v) for v in text.split(","))
-        except ValueError:
-            values = ()
-        if len(values) != count or not all(v == v and abs(v) != float("inf") for v in values):
+        values = _floats(text)
+        if len(values) != count or not all(math.isfinite(v) for v in values):
             raise argparse.ArgumentTypeError(f"expected {what} ({count} finite numbers), got {text!r}")
+        if not all(abs(v) <= COORD_MAX for v in values):
+            raise argparse.ArgumentTypeError(f"each value must be within ±{COORD_MAX:g}, got {text!r}")
         return values
 
     return parse
+
+
+def view(text: str) -> tuple[float, float]:
+    """--view AZ,EL: two finite numbers of degrees, the elevation in [-90, 90]."""
+    azimuth, elevation = numbers(2, "AZIMUTH,ELEVATION")(text)
+    if not -90.0 <= elevation <= 90.0:
+        raise argparse.ArgumentTypeError(f"the elevation must be in [-90, 90] degrees, got {text!r}")
+    return azimuth, elevation
 
 
 def add_camera_options(p) -> None:
@@ -185,7 +231,7 @@ def add_camera_options(p) -> None:
     g = p.add_argument_group("camera (override the scene's)")
     g.add_argument(
         "--view",
-        type=numbers(2, "AZIMUTH,ELEVATION"),
+        type=view,
         metavar="AZ,EL",
         help="look from this direction, degrees: azimuth about +Y from +Z toward +X, elevation up from the "
         "XZ plane; the camera is placed to fit the scene's bounds (default for a mesh file: 19.3,15.9)",
@@ -200,7 +246,7 @@ def add_camera_options(p) -> None:
     g.add_argument("--up", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="up direction (world)")
     g.add_argument(
         "--fov",
-        type=float,
+        type=number(0.01, 179.0, unit=" degrees"),
         metavar="DEG",
         help="vertical field of view in degrees (a perspective camera; replaces intrinsics or orthographic)",
     )
@@ -214,9 +260,7 @@ def apply_camera_options(scene, args) -> None:
     from renderer.io.scene_file import fit_depth_range, frame
 
     cam = scene.camera
-    if args.fov is not None:
-        if not 0.01 <= args.fov <= 179.0:
-            raise ShadeError(f"--fov must be in [0.01, 179] degrees, got {args.fov:g}")
+    if args.fov is not None:  # in [0.01, 179]: checked by the parser
         cam = replace(cam, fov_y=args.fov, projection="perspective", fx=None, fy=None, cx=None, cy=None)
     scene.camera = cam
     if args.view is not None:

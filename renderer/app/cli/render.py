@@ -112,7 +112,7 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--crease",
-        type=float,
+        type=common.crease,
         metavar="DEG",
         help="split vertices where faces meet at more than DEG degrees (mesh-file INPUT)",
     )

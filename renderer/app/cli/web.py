@@ -44,7 +44,7 @@ def add_parser(sub) -> None:
         default="auto",
         help="vertex normals of a mesh-file INPUT (as for render)",
     )
-    w.add_argument("--crease", type=float, metavar="DEG", help="crease angle of a mesh-file INPUT")
+    w.add_argument("--crease", type=common.crease, metavar="DEG", help="crease angle of a mesh-file INPUT")
     w.add_argument(
         "--check",
         action="store_true",
