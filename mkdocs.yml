@@ -36,6 +36,7 @@ nav:
   - Getting started: getting-started.md
   - Command line: cli.md
   - Python API: api.md
+  - "API: threads, ownership, bad input": api-safety.md
   - Scene format: scene-format.md
   - Cameras and outputs: cameras-outputs.md
   - The course: course.md

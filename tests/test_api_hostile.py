@@ -148,6 +148,11 @@ CASES = [
     *[(f"render msaa={_r(v)}", _render(msaa=v), "msaa") for v in (4.0, 2, 0, -4, "4", True, None, 8, NAN)],
     ("render msaa with outputs", _render(msaa=4, outputs=("color", "depth")), "msaa=1 only"),
     *[(f"render camera={_r(v)}", _render(camera=v), "camera") for v in ({"eye": (0, 0, 3)}, "cam", 4)],
+    *[
+        (f"render views={_r(v)}", _render(views=v), "views")
+        for v in ("cams", 42, [42], [], iter([]), [shade.Camera(eye=(NAN, 0, 0))], shade.Camera(), {"a": 1})
+    ],
+    ("render views and camera", _render(views=[shade.Camera()], camera=shade.Camera()), "not both"),
     # --- Camera fields (through render's camera= and scene.camera) ---
     *[(f"camera eye={_r(v)}", _camera(eye=v), "camera.eye") for v in BAD_VECTORS],
     *[(f"camera target={_r(v)}", _camera(target=v), "camera.target") for v in BAD_VECTORS[:4]],

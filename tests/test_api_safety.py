@@ -1,6 +1,7 @@
 """The Python API from several threads at once, and the objects ``load`` returns owned by the caller:
 editing one never changes a later load, and an edit always reaches the next image."""
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -63,8 +64,10 @@ def test_several_threads_render_at_once_each_as_alone():
     assert "threads 8 renders 24" in run.stdout
 
 
-def test_load_returns_objects_the_caller_owns():
-    path = MESHES / "spot.obj"
+def test_load_returns_objects_the_caller_owns(tmp_path):
+    for name in ("spot.obj", "spot.mtl", "spot_texture.png"):  # its own copy: a cache entry of its own
+        shutil.copy(MESHES / name, tmp_path / name)
+    path = tmp_path / "spot.obj"
     first = shade.load(path)
     reference = shade.render(first, (48, 40))
     node = first.drawables()[0][0]
