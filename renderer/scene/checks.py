@@ -37,6 +37,14 @@ def number(
     value, what: str, lo: float | None = None, hi: float | None = None, positive: bool = False
 ) -> float:
     """A finite real number (not a bool, not a string) within [lo, hi] (> 0 when ``positive``)."""
+    if (
+        type(value) is float
+        and (lo is None or lo <= value)
+        and (hi is None or value <= hi)
+        and math.isfinite(value)
+        and (not positive or value > 0)
+    ):
+        return value
     if isinstance(value, bool | np.bool_) or not isinstance(value, _NUMBER_TYPES):
         raise ShadeError(f"{what}: expected a finite number, got {short(value)}")
     try:
@@ -66,6 +74,15 @@ def vector(
     value, what: str, n: int = 3, lo: float = -COORD_MAX, hi: float = COORD_MAX, item: str = "value"
 ) -> tuple[float, ...]:
     """``n`` finite numbers (a tuple, list or 1-D array; not a string) each within [lo, hi]."""
+    # The common case (every field the loaders set), checked without a conversion: a render of a
+    # many-node scene checks a few of these per node. A NaN fails the comparison.
+    if (
+        type(value) is tuple
+        and len(value) == n
+        and all(type(x) is float for x in value)
+        and all(lo <= x <= hi for x in value)
+    ):
+        return value
     if isinstance(value, np.ndarray):
         items = list(value) if value.ndim == 1 and value.dtype.kind in "iuf" else None
     elif isinstance(value, list | tuple):
