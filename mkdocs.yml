@@ -48,4 +48,5 @@ nav:
   - Notes:
       - Numerical stability: stability.md
       - The cold start: cffi-cold-start.md
+      - Shader variants: shader-variants.md
   - Contributing: contributing.md

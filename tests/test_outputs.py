@@ -177,9 +177,9 @@ def test_colour_is_unchanged_by_asking_for_the_outputs(source):
     plain_target, outputs_target = Offscreen(device, (32, 32)), Offscreen(device, (32, 32), outputs=True)
     assert plain_target.target.output_views == () and len(outputs_target.target.output_views) == 3
     stats = Renderer(device).render(scene, plain_target.target)
-    assert stats.pipeline_keys and not any(k.outputs for k in stats.pipeline_keys)
+    assert stats.pipeline_keys and not any(k.variant.outputs for k in stats.pipeline_keys)
     stats = Renderer(device).render(scene, outputs_target.target)
-    assert all(k.outputs for k in stats.pipeline_keys)
+    assert all(k.variant.outputs for k in stats.pipeline_keys)
     plain_target.destroy()
     outputs_target.destroy()
 

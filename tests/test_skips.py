@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from renderer.gpu.frame import Renderer
-from renderer.gpu.mesh_buffers import VertexLayout, flat_buffers
+from renderer.gpu.mesh_buffers import flat_buffers
 from renderer.gpu.offscreen import Offscreen
 from renderer.gpu.offscreen_render import get_renderer
 from renderer.gpu.statistics import PipelineStatistics
@@ -16,6 +16,7 @@ from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import build_shape
 from renderer.scene.scene import Node, Scene
 from renderer.shading import uniforms
+from renderer.shading.variants import VertexLayout
 
 SIZE = (128, 96)
 
@@ -51,7 +52,7 @@ def _matte_scene():
 
 def test_specialised_pipelines_drop_unused_terms_and_draw_the_same_image(device, target):
     scene = _matte_scene()
-    special, full = Renderer(device), Renderer(device, specialize=False)
+    special, full = Renderer(device), Renderer(device, skip_terms=False)
     for model in ShadingModel:
         stats, a = _frame(special, scene, target, model=model)
         assert stats.pipelines_created == 1

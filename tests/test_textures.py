@@ -227,9 +227,9 @@ def test_untextured_scenes_keep_the_untextured_pipelines():
     target = Offscreen(renderer.device, (32, 16))
     stats = renderer.render(load_default_scene(), target.target)
     assert stats.draws == 4 and stats.textured_draws == 0
-    assert not any(key.textured for key in stats.pipeline_keys)
+    assert not any(key.variant.textured for key in stats.pipeline_keys)
     textured = renderer.render(_plane_scene(_random_texture(4, 4)), target.target)
-    assert textured.textured_draws == 1 and all(key.textured for key in textured.pipeline_keys)
+    assert textured.textured_draws == 1 and all(key.variant.textured for key in textured.pipeline_keys)
     target.destroy()
 
 

@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 from conftest import ROOT
 from PIL import Image
-from renderer.wgsl import load_wgsl
 
 from renderer.app import browser
 from renderer.app.cli.common import load_input
 from renderer.app.web import build_page, page_data
-from renderer.gpu.mesh_buffers import VertexLayout, vertex_arrays
+from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.io.scene_file import load_default_scene, load_scene_file
 from renderer.scene import orbit as orbit_math
 from renderer.shading import specialize, uniforms
+from renderer.shading.variants import VertexLayout, all_variants, variant
 
 SIZE = (192, 96)
 
@@ -51,9 +51,19 @@ def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer(
     scene = load_default_scene()
     page = build_page(scene, SIZE, "default")
     data = _data_of(page)
-    for model in ("flat", "gouraud", "phong"):
-        assert data["wgsl"][model] == load_wgsl(model)  # the loader's text, not a rewrite
-        assert "fn lighting(" in data["wgsl"][model] and "#include" not in data["wgsl"][model]
+    # Every variant without outputs, each the text the native pipeline compiles, not a rewrite.
+    drawn = [v for v in all_variants() if not v.outputs]
+    assert sorted(data["variants"]) == sorted(v.name for v in drawn)
+    for v in drawn:
+        entry = data["variants"][v.name]
+        assert entry["wgsl"] == v.source() and "#include" not in entry["wgsl"]
+        assert entry["entry_points"] == list(v.entry_points)
+        assert data["vertex_layouts"][entry["layout"]] == v.vertex_layout.buffer_layout
+        assert entry["constants"] == {"display": v.constants(True), "float": v.constants(False)}
+    # The models' rules as a table: flat and Phong draw their one interpolation whatever a node asks.
+    assert data["variant_of"]["flat"]["linear"]["plain"] == variant("flat").name == "flat/perspective"
+    assert data["variant_of"]["gouraud"]["linear"]["textured"] == "gouraud/linear/textured"
+    assert data["variant_of"]["phong"]["linear"]["textured"] == "phong/perspective/textured"
     # Uniform layout from the Python declarations, and right by the WGSL rules (counted by hand:
     # a mat4x4f and four vec4f; a vec4f ambient then 8 lights of three vec4f).
     assert data["layouts"]["Camera"]["size"] == 64 + 4 * 16

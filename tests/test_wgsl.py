@@ -1,20 +1,31 @@
-"""The WGSL loader resolves includes once, fails loudly on unknown names, and every model compiles."""
+"""The WGSL loader resolves includes once and fails loudly on unknown names (every shader variant's module
+compiling is tests/test_variants.py)."""
 
 import pytest
-from renderer.wgsl import WgslIncludeError, load_wgsl
+from renderer.wgsl import WgslIncludeError, load_wgsl, resolve_includes
 
 from renderer import wgsl
+from renderer.shading.variants import variant
 
 MODELS = ["flat", "gouraud", "phong"]
 
 
 @pytest.mark.parametrize("name", MODELS)
 def test_includes_resolve_once(name):
-    src = load_wgsl(name)
+    src = variant(name, textured=True, outputs=True).source()
     assert "#include" not in src
     assert src.count("fn lighting(") == 1
     assert src.count("struct Camera {") == 1
     assert src.count("var<uniform> u_lights") == 1
+
+
+def test_a_generated_module_resolves_like_a_file():
+    text = "#include <lighting>\n#include <bindings>\nfn f() {}\n"
+    src = resolve_includes(text, "<test>")  # bindings came with lighting: pasted once
+    assert src.startswith(load_wgsl("lighting")) and src.count("var<uniform> u_lights") == 1
+    assert src.endswith("\nfn f() {}\n")
+    with pytest.raises(WgslIncludeError, match=r"<test>: unknown WGSL include <nope>"):
+        resolve_includes("#include <nope>\n", "<test>")
 
 
 def test_the_lighting_equation_lives_in_one_file():
@@ -50,15 +61,3 @@ def _fake_reader(files):
         return files[name]
 
     return read
-
-
-@pytest.mark.parametrize("name", MODELS)
-def test_every_model_compiles_and_keeps_its_qualifiers(name):
-    from renderer.gpu.device import get_device
-
-    src = load_wgsl(name)
-    get_device().create_shader_module(label=name, code=src)  # raises on a WGSL error
-    if name == "flat":
-        assert "@interpolate(flat)" in src
-    if name == "gouraud":
-        assert "@interpolate(perspective)" in src

@@ -3,9 +3,12 @@
 The page carries everything it needs and fetches nothing: the include-resolved WGSL of ``wgsl/`` (the
 one loader, the same files the native renderer compiles), the mesh buffers (base64, in the layouts of
 ``renderer/gpu/mesh_buffers.py``), the Model and Material blocks packed by ``renderer/shading/uniforms.py``,
-the byte layout of the Camera and Lights blocks its script fills as the view changes, and the override
-constants of ``renderer/shading/specialize.py``. The script (``page/page.js``) only sets up WebGPU,
-buffers, uniforms and input; no shading is written in JavaScript.
+the byte layout of the Camera and Lights blocks its script fills as the view changes, the override
+constants of ``renderer/shading/specialize.py``, and every shader variant a node can be drawn with
+(``renderer/shading/variants.py``: its WGSL module, entry points, vertex layout and fixed constants) with
+the table of which variant each model, interpolation and texturing draws — the models' rules are data
+here, not code. The script (``page/page.js``) only sets up WebGPU, buffers, uniforms and input; no
+shading is written in JavaScript.
 """
 
 import base64
@@ -19,14 +22,14 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.gpu.frame import Renderer
-from renderer.gpu.mesh_buffers import VertexLayout, vertex_arrays
+from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.scene.lights import MAX_LIGHTS, PointLight
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import Mesh, retessellated
 from renderer.scene.scene import Scene
 from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
-from renderer.wgsl import load_wgsl
+from renderer.shading.variants import ShaderVariant, VertexLayout, all_variants, variant
 
 # Tessellation steps offered for built-in shapes (icosphere subdivisions ± step, segments × 2^step).
 STEPS = (-2, -1, 0, 1, 2, 3)
@@ -39,13 +42,36 @@ MAX_PAGE_BYTES = 256 * 2**20
 BLOCKS = (uniforms.CAMERA, uniforms.LIGHTS, uniforms.MATERIAL)
 
 KINDS = ("plain", "textured")  # untextured and textured pipelines (another vertex layout, bind group 2)
-# The page's names of the vertex layouts (renderer/gpu/mesh_buffers.py).
-LAYOUT_NAMES = {
-    VertexLayout.SMOOTH: "smooth",
-    VertexLayout.FLAT: "flat",
-    VertexLayout.SMOOTH_TEXTURED: "smooth_textured",
-    VertexLayout.FLAT_TEXTURED: "flat_textured",
-}
+
+
+def layout_name(layout: VertexLayout) -> str:
+    """The page's name of a vertex layout: ``smooth``, ``flat_textured``, ..."""
+    return layout.name.lower()
+
+
+def _variant_entry(shader: ShaderVariant) -> dict:
+    """A variant as the page builds its pipelines: the module, its entry points and vertex layout, and
+    the override values it fixes on the 8-bit canvas and on the float target readFloat draws into."""
+    return {
+        "wgsl": shader.source(),
+        "entry_points": list(shader.entry_points),
+        "layout": layout_name(shader.vertex_layout),
+        "constants": {"display": shader.constants(True), "float": shader.constants(False)},
+    }
+
+
+def _variants() -> tuple[dict, dict]:
+    """(every variant the page draws with — no depth/normal/id outputs there — by name; the name drawn
+    for each model, interpolation and kind, the models' rules applied by ``variant()``)."""
+    entries = {v.name: _variant_entry(v) for v in all_variants() if not v.outputs}
+    table = {
+        m.value: {
+            i.value: {kind: variant(m, i, kind == "textured").name for kind in KINDS} for i in Interpolation
+        }
+        for m in ShadingModel
+    }
+    return entries, table
+
 
 # What each model computes where, and what it cannot show (the course's wording, shortened).
 CAPTIONS = {
@@ -74,7 +100,7 @@ def _mesh_entry(mesh: Mesh) -> dict:
         if layout.textured and not textured:
             continue
         vertices, indices = vertex_arrays(mesh, layout)
-        entry[LAYOUT_NAMES[layout]] = {
+        entry[layout_name(layout)] = {
             "vertices": _b64(vertices.astype("<f4")),
             "indices": _b64(indices.astype("<u4")),
             "count": int(indices.size),
@@ -179,13 +205,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         else:
             lights.append({"type": "directional", "direction": list(light.direction)})
         lights[-1]["color"] = list(light.color)
-    entry_points = {
-        m.value: {
-            i.value: {kind: list(specialize.entry_points(m, i, kind == "textured")) for kind in KINDS}
-            for i in Interpolation
-        }
-        for m in ShadingModel
-    }
+    variants, variant_of = _variants()
     return {
         "title": title,
         "size": list(size),
@@ -198,14 +218,9 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "light_orbit": _light_orbit(scene),
         "layouts": {s.name: uniforms.layout(s) for s in BLOCKS},
         "frame_constants": specialize.frame_constants(scene),
-        # the canvas is an 8-bit display target; readFloat's rgba32float one is not
-        "fixed_constants": {
-            kind: {m.value: specialize.fixed_constants(m, kind == "display") for m in ShadingModel}
-            for kind in ("display", "float")
-        },
-        "wgsl": {m.value: load_wgsl(m.value) for m in ShadingModel},
-        "entry_points": entry_points,
-        "vertex_layouts": {LAYOUT_NAMES[layout]: layout.buffer_layout for layout in VertexLayout},
+        "variants": variants,
+        "variant_of": variant_of,
+        "vertex_layouts": {layout_name(layout): layout.buffer_layout for layout in VertexLayout},
         "textures": [_texture_entry(t) for t in textures],
         "steps": steps,
         "meshes": [_mesh_entry(m) for m in unique],

@@ -12,7 +12,7 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
-from renderer.gpu.mesh_buffers import GpuMesh, VertexLayout, upload, vertex_layout
+from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import OUTPUT_FORMATS, PipelineKey, Pipelines, is_display_format
 from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
@@ -20,6 +20,7 @@ from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
+from renderer.shading.variants import ShaderVariant, VertexLayout, variant
 
 # What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
 WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
@@ -161,7 +162,7 @@ def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
 class Renderer:
     """Draws scenes. Switches exist to *measure* what the fixes and skips buy, and stay on otherwise:
     ``camera_relative=False`` uploads float32 world coordinates (the naive way), ``reversed_z=False`` uses
-    the conventional depth mapping, ``specialize=False`` evaluates every term, ``cull=False`` draws all.
+    the conventional depth mapping, ``skip_terms=False`` evaluates every term, ``cull=False`` draws all.
     """
 
     def __init__(
@@ -169,12 +170,12 @@ class Renderer:
         device,
         camera_relative: bool = True,
         reversed_z: bool = True,
-        specialize: bool = True,
+        skip_terms: bool = True,
         cull: bool = True,
     ):
         self.device = device
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
-        self.specialize, self.cull = specialize, cull
+        self.skip_terms, self.cull = skip_terms, cull
         self.pipelines = Pipelines(device)
         self.textures = GpuTextures(device, self.pipelines.texture_layout)
         # One camera + lights block per view of a multi-view submit (render_views); a single frame uses
@@ -331,7 +332,7 @@ class Renderer:
             clip_from_rel=clip_from_rel,
             origin=self._origin(scene),
             planes=frustum_planes(clip_from_rel),
-            constants=specialize.frame_constants(scene) if self.specialize else {},
+            constants=specialize.frame_constants(scene) if self.skip_terms else {},
         )
         return slot.memo
 
@@ -372,7 +373,7 @@ class Renderer:
                 centre=transforms.transform_points(world, centre[None])[0],
                 radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
-                constants=specialize.node_constants(node.material) if self.specialize else {},
+                constants=specialize.node_constants(node.material) if self.skip_terms else {},
             )
             self._node_memo[id(node)] = memo
         return memo
@@ -391,13 +392,13 @@ class Renderer:
         return WHITE if mesh.colors is not None else None
 
     def _pipeline_key(
-        self, node, model, interpolation, target, memo: _NodeMemo, frame_constants, textured: bool = False
+        self, node, shader: ShaderVariant, target, memo: _NodeMemo, frame_constants
     ) -> PipelineKey:
-        constants = {**frame_constants, **memo.constants} if self.specialize else {}
+        constants = {**frame_constants, **memo.constants} if self.skip_terms else {}
         cull, front = memo.culling if self.cull and node.mesh.closed else ("none", "ccw")
         return PipelineKey(
-            model, interpolation, target.color_format, target.sample_count, self.reversed_z,
-            tuple(sorted(constants.items())), cull, front, textured, bool(target.output_views),
+            shader, target.color_format, target.sample_count, self.reversed_z,
+            tuple(sorted(constants.items())), cull, front,
         )  # fmt: skip
 
     # --- the frame ------------------------------------------------------------------------------------
@@ -483,18 +484,18 @@ class Renderer:
             if not memo.written:
                 self._write_node(node, world, index, stats)
                 memo.written = True
-            # Strings work wherever the enums do (model="flat"): the enums are StrEnums, so this is a no-op
-            # for enum values and a lookup (ValueError naming the value) for strings.
-            node_model = ShadingModel(model or node.model or scene.model)
-            node_interpolation = Interpolation(interpolation or node.interpolation or "perspective")
-            if node_model is not ShadingModel.GOURAUD:  # only Gouraud has a linear variant: one pipeline
-                node_interpolation = Interpolation.PERSPECTIVE
+            # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
+            # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
             texture = self.texture_of(node)
             textured = texture is not None
-            key = self._pipeline_key(
-                node, node_model, node_interpolation, target, memo, frame_constants, textured
+            shader = variant(
+                model or node.model or scene.model,
+                interpolation or node.interpolation,
+                textured,
+                bool(target.output_views),
             )
-            mesh = self.gpu_mesh(node, vertex_layout(node_model, textured), stats)
+            key = self._pipeline_key(node, shader, target, memo, frame_constants)
+            mesh = self.gpu_mesh(node, shader.vertex_layout, stats)
             group = self._node_resources(node)[2]
             pipeline = self.pipelines.get(key)
             texture_group = self.textures.bind_group(texture) if textured else None

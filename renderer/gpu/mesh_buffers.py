@@ -8,88 +8,19 @@ duplicated. A closed mesh has about twice as many triangles as vertices, so abou
 duplicate: ~F vertices instead of the naive 3F, and ~F vertex-shader invocations instead of 3F.
 
 Textured draws use their own layouts with two more attributes after those: the texture coordinate
-(float32x2) and the tint, the vertex colour (float32x3, 1 where the mesh has none). Untextured buffers and
-layouts are unchanged.
+(float32x2) and the tint, the vertex colour (float32x3, 1 where the mesh has none). Which layout a
+pipeline reads, and its byte layout, are declared in renderer/shading/variants.py (VertexLayout).
 """
 
 from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
 from renderer.scene import memory
-from renderer.scene.materials import ShadingModel
 from renderer.scene.meshes import Mesh, face_normals
-
-SMOOTH_LAYOUT = {
-    "array_stride": 24,
-    "step_mode": "vertex",
-    "attributes": [
-        {"shader_location": 0, "offset": 0, "format": "float32x3"},
-        {"shader_location": 1, "offset": 12, "format": "float32x3"},
-    ],
-}
-
-FLAT_LAYOUT = {
-    "array_stride": 36,
-    "step_mode": "vertex",
-    "attributes": [
-        {"shader_location": 0, "offset": 0, "format": "float32x3"},
-        {"shader_location": 1, "offset": 12, "format": "float32x3"},
-        {"shader_location": 2, "offset": 24, "format": "float32x3"},
-    ],
-}
-
-
-def _textured(layout: dict, first_location: int) -> dict:
-    stride = layout["array_stride"]
-    extra = [
-        {"shader_location": first_location, "offset": stride, "format": "float32x2"},
-        {"shader_location": first_location + 1, "offset": stride + 8, "format": "float32x3"},
-    ]
-    return {**layout, "array_stride": stride + 20, "attributes": [*layout["attributes"], *extra]}
-
-
-SMOOTH_TEXTURED_LAYOUT = _textured(SMOOTH_LAYOUT, 2)
-FLAT_TEXTURED_LAYOUT = _textured(FLAT_LAYOUT, 3)
-
-
-class VertexLayout(Enum):
-    """What a mesh's vertex buffer holds: the key its GPU copy is cached under. Several shading models
-    read one layout (Gouraud and Phong share SMOOTH), so a mesh is uploaded once per layout, not per
-    model."""
-
-    SMOOTH = "position+normal"
-    FLAT = "position+centroid+face-normal"  # face data on each triangle's provoking vertex
-    SMOOTH_TEXTURED = "position+normal+uv+tint"
-    FLAT_TEXTURED = "position+centroid+face-normal+uv+tint"
-
-    @property
-    def buffer_layout(self) -> dict:
-        """The wgpu vertex-buffer layout of this layout's buffer."""
-        return {
-            VertexLayout.SMOOTH: SMOOTH_LAYOUT,
-            VertexLayout.FLAT: FLAT_LAYOUT,
-            VertexLayout.SMOOTH_TEXTURED: SMOOTH_TEXTURED_LAYOUT,
-            VertexLayout.FLAT_TEXTURED: FLAT_TEXTURED_LAYOUT,
-        }[self]
-
-    @property
-    def flat(self) -> bool:
-        return self in (VertexLayout.FLAT, VertexLayout.FLAT_TEXTURED)
-
-    @property
-    def textured(self) -> bool:
-        return self in (VertexLayout.SMOOTH_TEXTURED, VertexLayout.FLAT_TEXTURED)
-
-
-def vertex_layout(model: ShadingModel, textured: bool = False) -> VertexLayout:
-    """The vertex layout a shading model's pipeline reads (its textured variant's with ``textured``)."""
-    if model is ShadingModel.FLAT:
-        return VertexLayout.FLAT_TEXTURED if textured else VertexLayout.FLAT
-    return VertexLayout.SMOOTH_TEXTURED if textured else VertexLayout.SMOOTH
+from renderer.shading.variants import VertexLayout
 
 
 @dataclass

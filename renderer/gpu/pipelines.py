@@ -1,15 +1,13 @@
-"""Render pipelines, created once per (model, interpolation, colour format, samples, textured, ...) and
-cached. Textured pipelines are a separate variant: their own entry points (vs_textured/fs_textured), a
-vertex layout with texture coordinates and tint, and a third bind group (texture + sampler); untextured
-pipelines are built exactly as before, with the two-group layout."""
+"""Render pipelines, created once per key (shader variant, colour format, samples, constants, culling) and
+cached. The shader variant (renderer/shading/variants.py) gives the module's WGSL, its entry points, its
+vertex layout and the override values it always sets; textured variants also take a third bind group
+(texture + sampler), untextured ones the two-group layout."""
 
 from dataclasses import dataclass
 
 import wgpu
 
-from renderer.gpu.mesh_buffers import SMOOTH_LAYOUT, vertex_layout
-from renderer.scene.materials import Interpolation, ShadingModel
-from renderer.shading import specialize
+from renderer.shading.variants import ShaderVariant, VertexLayout
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"
@@ -24,21 +22,19 @@ def is_display_format(color_format: str) -> bool:
 
 
 # The smooth vertex buffer read for its positions only (the wireframe overlay).
-POSITION_ONLY_LAYOUT = {**SMOOTH_LAYOUT, "attributes": SMOOTH_LAYOUT["attributes"][:1]}
+_SMOOTH = VertexLayout.SMOOTH.buffer_layout
+POSITION_ONLY_LAYOUT = {**_SMOOTH, "attributes": _SMOOTH["attributes"][:1]}
 
 
 @dataclass(frozen=True)
 class PipelineKey:
-    model: ShadingModel
-    interpolation: Interpolation
+    variant: ShaderVariant
     color_format: str
     sample_count: int
     reversed_z: bool = True
     constants: tuple[tuple[str, float], ...] = ()  # WGSL override values; () = the full equation
     cull_mode: str = "none"
     front_face: str = "ccw"
-    textured: bool = False
-    outputs: bool = False  # also write depth, normal and id (OUTPUT_FORMATS at locations 1..3)
 
 
 class Pipelines:
@@ -67,16 +63,17 @@ class Pipelines:
             label="shade textured pipeline layout",
             bind_group_layouts=[self.frame_layout, self.node_layout, self.texture_layout],
         )
-        self._modules: dict[ShadingModel, object] = {}
+        self._modules: dict[ShaderVariant, object] = {}
         self._pipelines: dict[PipelineKey, object] = {}
         self.created = 0  # pipelines built so far (each key once)
 
-    def module(self, model: ShadingModel):
-        if model not in self._modules:
-            self._modules[model] = self.device.create_shader_module(
-                label=f"{model.value}.wgsl", code=load_wgsl(model.value)
+    def module(self, variant: ShaderVariant):
+        """The variant's shader module (its generated WGSL), compiled once."""
+        if variant not in self._modules:
+            self._modules[variant] = self.device.create_shader_module(
+                label=f"{variant.name}.wgsl", code=variant.source()
             )
-        return self._modules[model]
+        return self._modules[variant]
 
     def get(self, key: PipelineKey):
         if key not in self._pipelines:
@@ -106,36 +103,29 @@ class Pipelines:
         return self._pipelines[key]
 
     def _create(self, key: PipelineKey):
-        module = self.module(key.model)
-        vs, fs = specialize.entry_points(key.model, key.interpolation, key.textured)
+        variant = key.variant
+        module = self.module(variant)
+        vs, fs = variant.entry_points
         targets = [{"format": key.color_format}]
-        if key.outputs:
-            # Each entry point has an "_outputs" twin; Phong's vertex stages already hand the fragment
-            # stage the position and normal, so only its fragment stages have one.
-            vs = vs if key.model is ShadingModel.PHONG else f"{vs}_outputs"
-            fs = f"{fs}_outputs"
+        if variant.outputs:
             targets += [{"format": f} for f in OUTPUT_FORMATS]
-        layout = vertex_layout(key.model, key.textured).buffer_layout
-        label = f"{key.model.value}/{key.interpolation.value}/{key.color_format}/x{key.sample_count}"
-        label += "/textured" if key.textured else ""
+        label = f"{variant.model.value}/{variant.interpolation.value}/{key.color_format}/x{key.sample_count}"
+        label += "/textured" if variant.textured else ""
         label += "" if key.reversed_z else "/standard-z"
         label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"
-        label += "/outputs" if key.outputs else ""
+        label += "/outputs" if variant.outputs else ""
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
-        constants = {
-            **dict(key.constants),
-            **specialize.fixed_constants(key.model, is_display_format(key.color_format)),
-        }
+        constants = {**dict(key.constants), **variant.constants(is_display_format(key.color_format))}
         return self.device.create_render_pipeline(
             label=label,
-            layout=self.textured_layout if key.textured else self.layout,
+            layout=self.textured_layout if variant.textured else self.layout,
             # The same override values go to both stages: a constant given to one stage only leaves the
             # other at its default.
             vertex={
                 "module": module,
                 "entry_point": vs,
-                "buffers": [layout],
+                "buffers": variant.vertex_buffers,
                 "constants": constants,
             },
             primitive={

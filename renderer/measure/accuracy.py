@@ -206,8 +206,8 @@ def _offscreen(renderer, size: tuple[int, int]):
 def run_configuration(sweep: Sweep, configuration: tuple) -> list[Result]:
     """The results of one of ``sweep.configurations()`` (every variant of one tessellation), on this
     process's renderer: the unit a distributed sweep sends to a worker."""
-    from renderer.gpu.mesh_buffers import vertex_layout
     from renderer.gpu.offscreen_render import get_renderer
+    from renderer.shading.variants import variant as shader_variant
 
     renderer = get_renderer()
     offscreen = _offscreen(renderer, sweep.size)
@@ -222,7 +222,7 @@ def run_configuration(sweep: Sweep, configuration: tuple) -> list[Result]:
         r_ms, r_iqr, rb_ms, rb_iqr, image = time_frames(
             renderer, scene, offscreen, model, interpolation, sweep.repeats
         )
-        gpu_mesh = renderer.gpu_mesh(node, vertex_layout(model))
+        gpu_mesh = renderer.gpu_mesh(node, shader_variant(model).vertex_layout)
         flat = model is ShadingModel.FLAT
         results.append(
             Result(

@@ -92,8 +92,8 @@ def bench_skips(
         return time_frames(frame, repeats)["median_ms"]
 
     cases = [
-        ("specialised pipeline, ks = 0", scene((0, 0, 0)), {"specialize": False}),
-        ("specialised pipeline, ks = 0.5", scene((0.5, 0.5, 0.5)), {"specialize": False}),
+        ("specialised pipeline, ks = 0", scene((0, 0, 0)), {"skip_terms": False}),
+        ("specialised pipeline, ks = 0.5", scene((0.5, 0.5, 0.5)), {"skip_terms": False}),
         ("frustum + back-face culling", scene((0.5, 0.5, 0.5), extra=True), {"cull": False}),
     ]
     out = []

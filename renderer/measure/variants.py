@@ -1,10 +1,12 @@
-"""The shading variants the accuracy sweep and the error budget compare: a model with Gouraud's
-interpolation. Tables name a variant (``gouraud-linear``); this is the one place a name is made or read."""
+"""The shading variants the accuracy sweep and the error budget compare: a model with its interpolation
+(the shader variant's other axes, texturing and outputs, do not change the colour compared). Tables name
+a variant (``gouraud-linear``); this is the one place a name is made or read."""
 
 from dataclasses import dataclass
 
 from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.shading.variants import MODELS
 
 
 @dataclass(frozen=True)
@@ -17,14 +19,9 @@ class Variant:
         return self.model.value + ("-linear" if self.interpolation is Interpolation.LINEAR else "")
 
 
+# Each model with each interpolation it has (renderer/shading/variants.py: only Gouraud has two).
 VARIANTS: dict[str, Variant] = {
-    v.name: v
-    for v in (
-        Variant(ShadingModel.FLAT),
-        Variant(ShadingModel.GOURAUD),
-        Variant(ShadingModel.GOURAUD, Interpolation.LINEAR),
-        Variant(ShadingModel.PHONG),
-    )
+    v.name: v for v in (Variant(m, i) for m in ShadingModel for i in MODELS[m].interpolations)
 }
 
 

@@ -1,12 +1,13 @@
 """Which terms of the lighting equation a scene needs: the values of the WGSL override constants in
 ``wgsl/lighting.wgsl``, worked out from the scene graph (no GPU). A term is switched off only where it is
-exactly zero (or its factor exactly one), so a specialised pipeline draws the same image.
+exactly zero (or its factor exactly one), so a specialised pipeline draws the same image. The values a
+shader variant always sets (FINITE_INPUTS, FINITE_ALPHA) are declared with it: renderer/shading/variants.py.
 """
 
 import numpy as np
 
 from renderer.scene.lights import DirectionalLight, PointLight
-from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.materials import Material
 from renderer.scene.scene import Scene
 
 
@@ -26,28 +27,6 @@ def node_constants(material: Material) -> dict[str, float]:
         "HAS_EMISSIVE": float(any(c != 0.0 for c in material.emissive)),
         "HAS_SPECULAR": float(any(c != 0.0 for c in material.specular)),
     }
-
-
-def fixed_constants(model: ShadingModel, display: bool) -> dict[str, float]:
-    """Override constants a pipeline sets whatever the scene: FINITE_ALPHA on an 8-bit display target
-    (its output contract: alpha 0 marks a non-finite colour), FINITE_INPUTS for Phong (lighting() runs in
-    the fragment stage only, on inputs its vertex stage made finite)."""
-    constants = {"FINITE_ALPHA": 1.0} if display else {}
-    if ShadingModel(model) is ShadingModel.PHONG:
-        constants["FINITE_INPUTS"] = 1.0
-    return constants
-
-
-def entry_points(
-    model: ShadingModel, interpolation: Interpolation, textured: bool = False
-) -> tuple[str, str]:
-    """(vertex, fragment) entry points of ``model``'s WGSL file: only Gouraud has a screen-space variant
-    (wgsl/gouraud.wgsl: interpolation qualifiers cannot be override constants), and textured meshes have
-    their own (another vertex layout and bind group 2)."""
-    linear = model is ShadingModel.GOURAUD and interpolation is Interpolation.LINEAR
-    if textured:
-        return ("vs_textured_linear", "fs_textured_linear") if linear else ("vs_textured", "fs_textured")
-    return ("vs_linear", "fs_linear") if linear else ("vs_main", "fs_main")
 
 
 def culling(closed: bool, world_from_model: np.ndarray) -> tuple[str, str]:

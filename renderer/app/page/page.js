@@ -1,5 +1,5 @@
 // The script of a `shade web` page. It sets up WebGPU, buffers, uniforms and input, and nothing else:
-// the shading is the WGSL from shade's wgsl/ folder embedded below, the mesh buffers and the Model and
+// the shading is the WGSL of shade's shader variants embedded below, the mesh buffers and the Model and
 // Material blocks were packed by shade's Python code, and the Camera and Lights blocks are filled at the
 // byte offsets that renderer/shading/uniforms.py declares (carried in DATA.layouts).
 //
@@ -13,7 +13,7 @@
   const body = document.body;
   const canvas = document.getElementById("canvas");
   const message = document.getElementById("message");
-  const MODELS = ["flat", "gouraud", "phong"];
+  const MODELS = Object.keys(DATA.variant_of); // the shading models, in the Python enum's order
 
   const bare = params.get("ui") === "0";
   if (bare) body.classList.add("bare");
@@ -317,13 +317,14 @@
       ],
     });
 
+    // One module per shader variant (renderer/shading/variants.py), all compiled before the first frame.
     const modules = {};
-    for (const model of MODELS) {
-      modules[model] = device.createShaderModule({ label: `${model}.wgsl`, code: DATA.wgsl[model] });
-      const info = await modules[model].getCompilationInfo();
+    for (const [name, variant] of Object.entries(DATA.variants)) {
+      modules[name] = device.createShaderModule({ label: `${name}.wgsl`, code: variant.wgsl });
+      const info = await modules[name].getCompilationInfo();
       const errors = info.messages.filter((m) => m.type === "error");
       if (errors.length) {
-        fail("wgsl", `${model}.wgsl does not compile here: ${errors.map((m) => `${m.lineNum}:${m.linePos} ${m.message}`).join("; ")}`);
+        fail("wgsl", `${name}.wgsl does not compile here: ${errors.map((m) => `${m.lineNum}:${m.linePos} ${m.message}`).join("; ")}`);
         return;
       }
     }
@@ -365,24 +366,25 @@
       return { ...node, materialBytes, materialBuffer, group };
     });
 
-    // The vertex layout a node's draw reads (renderer/gpu/mesh_buffers.py: vertex_layout).
-    const layoutName = (node, model) => (model === "flat" ? "flat" : "smooth") + (node.texture !== null ? "_textured" : "");
+    // The variant a node's draw uses under a model: the models' rules are in the table, not here.
+    const variantOf = (node, model) => DATA.variant_of[model][node.interpolation][node.texture !== null ? "textured" : "plain"];
 
     const pipelines = new Map();
     function pipeline(node, model, targetFormat) {
-      const fixed = DATA.fixed_constants[targetFormat === "rgba32float" ? "float" : "display"][model];
+      const name = variantOf(node, model);
+      const variant = DATA.variants[name];
+      const fixed = variant.constants[targetFormat === "rgba32float" ? "float" : "display"];
       const constants = { ...DATA.frame_constants, ...node.constants, ...fixed };
-      const interpolation = model === "gouraud" ? node.interpolation : "perspective";
       const textured = node.texture !== null;
-      const key = JSON.stringify([model, interpolation, node.cull, node.front, constants, targetFormat, textured]);
+      const key = JSON.stringify([name, node.cull, node.front, constants, targetFormat]);
       if (!pipelines.has(key)) {
-        const [vs, fs] = DATA.entry_points[model][interpolation][textured ? "textured" : "plain"];
-        const module = modules[model];
-        const layout = DATA.vertex_layouts[layoutName(node, model)];
+        const [vs, fs] = variant.entry_points;
+        const module = modules[name];
+        const layout = DATA.vertex_layouts[variant.layout];
         pipelines.set(
           key,
           device.createRenderPipeline({
-            label: `${model}/${interpolation}/${targetFormat}/cull-${node.cull}`,
+            label: `${name}/${targetFormat}/cull-${node.cull}`,
             layout: textured ? texturedLayout : pipelineLayout,
             // The same override values go to both stages, as the native renderer does.
             vertex: {
@@ -436,7 +438,7 @@
         pass.setBindGroup(0, frameGroup);
         for (const node of nodes) {
           const nodeModel = model || node.model;
-          const mesh = gpuMesh(node.meshes[state.step], layoutName(node, nodeModel));
+          const mesh = gpuMesh(node.meshes[state.step], DATA.variants[variantOf(node, nodeModel)].layout);
           pass.setPipeline(pipeline(node, nodeModel, targetFormat));
           pass.setBindGroup(1, node.group);
           if (node.texture !== null) pass.setBindGroup(2, textureGroups[node.texture]);

@@ -1,0 +1,153 @@
+"""Every declared shader variant: its generated interface agrees with its vertex layout and with itself
+(checked on the text, without a GPU), each model file holds only its stage functions, the models' rules
+come out of the one declaration, and naga (through wgpu-native) compiles every variant's module and
+links it into a pipeline with its vertex layout and targets."""
+
+import re
+
+import numpy as np
+import pytest
+
+from renderer import wgsl
+from renderer.errors import ShadeError
+from renderer.gpu.mesh_buffers import vertex_arrays
+from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.meshes import build_shape
+from renderer.shading.variants import (
+    MODELS,
+    ShaderVariant,
+    Stage,
+    VertexLayout,
+    all_variants,
+    variant,
+)
+
+VARIANTS = all_variants()
+FORMATS = {"float32x2": "vec2f", "float32x3": "vec3f"}
+
+
+def _struct(src: str, name: str) -> list[tuple[str, str, str]]:
+    """(attributes, name, type) of each member of ``struct name`` in ``src``."""
+    body = re.search(rf"struct {name} {{\n(.*?)\n}}", src, re.S).group(1)
+    return [re.fullmatch(r"\s*(.*?)\s*(\w+): (\w+),", line).groups() for line in body.splitlines()]
+
+
+def _function(src: str, stage: str, name: str) -> str:
+    match = re.search(rf"@{stage}\nfn {name}\((.*?)\n}}\n", src, re.S)
+    assert match, f"no @{stage} fn {name}"
+    return match.group(1)
+
+
+def test_the_declaration_lists_every_combination_once():
+    assert len(VARIANTS) == len(set(VARIANTS)) == 16  # flat 4, Gouraud 8 (two interpolations), Phong 4
+    assert {v.model for v in VARIANTS} == set(ShadingModel)
+    assert len({v.name for v in VARIANTS}) == len(VARIANTS)
+
+
+@pytest.mark.parametrize("v", VARIANTS, ids=lambda v: v.name)
+def test_the_vertex_input_is_the_vertex_layout(v):
+    src = v.source()
+    (buffer,) = v.vertex_buffers
+    members = _struct(src, "VertexIn")
+    assert len(members) == len(buffer["attributes"]) == len(v.vertex_layout.attributes)
+    offset = 0
+    for (attrs, name, type_), attribute, declared in zip(
+        members, buffer["attributes"], v.vertex_layout.attributes, strict=True
+    ):
+        assert attrs == f"@location({attribute['shader_location']})" and name == declared.name
+        assert FORMATS[attribute["format"]] == type_ and attribute["offset"] == offset
+        offset += {"vec2f": 8, "vec3f": 12}[type_]
+    assert buffer["array_stride"] == offset
+    # And the arrays the upload builds have exactly that many floats per vertex.
+    mesh = build_shape("icosphere", {"subdivisions": 1})
+    mesh.uvs, mesh.colors = np.zeros((len(mesh.positions), 2)), np.ones((len(mesh.positions), 3))
+    vertices, _ = vertex_arrays(mesh, v.vertex_layout)
+    assert vertices.shape[1] * 4 == offset
+
+
+@pytest.mark.parametrize("v", VARIANTS, ids=lambda v: v.name)
+def test_the_stages_agree_on_the_varyings(v):
+    src = v.source()
+    assert "#include" not in src and src.count("fn lighting_terms(") == 1
+    members = _struct(src, "Varyings")
+    assert members[0] == ("@builtin(position)", "clip", "vec4f")
+    for i, (attrs, _, _) in enumerate(members[1:]):
+        assert re.fullmatch(rf"@location\({i}\) @interpolate\((perspective|flat)\)", attrs)
+    names = [name for _, name, _ in members]
+    vs = _function(src, "vertex", v.entry_points[0])
+    fs = _function(src, "fragment", v.entry_points[1])
+    # The vertex stage writes each varying once; the fragment stage reads only varyings there are.
+    assert sorted(re.findall(r"out\.(\w+) =", vs)) == sorted(names)
+    assert set(re.findall(r"\bin\.(\w+)", fs)) <= set(names)
+    assert ("-> Outputs" in fs) == v.outputs and ("in.uv" in fs) == v.textured
+
+
+def test_the_qualifiers_are_the_models():
+    flat = _struct(variant("flat", textured=True, outputs=True).source(), "Varyings")
+    assert {n for a, n, _ in flat if "flat" in a} == {"modulated", "added", "normal"}
+    linear = variant("gouraud", "linear").source()
+    # Never @interpolate(linear): lavapipe makes such varyings NaN on clipped triangles (colour·w / w).
+    assert "@interpolate(perspective) w: f32" in linear and "in.colour_times_w / in.w" in linear
+    assert not any("linear" in a for a, _, _ in _struct(linear, "Varyings"))
+    phong = _struct(variant("phong", outputs=True).source(), "Varyings")
+    assert [n for _, n, _ in phong] == ["clip", "rel_position", "normal"]  # outputs add nothing to carry
+
+
+@pytest.mark.parametrize("model", list(ShadingModel))
+def test_a_model_file_holds_only_its_stage_functions(model):
+    text = wgsl.resources.files(wgsl).joinpath(f"{model.value}.wgsl").read_text()
+    assert not re.search(r"@vertex|@fragment|\bstruct\b|#include|@location", text)
+    defined = set(re.findall(r"^fn (\w+)\(", text, re.M))
+    rule = MODELS[model]
+    needed = {"vertex_normal", "fragment_normal"}
+    needed.add("vertex_lit" if rule.lit is Stage.VERTEX else "fragment_lit")
+    assert defined == needed
+    assert "fn lighting(" not in text and "pow(" not in text  # the equation lives in lighting.wgsl
+
+
+def test_the_models_rules_come_from_the_declaration():
+    # Only Gouraud has a screen-space variant; asking another model for it draws its own.
+    assert variant("flat", "linear") == variant("flat") == ShaderVariant(ShadingModel.FLAT)
+    assert variant("phong", "linear").interpolation is Interpolation.PERSPECTIVE
+    assert variant("gouraud", "linear").interpolation is Interpolation.LINEAR
+    with pytest.raises(ShadeError, match="flat has no linear interpolation"):
+        ShaderVariant(ShadingModel.FLAT, Interpolation.LINEAR)
+    assert variant("phong").constants(False) == {"FINITE_INPUTS": 1.0}
+    assert variant("gouraud").constants(True) == {"FINITE_ALPHA": 1.0}
+    assert variant("flat", textured=True).vertex_layout is VertexLayout.FLAT_TEXTURED
+    assert variant("phong").vertex_layout is variant("gouraud").vertex_layout is VertexLayout.SMOOTH
+
+
+def test_every_variant_compiles_and_links():
+    """naga validates each module; creating the pipeline checks its vertex layout and colour targets
+    against the entry points, and the stages' interface against each other."""
+    from renderer.gpu.device import get_device
+    from renderer.gpu.pipelines import PipelineKey, Pipelines
+
+    pipelines = Pipelines(get_device())
+    for v in VARIANTS:
+        for color_format in ("rgba32float", "rgba8unorm-srgb"):
+            pipelines.get(PipelineKey(v, color_format, 1))
+    assert pipelines.created == 2 * len(VARIANTS)
+
+
+def test_the_dump_prints_the_module_the_pipeline_compiles(capsys):
+    from renderer.app.cli import main
+
+    assert main(["wgsl", "--dump", "--model", "gouraud", "--interpolation", "linear", "--textured"]) == 0
+    out = capsys.readouterr().out
+    header, _ = out.split("\n\n", 1)
+    assert out.endswith(variant("gouraud", "linear", True).source()) and "FINITE_ALPHA" not in header
+    assert "(vertex, stride 44): @location(0) float32x3 at 0," in header
+    assert main(["wgsl", "--dump", "--model", "phong", "--display"]) == 0
+    assert "FINITE_ALPHA = 1, FINITE_INPUTS = 1" in capsys.readouterr().out
+    assert main(["wgsl"]) == 0
+    listing = capsys.readouterr().out.splitlines()
+    assert len(listing) == 1 + len(VARIANTS) and "gouraud/linear/textured/outputs" in listing[12]
+    for argv, message in (
+        (["--dump", "--model", "flat", "--interpolation", "linear"], "flat has no linear interpolation"),
+        (["--dump"], "--dump needs --model"),
+    ):
+        with pytest.raises(SystemExit) as exit_:
+            main(["wgsl", *argv])
+        assert exit_.value.code == 2 and message in capsys.readouterr().err
