@@ -39,7 +39,8 @@ def _function(src: str, stage: str, name: str) -> str:
 
 
 def test_the_declaration_lists_every_combination_once():
-    assert len(VARIANTS) == len(set(VARIANTS)) == 16  # flat 4, Gouraud 8 (two interpolations), Phong 4
+    # Each model × its interpolations × textured × outputs: 16 today (Gouraud has two interpolations).
+    assert len(VARIANTS) == len(set(VARIANTS)) == 4 * sum(len(r.interpolations) for r in MODELS.values())
     assert {v.model for v in VARIANTS} == set(ShadingModel)
     assert len({v.name for v in VARIANTS}) == len(VARIANTS)
 
