@@ -46,6 +46,7 @@ nav:
   - Perceptual error (FLIP): flip.md
   - What is promised: reliability.md
   - Notes:
+      - Inputs, and what batch promises: inputs-and-batch.md
       - Numerical stability: stability.md
       - The cold start: cffi-cold-start.md
       - Shader variants: shader-variants.md

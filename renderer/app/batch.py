@@ -1,16 +1,19 @@
 """``shade batch``'s engine: run a list of jobs here or on Dask workers, resumably.
 
-The client hashes each job's inputs and skips those the manifest records as done with the same digest;
-the rest go to ``renderer.app.cluster`` (this process, a LocalCluster, or a scheduler address), where each
-worker renders with its warm renderer and writes the outputs itself, each through a temporary name in
-the destination folder and a rename (with ``gather``, the bytes come back and the client writes them:
-for workers that do not share the output folder). Results are recorded as they arrive; a failed job is
-recorded with its one-line error and the others go on. At the end, temporary files a killed worker left
-beside the outputs are removed, so the folder holds whole outputs only.
+The client skips the jobs the manifest records as done with the same job digest and whose recorded
+input files (every file the job read when it ran) still hold the same bytes; it reads no input itself
+otherwise, so a bad input fails its own job on the worker. The rest go to ``renderer.app.cluster``
+(this process, a LocalCluster, or a scheduler address), where each worker renders with its warm
+renderer and writes the outputs itself, each through a temporary name in the destination folder and
+a rename (with ``gather``, the bytes come back and the client writes them: for workers that do not
+share the output folder). Results are recorded as they arrive; a failed job is recorded with its
+one-line error and the others go on. At the end, temporary files a killed worker left beside the
+outputs are removed — only those no live writer holds, so two batches writing into one folder never
+remove each other's work in progress — and the folder holds whole outputs only. No output may be a
+file a job reads (an INPUT, or a file a recorded job read).
 """
 
 import functools
-import glob
 import os
 import sys
 import time
@@ -20,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from renderer.app import cluster
-from renderer.app.jobs import Hasher, Job
+from renderer.app.jobs import InputStates, Job, job_digest
 from renderer.app.manifest import Manifest
 from renderer.app.render_job import JobResult, run_job
 from renderer.errors import ShadeError
@@ -39,6 +42,7 @@ class Summary:
     dashboard: str | None = None
     stages: dict[str, float] = field(default_factory=dict)  # summed over the jobs run, seconds
     temp_removed: int = 0
+    ignored_lines: int = 0  # manifest lines that were torn or unreadable (those jobs run again)
 
     @property
     def rate(self) -> float:
@@ -46,19 +50,36 @@ class Summary:
 
 
 def _remove_temporaries(jobs: list[Job]) -> int:
-    """Remove what a killed writer left beside these jobs' outputs (temporary names, never outputs)."""
-    from renderer.io.image_io import temp_pattern
+    """Remove what a killed writer left beside these jobs' outputs (temporary names no live writer holds,
+    never outputs)."""
+    from renderer.io.writer import remove_abandoned
 
-    removed = 0
+    return sum(remove_abandoned(path) for job in jobs for path in job.outputs.values())
+
+
+def _identity(path: str) -> tuple:
+    try:
+        st = os.stat(path)
+        return ("inode", st.st_dev, st.st_ino)
+    except (OSError, ValueError):
+        return ("name", os.path.abspath(path))
+
+
+def check_no_output_is_an_input(jobs: list[Job], recorded: set[str]) -> None:
+    """Refuse before any work when an output names a job's INPUT or a file a recorded job read."""
+    inputs: dict[tuple, str] = {}
     for job in jobs:
-        for path in job.outputs.values():
-            for tmp in glob.glob(os.path.join(glob.escape(os.path.dirname(path)), temp_pattern(path))):
-                try:
-                    os.unlink(tmp)
-                    removed += 1
-                except FileNotFoundError:
-                    pass
-    return removed
+        if job.input is not None:
+            inputs.setdefault(_identity(job.input), f"the input of job {job.index}")
+    for path in recorded:
+        inputs.setdefault(_identity(path), "read by a job the manifest records")
+    for job in jobs:
+        for kind, path in job.outputs.items():
+            what = inputs.get(_identity(path)) or inputs.get(("name", path))
+            if what is not None:
+                raise ShadeError(
+                    f"{path}: job {job.index}'s {kind} output is {what}; an output never replaces an input"
+                )
 
 
 def _check_visible(where: cluster.Where, folders: list[str]) -> None:
@@ -108,13 +129,15 @@ def run_batch(
     folders = sorted({os.path.dirname(p) for j in jobs for p in j.outputs.values()})
     for f in folders:
         os.makedirs(f, exist_ok=True)
-    hasher = Hasher()
+    states = InputStates()
     with Manifest(manifest_path) as manifest:
-        digests = {j.index: hasher.digest(j) for j in jobs}
+        check_no_output_is_an_input(jobs, manifest.inputs())
+        summary.ignored_lines = manifest.ignored
+        digests = {j.index: job_digest(j) for j in jobs}
         todo = [
             j
             for j in jobs
-            if force or not manifest.is_done(j.key, digests[j.index], list(j.outputs.values()))
+            if force or not manifest.is_done(j.key, digests[j.index], list(j.outputs.values()), states)
         ]
         summary.skipped = len(jobs) - len(todo)
         _remove_temporaries(todo)
@@ -134,6 +157,9 @@ def run_batch(
             def finish(job: Job, result: JobResult) -> None:
                 if result.ok and result.data is not None:  # gathered: written here, atomically
                     try:
+                        read = set(job.outputs.values()) & set(result.inputs)
+                        if read:
+                            raise ShadeError(f"{min(read)}: an input of this job; not replaced")
                         for kind, blob in result.data.items():
                             image_io.write_bytes(job.outputs[kind], blob)
                     except ShadeError as exc:
@@ -152,6 +178,7 @@ def run_batch(
                         seconds=round(result.seconds, 4),
                         stages={k: round(v, 5) for k, v in result.stages.items()},
                         worker=result.worker,
+                        inputs=result.inputs,
                     )
                 else:
                     summary.failed += 1

@@ -17,6 +17,69 @@ from renderer.app.cli.common import MAX_WORKERS
 from renderer.errors import ShadeError
 
 DASHBOARD_PORT = 8787
+WORKER_BYTES = 400 * 2**20  # a warm worker process (Dask, NumPy, wgpu, lavapipe): about 300 MiB measured
+CONNECT_SECONDS = 10.0  # to reach a scheduler and hear its first words
+
+
+def check_workers(workers: int) -> None:
+    """A local cluster's size against this machine: at most one worker per CPU this process may use (each
+    already renders on every core through lavapipe's threads) and the memory their processes need."""
+    import os
+
+    from renderer.scene import memory
+
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ShadeError(f"--workers must be 1..{MAX_WORKERS}, got {workers}")
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    if workers > cpus:
+        raise ShadeError(
+            f"--workers {workers}: this process may use {cpus} CPU{'s' * (cpus != 1)}; at most {cpus} "
+            "workers (each one already renders on every core)"
+        )
+    memory.check_fits(
+        f"--workers {workers}",
+        {f"{workers} worker processes": workers * WORKER_BYTES},
+        "use fewer --workers",
+    )
+
+
+def probe_scheduler(address: str, seconds: float = CONNECT_SECONDS) -> None:
+    """Fail in one line, within ``seconds``, unless ``address`` answers as a Dask scheduler does: it speaks
+    first, with a small frame (Dask's client waits for that without a time limit, and an HTTP server's
+    reply is read as a frame length of exabytes). Addresses other than tcp:// are left to Dask."""
+    import struct
+
+    text = address.removeprefix("tcp://")
+    if "://" in text:
+        return
+    host, _, port = text.rpartition(":")
+    host = host.strip("[]") or "127.0.0.1"
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ShadeError(f"--scheduler {address}: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host, int(port)), timeout=seconds) as s:
+            s.settimeout(seconds)
+            head = b""
+            while len(head) < 8:
+                chunk = s.recv(8 - len(head))
+                if not chunk:
+                    raise ShadeError(f"--scheduler {address}: closed the connection without a word")
+                head += chunk
+    except TimeoutError:
+        raise ShadeError(
+            f"--scheduler {address}: no answer within {seconds:g} s (not a Dask scheduler, or not reachable)"
+        ) from None
+    except OSError as exc:
+        raise ShadeError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
+    if head.startswith(b"HTTP") or not struct.unpack("<Q", head)[0] < 1 << 24:
+        what = "an HTTP server" if head.startswith(b"HTTP") else "something"
+        raise ShadeError(
+            f"--scheduler {address}: {what} answered, but not as a Dask scheduler does (its dashboard is "
+            "HTTP, usually :8787; the scheduler itself usually listens on :8786)"
+        )
 
 
 def _dashboard_address() -> str:
@@ -67,14 +130,15 @@ def connect(
         return
     if workers is not None and scheduler is not None:
         raise ShadeError("give --workers or --scheduler, not both (a scheduler has its own workers)")
-    if workers is not None and not 1 <= workers <= MAX_WORKERS:  # callers other than the command line
-        raise ShadeError(f"--workers must be 1..{MAX_WORKERS}, got {workers}")
+    if workers is not None:  # callers other than the command line
+        check_workers(workers)
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise ShadeError("--workers/--scheduler need Dask: pip install 'dask[distributed]'") from None
     with contextlib.ExitStack() as stack:
         if scheduler is not None:
+            probe_scheduler(scheduler)
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except (OSError, TimeoutError) as exc:

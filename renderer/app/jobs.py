@@ -2,12 +2,21 @@
 from the command-line shorthand, with every key checked and every output path resolved up front.
 
 A job is plain data (paths, numbers, strings) so it pickles to any Dask worker; its ``digest`` hashes
-the job and the bytes of the files it reads, which is what the manifest compares to decide "done".
+the job's options and shade's version, and the worker that renders it records the SHA-256 of every
+file the job read (``paths.recording``), so the manifest's "done" means: same options, same bytes in
+every file read, outputs present. Nothing here reads an input: a bad input fails its own job, on the
+worker, with the same one-line error as ``shade render``.
+
+Limits are checked before anything is built: the number of jobs a table expands to is counted from the
+lengths of its lists, a name pattern's field widths are bounded, and every output name must stay inside
+the output folder.
 """
 
 import contextlib
 import hashlib
 import json
+import os
+import re
 import string
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -53,7 +62,9 @@ KEYS = {
     *OUTPUTS,
 }
 FIELDS = ("stem", "model", "view", "az", "el", "w", "h", "index")
-MAX_JOBS = 10_000_000
+MAX_JOBS = 1_000_000  # about 3 KiB of memory each while the list is built
+MAX_FIELD_WIDTH = 64  # {index:08d} is fine; {index:99999999} would be a 100 MB name
+MAX_JOB_FILE_BYTES = 64 * 2**20
 OPTION_KEYS = (
     *("background", "linear_png", "transparent", "png_bits", "depth_scale"),
     *("eye", "target", "up", "fov"),
@@ -83,6 +94,7 @@ class Job:
     png_bits: int = 8
     depth_scale: float = 1000.0
     outputs: dict[str, str] = field(default_factory=dict)  # kind -> absolute path
+    confine: str | None = None  # every file the input names must resolve inside (batch --confine)
 
     @property
     def key(self) -> str:
@@ -96,70 +108,30 @@ class Job:
         return d
 
 
-def _hash_file(h, path: Path) -> None:
-    h.update(str(path).encode() + b"\0")
-    try:
-        with open(path, "rb") as f:
-            while chunk := f.read(1 << 20):
-                h.update(chunk)
-    except OSError as exc:  # the job fails on its worker with the real message; hash what is known
-        h.update(f"unreadable: {exc.strerror}".encode())
+def job_digest(job: Job) -> str:
+    """What decides a job's output apart from the bytes it reads: its options and shade's version."""
+    h = hashlib.sha256(f"shade {__version__}\0".encode())
+    h.update(json.dumps(job.spec(), sort_keys=True).encode())
+    return h.hexdigest()
 
 
-def referenced_files(path: Path) -> list[Path]:
-    """The files a scene or mesh file reads besides itself: a scene's mesh files, a glTF's buffers."""
-    out = []
-    try:
-        if path.suffix.lower() == ".toml":
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-
-            def walk(value):
-                if isinstance(value, dict):
-                    mesh = value.get("mesh")
-                    if isinstance(mesh, str):
-                        out.append((path.parent / mesh).resolve())
-                    for v in value.values():
-                        walk(v)
-                elif isinstance(value, list):
-                    for v in value:
-                        walk(v)
-
-            walk(data)
-        elif path.suffix.lower() == ".gltf":
-            data = json.loads(path.read_text(encoding="utf-8"))
-            for item in data.get("buffers", []) + data.get("images", []):
-                uri = item.get("uri", "") if isinstance(item, dict) else ""
-                if uri and not uri.startswith("data:"):
-                    out.append((path.parent / uri).resolve())
-    except (OSError, ValueError, UnicodeDecodeError, AttributeError, TypeError):
-        pass  # a corrupt file fails on the worker with its own message; its bytes are hashed anyway
-    for p in list(out):
-        if p.suffix.lower() == ".gltf":
-            out += referenced_files(p)
-    return out
-
-
-class Hasher:
-    """Input digests, each file read once per run however many jobs use it."""
+class InputStates:
+    """The current state of the files recorded jobs read (``paths.file_state``: SHA-256, None for
+    missing, or why it cannot be read), each file looked at once per run however many jobs read it.
+    Nothing is opened that is not a regular file, so a FIFO or device named anywhere cannot hang it."""
 
     def __init__(self):
-        self._files: dict[str, str] = {}
+        self._states: dict[str, str | None] = {}
 
-    def file_digest(self, path: str) -> str:
-        if path not in self._files:
-            h = hashlib.sha256()
-            p = Path(path)
-            for f in [p, *referenced_files(p)]:
-                _hash_file(h, f)
-            self._files[path] = h.hexdigest()
-        return self._files[path]
+    def __call__(self, path: str) -> str | None:
+        from renderer.io.paths import file_state
 
-    def digest(self, job: Job) -> str:
-        h = hashlib.sha256(f"shade {__version__}\0".encode())
-        h.update(json.dumps(job.spec(), sort_keys=True).encode())
-        if job.input is not None:
-            h.update(self.file_digest(job.input).encode())
-        return h.hexdigest()
+        if path not in self._states:
+            try:
+                self._states[path] = file_state(path)
+            except (OSError, ValueError):
+                self._states[path] = "unreadable"
+        return self._states[path]
 
 
 # --- parsing -------------------------------------------------------------------------------------------
@@ -230,9 +202,10 @@ def layered(*tables: dict) -> dict:
     return out
 
 
-def expand(raw: dict, origin: str, base: Path) -> list[dict]:
+def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[dict]:
     """One job table (whose ``input``, ``model``, ``size`` and ``view`` may be lists, and ``views`` a count
-    of evenly spaced azimuths) as the product of its lists, each a flat dict of checked values."""
+    of evenly spaced azimuths) as the product of its lists, each a flat dict of checked values; refused
+    before any is built when the product exceeds ``budget`` (what is left of MAX_JOBS)."""
     unknown = sorted(set(raw) - KEYS)
     if unknown:
         raise ShadeError(f"{origin}: {unknown[0]}: unknown key (known: {', '.join(sorted(KEYS))})")
@@ -241,7 +214,9 @@ def expand(raw: dict, origin: str, base: Path) -> list[dict]:
     inputs = [None] if raw.get("input") is None else _listed(raw["input"])
     for i in inputs:
         if i is not None and not isinstance(i, str):
-            raise ShadeError(f"{origin}: input: expected a file name, got {i!r}")
+            raise ShadeError(f"{origin}: input: expected a file name, got {_show(i)}")
+        if i is not None and ("\0" in i or not i):
+            raise ShadeError(f"{origin}: input: {_show(i)}: not a file name (empty, or a NUL byte)")
     models = [None]
     if "model" in raw:
         models = [_choice(m, MODELS, origin, "model") for m in _listed(raw["model"])]
@@ -322,10 +297,16 @@ def expand(raw: dict, origin: str, base: Path) -> list[dict]:
         raise ShadeError(f"{origin}: {', '.join(extra)}: values at pixel centres, rendered with msaa 1 only")
     name = raw.get("name")
     if name is not None and not isinstance(name, str):
-        raise ShadeError(f"{origin}: name: expected a file name pattern, got {name!r}")
+        raise ShadeError(f"{origin}: name: expected a file name pattern, got {_show(name)}")
+    count = len(inputs) * len(models) * len(sizes) * len(views)
+    if count > budget:
+        raise ShadeError(
+            f"{origin}: expands to {count:,} jobs ({len(inputs)} inputs × {len(models)} models × "
+            f"{len(sizes)} sizes × {len(views)} views); at most {MAX_JOBS:,} jobs in all"
+        )
     jobs = []
     for i in inputs:
-        path = None if i is None else str((base / i).resolve())
+        path = None if i is None else os.path.normpath(os.path.join(os.path.abspath(base), i))
         for m in models:
             for s in sizes:
                 for k, v in enumerate(views):
@@ -347,22 +328,57 @@ def expand(raw: dict, origin: str, base: Path) -> list[dict]:
 
 
 def _fill(pattern: str, values: dict, origin: str) -> str:
+    """A name pattern filled in; its fields known and their widths bounded before anything is formatted."""
     try:
-        for _, fieldname, _, _ in string.Formatter().parse(pattern):
+        for _, fieldname, spec, _ in string.Formatter().parse(pattern):
             if fieldname is not None and fieldname not in values:
                 raise ShadeError(
-                    f"{origin}: {pattern!r}: unknown field {{{fieldname}}} (known: {', '.join(FIELDS)})"
+                    f"{origin}: {_show(pattern)}: unknown field {{{fieldname}}} (known: {', '.join(FIELDS)})"
+                )
+            if spec and ("{" in spec or any(int(n) > MAX_FIELD_WIDTH for n in re.findall(r"\d+", spec))):
+                raise ShadeError(
+                    f"{origin}: {_show(pattern)}: field {{{fieldname}:{_show(spec, 20)}}}: widths and "
+                    f"precisions are at most {MAX_FIELD_WIDTH}, and cannot be fields"
                 )
         return pattern.format(**values)
-    except (ValueError, IndexError) as exc:
-        raise ShadeError(f"{origin}: {pattern!r}: bad pattern ({exc})") from None
+    except (ValueError, IndexError, KeyError, TypeError) as exc:
+        raise ShadeError(f"{origin}: {_show(pattern)}: bad pattern ({_show(str(exc), 80)})") from None
 
 
-def finish(expanded: list[tuple[dict, str]], out_dir: Path) -> list[Job]:
-    """Number the jobs, resolve their output names under ``out_dir``, and refuse two jobs writing one file."""
+def _show(value, limit: int = 80) -> str:
+    from renderer.io.paths import show
+
+    return show(value, limit)
+
+
+def _output_path(out_dir: Path, name: str, kind: str, origin: str) -> Path:
+    """``out_dir / name``, refused unless it stays inside ``out_dir`` (links followed) and is a name the
+    file system can hold."""
+    what = f"{origin}: {kind} output {_show(name)}"
+    if "\0" in name:
+        raise ShadeError(f"{what}: a file name cannot contain a NUL byte")
+    if os.path.isabs(name):
+        raise ShadeError(f"{what}: names are relative to the output folder, not absolute")
+    if len(name) > 1024 or any(len(part.encode()) > 255 for part in Path(name).parts):
+        raise ShadeError(f"{what}: too long (a name is at most 255 bytes, a path 1024 characters)")
+    try:
+        path = (out_dir / name).resolve()
+    except (OSError, RuntimeError):
+        raise ShadeError(f"{what}: symbolic link loop") from None
+    if path == out_dir or not path.is_relative_to(out_dir):
+        raise ShadeError(f"{what}: leads outside the output folder {out_dir}")
+    return path
+
+
+def finish(expanded: list[tuple[dict, str]], out_dir: Path, confine: str | None = None) -> list[Job]:
+    """Number the jobs, resolve their output names under ``out_dir`` (never outside it), and refuse two
+    jobs writing one file. ``confine``: the folder every file an input names must resolve inside."""
     from renderer.io import image_io
 
     jobs, owners = [], {}
+    out_dir = Path(out_dir).resolve()
+    if len(expanded) > MAX_JOBS:
+        raise ShadeError(f"more than {MAX_JOBS:,} jobs")
     for index, (d, origin) in enumerate(expanded):
         view = d["view"]
         size = d["size"]
@@ -386,46 +402,49 @@ def finish(expanded: list[tuple[dict, str]], out_dir: Path) -> list[Job]:
                 name = _fill(d["explicit"][kind], values, origin)
             else:
                 name = _fill(pattern, values, origin) + OUTPUTS[kind]
-            path = (out_dir / name).resolve()
+            path = _output_path(out_dir, name, kind, origin)
             allowed = SUFFIXES.get(kind) or image_io.OUTPUT_SUFFIXES[kind]
             if path.suffix.lower() not in allowed:
                 raise ShadeError(f"{origin}: {kind} output {name!r} must end in {', '.join(allowed)}")
             if path.suffix.lower() == ".exr":
                 image_io.check_exr_available(path)
             if str(path) in owners:
+                other, other_kind = owners[str(path)]
+                if other == index:
+                    raise ShadeError(
+                        f"{origin}: job {index} writes {path} twice, as {other_kind} and as {kind}; give "
+                        "each output its own name"
+                    )
                 raise ShadeError(
-                    f"{origin}: job {index} and job {owners[str(path)]} both write {path}; "
+                    f"{origin}: job {index} and job {other} both write {path}; "
                     "give the jobs distinct names (name = '...{model}...{view}...')"
                 )
-            owners[str(path)] = index
+            owners[str(path)] = (index, kind)
             outputs[kind] = str(path)
         job_fields = {k: d[k] for k in ("input", "model", "size", "view") if d[k] is not None}
         job_fields.update({k: d[k] for k in ("interpolation", "msaa", "normals", "crease") if k in d})
         job_fields.update({k: d[k] for k in OPTION_KEYS if k in d})
-        jobs.append(Job(index=index, outputs=outputs, **job_fields))
-        if len(jobs) > MAX_JOBS:
-            raise ShadeError(f"more than {MAX_JOBS:,} jobs")
+        jobs.append(Job(index=index, outputs=outputs, confine=confine, **job_fields))
     return jobs
 
 
 def read_job_file(path: Path, defaults: dict) -> tuple[list[tuple[dict, str]], str | None]:
     """The expanded job tables of a TOML (``[defaults]`` + ``[[jobs]]``) or JSON Lines job file, each on
     top of ``defaults`` (the command line's options) and the file's own defaults; and its ``output_dir``."""
+    from renderer.io.paths import read_text_input
+
     path = Path(path)
-    if not path.is_file():
-        raise ShadeError(f"{path}: no such file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ShadeError(f"{path}: not a UTF-8 text file") from None
-    base = path.resolve().parent
+    text = read_text_input(path, what="file", confined=False, limit=MAX_JOB_FILE_BYTES, empty_ok=True)
+    base = Path(os.path.abspath(path)).parent
     out: list[tuple[dict, str]] = []
     output_dir = None
     if path.suffix.lower() == ".toml":
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise ShadeError(f"{path}: TOML syntax error: {exc}") from None
+            raise ShadeError(f"{path}: TOML syntax error: {_show(str(exc), 200)}") from None
+        except RecursionError:
+            raise ShadeError(f"{path}: TOML nested too deeply") from None
         unknown = sorted(set(data) - {"defaults", "jobs", "output_dir"})
         if unknown:
             raise ShadeError(f"{path}: {unknown[0]}: unknown key (known: defaults, jobs, output_dir)")
@@ -442,7 +461,8 @@ def read_job_file(path: Path, defaults: dict) -> tuple[list[tuple[dict, str]], s
             if not isinstance(t, dict):
                 raise ShadeError(f"{path}: jobs[{i}]: expected a table")
             origin = f"{path}: jobs[{i}]"
-            out += [(d, origin) for d in expand(layered(defaults, file_defaults, t), origin, base)]
+            table = layered(defaults, file_defaults, t)
+            out += [(d, origin) for d in expand(table, origin, base, MAX_JOBS - len(out))]
     elif path.suffix.lower() in (".jsonl", ".ndjson", ".json"):
         for n, line in enumerate(text.splitlines(), 1):
             if not line.strip():
@@ -452,9 +472,11 @@ def read_job_file(path: Path, defaults: dict) -> tuple[list[tuple[dict, str]], s
                 t = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise ShadeError(f"{origin}: not JSON ({exc.msg}); one job object per line") from None
+            except RecursionError:
+                raise ShadeError(f"{origin}: JSON nested too deeply") from None
             if not isinstance(t, dict):
                 raise ShadeError(f"{origin}: expected a JSON object (one job per line)")
-            out += [(d, origin) for d in expand(layered(defaults, t), origin, base)]
+            out += [(d, origin) for d in expand(layered(defaults, t), origin, base, MAX_JOBS - len(out))]
     else:
         raise ShadeError(f"{path}: a job file is .toml or .jsonl")
     if not out:

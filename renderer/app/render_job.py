@@ -25,6 +25,8 @@ class JobResult:
     notes: list[str] = field(default_factory=list)
     worker: str = ""
     data: dict[str, bytes] | None = None  # kind -> file bytes, when the client writes (gather)
+    # Every file the job read (or looked for), as paths.recording saw it: path -> SHA-256 (None: missing)
+    inputs: dict[str, str | None] = field(default_factory=dict)
 
 
 def warm_up() -> None:
@@ -104,7 +106,17 @@ def draw_frames(
 
 def render_job(job: Job, write: bool = True) -> JobResult:
     """Render ``job`` with the steps of ``shade render`` and write its outputs, or, with ``write=False``,
-    return their bytes (written to a private temporary folder here). Raises ShadeError / OSError."""
+    return their bytes (written to a private temporary folder here). Every file it reads is recorded
+    (``result.inputs``) and none of them can be replaced by an output. Raises ShadeError / OSError."""
+    from renderer.io import paths
+
+    with paths.recording() as reads:
+        result = _render_job(job, write)
+    result.inputs = dict(reads.files)
+    return result
+
+
+def _render_job(job: Job, write: bool) -> JobResult:
     from types import SimpleNamespace
 
     from renderer.app.cli.common import apply_camera_options, load_input
@@ -119,7 +131,8 @@ def render_job(job: Job, write: bool = True) -> JobResult:
         clock[0] = now
 
     start = clock[0]
-    scene = load_input(None if job.input is None else Path(job.input), job.normals, job.crease, size=job.size)
+    source = None if job.input is None else Path(job.input)
+    scene = load_input(source, job.normals, job.crease, confine=job.confine, size=job.size)
     camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
     apply_camera_options(scene, camera)
     if job.background is not None:

@@ -167,10 +167,11 @@ def _signature(files) -> tuple:
     return tuple(out)
 
 
-def _resolver(folder: Path, file_name: str, notes: list[ShadeError]):
+def _resolver(folder: Path, file_name: str, notes: list[ShadeError], inside: bool = False):
     """A trimesh resolver that reads what a mesh file names (an OBJ's MTL and images, a glTF's buffers
     and images) through ``paths.read_input``: trimesh never opens a file itself. A name is looked for
-    beside the file, then by its last component there (exporters write absolute paths)."""
+    beside the file, then by its last component there (exporters write absolute paths); ``inside``: a
+    glTF's URIs must stay inside its folder (``paths.named_file``)."""
     from trimesh.resolvers import Resolver
 
     class ReadInput(Resolver):
@@ -179,7 +180,7 @@ def _resolver(folder: Path, file_name: str, notes: list[ShadeError]):
 
         def get(self, name: str) -> bytes:
             try:
-                return paths.read_input(paths.named_file(folder, name), folder, what="file")
+                return paths.read_input(paths.named_file(folder, name, inside), folder, what="file")
             except ShadeError as exc:  # trimesh may swallow it: kept, and raised or noted after the load
                 notes.append(exc)
                 raise OSError(str(exc)) from None
@@ -188,7 +189,7 @@ def _resolver(folder: Path, file_name: str, notes: list[ShadeError]):
             raise OSError("shade never writes beside an input")
 
         def namespaced(self, namespace: str):
-            return _resolver(folder / namespace, file_name, notes)
+            return _resolver(folder / namespace, file_name, notes, inside)
 
         def keys(self):
             return iter(())
@@ -220,7 +221,7 @@ def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFi
             loaded = trimesh.load(
                 io.BytesIO(data),
                 file_type=suffix[1:],
-                resolver=_resolver(path.parent, path.name, unread),
+                resolver=_resolver(path.parent, path.name, unread, inside=suffix in (".gltf", ".glb")),
                 process=False,
             )
     except Exception as exc:  # trimesh raises many types for corrupt files; all mean "can't read"

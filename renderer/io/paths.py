@@ -68,23 +68,35 @@ def check_confined(path: Path, text) -> None:
         raise OutsideConfinement(f"{short(text)}: resolves to {short(path)}, outside --confine {short(root)}")
 
 
-def named_file(folder: Path, name: str) -> Path:
+def named_file(folder: Path, name: str, inside: bool = False) -> Path:
     """The file that ``name``, written inside a mesh file (an OBJ's ``mtllib``, an MTL's ``map_Kd``, a
     glTF URI), means: ``folder / name``; when that does not exist, its last component in ``folder``
-    (exporters write the absolute paths of the machine they ran on), as trimesh looks for it."""
+    (exporters write the absolute paths of the machine they ran on), as trimesh looks for it.
+
+    ``inside`` (a glTF's URIs): the file must resolve, links followed, inside ``folder``; a URI with a
+    scheme (``file://``, ``http://``) is refused, and one leading outside is looked for by its last
+    component only."""
     text = name.strip()
+    if inside and "://" in text:
+        raise ShadeError(f"{show(text)}: a URI with a scheme; a glTF's files are read from its own folder")
     first = Path(folder) / text
     if "\0" in text:
         return first  # read_input says what is wrong with it
+    last = Path(folder) / Path(text.replace("\\", "/")).name
     try:
-        if os.path.lexists(first):
+        if inside and not _within(first, folder):
+            if os.path.lexists(last) and _within(last, folder):
+                return last
+            raise ShadeError(f"{short(text)}: leads outside the glTF file's folder {short(folder)}")
+        if os.path.lexists(first) or not os.path.lexists(last):
             return first
-    except (OSError, ValueError):
+    except (OSError, ValueError, RuntimeError):
         return first
-    last = Path(text.replace("\\", "/")).name
-    if last and os.path.lexists(Path(folder) / last):
-        return Path(folder) / last
-    return first
+    return last
+
+
+def _within(path: Path, folder: Path) -> bool:
+    return Path(path).resolve().is_relative_to(Path(folder).resolve())
 
 
 def resolve_input(value, base: Path, confine: Path | None = None, check: bool = True) -> Path:
@@ -223,6 +235,7 @@ def read_input(
     what: str = "file",
     confined: bool = True,
     limit: int = MAX_INPUT_BYTES,
+    empty_ok: bool = False,
 ) -> bytes:
     """The bytes of an input file: the one way shade opens a file it reads (scene files, meshes, MTLs,
     textures, glTF buffers and images, job files, manifests).
@@ -237,7 +250,7 @@ def read_input(
     text = os.fspath(value)
     path = resolve_input(text, Path.cwd() if base is None else base, check=confined)
     try:
-        data, identity = _attempt(path, text, what, limit, confined)
+        data, identity = _attempt(path, text, what, limit, confined, empty_ok)
     except _Failure as failure:
         _record(str(path), failure.marker)
         kind = OutsideConfinement if failure.marker == _OUTSIDE else ShadeError
@@ -250,13 +263,15 @@ def file_state(path: str, limit: int = MAX_INPUT_BYTES) -> str | None:
     """What ``read_input`` would record for ``path`` now: its SHA-256, None when it does not exist, or a
     marker saying why it cannot be read; never blocks (a FIFO or device is judged by its ``stat``)."""
     try:
-        data, _ = _attempt(Path(path), str(path), "file", limit, False)
+        data, _ = _attempt(Path(path), str(path), "file", limit, False, True)
     except _Failure as failure:
         return failure.marker
     return hashlib.sha256(data).hexdigest()
 
 
-def _attempt(path: Path, text: str, what: str, limit: int, confined: bool) -> tuple[bytes, tuple]:
+def _attempt(
+    path: Path, text: str, what: str, limit: int, confined: bool, empty_ok: bool = False
+) -> tuple[bytes, tuple]:
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -275,12 +290,12 @@ def _attempt(path: Path, text: str, what: str, limit: int, confined: bool) -> tu
             f"unreadable: {exc.strerror}", f"{short(text)}: cannot read ({exc.strerror or exc})"
         ) from None
     try:
-        return _read_open(fd, path, text, what, limit, confined)
+        return _read_open(fd, path, text, what, limit, confined, empty_ok)
     finally:
         os.close(fd)
 
 
-def _read_open(fd: int, path: Path, text: str, what: str, limit: int, confined: bool):
+def _read_open(fd: int, path: Path, text: str, what: str, limit: int, confined: bool, empty_ok: bool):
     st = os.fstat(fd)
     kind = _not_regular(st.st_mode)
     if kind:  # swapped for something else between the stat and the open
@@ -309,7 +324,7 @@ def _read_open(fd: int, path: Path, text: str, what: str, limit: int, confined: 
         raise _Failure(
             f"unreadable: {exc.strerror}", f"{short(text)}: cannot read ({exc.strerror or exc})"
         ) from None
-    if not chunks:
+    if not chunks and not empty_ok:
         raise _Failure(hashlib.sha256(b"").hexdigest(), f"{short(text)}: {what} is empty")
     return b"".join(chunks), (st.st_dev, st.st_ino)
 

@@ -158,6 +158,23 @@ def check_output(path) -> Path:
     return path
 
 
+def _refuse_input(path, what: str | None) -> None:
+    """An output never replaces a file this command read (``paths.recording``: its INPUT, a mesh, a
+    texture, an MTL named inside it)."""
+    from renderer.io.paths import inputs_read
+
+    inputs = inputs_read()
+    if not inputs:
+        return
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return
+    if (st.st_dev, st.st_ino) in inputs and stat.S_ISREG(st.st_mode):
+        option = f"{what} " if what else ""
+        raise ShadeError(f"{option}{_short(path)}: is an input of this render; an output never replaces one")
+
+
 def _identity(path: str) -> tuple:
     """Equal for two names of one file (an existing file by device and inode)."""
     if _fd_of(path) is not None:
@@ -365,12 +382,41 @@ def _write_direct(path: str, content: Content) -> None:
 
 
 class _Item:
-    __slots__ = ("content", "kind", "path", "tmp", "what")
+    __slots__ = ("content", "kind", "lock", "path", "tmp", "what")
 
     def __init__(self, path: str, what: str | None, kind: str):
         self.path, self.what, self.kind = path, what, kind
         self.content: Content | None = None
         self.tmp: str | None = None
+        self.lock: int | None = None  # a descriptor holding a shared lock on tmp: "a live writer's"
+
+    def release(self) -> None:
+        if self.lock is not None:
+            with suppress(OSError):
+                os.close(self.lock)
+            self.lock = None
+
+
+def _locked_temp(item: _Item) -> tuple[int, str]:
+    """A new temporary beside ``item.path``, locked (shared) for as long as it lives, so a cleanup by
+    another run (``remove_abandoned``) can tell it from one a killed writer left."""
+    import fcntl
+
+    folder, name = _folder(item.path), os.path.basename(item.path)
+    for _ in range(8):
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=folder)
+        except OSError as exc:
+            raise _oserror(item.path, exc) from None
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        try:  # a cleanup may have taken it in the instant before the lock: then make another
+            if os.path.samestat(os.fstat(fd), os.lstat(tmp)):
+                item.lock = os.dup(fd)  # the lock lives with the open file, until release()
+                return fd, tmp
+        except OSError:
+            pass
+        os.close(fd)
+    raise ShadeError(f"{_short(item.path)}: cannot keep a temporary file in {_short(folder)}")
 
 
 class OutputSet:
@@ -417,6 +463,7 @@ class OutputSet:
     def claim(self, path, what: str | None = None) -> Path:
         """Reserve ``path`` (``what``: how the user named it, e.g. ``--float-out``) and check it now."""
         path = check_output(path)
+        _refuse_input(path, what)
         name = os.fspath(path)
         other = self._find(name)
         if other is not None:
@@ -449,11 +496,7 @@ class OutputSet:
             raise
 
     def _write_temp(self, item: _Item, content: Content) -> None:
-        folder, name = _folder(item.path), os.path.basename(item.path)
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{name[:100]}.", suffix=".tmp", dir=folder)
-        except OSError as exc:
-            raise _oserror(item.path, exc) from None
+        fd, tmp = _locked_temp(item)
         _live.add(tmp)
         item.tmp = tmp
         try:
@@ -495,6 +538,7 @@ class OutputSet:
                         raise _oserror(item.path, exc) from None
                     _live.discard(item.tmp)
                     item.tmp = None
+                    item.release()
                     folders.add(_folder(item.path))
             for folder in folders:  # the renames themselves reach the disk
                 try:
@@ -521,6 +565,7 @@ class OutputSet:
                     os.unlink(item.tmp)
                 _live.discard(item.tmp)
                 item.tmp = None
+            item.release()
         self._done = True
 
 
@@ -548,3 +593,111 @@ def writes_stdout(*paths) -> bool:
         except (OSError, ValueError):
             pass
     return False
+
+
+# --- an append-only log (the batch manifest) ----------------------------------------------------------
+
+
+class AppendLog:
+    """A file shade grows instead of replacing (the batch manifest), under the writer's rules: a regular
+    file or a new one, never a symbolic link (its target would be appended to), a device, a FIFO or one
+    of this run's inputs; opened without following links and locked, so one run writes it at a time.
+    ``open()`` returns what it holds (at most ``limit`` bytes); ``append`` writes whole lines."""
+
+    def __init__(self, path, what: str = "log", limit: int = 1 << 30):
+        self.path, self.what, self.limit = os.fspath(path), what, limit
+        self._fd: int | None = None
+
+    def _refuse(self, st: os.stat_result) -> None:
+        from renderer.io.paths import inputs_read
+
+        name = _short(self.path)
+        if stat.S_ISLNK(st.st_mode):
+            raise ShadeError(
+                f"{name}: is a symbolic link; a {self.what} is appended to in place, so name the file itself"
+            )
+        if not stat.S_ISREG(st.st_mode):
+            raise ShadeError(f"{name}: is not a regular file; a {self.what} must be one")
+        if (st.st_dev, st.st_ino) in inputs_read():
+            raise ShadeError(f"{name}: is an input of this run; not appended to")
+
+    def open(self) -> bytes:
+        if "\0" in self.path:
+            raise ShadeError(f"{_short(self.path)!r}: a file name cannot contain a NUL byte")
+        if os.path.abspath(self.path).startswith(_SPECIAL_ROOTS):
+            raise ShadeError(
+                f"{_short(self.path)}: a {self.what} must be a regular file, not under /dev or /proc"
+            )
+        with suppress(FileNotFoundError):
+            self._refuse(os.lstat(self.path))
+        flags = os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY
+        try:
+            fd = os.open(self.path, flags | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                self._refuse(os.lstat(self.path))
+            raise _oserror(self.path, exc, "cannot open") from None
+        self._fd = fd
+        import fcntl
+
+        self._refuse(os.fstat(fd))  # what was opened, whatever the name meant a moment before
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.close()
+            raise ShadeError(f"{_short(self.path)}: another shade batch is using this {self.what}") from None
+        size = os.fstat(fd).st_size
+        if size > self.limit:
+            self.close()
+            raise ShadeError(f"{_short(self.path)}: {self.what} is {size:,} bytes; at most {self.limit:,}")
+        chunks, offset = [], 0
+        while chunk := os.pread(fd, 1 << 20, offset):
+            chunks.append(chunk)
+            offset += len(chunk)
+            if offset > self.limit:
+                break
+        content = b"".join(chunks)
+        if content and not content.endswith(b"\n"):
+            self.append(b"\n")  # a line torn by a killed run stays alone; the next record starts clean
+        return content
+
+    def append(self, data: bytes) -> None:
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[os.write(self._fd, view) :]
+        except OSError as exc:
+            raise ShadeError(
+                f"{_short(self.path)}: cannot append to the {self.what} ({exc.strerror or exc})"
+            ) from None
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # releases the lock
+            self._fd = None
+
+
+def remove_abandoned(path) -> int:
+    """Remove the temporary files a killed writer left beside ``path``: those no live writer holds (each
+    writer holds a lock on its temporary until it is renamed or removed, so a run never removes
+    another's work in progress). Returns how many were removed."""
+    import fcntl
+    import glob
+
+    removed = 0
+    folder, name = _folder(os.fspath(path)), os.path.basename(os.fspath(path))
+    for tmp in glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(name[:100])}.*")):
+        try:
+            fd = os.open(tmp, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if stat.S_ISREG(os.fstat(fd).st_mode) and os.path.samestat(os.fstat(fd), os.lstat(tmp)):
+                os.unlink(tmp)
+                removed += 1
+        except OSError:  # locked: a live writer's (BlockingIOError), or gone already
+            pass
+        finally:
+            os.close(fd)
+    return removed

@@ -106,6 +106,12 @@ def add_parser(sub) -> None:
         metavar="FILE.json",
         help="also write the summary as JSON (counts, seconds, where, summed stage times, failures)",
     )
+    b.add_argument(
+        "--confine",
+        metavar="DIR",
+        help="every file an input names (meshes, textures, MTLs, glTF buffers) must resolve inside DIR, "
+        "as shade render --confine",
+    )
     b.add_argument("--no-dashboard", action="store_true", help="do not start Dask's dashboard")
     b.add_argument("-q", "--quiet", action="store_true", help="print only failures")
 
@@ -161,10 +167,67 @@ def build_jobs(args):
         output_dir = None
     else:
         raise ShadeError("nothing to render: give INPUT files (scene .toml or meshes) or --jobs FILE")
-    out_dir = Path(args.output or output_dir or "batch-out").resolve()
+    out_dir = Path(args.output or output_dir or "batch-out")
+    if "\0" in str(out_dir):
+        raise ShadeError("-o: a folder name cannot contain a NUL byte")
+    try:
+        out_dir = out_dir.resolve()
+    except (OSError, RuntimeError):
+        raise ShadeError(f"{out_dir}: symbolic link loop") from None
     if out_dir.exists() and not out_dir.is_dir():
         raise ShadeError(f"{out_dir}: exists and is not a folder")
-    return jobs.finish(expanded, out_dir), out_dir
+    confine = None
+    if args.confine is not None:
+        from renderer.io.paths import confined_root
+
+        confine = str(confined_root(Path(args.confine)))
+    return jobs.finish(expanded, out_dir, confine), out_dir
+
+
+def check_own_files(job_list, manifest: Path, summary: Path | None) -> None:
+    """The manifest and the summary are files of their own: neither may name a job's output or INPUT,
+    nor each other; an existing summary is replaced only if it is one (never a mesh, an image)."""
+    from renderer.app.batch import _identity
+    from renderer.io.image_io import check_writable
+
+    named = {}
+    for job in job_list:
+        for kind, path in job.outputs.items():
+            named.setdefault(_identity(path), f"job {job.index}'s {kind} output")
+        if job.input is not None:
+            named.setdefault(_identity(job.input), f"the input of job {job.index}")
+    for option, path in (("--manifest", manifest), ("--summary", summary)):
+        if path is None:
+            continue
+        if "\0" in str(path):
+            raise ShadeError(f"{option}: a file name cannot contain a NUL byte")
+        what = named.get(_identity(str(path)))
+        if what is not None:
+            raise ShadeError(f"{option} {path}: is {what}; give the {option[2:]} a file of its own")
+        named[_identity(str(path))] = f"the {option[2:]}"
+    if summary is not None:
+        check_writable(summary)
+        _check_is_summary(summary)
+
+
+def _check_is_summary(path: Path) -> None:
+    import json
+    import stat
+
+    try:
+        st = path.stat()
+    except OSError:
+        return
+    if not stat.S_ISREG(st.st_mode) or not st.st_size:
+        return  # new, empty, or a device/FIFO the writer writes to in place (as for -o)
+    from renderer.io.paths import read_input
+
+    try:
+        doc = json.loads(read_input(path, what="summary", confined=False, limit=64 * 2**20).decode("utf-8"))
+    except (ValueError, RecursionError, ShadeError):
+        doc = None
+    if not (isinstance(doc, dict) and "jobs" in doc and "done" in doc):
+        raise ShadeError(f"--summary {path}: exists and is not a shade batch summary; not replaced")
 
 
 def describe(job) -> str:
@@ -184,13 +247,14 @@ def run(args) -> int:
         raise ShadeError(f"--views must be 1..3600, got {args.views}")
     if args.crease is not None and not 0 < args.crease <= 180:
         raise ShadeError(f"--crease must be in (0, 180] degrees, got {args.crease:g}")
-    job_list, out_dir = build_jobs(args)
-    if args.summary is not None:
-        from renderer.io.image_io import check_writable
+    if args.workers is not None:
+        from renderer.app.cluster import check_workers
 
-        check_writable(args.summary)
-    out_dir.mkdir(parents=True, exist_ok=True)
+        check_workers(args.workers)
+    job_list, out_dir = build_jobs(args)
     manifest = args.manifest or out_dir / NAME
+    check_own_files(job_list, manifest, args.summary)
+    out_dir.mkdir(parents=True, exist_ok=True)
 
     def on_start(where, todo):
         if args.quiet:
@@ -220,6 +284,12 @@ def run(args) -> int:
         on_result=on_result,
         dashboard=not args.no_dashboard,
     )
+    if s.ignored_lines:
+        print(
+            f"shade: note: {manifest}: {s.ignored_lines} torn or unreadable line(s) ignored (what they "
+            "recorded is run again)",
+            file=sys.stderr,
+        )
     if not args.quiet or s.failed:
         rate = f" ({s.rate:.1f} jobs/s)" if s.done else ""
         print(

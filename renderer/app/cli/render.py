@@ -197,6 +197,13 @@ def output_paths(args) -> list[dict[str, Path]]:
 
 
 def run(args) -> int:
+    from renderer.io.paths import recording
+
+    with recording():  # every file read is noted, and no output may replace one of them
+        return _run(args)
+
+
+def _run(args) -> int:
     start = time.perf_counter()
     stages = []
 
