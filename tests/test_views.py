@@ -119,3 +119,86 @@ def test_hostile_views_are_one_line_errors(scene, views, message, monkeypatch):
 def test_camera_and_views_together_are_refused(scene):
     with pytest.raises(shade.ShadeError, match="not both"):
         shade.render(scene, SIZE, camera=scene.camera, views=[scene.camera])
+
+
+def test_turntable_frames_are_the_pngs_shade_render_writes(tmp_path):
+    # Every frame byte for byte the PNG `shade render` writes for that camera: the same loading and
+    # framing as the CLI (load_input), the one-view display path, the one PNG encoder; frame 0 also
+    # against a real `shade render` process.
+    import subprocess
+    import sys
+
+    from renderer.app.cli.common import load_input
+    from renderer.io.image_io import encode_png
+
+    size, frames = (48, 32), 5
+    run = [sys.executable, "-m", "renderer"]
+    r = subprocess.run([*run, "turntable", "--frames", str(frames), "--size", "48x32", "-o", tmp_path / "tt"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    scene = load_input(None, size=size)
+    for i in range(frames):
+        alone = dataclasses.replace(scene, camera=orbit(scene.camera, 360.0 * i / frames, 0.0))
+        png = encode_png(render_display(alone, size)[..., :3])
+        assert (tmp_path / "tt" / f"frame_{i:04d}.png").read_bytes() == png, i
+    r = subprocess.run([*run, "render", "--size", "48x32", "-q", "-o", tmp_path / "one.png"])
+    assert r.returncode == 0
+    assert (tmp_path / "one.png").read_bytes() == (tmp_path / "tt" / "frame_0000.png").read_bytes()
+
+
+def test_batch_groups_write_what_each_job_writes_alone(tmp_path):
+    from renderer.app.jobs import Job
+    from renderer.app.render_job import group_jobs, run_group, run_job
+
+    (tmp_path / "tetra.obj").write_text(
+        "v 0 0 1\nv 0.94 0 -0.33\nv -0.47 0.82 -0.33\nv -0.47 -0.82 -0.33\n"
+        "f 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n"
+    )
+    specs = [{"model": "phong", "view": (30.0 * k, 10.0), "size": (40, 32)} for k in range(5)] + [
+        {"input": str(tmp_path / "tetra.obj"), "view": (50.0 * k, 0.0), "size": (32, 32)} for k in range(3)
+    ]
+    specs.insert(2, {"model": "phong", "fov": 500.0, "size": (40, 32)})  # a bad job inside a group
+
+    def jobs(folder):
+        (tmp_path / folder).mkdir()
+        return [
+            Job(index=i, outputs={"color": str(tmp_path / folder / f"{i}.png")}, **s)
+            for i, s in enumerate(specs)
+        ]
+
+    grouped = jobs("grouped")
+    tasks = group_jobs(grouped)
+    assert [len(t) for t in tasks] == [6, 3]  # the bad job is in the first group, drawn with it
+    results = [r for task in tasks for r in run_group(task)]
+    alone = [run_job(job) for job in jobs("alone")]
+    for a, b in zip(results, alone, strict=True):
+        assert (a.ok, a.error) == (b.ok, b.error)
+        if a.ok:
+            name = f"{a.index}.png"
+            assert (tmp_path / "grouped" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes()
+    assert [r.ok for r in results].count(False) == 1 and "--fov must be in" in results[2].error
+    assert not (tmp_path / "grouped" / "2.png").exists()
+    gathered = run_group(jobs("gathered")[:2], write=False)
+    assert gathered[1].data["color"] == (tmp_path / "alone" / "1.png").read_bytes()
+
+
+def test_png_pool_keeps_a_bounded_number_of_frames_waiting():
+    import threading
+    import time
+
+    from renderer.io.image_io import PngWriter
+
+    live, most, lock = [0], [0], threading.Lock()
+
+    def slow(_):
+        time.sleep(0.01)
+        with lock:
+            live[0] -= 1
+
+    with PngWriter(workers=2) as pool:
+        for i in range(40):
+            with lock:
+                live[0] += 1
+                most[0] = max(most[0], live[0])
+            pool.submit(slow, i)
+    assert live[0] == 0 and most[0] <= 2 * 2 + 1  # the pool's bound, plus the one being handed over

@@ -25,7 +25,7 @@ from pathlib import Path
 from renderer.app import cluster
 from renderer.app.jobs import InputStates, Job, job_digest
 from renderer.app.manifest import Manifest
-from renderer.app.render_job import JobResult, run_job
+from renderer.app.render_job import JobResult, group_jobs, run_group
 from renderer.errors import ShadeError
 
 
@@ -97,15 +97,18 @@ def _check_visible(where: cluster.Where, folders: list[str]) -> None:
             )
 
 
-def _worker_job(job: Job, gather: bool = False) -> JobResult:
-    result = run_job(job, write=not gather)
+def _worker_jobs(jobs: list[Job], gather: bool = False) -> list[JobResult]:
+    """One task: a group of jobs of one scene and size (many views per submit), or a single job."""
+    results = run_group(jobs, write=not gather)
     try:
         from distributed import get_worker
 
-        result.worker = get_worker().address
+        worker = get_worker().address
     except (ImportError, ValueError):
-        result.worker = "local"
-    return result
+        worker = "local"
+    for result in results:
+        result.worker = worker
+    return results
 
 
 def run_batch(
@@ -190,16 +193,24 @@ def run_batch(
                 on_result(job, result)
 
             run = uuid.uuid4().hex[:8]
+            tasks = group_jobs(todo)  # jobs of one scene and size together: one multi-view submit
+
+            def finish_task(i: int, results: list[JobResult]) -> None:
+                for job, result in zip(tasks[i], results, strict=True):
+                    finish(job, result)
+
+            def fail_task(i: int, exc: BaseException) -> None:
+                for job in tasks[i]:
+                    finish(job, JobResult(job.index, False, _task_error(exc), worker="?"))
+
             try:
                 cluster.run_tasks(
                     where,
-                    functools.partial(_worker_job, gather=gather),
-                    todo,
-                    on_result=lambda i, result: finish(todo[i], result),
-                    on_error=lambda i, exc: finish(
-                        todo[i], JobResult(todo[i].index, False, _task_error(exc), worker="?")
-                    ),
-                    keys=lambda i: f"shade-job-{todo[i].index}-{run}",
+                    functools.partial(_worker_jobs, gather=gather),
+                    tasks,
+                    on_result=finish_task,
+                    on_error=fail_task,
+                    keys=lambda i: f"shade-job-{tasks[i][0].index}-{run}",
                 )
             finally:
                 bar.close()

@@ -61,6 +61,16 @@ def _write(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
                 image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
 
 
+def display_png(color_path, png_bits: int, transparent: bool) -> bool:
+    """Whether the colour output is an opaque 8-bit PNG, which comes from the 8-bit display target."""
+    return (
+        color_path is not None
+        and Path(color_path).suffix.lower() == ".png"
+        and png_bits == 8
+        and not transparent
+    )
+
+
 def draw_frames(
     scene,
     size: tuple[int, int],
@@ -85,12 +95,7 @@ def draw_frames(
     from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
     from renderer.measure import metrics
 
-    display = (
-        color_path is not None
-        and Path(color_path).suffix.lower() == ".png"
-        and png_bits == 8
-        and not transparent
-    )
+    display = display_png(color_path, png_bits, transparent)
     frame, bad = {}, 0
     if display:
         frame["display"] = render_display(scene, size, model, interpolation, msaa, not linear, False)
@@ -183,14 +188,145 @@ def run_job(job: Job, write: bool = True) -> JobResult:
     start = time.perf_counter()
     try:
         result = render_job(job, write)
-    except ShadeError as exc:
-        result = JobResult(job.index, False, str(exc))
-    except OSError as exc:
-        where = f"{exc.filename}: " if exc.filename else ""
-        result = JobResult(job.index, False, f"{where}{exc.strerror or exc}")
-    except MemoryError:
-        result = JobResult(job.index, False, "out of memory")
-    except Exception as exc:  # a bug, not bad input: still one line, and the batch goes on
-        result = JobResult(job.index, False, f"internal error: {type(exc).__name__}: {exc}")
+    except Exception as exc:  # bad input, or a bug: still one line, and the batch goes on
+        result = _failure(job, exc)
     result.seconds = time.perf_counter() - start
     return result
+
+
+# --- jobs of one scene and size, many views per submit ------------------------------------------------
+
+GROUP = 16  # jobs per task: one multi-view submit, and tasks still small enough to spread over workers
+PNG_WORKERS = 2  # threads encoding and writing a group's PNGs (zlib releases the GIL)
+
+
+def group_key(job: Job) -> tuple | None:
+    """Jobs with equal keys load the same scene and draw it the same way (one opaque 8-bit PNG each, no
+    MSAA: the display path, many views per submit); None for a job drawn on its own."""
+    if set(job.outputs) != {"color"} or job.msaa != 1:
+        return None
+    if not display_png(job.outputs["color"], job.png_bits, job.transparent):
+        return None
+    return (job.input, job.normals, job.crease, job.size, job.model, job.interpolation, job.linear_png,
+            job.background)  # fmt: skip
+
+
+def group_jobs(jobs: list[Job], limit: int = GROUP) -> list[list[Job]]:
+    """The jobs as tasks: runs of up to ``limit`` jobs with one group key, in first-seen order; the other
+    jobs one a task."""
+    open_groups: dict = {}
+    tasks: list[list[Job]] = []
+    for job in jobs:
+        key = group_key(job)
+        if key is None:
+            tasks.append([job])
+            continue
+        group = open_groups.get(key)
+        if group is None or len(group) == limit:
+            group = open_groups[key] = []
+            tasks.append(group)
+        group.append(job)
+    return tasks
+
+
+def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
+    """``run_job`` of every job, a group (``group_jobs``) at a time: the scene loaded once, each job's
+    camera on its own shallow copy, every frame in one multi-view submit, each job's PNG its own output
+    set written by a small pool. The same files and failures as ``run_job`` job by job."""
+    if len(jobs) == 1 or group_key(jobs[0]) is None:
+        return [run_job(job, write) for job in jobs]
+    from renderer.io.image_io import PngWriter
+
+    t0 = time.perf_counter()
+    try:
+        scenes, results = _group_scenes(jobs)
+        t1 = time.perf_counter()
+        drawn = _draw_group(jobs, scenes)
+    except Exception as exc:  # the group's load or its one submit: every job fails with it, one line
+        return [_failure(job, exc) for job in jobs]
+    t2 = time.perf_counter()
+    with PngWriter(workers=PNG_WORKERS) as pool:
+        futures = {i: pool.submit(_finish_job, job, frame, write) for i, (job, frame) in drawn.items()}
+    shares = {"load": (t1 - t0) / len(jobs), "render": (t2 - t1) / max(1, len(drawn))}
+    for i, future in futures.items():
+        result = results[i] = future.result()
+        result.stages.update(shares)  # the group's shared work, an equal share each
+        result.seconds += sum(shares.values())
+        result.notes = list(scenes[i].notes)
+    return [results[job.index] for job in jobs]
+
+
+def _group_scenes(jobs: list[Job]) -> tuple[dict, dict]:
+    """(job index → its scene, job index → the JobResult of a job whose camera options failed)."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from renderer.app.cli.common import apply_camera_options, load_input
+
+    first = jobs[0]
+    base = load_input(None if first.input is None else Path(first.input), first.normals, first.crease,
+                      size=first.size)  # fmt: skip
+    scenes, failed = {}, {}
+    for job in jobs:
+        scene = replace(base, notes=list(base.notes))
+        camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
+        try:
+            apply_camera_options(scene, camera)
+        except ShadeError as exc:
+            failed[job.index] = _failure(job, exc)
+            continue
+        if job.background is not None:
+            scene.background = job.background
+        scenes[job.index] = scene
+    return scenes, failed
+
+
+def _draw_group(jobs: list[Job], scenes: dict) -> dict:
+    """job index → (job, its 8-bit frame), every frame of the group in one multi-view submit."""
+    from renderer.gpu.views import MAX_BATCH, render_views
+    from renderer.scene.materials import Interpolation, ShadingModel
+
+    todo = [job for job in jobs if job.index in scenes]
+    if not todo:
+        return {}
+    first = todo[0]
+    size = first.size or scenes[first.index].size
+    model = ShadingModel(first.model) if first.model else None
+    interpolation = Interpolation(first.interpolation) if first.interpolation else None
+    frames = render_views(
+        [scenes[job.index] for job in todo], size, model, interpolation, display=True,
+        srgb=not first.linear_png, batch=min(len(todo), MAX_BATCH),
+    )  # fmt: skip
+    return {job.index: (job, frame) for job, frame in zip(todo, frames, strict=True)}
+
+
+def _finish_job(job: Job, frame, write: bool) -> JobResult:
+    """Check and write one job's frame (its own output set), as ``render_job`` does; never raises."""
+    from renderer.gpu.offscreen import non_finite_pixels
+    from renderer.io import image_io
+
+    t = time.perf_counter()
+    try:
+        if bad := non_finite_pixels(frame):
+            raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
+        data = None
+        if write:
+            image_io.save_png_8bit(job.outputs["color"], frame)
+        else:
+            data = {"color": image_io.encode_png(frame[..., :3])}
+    except Exception as exc:  # as run_job: a failed job is recorded, the batch goes on
+        return _failure(job, exc)
+    seconds = time.perf_counter() - t
+    return JobResult(job.index, True, seconds=seconds, stages={"write": seconds}, data=data)
+
+
+def _failure(job: Job, exc: BaseException) -> JobResult:
+    """A failed job's one-line record: its message, an OSError's file and reason, or an internal error."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return JobResult(job.index, False, f"{where}{exc.strerror or exc}")
+    if isinstance(exc, MemoryError):
+        return JobResult(job.index, False, "out of memory")
+    if isinstance(exc, ShadeError):
+        return JobResult(job.index, False, str(exc))
+    return JobResult(job.index, False, f"internal error: {type(exc).__name__}: {exc}")

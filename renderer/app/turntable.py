@@ -1,17 +1,24 @@
 """``shade turntable``: N frames of a scene with the camera orbiting its target, written as PNGs.
 
-Each frame is drawn into the 8-bit sRGB display target (the GPU clamps and encodes; 4 bytes a pixel come
-back instead of 16), and encoding and writing frame i (Pillow's zlib releases the GIL) runs on a worker
-thread while frame i+1 renders, so the CPU cores llvmpipe does not use are not idle. Frames are numbered,
-and each is written atomically: an interrupted run leaves only whole frames.
+The frames go through the multi-view path (renderer/gpu/views.py): many views drawn per submit into the
+8-bit sRGB display target (the GPU clamps and encodes; 4 bytes a pixel come back instead of 16), the next
+batch submitted before this one is read back, and the PNG encoding and writing (zlib releases the GIL)
+done by a small pool of threads while later frames render. Each frame is byte-identical to ``shade
+render`` of its camera, and each is written atomically: an interrupted run leaves only whole frames.
+Memory stays flat however many frames: a bounded number of batches and PNGs are in flight.
 """
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
+from renderer.errors import ShadeError
 from renderer.io.image_io import PngWriter
 from renderer.scene.orbit import orbit
 from renderer.scene.scene import Scene
+
+# PNG threads: on this 2-core machine two keep encoding off the critical path (docs/views.md).
+PNG_WORKERS = 2
 
 
 def turntable(
@@ -22,19 +29,23 @@ def turntable(
     model=None,
     overlap: bool = True,
     progress=lambda msg: None,
+    batch: int | None = None,
+    workers: int = PNG_WORKERS,
 ) -> float:
-    """Render and write the frames; returns frames per second (wall clock, writing included)."""
-    from renderer.gpu.offscreen_render import render_display
+    """Render and write the frames; returns frames per second (wall clock, writing included). ``batch``:
+    views per submit (default: the multi-view path's); ``workers``: PNG threads."""
+    from renderer.gpu.offscreen import non_finite_pixels
+    from renderer.gpu.views import DEFAULT_BATCH, render_views
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    start_camera = scene.camera
+    start = scene.camera
+    scenes = (replace(scene, camera=orbit(start, 360.0 * i / frames, 0.0)) for i in range(frames))
     t0 = time.perf_counter()
-    try:
-        with PngWriter(overlap) as writer:
-            for i in range(frames):
-                scene.camera = orbit(start_camera, 360.0 * i / frames, 0.0)
-                writer.write(out_dir / f"frame_{i:04d}.png", render_display(scene, size, model=model))
-                progress(f"frame {i + 1}/{frames}")
-    finally:
-        scene.camera = start_camera
+    with PngWriter(overlap, workers) as writer:
+        images = render_views(scenes, size, model, display=True, batch=min(batch or DEFAULT_BATCH, frames))
+        for i, image in enumerate(images):
+            if bad := non_finite_pixels(image):
+                raise ShadeError(f"frame {i}: the rendered image has {bad} non-finite pixels; not written")
+            writer.write(out_dir / f"frame_{i:04d}.png", image)
+            progress(f"frame {i + 1}/{frames}")
     return frames / (time.perf_counter() - t0)

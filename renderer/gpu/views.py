@@ -38,7 +38,8 @@ MAX_BATCH = 256  # WebGPU's default max-texture-array-layers
 
 @dataclass
 class Timeline:
-    """perf_counter seconds per batch: (views, encode start, encoded, submitted, map start, mapped)."""
+    """perf_counter seconds per batch: [views, encode start, encoded, submit start, submitted, map start,
+    mapped] (the order of the last four depends on the schedule: see ``stream``)."""
 
     rows: list[list[float]] = field(default_factory=list)
 
@@ -137,10 +138,18 @@ class ViewTargets:
     def read(self, slot: int, count: int) -> np.ndarray:
         """Map buffer ``slot`` (waits for its submission) and copy out ``count`` views: (count, H, W, 4)
         uint8 for a display target, float32 otherwise, row 0 at the top."""
+        self.map(slot)
+        return self.take(slot, count)
+
+    def map(self, slot: int) -> None:
+        """Wait for the copy into buffer ``slot`` and map it. READ_NOSYNC: the buffer is only ever written
+        by the copy already submitted (readback.py says why plain READ would cost an extra submit)."""
+        self.buffers[slot].map_sync("READ_NOSYNC")
+
+    def take(self, slot: int, count: int) -> np.ndarray:
+        """The ``count`` views of mapped buffer ``slot``, copied out; the buffer is unmapped."""
         w, h = self.size
         buffer = self.buffers[slot]
-        # READ_NOSYNC: this buffer is only ever written by the copy already submitted (readback.py).
-        buffer.map_sync("READ_NOSYNC")
         try:
             data = np.frombuffer(buffer.read_mapped(copy=False), dtype=np.uint8)
             if self.layout == "atlas":
@@ -177,40 +186,64 @@ def stream(
     model=None,
     interpolation=None,
     timeline: Timeline | None = None,
+    submit_ahead: bool = False,
 ) -> Iterator[np.ndarray]:
-    """Each scene's frame (a (H, W, 4) array, in order), ``targets.batch`` views per submit and up to
-    ``len(targets.buffers)`` submits in flight. Every scene must be of ``targets.size``."""
+    """Each scene's frame (a (H, W, 4) array, in order), ``targets.batch`` views per submit. Every scene
+    must be of ``targets.size``.
+
+    Batch i+1 is always encoded before batch i is mapped, so Python's encoding overlaps the rasterizer.
+    By default it is submitted right after batch i is mapped (before i is copied out): wgpu-py 0.32 maps
+    through ``wgpuDevicePoll(wait=True)``, which waits for *every* submission, so mapping batch i after
+    submitting i+1 waits for both and leaves the rasterizer idle while the next batch is encoded (the
+    timeline of ``shade bench views`` shows it). ``submit_ahead=True`` submits i+1 before mapping i and
+    keeps up to ``len(targets.buffers)`` batches in flight, to measure exactly that."""
     ring = len(targets.buffers)
-    pending: deque = deque()
-    viewports = targets.viewports if targets.layout == "atlas" else None
+    if not submit_ahead and ring < 2:
+        raise ShadeError("encoding ahead needs two readback buffers (ring=2)")
+    pending: deque = deque()  # submitted and not yet read: (slot, views, timeline row)
     for k, chunk in enumerate(batches(scenes, targets.batch)):
-        if len(pending) == ring:  # the oldest batch holds the buffer this one needs
-            yield from _collect(targets, *pending.popleft())
         slot = k % ring
-        row = timeline.start(len(chunk)) if timeline is not None else None
-        n = len(chunk)
-
-        def copy(encoder, s=slot, n=n):
-            targets.encode_copy(encoder, s, n)
-
-        command = renderer.encode_views(chunk, targets.targets[:n], model, interpolation, copy, viewports)
-        if row is not None:
-            row.append(time.perf_counter())
-        renderer.device.queue.submit([command])
-        if row is not None:
-            row.append(time.perf_counter())
+        if submit_ahead and len(pending) == ring:  # the oldest batch holds the buffer this one needs
+            yield from _read(targets, *pending.popleft())
+        command, row = _encode(renderer, targets, chunk, slot, model, interpolation, timeline)
+        mapped = None
+        if not submit_ahead and pending:
+            mapped = pending.popleft()
+            _stamp(mapped[2], targets.map, mapped[0])
+        _stamp(row, renderer.device.queue.submit, [command])
         pending.append((slot, len(chunk), row))
+        if mapped is not None:  # copied out while the rasterizer works on the batch just submitted
+            yield from targets.take(mapped[0], mapped[1])
     while pending:
-        yield from _collect(targets, *pending.popleft())
+        yield from _read(targets, *pending.popleft())
 
 
-def _collect(targets: ViewTargets, slot: int, count: int, row) -> Iterator[np.ndarray]:
+def _encode(renderer, targets: ViewTargets, chunk, slot: int, model, interpolation, timeline):
+    row = timeline.start(len(chunk)) if timeline is not None else None
+    n = len(chunk)
+
+    def copy(encoder):
+        targets.encode_copy(encoder, slot, n)
+
+    viewports = targets.viewports if targets.layout == "atlas" else None
+    command = renderer.encode_views(chunk, targets.targets[:n], model, interpolation, copy, viewports)
     if row is not None:
         row.append(time.perf_counter())
-    frames = targets.read(slot, count)
+    return command, row
+
+
+def _stamp(row, fn, *args) -> None:
+    """``fn(*args)``, with its start and end appended to the timeline ``row`` (if any)."""
     if row is not None:
         row.append(time.perf_counter())
-    yield from frames
+    fn(*args)
+    if row is not None:
+        row.append(time.perf_counter())
+
+
+def _read(targets: ViewTargets, slot: int, count: int, row) -> Iterator[np.ndarray]:
+    _stamp(row, targets.map, slot)
+    yield from targets.take(slot, count)
 
 
 def views_memory(device, size: tuple[int, int], batch: int, display: bool, ring: int) -> dict[str, int]:
@@ -262,6 +295,7 @@ def render_views(
     batch: int = DEFAULT_BATCH,
     ring: int = DEFAULT_RING,
     timeline: Timeline | None = None,
+    submit_ahead: bool = False,
 ) -> Iterator[np.ndarray]:
     """Each scene drawn at ``size`` as ``render_array`` (float32) or, with ``display``, as
     ``render_display(check=False)`` (uint8) would draw it alone, byte for byte, in order; ``batch`` views
@@ -273,7 +307,7 @@ def render_views(
     renderer = get_renderer()
     targets = view_targets(renderer, size, batch, display, srgb, ring)
     with _one_line_failures(size):
-        yield from stream(renderer, targets, scenes, model, interpolation, timeline)
+        yield from stream(renderer, targets, scenes, model, interpolation, timeline, submit_ahead)
 
 
 def _scenes_for(scene: Scene, views) -> Iterator[Scene]:

@@ -13,6 +13,7 @@ Colour images by extension: .png (8 or 16 bits, RGB or RGBA), .npy, .exr, and th
 
 import struct
 import zlib
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -142,24 +143,34 @@ def save_png_8bit(path: Path, pixels: np.ndarray) -> None:
 
 
 class PngWriter:
-    """Writes 8-bit frames as PNGs on one worker thread (zlib releases the GIL), so encoding frame
-    i overlaps drawing frame i+1; at most two frames wait, so memory stays flat. ``overlap=False`` writes
-    in the caller's thread. Use as a context manager: leaving it waits for every frame (and raises the
-    first failure)."""
+    """Writes 8-bit frames as PNGs on a small pool of worker threads (zlib releases the GIL, so encoding
+    runs beside the next frames' rendering), each frame its own all-or-nothing output set through the one
+    writer (writer.py). At most two frames per worker wait, so memory stays flat however many frames go
+    through; ``overlap=False`` writes in the caller's thread. Use as a context manager: leaving it waits
+    for every frame (and raises the first failure)."""
 
-    def __init__(self, overlap: bool = True):
+    def __init__(self, overlap: bool = True, workers: int = 1):
         from concurrent.futures import ThreadPoolExecutor
 
-        self.pool = ThreadPoolExecutor(max_workers=1) if overlap else None
-        self.pending: list = []
+        self.pool = (
+            ThreadPoolExecutor(max_workers=workers, thread_name_prefix="shade-png") if overlap else None
+        )
+        self.limit = 2 * workers
+        self.pending: deque = deque()
 
     def write(self, path: Path, pixels: np.ndarray) -> None:
+        self.submit(save_png_8bit, path, pixels)
+
+    def submit(self, fn, *args):
+        """``fn(*args)`` on the pool (in this thread without overlap), after waiting for the oldest
+        pending call when the pool is full; returns its future (or, without overlap, its value)."""
         if self.pool is None:
-            save_png_8bit(path, pixels)
-            return
-        self.pending.append(self.pool.submit(save_png_8bit, path, pixels))
-        if len(self.pending) > 2:
-            self.pending.pop(0).result()
+            return fn(*args)
+        future = self.pool.submit(fn, *args)
+        self.pending.append(future)
+        while len(self.pending) > self.limit:
+            self.pending.popleft().result()
+        return future
 
     def __enter__(self) -> "PngWriter":
         return self
@@ -170,7 +181,7 @@ class PngWriter:
                 f.result()
         finally:
             if self.pool is not None:
-                self.pool.shutdown()
+                self.pool.shutdown(cancel_futures=exc[0] is not None)
 
 
 save_image = save_png  # the name says what it does now: the format follows the extension

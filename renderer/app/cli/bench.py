@@ -161,6 +161,30 @@ def add_parser(sub) -> None:
     bb.add_argument("--no-render", action="store_true", help="skip the N shade render processes (slow)")
     bb.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
+    v = bsub.add_parser(
+        "views",
+        help="many views per second: shade's multi-view path against a lean moderngl loop, with a timeline",
+        description="N views of the 20,480-triangle Phong sphere, orbiting: written as PNGs (shade "
+        "turntable against moderngl rendering, reading back 8-bit and encoding each PNG in a worker "
+        "thread), rendered alone with 8-bit readback, and as arrays through shade.render(views=...) "
+        "against one render() per view; rounds alternated in random order, medians of per-round ratios; "
+        "then the timeline of one multi-view run (encode / submit / map per batch). See docs/views.md.",
+    )
+    v.add_argument("--views", type=common.count(1, 100_000), default=64, help="views per round (default 64)")
+    v.add_argument("--size", type=common.size, default=(256, 256), metavar="WxH", help="default 256x256")
+    v.add_argument("--rounds", type=common.count(1, 100), default=5, help="rounds (default 5)")
+    v.add_argument("--subdivisions", type=common.count(0, 7), default=5, help="icosphere level (default 5)")
+    v.add_argument("--seed", type=int, default=0, help="seed of the round order")
+    v.add_argument("--batch", type=common.count(1, 256), help="views per submit in the timeline run")
+    v.add_argument("--ring", type=common.count(1, 8), help="readback buffers in the timeline run")
+    v.add_argument("--layouts", action="store_true", help="also compare layers, separate targets, an atlas")
+    v.add_argument(
+        "--memory-frames", type=common.count(0, 1_000_000), default=0, metavar="N",
+        help="also run an N-frame turntable and print its peak memory after frame 1,000 and N",
+    )  # fmt: skip
+    v.add_argument("--no-peers", action="store_true", help="skip the side by side rounds")
+    v.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
     a = bsub.add_parser(
         "accuracy",
         help="error against exact images versus run time, per model and tessellation",
@@ -239,6 +263,8 @@ def run(args) -> int:
 
         print("\n".join(flip_report(args.rounds)))
         return 0
+    if args.bench == "views":
+        return run_views_bench(args)
     if args.bench == "skips":
         from renderer.measure.bench import bench_skips, format_skip_counts, format_skips, skip_counts
 
@@ -272,6 +298,43 @@ def run(args) -> int:
     print(format_frame(r))
     if r["profile"]:
         print(r["profile"])
+    return 0
+
+
+def run_views_bench(args) -> int:
+    from renderer.app.turntable import turntable
+    from renderer.measure import bench_views as bv
+
+    figures, lines = {}, []
+    if not args.no_peers:
+        figures["rounds"] = bv.run(
+            args.size, args.views, args.rounds, args.subdivisions, args.seed, turntable, common.progress
+        )
+        lines += [*bv.format_views(figures["rounds"]), ""]
+    # Both schedules, to show whether submitting ahead overlaps on this stack (docs/views.md).
+    for key, ahead in (("timeline", False), ("timeline_submit_ahead", True)):
+        common.progress(key)
+        figures[key] = bv.timeline(args.size, args.views, args.subdivisions, args.batch, args.ring, ahead)
+        lines += [*bv.format_timeline(figures[key]), ""]
+    if args.layouts:
+        common.progress("layouts")
+        figures["layouts"] = bv.layouts(args.size, args.views, args.subdivisions)
+        lines += bv.format_layouts(figures["layouts"])
+    if args.memory_frames:
+        common.progress(f"a {args.memory_frames:,}-frame turntable")
+        at = min(1000, args.memory_frames)
+        figures["memory"] = bv.turntable_memory(
+            turntable, args.memory_frames, args.size, args.subdivisions, at
+        )
+        lines += bv.format_memory(figures["memory"])
+    common.progress("")
+    print("\n".join(lines))
+    if args.json:
+        import json
+
+        from renderer.io.writer import write_file
+
+        write_file(args.json, json.dumps(figures, indent=1).encode(), "--json")
     return 0
 
 

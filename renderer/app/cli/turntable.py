@@ -11,8 +11,9 @@ def add_parser(sub) -> None:
         "turntable",
         help="render frames orbiting the camera around its target, as numbered PNGs",
         description="Render --frames images of INPUT (as for render) with the camera turned about the "
-        "target's vertical axis by 360°/frames each, written as OUTDIR/frame_0000.png …; PNG encoding "
-        "overlaps the next frame's rendering.",
+        "target's vertical axis by 360°/frames each, written as OUTDIR/frame_0000.png …; many views are "
+        "drawn per submit and the PNGs encoded by a small pool of threads while the next ones render "
+        "(docs/views.md). Each frame is the PNG `shade render` writes for its camera.",
     )
     t.add_argument("input", nargs="?", type=Path, metavar="INPUT", help="scene .toml or mesh file")
     t.add_argument("-o", "--output", type=common.folder, default=Path("turntable"), help="output folder")
@@ -21,7 +22,7 @@ def add_parser(sub) -> None:
     )
     t.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: the scene's)")
     t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
-    t.add_argument("--no-overlap", action="store_true", help="encode each PNG before rendering the next")
+    t.add_argument("--no-overlap", action="store_true", help="encode and write each PNG in the main thread")
     common.add_camera_options(t)
 
 

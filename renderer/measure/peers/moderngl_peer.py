@@ -74,6 +74,7 @@ class ModernglSide:
         self.ctx.provoking_vertex = moderngl.FIRST_VERTEX_CONVENTION  # shade's (WebGPU's) convention
         self.programs: dict = {}
         self.objects: list = []
+        self.spec = None
 
     def info(self) -> str:
         return f"moderngl {self.mgl.__version__}, {self.ctx.info['GL_RENDERER']}"
@@ -103,6 +104,7 @@ class ModernglSide:
 
     def setup(self, spec: dict, camera=None) -> None:
         self._release()
+        self.spec = spec
         ctx, mgl = self.ctx, self.mgl
         w, h = self.size = tuple(spec["size"])
         b = workload.buffers(spec)
@@ -146,6 +148,17 @@ class ModernglSide:
         if self.display:
             return np.frombuffer(self.fbo.read(components=4, dtype="f1"), np.uint8).reshape(h, w, 4)[::-1]
         return np.frombuffer(self.fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1]
+
+    def views(self, spec: dict, frames: int) -> None:
+        """The render + 8-bit read loop over the turntable's cameras, no files (``shade bench views``)."""
+        from renderer.scene.orbit import orbit
+
+        if spec != self.spec:  # set up once, as shade's side keeps its scene
+            self.setup(spec)
+        start = workload.camera()
+        for i in range(frames):
+            self.set_camera(orbit(start, 360.0 * i / frames, 0.0))
+            self.frame()
 
     def turntable(self, spec: dict, frames: int, out: str) -> None:
         """The loop ``shade turntable`` runs, in moderngl: orbit, draw, read 8-bit sRGB, write the PNG with

@@ -8,6 +8,7 @@ one JSON reply per line on stdout, so the benchmark can interleave shade and eve
   every side draws the same picture);
 - ``{"op": "turntable", "spec": {...}, "frames": N, "out": DIR}``: N frames orbiting the camera, written
   as PNGs (the spec's readback is "display");
+- ``{"op": "views", "spec": {...}, "frames": N}``: the same N cameras drawn and read back, no files;
 - ``{"op": "quit"}``: reply this process's peak memory and exit.
 
 ``python -m PEER cold OUT.png`` instead draws the cold-start workload once (process start to PNG) and prints
@@ -59,6 +60,10 @@ def handle(side, msg: dict, state: dict) -> dict:
     if op == "image":
         np.save(msg["out"], np.ascontiguousarray(state["last"]))
         return {"ok": True}
+    if op == "views":
+        t = time.perf_counter()
+        side.views(msg["spec"], int(msg["frames"]))
+        return {"seconds": time.perf_counter() - t}
     if op == "turntable":
         t = time.perf_counter()
         side.turntable(msg["spec"], int(msg["frames"]), msg["out"])

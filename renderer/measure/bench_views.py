@@ -1,0 +1,311 @@
+"""``shade bench views``: many views of one scene per second — shade's multi-view path against the lean
+moderngl loop (renderer/measure/peers/moderngl_peer.py, in its own process), the same 20,480-triangle
+Phong sphere and the same orbiting cameras on every side, rounds in a new random order each, medians of
+the per-round ratios.
+
+Rows: the views written as PNGs (shade's turntable — many views per submit, PNGs encoded by a small pool
+— against moderngl rendering, reading back 8-bit and encoding each PNG in a worker thread with the same
+PNG writer); rendering alone with 8-bit readback, no files; the views as float arrays through
+``shade.render(views=...)`` against one ``shade.render`` call per view. Then the timeline of one
+multi-view run (when each batch was encoded, submitted and mapped: whether they overlap), optionally the
+three target layouts, and optionally a long turntable's memory.
+"""
+
+import itertools
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from renderer.measure.bench_speed import PEERS, PeerProcess, workload_scene
+from renderer.measure.peers import workload
+from renderer.scene.materials import ShadingModel
+from renderer.scene.orbit import orbit
+
+PAIRS = (
+    ("png: shade", "png: moderngl"),
+    ("png: shade 1 view/submit, 1 PNG thread", "png: moderngl"),
+    ("render 8-bit: shade views", "render 8-bit: moderngl"),
+    ("render 8-bit: shade views", "render 8-bit: shade 1 view/call"),
+    ("render 8-bit: shade views", "render 8-bit: shade views, submit ahead"),
+    ("arrays: shade.render(views=)", "render 8-bit: moderngl"),
+    ("arrays: shade.render(views=)", "arrays: shade.render per view"),
+)
+
+
+def spec_for(size: tuple[int, int], subdivisions: int) -> dict:
+    return {"mesh": "icosphere", "subdivisions": subdivisions, "model": "phong", "size": list(size),
+            "readback": "display"}  # fmt: skip
+
+
+def cameras(views: int) -> list:
+    """The turntable's cameras: the workload camera turned by 360°/views about the vertical axis."""
+    start = workload.camera()
+    return [orbit(start, 360.0 * i / views, 0.0) for i in range(views)]
+
+
+def _timed(fn) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``fn()`` in this process, every thread counted (the rasterizer's too)."""
+    t, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t, time.process_time() - c
+
+
+def _cpu_of(pid: int) -> float:
+    """CPU seconds (user + system) a process has used so far, every thread counted."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _peer_timed(peer, **msg) -> tuple[float, float]:
+    """(the peer's own wall clock, its CPU) seconds for one request."""
+    c = _cpu_of(peer.proc.pid)
+    seconds = peer.ask(**msg)["seconds"]
+    return seconds, _cpu_of(peer.proc.pid) - c
+
+
+def shade_sides(spec: dict, views: int, tmp: str, shade_turntable) -> dict:
+    """name -> a function doing one round of that side's work and returning its seconds."""
+    import renderer as shade
+    from renderer.gpu.offscreen_render import render_display
+    from renderer.gpu.views import render_views
+
+    size = tuple(spec["size"])
+    scene = workload_scene(spec)
+    cams = cameras(views)
+    scenes = [replace(scene, camera=c) for c in cams]
+    phong = ShadingModel.PHONG
+
+    def png(name: str, **options):
+        out = Path(tmp) / name
+        out.mkdir()
+        # A new scene each round, as the moderngl side sets up its buffers each round.
+        return lambda: _timed(
+            lambda: shade_turntable(workload_scene(spec), out, views, size, phong, **options)
+        )
+
+    return {
+        "png: shade": png("shade"),
+        "png: shade 1 view/submit, 1 PNG thread": png("shade-1", batch=1, workers=1),
+        "render 8-bit: shade views": lambda: _timed(
+            lambda: list(render_views(scenes, size, phong, display=True))
+        ),
+        "render 8-bit: shade views, submit ahead": lambda: _timed(
+            lambda: list(render_views(scenes, size, phong, display=True, submit_ahead=True))
+        ),
+        "render 8-bit: shade 1 view/call": lambda: _timed(
+            lambda: [render_display(s, size, phong, check=False) for s in scenes]
+        ),
+        "arrays: shade.render(views=)": lambda: _timed(
+            lambda: shade.render(scene, size, model="phong", views=cams)
+        ),
+        "arrays: shade.render per view": lambda: _timed(
+            lambda: [shade.render(scene, size, model="phong", camera=c) for c in cams]
+        ),
+    }
+
+
+def run(
+    size: tuple[int, int] = (256, 256),
+    views: int = 64,
+    rounds: int = 5,
+    subdivisions: int = 5,
+    seed: int = 0,
+    shade_turntable=None,
+    progress=lambda msg: None,
+) -> dict:
+    """Seconds per side and round (each side's own clock), frames/s, the paired per-round ratios and
+    their medians, and whether shade's and moderngl's PNGs show the same picture."""
+    import importlib.util
+
+    rng = np.random.default_rng(seed)
+    spec = spec_for(size, subdivisions)
+    peer = None
+    if importlib.util.find_spec("moderngl") is not None:
+        progress("starting the moderngl peer")
+        peer = PeerProcess("moderngl", PEERS["moderngl"][0])
+    seconds: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory(prefix="shade-bench-views-") as tmp:
+        sides = shade_sides(spec, views, tmp, shade_turntable)
+        if peer is not None:
+            out = os.path.join(tmp, "moderngl")
+            os.makedirs(out)
+            sides["png: moderngl"] = lambda: _peer_timed(
+                peer, op="turntable", spec=spec, frames=views, out=out
+            )
+            sides["render 8-bit: moderngl"] = lambda: _peer_timed(peer, op="views", spec=spec, frames=views)
+        for name, fn in sides.items():  # warm: pipelines, targets, the peer's context
+            progress(f"warming {name}")
+            fn()
+        for r in range(rounds):
+            for name in rng.permutation(list(sides)):
+                progress(f"round {r + 1}/{rounds}: {name}")
+                wall, used = sides[name]()
+                seconds.setdefault(name, []).append(wall)
+                cpu.setdefault(name, []).append(used)
+        same = _same_png(tmp) if peer is not None else None
+    info = peer.info() if peer is not None else "moderngl not installed (pip install -e '.[peers]')"
+    if peer is not None:
+        peer.quit()
+    fps = {name: [views / s for s in values] for name, values in seconds.items()}
+    cpu_ms = {name: [1e3 * c / views for c in values] for name, values in cpu.items()}
+    return {"spec": spec, "views": views, "rounds": rounds, "fps": fps, "cpu_ms": cpu_ms, "peer": info,
+            "same_picture": same, "pairs": pairs(fps)}  # fmt: skip
+
+
+def pairs(fps: dict) -> list[dict]:
+    """Per-round ratios a ÷ b of frames/s for each pair both sides of which ran, and their median."""
+    out = []
+    for a, b in PAIRS:
+        if a in fps and b in fps:
+            ratios = np.array(fps[a]) / np.array(fps[b])
+            out.append(
+                {"a": a, "b": b, "ratios": [float(x) for x in ratios], "median": float(np.median(ratios))}
+            )
+    return out
+
+
+def _same_png(tmp: str) -> float:
+    """Share of pixels within 2 levels between shade's and moderngl's second PNG."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(os.path.join(tmp, "shade", "frame_0001.png")), dtype=int)
+    b = np.asarray(Image.open(os.path.join(tmp, "moderngl", "frame_0001.png")), dtype=int)
+    return float((np.abs(a - b) <= 2).all(axis=2).mean())
+
+
+def timeline(
+    size=(256, 256), views: int = 64, subdivisions: int = 5, batch=None, ring=None, submit_ahead=False
+) -> dict:
+    """One multi-view run of ``views`` 8-bit frames with its per-batch clock (ms from the start)."""
+    from renderer.gpu import views as multi
+
+    scene = workload_scene(spec_for(size, subdivisions))
+    scenes = [replace(scene, camera=c) for c in cameras(views)]
+    options = {"batch": batch or multi.DEFAULT_BATCH, "ring": ring or multi.DEFAULT_RING}
+    options["submit_ahead"] = submit_ahead
+    list(multi.render_views(scenes, size, ShadingModel.PHONG, display=True, **options))  # warm
+    clock = multi.Timeline()
+    t0 = time.perf_counter()
+    list(multi.render_views(scenes, size, ShadingModel.PHONG, display=True, timeline=clock, **options))
+    total = time.perf_counter() - t0
+    rows = [[row[0]] + [1e3 * (t - t0) for t in row[1:]] for row in clock.rows]
+    return {"views": views, "seconds": total, "rows": rows, **options}
+
+
+def layouts(size=(256, 256), views: int = 64, subdivisions: int = 5, batch: int = 16, repeats: int = 3):
+    """frames/s of each target layout (median of ``repeats``) and whether its frames equal the one-view
+    path's byte for byte."""
+    from renderer.gpu import views as multi
+    from renderer.gpu.offscreen_render import get_renderer, render_display
+
+    renderer = get_renderer()
+    scene = workload_scene(spec_for(size, subdivisions))
+    scenes = [replace(scene, camera=c) for c in cameras(views)]
+    alone = [render_display(s, size, ShadingModel.PHONG, check=False) for s in scenes]
+    out = {}
+    for layout in multi.LAYOUTS:
+        targets = multi.ViewTargets(renderer.device, size, batch, True, layout=layout)
+        try:
+            frames = list(multi.stream(renderer, targets, scenes, ShadingModel.PHONG))
+            same = all(a.tobytes() == b.tobytes() for a, b in zip(frames, alone, strict=True))
+            times = [_timed(lambda t=targets: list(multi.stream(renderer, t, scenes, ShadingModel.PHONG)))
+                     for _ in range(repeats)]  # fmt: skip
+        finally:
+            targets.destroy()
+        out[layout] = {"fps": views / float(np.median(times)), "identical": same}
+    return out
+
+
+def turntable_memory(shade_turntable, frames: int, size=(256, 256), subdivisions: int = 5, at=1000) -> dict:
+    """Peak resident memory (VmHWM) of this process after frame ``at`` and after the last frame of a
+    ``frames``-frame turntable of the sphere (written to a temporary folder)."""
+    from renderer.measure.peers.serve import peak_rss_mib
+
+    marks: dict[int, float] = {}
+
+    def progress(msg: str) -> None:
+        done = int(msg.split()[1].split("/")[0])
+        if done in (at, frames):
+            marks[done] = peak_rss_mib()
+
+    with tempfile.TemporaryDirectory(prefix="shade-bench-memory-") as tmp:
+        scene = workload_scene(spec_for(size, subdivisions))
+        fps = shade_turntable(scene, Path(tmp), frames, size, ShadingModel.PHONG, progress=progress)
+    return {"frames": frames, "at": at, "peak_mib": marks, "fps": fps}
+
+
+def format_views(result: dict) -> list[str]:
+    spec, views = result["spec"], result["views"]
+    w, h = spec["size"]
+    tris = 20 * 4 ** int(spec["subdivisions"])
+    lines = [
+        f"{views} views of the {tris:,}-triangle Phong sphere at {w}x{h}, {result['rounds']} rounds in "
+        "random order (each side's own clock; the machine may be shared: ratios, not absolute rates)",
+        f"peer: {result['peer']}",
+        "",
+        f"{'side':42s} {'frames/s':>9s} {'CPU ms/frame':>13s}  frames/s per round",
+    ]
+    for name, fps in result["fps"].items():
+        cpu = np.median(result["cpu_ms"][name])
+        lines.append(f"{name:42s} {np.median(fps):9.1f} {cpu:13.2f}  {' '.join(f'{x:.1f}' for x in fps)}")
+    lines.append("(medians; CPU: every thread of the side's process, the rasterizer's included)")
+    lines += ["", f"{'ratio (frames/s, per round)':84s} median"]
+    for p in result["pairs"]:
+        label = f"{p['a']} ÷ {p['b']}"
+        lines.append(f"{label:84s} {p['median']:.2f}  ({' '.join(f'{x:.2f}' for x in p['ratios'])})")
+    if result["same_picture"] is not None:
+        lines.append(
+            f"same picture (shade vs moderngl frame 1, pixels within 2 levels): {result['same_picture']:.1%}"
+        )
+    return lines
+
+
+def format_timeline(t: dict) -> list[str]:
+    schedule = (
+        "batch i+1 submitted before batch i is mapped"
+        if t["submit_ahead"]
+        else "batch i+1 encoded before batch i is mapped, submitted right after"
+    )
+    lines = [
+        f"timeline: {t['views']} views, {t['batch']} per submit, {t['ring']} readback buffers, {schedule}: "
+        f"{t['views'] / t['seconds']:.1f} frames/s (ms from the start)",
+        f"{'batch':>5s} {'views':>5s} {'encode':>17s} {'submit':>17s} {'map (wait + map)':>17s}",
+    ]
+    for i, (n, enc0, enc1, sub0, sub1, map0, map1) in enumerate(t["rows"]):
+        lines.append(
+            f"{i:5d} {n:5.0f} {enc0:8.1f}–{enc1:8.1f} {sub0:8.1f}–{sub1:8.1f} {map0:8.1f}–{map1:8.1f}"
+        )
+    rows = t["rows"]
+    # Batch i+1 was encoded while batch i was being drawn when its encoding ended before i's map returned.
+    encoded_ahead = sum(1 for a, b in itertools.pairwise(rows) if b[2] <= a[6])
+    lines += [
+        f"batches encoded while the previous one was still being drawn: {encoded_ahead} of {len(rows) - 1}",
+        f"median ms a batch: encode {np.median([r[2] - r[1] for r in rows]):.1f}, submit "
+        f"{np.median([r[4] - r[3] for r in rows]):.1f}, map {np.median([r[6] - r[5] for r in rows]):.1f} "
+        "(a long submit or map is a wait for the rasterizer)",
+    ]
+    return lines
+
+
+def format_layouts(rows: dict) -> list[str]:
+    lines = ["target layouts (8-bit, 16 views per submit):"]
+    for name, r in rows.items():
+        same = "byte-identical to one view per render" if r["identical"] else "NOT identical to one view"
+        lines.append(f"  {name:9s} {r['fps']:7.1f} frames/s  {same}")
+    return lines
+
+
+def format_memory(m: dict) -> list[str]:
+    peaks = m["peak_mib"]
+    first, last = peaks.get(m["at"]), peaks.get(m["frames"])
+    growth = f"{(last / first - 1):+.1%}" if first and last else "n/a"
+    return [
+        f"turntable of {m['frames']:,} frames: peak RSS {first:.0f} MiB after frame {m['at']:,}, "
+        f"{last:.0f} MiB after frame {m['frames']:,} ({growth}); {m['fps']:.1f} frames/s"
+    ]
