@@ -42,6 +42,7 @@ nav:
   - The course: course.md
   - Demo, browser, notebook: interactive.md
   - Batch rendering: batch.md
+  - Many views: views.md
   - Benchmarks: benchmarks.md
   - Perceptual error (FLIP): flip.md
   - What is promised: reliability.md

@@ -68,9 +68,9 @@ def _peer_timed(peer, **msg) -> tuple[float, float]:
     return seconds, _cpu_of(peer.proc.pid) - c
 
 
-def shade_sides(spec: dict, views: int, tmp: str, shade_turntable) -> dict:
-    """name -> a function doing one round of that side's work and returning its seconds."""
-    import renderer as shade
+def shade_sides(spec: dict, views: int, tmp: str, shade_turntable, api_render) -> dict:
+    """name -> a function doing one round of that side's work and returning its seconds. The app layer
+    hands in the turntable and ``shade.render`` (measure sits below both)."""
     from renderer.gpu.offscreen_render import render_display
     from renderer.gpu.views import render_views
 
@@ -101,10 +101,10 @@ def shade_sides(spec: dict, views: int, tmp: str, shade_turntable) -> dict:
             lambda: [render_display(s, size, phong, check=False) for s in scenes]
         ),
         "arrays: shade.render(views=)": lambda: _timed(
-            lambda: shade.render(scene, size, model="phong", views=cams)
+            lambda: api_render(scene, size, model="phong", views=cams)
         ),
         "arrays: shade.render per view": lambda: _timed(
-            lambda: [shade.render(scene, size, model="phong", camera=c) for c in cams]
+            lambda: [api_render(scene, size, model="phong", camera=c) for c in cams]
         ),
     }
 
@@ -116,6 +116,7 @@ def run(
     subdivisions: int = 5,
     seed: int = 0,
     shade_turntable=None,
+    api_render=None,
     progress=lambda msg: None,
 ) -> dict:
     """Seconds per side and round (each side's own clock), frames/s, the paired per-round ratios and
@@ -131,7 +132,7 @@ def run(
     seconds: dict[str, list[float]] = {}
     cpu: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory(prefix="shade-bench-views-") as tmp:
-        sides = shade_sides(spec, views, tmp, shade_turntable)
+        sides = shade_sides(spec, views, tmp, shade_turntable, api_render)
         if peer is not None:
             out = os.path.join(tmp, "moderngl")
             os.makedirs(out)

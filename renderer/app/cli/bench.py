@@ -302,14 +302,14 @@ def run(args) -> int:
 
 
 def run_views_bench(args) -> int:
+    import renderer as shade
     from renderer.app.turntable import turntable
     from renderer.measure import bench_views as bv
 
     figures, lines = {}, []
     if not args.no_peers:
-        figures["rounds"] = bv.run(
-            args.size, args.views, args.rounds, args.subdivisions, args.seed, turntable, common.progress
-        )
+        options = (args.size, args.views, args.rounds, args.subdivisions, args.seed)
+        figures["rounds"] = bv.run(*options, turntable, shade.render, common.progress)
         lines += [*bv.format_views(figures["rounds"]), ""]
     # Both schedules, to show whether submitting ahead overlaps on this stack (docs/views.md).
     for key, ahead in (("timeline", False), ("timeline_submit_ahead", True)):
