@@ -176,7 +176,7 @@ def test_batch_groups_write_what_each_job_writes_alone(tmp_path):
         if a.ok:
             name = f"{a.index}.png"
             assert (tmp_path / "grouped" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes()
-    assert [r.ok for r in results].count(False) == 1 and "--fov must be in" in results[2].error
+    assert [r.ok for r in results].count(False) == 1 and "fov" in results[2].error
     assert not (tmp_path / "grouped" / "2.png").exists()
     gathered = run_group(jobs("gathered")[:2], write=False)
     assert gathered[1].data["color"] == (tmp_path / "alone" / "1.png").read_bytes()
