@@ -253,8 +253,11 @@ def test_compare_writes_a_sheet_and_prints_the_figures(tmp_path):
         ln.split()[0]: ln for ln in r.stdout.splitlines() if ln.split() and ln.split()[0] in ("flat", "phong")
     }
     assert "RMSE" in lines["flat"] and "gradient jump" in lines["phong"]
+    # The perceived difference from the exact reference: flat's facets are seen, Phong is closest.
+    flip = {m: float(ln.split("FLIP ")[1].split()[0]) for m, ln in lines.items()}
+    assert flip["flat"] > flip["phong"] >= 0.0
     w, h = Image.open(out).size
-    assert w > 3 * 160 and h > 3 * 80  # three panels across, images + error maps + zoom down
+    assert w > 3 * 160 and h > 4 * 80  # three panels across, images + error maps + FLIP maps + zoom down
 
 
 def test_error_map_option(tmp_path):

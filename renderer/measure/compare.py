@@ -3,6 +3,8 @@
 The reference is Phong on finer tessellations of the scene's built-in shapes (icosphere +2
 subdivisions, segment counts ×4: 16× the triangles); meshes from files stay as they are, so for them the
 reference is Phong on the same mesh. Error maps share one colour scale per sheet, so the panels compare.
+Beside the linear error, each model's perceived difference from the reference: the mean ꟻLIP of the two
+display images at 67 pixels per degree (renderer.measure.flip) and its map, in the row under the error maps.
 """
 
 from pathlib import Path
@@ -55,16 +57,20 @@ def _against(image: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, floa
 def panels(scene: Scene, size) -> dict:
     """Per model: image, error map vs the refined Phong reference, RMSE, edge report, frame time."""
     from renderer.gpu.offscreen_render import render_array
+    from renderer.measure.flip import flip
 
     reference = render_array(refined(scene), size, model=ShadingModel.PHONG)
     out = {}
     for model in ShadingModel:
         img = render_array(scene, size, model=model)
         err, rmse = _against(img, reference)
+        perceived = flip(to_8bit(reference), to_8bit(img))
         out[model] = {
             "image": img,
             "error": err,
             "rmse": rmse,
+            "flip": perceived.mean,
+            "flip_map": perceived.magma,
             "edges": seeing.edge_visibility(scene, img),
             "ms": _median_frame_ms(scene, size, model),
         }
@@ -125,7 +131,7 @@ def contact_sheet_image(
             d["profile"] = luminance_profile(scene, d["image"], profile[:2], profile[2:], edges=edges)
     vmax = max(_scale(d["error"]) for d in data.values()) or 1e-6
     title_h, pad = 50, 6
-    rows = 3 if zoom else 2
+    rows = 4 if zoom else 3
     plot_h = 220 if profile is not None else 0
     sheet = Image.new("RGB", (3 * w + 4 * pad, rows * (h + title_h) + 40 + pad + plot_h), (255, 255, 255))
     draw = ImageDraw.Draw(sheet)
@@ -134,7 +140,7 @@ def contact_sheet_image(
         x = pad + i * (w + pad)
         e = d["edges"].summary()
         label = f"{model.title}: {model.caption}"
-        title = f"RMSE {d['rmse']:.2e}, {d['ms']:.1f} ms"
+        title = f"RMSE {d['rmse']:.2e}, FLIP {d['flip']:.3f}, {d['ms']:.1f} ms"
         sub = f"edges: jump {e['intensity_jump']['mean']:.1e}, gradient jump {e['gradient_jump']['mean']:.1e}"
         draw.text((x, 2), label, fill=(0, 0, 0), font=_font(13))
         draw.text((x, 19), title, fill=(0, 0, 0), font=font)
@@ -147,12 +153,16 @@ def contact_sheet_image(
         sheet.paste(image, (x, title_h))
         draw.text((x, title_h + h + 4), f"|{model.value} - reference|", fill=(0, 0, 0), font=font)
         sheet.paste(Image.fromarray(colormap(d["error"], vmax)), (x, 2 * title_h + h))
+        draw.text(
+            (x, 2 * (title_h + h) + 4), f"FLIP {model.value} vs reference, 67 ppd", fill=(0, 0, 0), font=font
+        )
+        sheet.paste(Image.fromarray(d["flip_map"]), (x, 3 * title_h + 2 * h))
         if zoom:
             zx, zy, zw, zh = zoom
             crop = Image.fromarray(to_8bit(d["image"])).crop((zx, zy, zx + zw, zy + zh))
             k = max(1, min(w // max(zw, 1), h // max(zh, 1)))
-            draw.text((x, 2 * (title_h + h) + 4), f"zoom x{k} at {zx},{zy}", fill=(0, 0, 0), font=font)
-            sheet.paste(crop.resize((zw * k, zh * k), Image.NEAREST), (x, 3 * title_h + 2 * h))
+            draw.text((x, 3 * (title_h + h) + 4), f"zoom x{k} at {zx},{zy}", fill=(0, 0, 0), font=font)
+            sheet.paste(crop.resize((zw * k, zh * k), Image.NEAREST), (x, 4 * title_h + 3 * h))
     sheet.paste(_scale_bar(min(3 * w, 420), vmax), (pad, rows * (h + title_h) + 4))
     if profile is not None:
         from renderer.measure.profile_plot import profile_plot
@@ -186,13 +196,14 @@ def error_map_image(image: np.ndarray, scene: Scene, size, msaa: int = 1):
 
 
 def format_panels(data: dict) -> list[str]:
-    """``shade compare``'s lines: per model the RMSE, edge visibility and frame time."""
+    """``shade compare``'s lines: per model the RMSE, mean FLIP, edge visibility and frame time."""
     lines = []
     for model, d in data.items():
         e = d["edges"].summary()
         lines.append(
-            f"{model.value:<8} RMSE {d['rmse']:.2e}  edges {e['edges']:>4}: intensity jump mean "
-            f"{e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, gradient jump mean "
-            f"{e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  {d['ms']:.1f} ms"
+            f"{model.value:<8} RMSE {d['rmse']:.2e}  FLIP {d['flip']:.4f}  edges {e['edges']:>4}: "
+            f"intensity jump mean {e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, "
+            f"gradient jump mean {e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  "
+            f"{d['ms']:.1f} ms"
         )
     return lines
