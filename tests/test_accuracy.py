@@ -166,12 +166,20 @@ def test_quick_sweep_writes_table_csv_json_and_plot(tmp_path):
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert picked.returncode == 0 and "on the sphere benchmark (256x256" in picked.stdout, picked.stderr
+    picked = subprocess.run(
+        [sys.executable, "-m", "renderer", "render", "--error-budget", "flip:0.2", "--accuracy-table",
+         str(tmp_path / "mine.json"), "-o", str(tmp_path / "f.png")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert picked.returncode == 0 and "mean FLIP (67.0 ppd)" in picked.stdout, picked.stderr
+    assert "reaching each mean FLIP" in r.stdout and "Indistinguishable" in r.stdout
     assert "variant" in r.stdout and "Convergence order" in r.stdout and "Cheapest configuration" in r.stdout
     with open(out / "accuracy.csv") as f:
         rows = list(csv.DictReader(f))
     # sphere: icosphere 1-3 and uv 12/24 (5 levels); torus: 12x6, 24x12 (2 levels); 7 configs each
     assert len(rows) == (5 + 2) * 7
     assert all(float(row["rmse"]) > 0 for row in rows)
+    assert all(0 < float(row["flip"]) < 1 for row in rows)  # every configuration differs visibly a little
     doc = json.loads((out / "accuracy.json").read_text())
     assert doc["meta"]["size"] == "256x256" and "llvmpipe" in doc["meta"]["machine"]["adapter"]
     assert Image.open(out / "accuracy.png").size[0] == 2 * 460
@@ -234,3 +242,52 @@ def test_error_budget_from_the_command_line(tmp_path):
     )
     assert r.returncode == 1 and "no measured configuration reaches RMSE 1e-09" in r.stderr
     assert not (tmp_path / "c.png").exists()
+
+
+def test_flip_budget_picks_the_cheapest_configuration_a_viewer_cannot_tell_apart():
+    from renderer.io.scene_file import load_default_scene
+    from renderer.measure.budget import apply_error_budget
+    from renderer.measure.report import load_table
+
+    table = load_table()
+    assert table["meta"]["flip_ppd"] == pytest.approx(67.02, abs=0.01)
+    rows = table["results"]
+    assert all(0.0 <= r["flip"] <= 1.0 for r in rows)
+    scene = load_default_scene()
+    lines = apply_error_budget(scene, ("flip", 0.02))
+    ok = [r for r in rows if r["surface"] == "sphere" and r["flip"] <= 0.02]
+    best = min(ok, key=lambda r: r["render_ms"])
+    for node in (n for n in scene.walk() if n.mesh.shape and n.mesh.shape[0] in ("icosphere", "uv_sphere")):
+        assert node.model is VARIANTS[best["variant"]].model and node.mesh.shape[0] == best["shape"]
+    assert all("mean FLIP (67.0 ppd)" in line and "≤ 0.02" in line for line in lines)
+    # The README's claim: on the sphere, flat needs 16x Phong's triangles before a viewer at 67 ppd cannot
+    # tell it from the exact image (mean FLIP ≤ 0.01 from there on).
+    from renderer.measure.perceived import indistinguishable_at
+
+    seen = indistinguishable_at(rows)
+    flat, phong = seen["sphere/icosphere/flat"], seen["sphere/icosphere/phong"]
+    assert flat["triangles"] == 16 * phong["triangles"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--error-budget", "flip:x"], "expected E, rmse:E or flip:E"),
+        (["--error-budget", "ssim:0.1"], "expected E, rmse:E or flip:E"),
+        (
+            ["--error-budget", "flip:0.05", "--ppd", "30"],
+            "the table's FLIP figures are for 67.0 pixels per degree",
+        ),
+        (["--error-budget", "flip:1e-9"], "no measured configuration reaches mean FLIP (67.0 ppd) 1e-09"),
+    ],
+)
+def test_flip_budget_errors_are_one_line(tmp_path, args, message):
+    r = subprocess.run(
+        [sys.executable, "-m", "renderer", "render", *args, "--size", "64x32", "-o", str(tmp_path / "x.png")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode in (1, 2) and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, (
+        r.stderr
+    )

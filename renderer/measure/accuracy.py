@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from renderer.measure import metrics, timing
+from renderer.measure.perceived import FLIP_PPD, display_flip
 from renderer.measure.variants import VARIANTS
 from renderer.oracle.analytic import Surface, exact_image
 from renderer.scene import transforms
@@ -118,6 +119,10 @@ class Result:
     readback_ms: float
     readback_iqr_ms: float
     pareto: bool = False
+    # Mean FLIP of the display image against the exact one's (renderer.measure.perceived, 67 ppd unless
+    # the sweep says otherwise): the error a viewer sees; and the front of render time against it.
+    flip: float | None = None
+    pareto_flip: bool = False
 
 
 def error_metrics(image: np.ndarray, exact: np.ndarray) -> dict:
@@ -160,6 +165,7 @@ class Sweep:
     normals: list[str] = field(default_factory=lambda: list(NORMALS))
     max_triangles: int = 200_000
     repeats: int = 7
+    ppd: float = FLIP_PPD  # FLIP's viewing distance, pixels per degree
 
     def configurations(self):
         for surface in self.surfaces:
@@ -237,6 +243,7 @@ def run_configuration(sweep: Sweep, configuration: tuple) -> list[Result]:
                 bytes_uploaded=gpu_mesh.bytes_uploaded,
                 edge=edge,
                 **error_metrics(image, _exact(surface, sweep.size)),
+                flip=display_flip(image, _exact(surface, sweep.size), sweep.ppd),
                 render_ms=r_ms,
                 render_iqr_ms=r_iqr,
                 readback_ms=rb_ms,
@@ -273,12 +280,18 @@ def run_sweep(sweep: Sweep, on_result=lambda r, i, n: None, run_all=None) -> lis
 
 
 def mark_pareto(results: list[Result]) -> None:
-    """Per surface: a configuration is on the front when nothing is both faster and more accurate."""
+    """Per surface: a configuration is on the front when nothing is both faster and more accurate — by
+    RMSE (``pareto``) and by perceived error, mean FLIP (``pareto_flip``)."""
     for surface in {r.surface for r in results}:
         best = math.inf
         for r in sorted((r for r in results if r.surface == surface), key=lambda r: (r.render_ms, r.rmse)):
             r.pareto = r.rmse < best
             best = min(best, r.rmse)
+        best = math.inf
+        seen = [r for r in results if r.surface == surface and r.flip is not None]
+        for r in sorted(seen, key=lambda r: (r.render_ms, r.flip)):
+            r.pareto_flip = r.flip < best
+            best = min(best, r.flip)
 
 
 def cheapest(results: list[Result], surface: str, target: float) -> Result | None:

@@ -15,8 +15,9 @@ from renderer.measure.accuracy import TARGETS, Result, as_dicts, cheapest, conve
 
 HEADER = (
     f"{'surface':<9} {'shape':<9} {'params':<34} {'variant':<14} {'normals':<8} {'tris':>7} {'rmse':>9} "
-    f"{'max':>8} {'p99':>8} {'psnr':>6} {'cov':>5} {'render ms':>12} {'+readback':>9}"
+    f"{'max':>8} {'p99':>8} {'psnr':>6} {'flip':>6} {'cov':>5} {'render ms':>12} {'+readback':>9}"
 )
+FLIP_TARGETS = (0.05, 0.02, 0.01)
 
 
 def format_params(params: dict[str, int]) -> str:
@@ -25,11 +26,12 @@ def format_params(params: dict[str, int]) -> str:
 
 
 def table_row(r: Result) -> str:
-    star = "*" if r.pareto else " "
+    star = ("*" if r.pareto else " ") + ("+" if r.pareto_flip else " ")
     params = format_params(r.params)
+    flip = f"{r.flip:>6.4f}" if r.flip is not None else f"{'-':>6}"
     return (
         f"{r.surface:<9} {r.shape:<9} {params:<34} {r.variant:<14} {r.normals:<8} {r.triangles:>7} "
-        f"{r.rmse:>9.2e} {r.max_error:>8.1e} {r.p99:>8.1e} {r.psnr_db:>6.1f} {r.coverage_mismatch:>5} "
+        f"{r.rmse:>9.2e} {r.max_error:>8.1e} {r.p99:>8.1e} {r.psnr_db:>6.1f} {flip} {r.coverage_mismatch:>5} "
         f"{r.render_ms:>6.2f}±{r.render_iqr_ms:<5.2f} {r.readback_ms:>8.2f}{star}"
     )
 
@@ -69,11 +71,59 @@ def summary(results: list[Result]) -> dict:
                 }
             )
     return {
+        "cheapest_for_flip": _cheapest_for_flip(results, surfaces),
+        "indistinguishable_at": _indistinguishable(results),
         "convergence_order_analytic": convergence_orders(results, "analytic"),
         "convergence_order_averaged": convergence_orders(results, "averaged"),
         "averaged_over_analytic_rmse": normals_effect(results),
         "cheapest_for_target": budget,
     }
+
+
+def _pick(r) -> dict | None:
+    if r is None:
+        return None
+    keys = ("variant", "shape", "params", "normals", "triangles", "rmse", "flip", "render_ms")
+    return {k: (r[k] if isinstance(r, dict) else getattr(r, k)) for k in keys}
+
+
+def _cheapest_for_flip(results: list[Result], surfaces) -> dict:
+    out = {}
+    for s in surfaces:
+        out[s] = {}
+        for target in FLIP_TARGETS:
+            ok = [r for r in results if r.surface == s and r.flip is not None and r.flip <= target]
+            out[s][f"{target:g}"] = _pick(min(ok, key=lambda r: r.render_ms) if ok else None)
+    return out
+
+
+def _indistinguishable(results: list[Result]) -> dict:
+    from renderer.measure.perceived import indistinguishable_at
+
+    return {k: _pick(r) for k, r in indistinguishable_at(as_dicts(results)).items()}
+
+
+def flip_lines(s: dict) -> list[str]:
+    """The perceived-error part of the summary: cheapest per FLIP target, and where each model becomes
+    indistinguishable (renderer.measure.perceived.INDISTINGUISHABLE)."""
+    from renderer.measure.perceived import INDISTINGUISHABLE
+
+    lines = ["", "Cheapest configuration (render time) reaching each mean FLIP (what a viewer sees):"]
+    for surface, targets in s["cheapest_for_flip"].items():
+        for target, c in targets.items():
+            what = "none measured"
+            if c is not None:
+                what = f"{c['variant']:<14} {c['shape']} {format_params(c['params'])} ({c['normals']}), "
+                what += f"{c['triangles']:,} triangles, FLIP {c['flip']:.4f}, {c['render_ms']:.2f} ms"
+            lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
+    lines += ["", f"Indistinguishable (mean FLIP ≤ {INDISTINGUISHABLE:g} from there on), analytic normals:"]
+    for key, c in s["indistinguishable_at"].items():
+        what = "not within the measured tessellations"
+        if c is not None:
+            what = f"{c['shape']} {format_params(c['params'])}, {c['triangles']:,} triangles"
+            what += f" (FLIP {c['flip']:.4f})"
+        lines.append(f"  {key:<40} {what}")
+    return lines
 
 
 def summary_lines(results: list[Result]) -> list[str]:
@@ -90,7 +140,7 @@ def summary_lines(results: list[Result]) -> list[str]:
             lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
     lines += ["", "RMSE with averaged normals / with analytic normals (median over tessellations):"]
     lines += [f"  {k:<40} {v:5.3f}" for k, v in s["averaged_over_analytic_rmse"].items()]
-    return lines
+    return lines + flip_lines(s)
 
 
 def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str, Path]:
@@ -116,10 +166,13 @@ def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str,
     return paths
 
 
-def metadata(size, repeats) -> dict:
+def metadata(size, repeats, ppd: float | None = None) -> dict:
+    from renderer.measure.perceived import FLIP_PPD
+
     return {
         "size": f"{size[0]}x{size[1]}",
         "repeats": repeats,
+        "flip_ppd": FLIP_PPD if ppd is None else ppd,
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine(),
     }

@@ -197,6 +197,13 @@ def add_parser(sub) -> None:
     )
     a.add_argument("-o", "--output", type=common.folder, default=Path("bench-accuracy"), help="output folder")
     a.add_argument(
+        "--ppd",
+        type=common.positive,
+        default=67.02064514160156,
+        help="viewing distance of the FLIP column, pixels per degree (default 67.0: a 0.7 m wide 4K screen "
+        "at 0.7 m); --error-budget flip:E chooses from a table measured at the --ppd it is given",
+    )
+    a.add_argument(
         "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
     )
     a.add_argument(
@@ -517,6 +524,7 @@ def run_accuracy(args) -> int:
         normals=args.normals,
         max_triangles=args.max_triangles,
         repeats=args.repeats,
+        ppd=args.ppd,
     )
     total = sweep.count()
     if total == 0:
@@ -536,8 +544,8 @@ def run_accuracy(args) -> int:
     common.progress("")
     for line in report.summary_lines(results):
         print(line)
-    paths = report.write_outputs(results, args.output, report.metadata(args.size, args.repeats))
-    print("(* = on the Pareto front)  wrote " + ", ".join(str(p) for p in paths.values()))
+    paths = report.write_outputs(results, args.output, report.metadata(args.size, args.repeats, args.ppd))
+    print("(* = on the Pareto front by RMSE, + by FLIP)  wrote " + ", ".join(str(p) for p in paths.values()))
     if args.save_table is not None:
         write_file(args.save_table, paths["json"].read_bytes(), "--save-table")
         print(f"saved the table for --error-budget: use --accuracy-table {args.save_table}")

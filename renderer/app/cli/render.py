@@ -118,10 +118,16 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--error-budget",
-        type=common.positive,
-        metavar="E",
+        type=_budget,
+        metavar="E|flip:E",
         help="for built-in spheres and tori, pick the cheapest model and tessellation whose RMSE measured by "
-        "shade bench accuracy (on its reference view) is at most E, and say what was picked",
+        "shade bench accuracy (on its reference view) is at most E — or with flip:E whose mean FLIP (what "
+        "a viewer sees at --ppd) is at most E — and say what was picked",
+    )
+    r.add_argument(
+        "--ppd",
+        type=common.positive,
+        help="the viewing distance of --error-budget flip:E, pixels per degree (default: the table's, 67.0)",
     )
     r.add_argument(
         "--accuracy-table",
@@ -145,6 +151,18 @@ def add_parser(sub) -> None:
     )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     common.add_camera_options(r)
+
+
+def _budget(text: str) -> tuple[str, float]:
+    """--error-budget: E (an RMSE), rmse:E or flip:E."""
+    if ":" not in text:
+        return "rmse", common.positive(text)
+    from renderer.measure.budget import parse_budget
+
+    try:
+        return parse_budget(text)
+    except ShadeError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _stem(path: Path | None) -> str:
@@ -243,7 +261,8 @@ def _run(args) -> int:
         if args.error_budget is not None:
             from renderer.measure.budget import apply_error_budget
 
-            for line in apply_error_budget(scene, args.error_budget, model, args.accuracy_table):
+            budget, table = args.error_budget, args.accuracy_table
+            for line in apply_error_budget(scene, budget, model, table, args.ppd):
                 if not args.quiet:
                     print(line)
         first = len(scenes) == 1 or path is inputs[0]
