@@ -418,7 +418,7 @@ def test_bench_accuracy_on_workers_matches_a_local_run(tmp_path, capsys):
     assert main([*argv, "-o", str(tmp_path / "dask"), "--workers", "2"]) == 0
     assert "on a local Dask cluster of 2 worker processes" in capsys.readouterr().err
     assert_no_leaked_processes(before)
-    timing = {"render_ms", "render_iqr_ms", "readback_ms", "readback_iqr_ms", "pareto"}
+    timing = {"render_ms", "render_iqr_ms", "readback_ms", "readback_iqr_ms", "pareto", "pareto_flip"}
 
     def rows(name):
         with open(tmp_path / name / "accuracy.csv") as f:
