@@ -51,7 +51,9 @@ def load(
     """A ``Scene`` from ``source``:
 
     - a path (``str`` or ``Path``) to a scene file (``.toml``) or a mesh file (obj, ply, stl, off, glb,
-      gltf), which is framed by a default camera and given a key light;
+      gltf), which is framed by a default camera and given a key light; a sample mesh's name
+      (``"spot"``: ``shade meshes`` lists them), and ``"meshes/spot.obj"`` where no such file exists
+      (after a wheel install), read the packaged sample, with a note in ``scene.notes``;
     - a ``trimesh.Trimesh`` or ``trimesh.Scene`` already in memory (framed and lit the same way);
     - ``None``: the built-in default scene.
 
@@ -117,12 +119,18 @@ def _suffix(source) -> str:
 
 
 def _load_path(source, normals: str, crease: float | None) -> Scene:
-    from renderer.io import mesh_files, scene_file
+    from renderer.io import mesh_files, samples, scene_file
     from renderer.io.paths import resolve_input, short
 
     suffix = _suffix(source)
     path = Path(source)
     resolve_input(path, Path.cwd())  # a NUL byte, a link loop or an over-long name: one line
+    sample = samples.find(path)
+    if sample is not None:  # "spot", or "meshes/spot.obj" where there is no such file (a wheel install)
+        scene = scene_file.scene_for_mesh(sample, normals, crease)
+        if len(path.parts) > 1:
+            scene.notes.append(f"{short(path)}: no such file here; read the sample mesh {short(sample)}")
+        return scene
     if suffix == ".toml":
         return scene_file.load_scene_file(path)
     if suffix in mesh_files.SUFFIXES:

@@ -13,6 +13,7 @@ remove each other's work in progress — and the folder holds whole outputs only
 file a job reads (an INPUT, or a file a recorded job read).
 """
 
+import contextlib
 import functools
 import os
 import sys
@@ -100,12 +101,12 @@ def _check_visible(where: cluster.Where, folders: list[str]) -> None:
 def _worker_jobs(jobs: list[Job], gather: bool = False) -> list[JobResult]:
     """One task: a group of jobs of one scene and size (many views per submit), or a single job."""
     results = run_group(jobs, write=not gather)
-    try:
+    worker = "local"
+    if sys.modules.get("distributed") is not None:  # a Dask worker; in this process Dask stays unimported
         from distributed import get_worker
 
-        worker = get_worker().address
-    except (ImportError, ValueError):
-        worker = "local"
+        with contextlib.suppress(ValueError):  # Dask loaded, but this is not a worker
+            worker = get_worker().address
     for result in results:
         result.worker = worker
     return results
@@ -237,9 +238,13 @@ class _NoBar:
 
 
 def _progress_bar(total: int, show: bool):
-    """Jobs done / total, rate and ETA on the terminal's stderr (tqdm); nothing on a file or pipe."""
+    """Jobs done / total, rate and ETA on the terminal's stderr (tqdm, of the batch extra); nothing on a
+    file or pipe, or without tqdm."""
     if not show or total == 0:
         return _NoBar()
-    from tqdm import tqdm
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _NoBar()
 
     return tqdm(total=total, unit="job", file=sys.stderr, disable=None, dynamic_ncols=True, smoothing=0.1)

@@ -92,21 +92,33 @@ def _dashboard_address() -> str:
             return ":0"
 
 
-try:
+def _warm_renderer_class() -> type:
+    """``WarmRenderer``, made on first use: a Dask worker plugin must subclass Dask's ``WorkerPlugin``, and
+    importing Dask at this module's import would make every ``shade batch`` in this process pay for it (or
+    fail without the batch extra). Made once and kept as a module global, so pickling finds it by name."""
+    if "WarmRenderer" in globals():
+        return globals()["WarmRenderer"]
     from distributed.diagnostics.plugin import WorkerPlugin
-except ImportError:  # Dask not installed: only the in-process runner is available
-    WorkerPlugin = object
+
+    class WarmRenderer(WorkerPlugin):
+        """Dask worker plugin: the worker process's device and renderer, made when the worker starts."""
+
+        name = "shade-warm-renderer"
+
+        def setup(self, worker) -> None:
+            from renderer.app.render_job import warm_up
+
+            warm_up()
+
+    WarmRenderer.__module__, WarmRenderer.__qualname__ = __name__, "WarmRenderer"
+    globals()["WarmRenderer"] = WarmRenderer
+    return WarmRenderer
 
 
-class WarmRenderer(WorkerPlugin):
-    """Dask worker plugin: the worker process's device and renderer, made when the worker starts."""
-
-    name = "shade-warm-renderer"
-
-    def setup(self, worker) -> None:
-        from renderer.app.render_job import warm_up
-
-        warm_up()
+def __getattr__(name: str):
+    if name == "WarmRenderer":
+        return _warm_renderer_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass
@@ -135,7 +147,10 @@ def connect(
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ShadeError("--workers/--scheduler need Dask: pip install 'dask[distributed]'") from None
+        raise ShadeError(
+            "--workers/--scheduler need Dask, in shade's batch extra: pip install 'shade-wgpu[batch]' "
+            "(in a clone: pip install '.[batch]'); without them shade batch runs in this process"
+        ) from None
     with contextlib.ExitStack() as stack:
         if scheduler is not None:
             probe_scheduler(scheduler)
@@ -173,7 +188,8 @@ def connect(
             client = stack.enter_context(Client(cluster))
             count = workers
             description = f"a local Dask cluster of {workers} worker process{'es' if workers > 1 else ''}"
-        client.register_plugin(WarmRenderer(), name=WarmRenderer.name)
+        plugin = _warm_renderer_class()
+        client.register_plugin(plugin(), name=plugin.name)
         link = client.dashboard_link if dashboard else None
         yield Where(client, link, count, description)
 

@@ -5,11 +5,24 @@ import argparse
 import contextlib
 import sys
 
-from renderer.app.cli import batch, bench, common, compare, demo, diff, render, stress, turntable, web, wgsl
+from renderer.app.cli import (
+    batch,
+    bench,
+    common,
+    compare,
+    demo,
+    diff,
+    meshes,
+    render,
+    stress,
+    turntable,
+    web,
+    wgsl,
+)
 
 COMMANDS = {
     m.__name__.rsplit(".", 1)[1]: m
-    for m in (render, compare, diff, demo, turntable, web, batch, bench, stress, wgsl)
+    for m in (render, compare, diff, demo, turntable, web, batch, bench, stress, wgsl, meshes)
 }
 
 

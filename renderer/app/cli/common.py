@@ -175,6 +175,12 @@ def _load_input(path: Path | None, normals: str, crease: float | None, confine: 
     from renderer.io.mesh_files import SUFFIXES
     from renderer.io.paths import short
 
+    sample = _sample(path)
+    if sample is not None:
+        scene = _load_input(sample, normals, crease, confine)
+        if len(path.parts) > 1:  # meshes/spot.obj outside a checkout: say which file was read
+            scene.notes.append(f"{short(path)}: no such file here; read the sample mesh {short(sample)}")
+        return scene
     if path is None or path.suffix.lower() == ".toml":
         if path is None:
             scene = scene_file.load_default_scene()
@@ -192,9 +198,26 @@ def _load_input(path: Path | None, normals: str, crease: float | None, confine: 
         return scene_file.scene_for_mesh(path, normals, crease)
     if not path.exists():
         if not path.suffix and len(path.parts) == 1:  # a shipped scene's name: `shade demo three_colours`
+            if str(path) not in scene_file.packaged_scenes():
+                from renderer.io import samples
+
+                scenes, meshes = ", ".join(scene_file.packaged_scenes()), ", ".join(samples.samples())
+                raise ShadeError(
+                    f"{short(path)}: no such file, nor a built-in scene ({scenes}) or sample mesh ({meshes})"
+                )
             return scene_file.load_packaged_scene(str(path))
         raise ShadeError(f"{short(path)}: no such file")
     raise ShadeError(f"{short(path)}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
+
+
+def _sample(path: Path | None) -> Path | None:
+    """The sample mesh an INPUT names when it is not a file: ``spot``, or ``meshes/spot.obj`` after a wheel
+    install (a built-in scene's name wins: ``default``, ``three_colours``)."""
+    from renderer.io import samples, scene_file
+
+    if path is None or path.exists() or (len(path.parts) == 1 and str(path) in scene_file.packaged_scenes()):
+        return None
+    return samples.find(path)
 
 
 def progress(message: str) -> None:

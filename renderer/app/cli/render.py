@@ -13,9 +13,10 @@ RENDER_HELP = """\
 Render scenes offscreen to PNGs (and, from the same frame, float, depth, normal and id images).
 
 INPUT is a scene file (.toml), a mesh file (obj, ply, stl, off, glb, gltf: framed by a default camera
-and light), the name of a built-in scene (three_colours: a colour per model), or nothing for the
-built-in default scene (one sphere under each model, one material: flat | Gouraud | Phong). Several
-INPUTs render one after the other on the same device; then -o (and every other output) names a folder
+and light), the name of a built-in scene (three_colours: a colour per model) or of a sample mesh
+(spot, ...: shade meshes lists them), or nothing for the built-in default scene (one sphere under
+each model, one material: flat | Gouraud | Phong). Several INPUTs render one after the other on the
+same device; then -o (and every other output) names a folder
 (an existing one, or a path ending in /) or a pattern with {stem}, the INPUT's file name without its
 suffix: -o out/{stem}.png --depth-out out/{stem}_depth.npy.
 
