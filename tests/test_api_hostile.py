@@ -9,6 +9,8 @@ import math
 import numpy as np
 import pytest
 from conftest import MESHES, ROOT
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import renderer as shade
 from renderer.scene.textures import Texture
@@ -378,3 +380,82 @@ def test_the_corpus_covers_every_public_function_and_scene_class():
     ):
         assert word in text, word
     assert len(CASES) + len(SAVE_CASES) > 300
+
+
+# --- inputs not in the corpus: hypothesis draws values for every field and argument ---------------------
+
+_ANY = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(2**70), max_value=2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=4),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=5).map(tuple),
+    st.lists(st.integers(-3, 3), max_size=4),
+)
+_FIELDS = [
+    ("scene", "background"), ("scene", "ambient"), ("scene", "model"), ("scene", "size"),
+    ("camera", "eye"), ("camera", "target"), ("camera", "up"), ("camera", "fov_y"), ("camera", "near"),
+    ("camera", "far"), ("camera", "projection"), ("camera", "ortho_height"), ("camera", "fx"),
+    ("node", "translate"), ("node", "rotate"), ("node", "scale"), ("node", "model"),
+    ("node", "interpolation"), ("node", "matrix"), ("material", "emissive"), ("material", "ambient"),
+    ("material", "diffuse"), ("material", "specular"), ("material", "shininess"),
+    ("light", "position"), ("light", "color"), ("light", "attenuation"),
+]  # fmt: skip
+_ARGS = ["size", "model", "interpolation", "outputs", "msaa"]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(
+    st.lists(st.tuples(st.sampled_from(_FIELDS), _ANY), min_size=1, max_size=3), st.sampled_from(_ARGS), _ANY
+)
+def test_any_values_are_rendered_finite_or_refused_with_a_shade_error(changes, arg, value):
+    scene = _scene()
+    scene.lights = [shade.PointLight((2.0, 2.0, 3.0))]
+    owners = {"scene": scene, "camera": scene.camera, "node": _node(scene),
+              "material": _node(scene).material, "light": scene.lights[0]}  # fmt: skip
+    for (owner, field), v in changes:
+        setattr(owners[owner], field, v)
+    kwargs = {"size": (16, 12), arg: value}
+    try:
+        result = shade.render(scene, **kwargs)
+    except shade.ShadeError as exc:
+        assert "\n" not in str(exc)
+        return
+    arrays = result if isinstance(result, tuple) else (result,)
+    for a in arrays:
+        assert np.isfinite(a).all()
+
+
+_VALUES = st.sampled_from([0.0, 0.5, 1.0, -1.0, -7.0, 65.535, 65.536, 1e5, 1e39, NAN, INF, -INF])
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(
+    st.sampled_from(["d.png", "d.npy", "i.png", "i.npy"]),
+    st.sampled_from([np.float32, np.float64, np.int32, np.int64, np.uint16, np.bool_]),
+    st.lists(_VALUES, min_size=1, max_size=4),
+    st.sampled_from([None, 1000.0, 1.0, 0.0, -1.0, NAN]),
+)
+def test_a_saved_depth_or_id_reads_back_as_given_or_is_refused(tmp_path_factory, name, dtype, values, scale):
+    with np.errstate(all="ignore"):
+        array = np.resize(np.asarray(values, np.float64), (2, 3)).astype(dtype)
+    path = tmp_path_factory.mktemp("save") / name
+    kind = "depth" if name.startswith("d") else "id"
+    options = {} if scale is None or kind == "id" else {"depth_scale": scale}
+    try:
+        shade.save(path, array, kind=kind, **options)
+    except shade.ShadeError as exc:
+        assert "\n" not in str(exc) and not path.exists()
+        return
+    if path.suffix == ".npy":
+        np.testing.assert_array_equal(np.load(path), array)
+        return
+    from PIL import Image
+
+    stored = np.asarray(Image.open(path)).astype(np.int64)
+    if kind == "id":
+        expected = array.astype(np.int64) + 1
+    else:
+        expected = np.round(array.astype(np.float64) * (1000.0 if scale is None else scale)).astype(np.int64)
+    np.testing.assert_array_equal(stored, expected)  # what was written is what was given, not wrapped

@@ -341,19 +341,28 @@ def save_output(path: Path, kind: str, array: np.ndarray, depth_scale: float = 1
         save_exr(path, {"Z": array} if kind == "depth" else {"RGB": array})
     elif kind == "depth":
         scaled = np.round(np.asarray(array, np.float64) * depth_scale)
-        if scaled.max(initial=0.0) > 65535:
+        if scaled.min(initial=0.0) < 0:  # astype(uint16) would wrap −1 to 65535
+            raise ShadeError(
+                f"{path}: depth {array.min():g} is negative; a 16-bit PNG holds 0..65535 (write .npy)"
+            )
+        if not scaled.max(initial=0.0) <= 65535:
             raise ShadeError(
                 f"{path}: depth up to {array.max():g} times --depth-scale {depth_scale:g} exceeds 16 bits "
                 "(65535); lower --depth-scale or write .npy/.exr"
             )
         save_image_png(path, scaled.astype(np.uint16))
     elif kind == "normal":
+        if np.abs(array).max(initial=0.0) > 1.0 + 1e-5:  # unit normals, to float32 rounding
+            raise ShadeError(f"{path}: normal components must be in [-1, 1] for a PNG; write .npy/.exr")
         covered = np.any(array != 0, axis=-1, keepdims=True)
         save_image_png(path, np.where(covered, np.round((array + 1.0) / 2.0 * 65535), 0).astype(np.uint16))
     else:
-        if array.max(initial=-1) >= 65535:
-            raise ShadeError(f"{path}: ids up to {array.max()} do not fit a 16-bit PNG; write .npy")
-        save_image_png(path, (array + 1).astype(np.uint16))
+        ids = np.asarray(array).astype(np.int64)  # any integer type (uint16 + 1 would wrap at 65535)
+        if ids.max(initial=-1) >= 65535 or ids.min(initial=-1) < -1:
+            raise ShadeError(
+                f"{path}: ids {ids.min()}..{ids.max()} do not fit a 16-bit PNG (-1..65534); write .npy"
+            )
+        save_image_png(path, (ids + 1).astype(np.uint16))
 
 
 def save_color(
