@@ -39,6 +39,7 @@ nav:
   - "API: threads, ownership, bad input": api-safety.md
   - Scene format: scene-format.md
   - Cameras and outputs: cameras-outputs.md
+  - Lights and views: lights-and-views.md
   - The course: course.md
   - Demo, browser, notebook: interactive.md
   - Batch rendering: batch.md

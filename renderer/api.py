@@ -47,27 +47,31 @@ def load(
     normals: str = "auto",
     crease: float | None = None,
     view: tuple[float, float] | None = None,
+    front: str | None = None,
 ) -> Scene:
     """A ``Scene`` from ``source``:
 
     - a path (``str`` or ``Path``) to a scene file (``.toml``) or a mesh file (obj, ply, stl, off, glb,
-      gltf), which is framed by a default camera and given a key light; a sample mesh's name
-      (``"spot"``: ``shade meshes`` lists them), and ``"meshes/spot.obj"`` where no such file exists
-      (after a wheel install), read the packaged sample, with a note in ``scene.notes``;
+      gltf), which is framed from its front and lit by a key and a fill light that follow the camera; a
+      sample mesh's name (``"spot"``: ``shade meshes`` lists them), and ``"meshes/spot.obj"`` where no
+      such file exists (after a wheel install), read the packaged sample, with a note in ``scene.notes``;
     - a ``trimesh.Trimesh`` or ``trimesh.Scene`` already in memory (framed and lit the same way);
     - ``None``: the built-in default scene.
 
     ``normals`` and ``crease`` choose vertex normals of a mesh (as ``shade render --normals/--crease``;
     a scene file sets them per node); ``view=(azimuth, elevation)`` in degrees re-frames the scene from
     that direction (as ``--view``). The scene is the caller's own: editing it never changes a later load.
+    A mesh's default view looks at its front: glTF's +Z, or what an OBJ/PLY says in a ``# front -z``
+    comment (``renderer.io.mesh_files.FRONT_RULE``); ``front`` ("+z", "-z", "+x", "-x") says it for a
+    mesh that does not (a trimesh object has no such comment: ``front="-z"`` for spot).
     """
 
-    _check_load_options(source, normals, crease, view)
+    _check_load_options(source, normals, crease, view, front)
     with np.errstate(all="ignore"):  # what a file holds is checked, and refused in a ShadeError
-        return _owned(_load(source, normals, crease, view))
+        return _owned(_load(source, normals, crease, view, front))
 
 
-def _load(source, normals: str, crease: float | None, view) -> Scene:
+def _load(source, normals: str, crease: float | None, view, front: str | None = None) -> Scene:
     from renderer.io import mesh_files, scene_file
 
     if source is None:
@@ -90,13 +94,18 @@ def _load(source, normals: str, crease: float | None, view) -> Scene:
         raise ShadeError(
             f"load() takes a path, a trimesh.Trimesh or trimesh.Scene, or None; got {type(source).__name__}"
         )
+    if front is not None:
+        if scene.framing is None:
+            raise ShadeError("front: only for a mesh file or trimesh object (a scene file has its camera)")
+        scene.front = front
+        scene_file.frame(scene)
     if view is not None:
         scene_file.frame(scene, view)
     return scene
 
 
-def _check_load_options(source, normals, crease, view) -> None:
-    from renderer.io.mesh_files import FILE_NORMALS
+def _check_load_options(source, normals, crease, view, front=None) -> None:
+    from renderer.io.mesh_files import FILE_NORMALS, FRONTS
 
     checks.choice(normals, "normals", FILE_NORMALS)
     if crease is not None:
@@ -109,6 +118,8 @@ def _check_load_options(source, normals, crease, view) -> None:
     if view is not None:
         _azimuth, elevation = checks.vector(view, "view (azimuth, elevation)", 2, -1e6, 1e6)
         checks.number(elevation, "view: elevation", -90.0, 90.0)
+    if front is not None:
+        checks.choice(front, "front", FRONTS)
 
 
 def _suffix(source) -> str:
@@ -180,6 +191,7 @@ def render(
     camera: Camera | None = None,
     msaa: int = 1,
     views: Iterable[Camera] | None = None,
+    dtype: str = "float32",
 ):
     """Render ``scene`` offscreen and return NumPy arrays (row 0 at the top).
 
@@ -201,14 +213,23 @@ def render(
     ``views``: a sequence or iterator of cameras; each array then gains a leading axis, one frame per
     camera, each identical to ``render(scene, size, camera=c)``, drawn many per submit (docs/views.md).
 
+    ``dtype="uint8"`` returns the colour as the display image instead: uint8 (H, W, 4), RGB clamped and
+    sRGB-encoded, alpha 255 (opaque), ready for ``PIL.Image.fromarray`` — the same bytes as the PNG
+    ``shade render`` writes. Depth, normals and ids are then drawn in a second frame.
+
     Safe from several threads: calls are serialised on the process's one device (see the module).
     """
-    from renderer.gpu.offscreen_render import DEVICE_LOCK, render_array, render_outputs
+    from renderer.gpu.offscreen_render import DEVICE_LOCK, render_array, render_display, render_outputs
     from renderer.io.scene_file import frame_for_size
 
     single, names, model, interpolation, msaa, size = check_render_options(
         scene, size, model, interpolation, outputs, camera, msaa, views
     )
+    checks.choice(dtype, "dtype ('float32': linear; 'uint8': sRGB, for PIL)", ("float32", "uint8"))
+    if views is not None and dtype != "float32":
+        raise ShadeError(
+            "dtype='uint8' renders one view: call render(scene, camera=c, dtype='uint8') per view"
+        )
     with DEVICE_LOCK:  # from validation to readback: the scene is not changed by another call meanwhile
         if size is not None and scene.framing is not None and camera is None and size != tuple(scene.size):
             # A mesh framed for its default size is framed again for this one (on a shallow copy), so a
@@ -223,10 +244,13 @@ def render(
 
             stacks = multi.render_stacked(scene, size or scene.size, views, names, model, interpolation, msaa)
             return stacks[0] if single else stacks
+        frame: dict = {}
         if any(n != "color" for n in names):
             frame = render_outputs(scene, size, model, interpolation)
-        else:
+        elif dtype == "float32":
             frame = {"color": render_array(scene, size, model, interpolation, msaa)}
+        if dtype == "uint8" and "color" in names:  # the display image, as shade render's PNG
+            frame["color"] = render_display(scene, size, model, interpolation, msaa)
     arrays = tuple(frame[n] for n in names)
     return arrays[0] if single else arrays
 

@@ -208,7 +208,7 @@ def test_the_pages_camera_block_is_the_python_one_after_orbit_and_zoom(default_p
     for name, camera in cameras.items():
         js = page.evaluate(
             "([cam]) => { const s = window.shade; const c = s.zoom(s.orbit(cam, 35, -20), 0.7); return"
-            " [Array.from(s.cameraBlock(c, [200, 100])), Array.from(s.lightsBlock(s.data.lights, c.eye))]; }",
+            " [Array.from(s.cameraBlock(c, [200, 100])), Array.from(s.lightsBlock(s.data.lights, c))]; }",
             [dataclasses.asdict(camera)],
         )
         cam = orbit_math.zoom(orbit_math.orbit(camera, 35, -20), 0.7)

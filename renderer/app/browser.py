@@ -179,6 +179,7 @@ def float64_images(scene: Scene, size: tuple[int, int]):
     from renderer.oracle import reference
     from renderer.oracle.raster_reference import rasterize
     from renderer.scene import transforms
+    from renderer.scene.lights import in_world
 
     if any(Renderer.texture_of(node) is not None for node, _ in scene.drawables()):
         return None  # the oracle's lighting has no texture lookups
@@ -201,6 +202,7 @@ def float64_images(scene: Scene, size: tuple[int, int]):
     raster = rasterize(clip, size)
     tri = np.maximum(raster.tri, 0)
     eye = scene.camera.eye
+    lights = in_world(scene.lights, scene.camera)
     exact = {m.value: np.zeros((size[1], size[0], 3)) for m in ShadingModel}
     face_n = np.cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0])
     owner = np.array([id(m) for m in materials])
@@ -209,7 +211,7 @@ def float64_images(scene: Scene, size: tuple[int, int]):
 
         def shade(p, n, material=material):
             with np.errstate(invalid="ignore", divide="ignore"):
-                return reference.shade(p, n, eye, material, scene.lights, scene.ambient)
+                return reference.shade(p, n, eye, material, lights, scene.ambient)
 
         corners = shade(pos, nrm)
         exact["flat"][here] = shade(pos.mean(axis=1), face_n)[tri][here]

@@ -239,11 +239,24 @@ class Demo:
         out = []
         for (x, y, _, _), model, _ in self.panels():
             if model is None:
-                out.append(((x, y), ["each sphere its own model", "1 2 3: one for all, C: side by side"]))
+                out.append(((x, y), self._scene_label()))
             else:
                 interp = " (linear)" if model is ShadingModel.GOURAUD and self.linear else ""
                 out.append(((x, y), [model.title + interp, model.caption]))
         return out
+
+    def _scene_label(self) -> list[str]:
+        """The start view's label: what the scene itself uses. Several models: each node (or, the default
+        scene, each sphere) its own; one model: its name and caption, as a chosen model's label."""
+        nodes = [node for node, _ in self.scene.drawables()]
+        models = {ShadingModel(node.model or self.scene.model) for node in nodes}
+        hint = "1 2 3: one for all, C: side by side"
+        if len(models) != 1:
+            own = [node for node in nodes if node.model is not None]  # the default scene: its spheres
+            spheres = bool(own) and all(node.mesh.shape and "sphere" in node.mesh.shape[0] for node in own)
+            return [f"each {'sphere' if spheres else 'node'} its own model", hint]
+        (model,) = models
+        return [f"{model.title}: {model.caption}", "1 2 3: choose a model, C: side by side"]
 
     @property
     def linear(self) -> bool:
@@ -555,7 +568,8 @@ class Demo:
         centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)), 1e-9)
         a = math.radians(self.light_angle)
         position = centre + radius * np.array([math.cos(a), 0.8, math.sin(a)])
-        lights = [light for light in self.scene.lights if isinstance(light, PointLight)]
+        # A world-space point light: one in camera space already moves with the view.
+        lights = [x for x in self.scene.lights if isinstance(x, PointLight) and x.space == "world"]
         if lights:
             lights[0].position = tuple(position)
         elif len(self.scene.lights) < MAX_LIGHTS:

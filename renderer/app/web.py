@@ -154,8 +154,9 @@ def _tessellations(meshes: list[Mesh]) -> tuple[list[int], list[list[int]], list
 
 
 def _light_orbit(scene: Scene) -> dict | None:
-    """Where the demo's light animation moves the first point light (None: no point light to move)."""
-    index = next((i for i, light in enumerate(scene.lights) if isinstance(light, PointLight)), None)
+    """Where the demo's light animation moves the first world-space point light (None: none to move)."""
+    movable = [isinstance(light, PointLight) and light.space == "world" for light in scene.lights]
+    index = movable.index(True) if any(movable) else None
     if index is None:
         return None
     lo, hi = scene.bounds()
@@ -164,6 +165,22 @@ def _light_orbit(scene: Scene) -> dict | None:
         "centre": ((lo + hi) / 2).tolist(),
         "radius": max(float(np.linalg.norm(hi - lo)), 1e-9),
     }
+
+
+def _light_entry(light) -> dict:
+    """A light as the page's script packs it: a camera-space one keeps its camera-space values and says
+    so (the script places it for its own orbiting camera each frame, as lights.in_world does); a world
+    one is written as before (its page data unchanged). Is = intensity · color, folded here."""
+    color = list(light.color) if light.intensity == 1.0 else [c * light.intensity for c in light.color]
+    if isinstance(light, PointLight):
+        position, attenuation = list(light.position), list(light.attenuation)
+        entry = {"type": "point", "position": position, "attenuation": attenuation}
+    else:
+        entry = {"type": "directional", "direction": list(light.direction)}
+    entry["color"] = color
+    if light.space == "camera":
+        entry["space"] = "camera"
+    return entry
 
 
 def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None = None) -> dict:
@@ -197,14 +214,7 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
                 "texture": next((i for i, t in enumerate(textures) if t is Renderer.texture_of(node)), None),
             }
         )
-    lights = []
-    for light in scene.lights:
-        if isinstance(light, PointLight):
-            position, attenuation = list(light.position), list(light.attenuation)
-            lights.append({"type": "point", "position": position, "attenuation": attenuation})
-        else:
-            lights.append({"type": "directional", "direction": list(light.direction)})
-        lights[-1]["color"] = list(light.color)
+    lights = [_light_entry(light) for light in scene.lights]
     variants, variant_of = _variants()
     return {
         "title": title,

@@ -16,6 +16,7 @@ from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import OUTPUT_FORMATS, PipelineKey, Pipelines, is_display_format
 from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
+from renderer.scene.lights import in_world
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import Texture
@@ -342,7 +343,10 @@ class Renderer:
         forward = scene.camera.forward()
         cam = uniforms.pack_camera(clip_from_rel, eye_in_shader, origin, forward)
         self._write(slot.camera_buffer, cam, stats)
-        self._write(slot.lights_buffer, uniforms.pack_lights(scene.lights, scene.ambient, origin), stats)
+        # Camera-space lights are placed in the world for this camera here, on the CPU: the shaders and
+        # the one lighting equation only ever see world-space lights.
+        lit = uniforms.pack_lights(in_world(scene.lights, scene.camera), scene.ambient, origin)
+        self._write(slot.lights_buffer, lit, stats)
 
     def _write_node(self, node: Node, world_from_model: np.ndarray, index: int, stats: FrameStats) -> None:
         model_buffer, material_buffer, _ = self._node_resources(node, stats)

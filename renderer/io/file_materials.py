@@ -248,3 +248,56 @@ def gltf_material(doc: dict, geom, source: str, textures: dict, notes: list[str]
             if texture is not None:
                 out["texture"] = texture
     return out
+
+
+# --- trimesh objects made in memory ---------------------------------------------------------------------
+
+
+def _eight_bit(colour, default: float) -> np.ndarray:
+    """A trimesh material colour (uint8 RGBA, or None) as three floats in [0, 1]."""
+    if colour is None:
+        return np.full(3, default)
+    c = np.asarray(colour, dtype=np.float64).reshape(-1)[:3]
+    return c / 255.0 if c.shape == (3,) and np.isfinite(c).all() else np.full(3, default)
+
+
+def trimesh_material(geom, source: str, textures: dict, notes: list[str]) -> dict:
+    """The partial material of a ``trimesh`` object made in memory (``trimesh.load(...)`` in a script),
+    from its visual: a SimpleMaterial's colours, glossiness and image (what trimesh read from an MTL), or
+    a PBRMaterial's base colour, metallic and roughness factors and base colour texture (a glTF's). The
+    colours are trimesh's 8-bit copies of the file's (Ks 0.3 arrives as 76/255), and samplers are gone
+    (textures repeat); loading the file by path reads them at full precision."""
+    from trimesh.visual.material import PBRMaterial, SimpleMaterial
+
+    material = getattr(getattr(geom, "visual", None), "material", None)
+    out: dict = {}
+    if isinstance(material, SimpleMaterial):
+        for name in ("diffuse", "ambient", "specular"):
+            out[name] = _rgb(_eight_bit(getattr(material, name, None), 1.0))
+        gloss = getattr(material, "glossiness", None)
+        if gloss is not None and np.isfinite(gloss) and 0.0 <= gloss <= 1e6:
+            out["shininess"] = float(gloss)
+        image = getattr(material, "image", None)
+    elif isinstance(material, PBRMaterial):
+        base = _eight_bit(material.baseColorFactor, 1.0)
+        metallic = 1.0 if material.metallicFactor is None else float(material.metallicFactor)
+        roughness = 1.0 if material.roughnessFactor is None else float(material.roughnessFactor)
+        out = metallic_roughness(base, metallic, roughness)
+        if material.emissiveFactor is not None:
+            c = _finite_colour(material.emissiveFactor, "emissiveFactor", source, notes)
+            if c is not None:
+                out["emissive"] = c
+        image = material.baseColorTexture
+    else:
+        return out
+    if image is not None:
+        texture = cached_texture(
+            textures,
+            ("memory", id(image)),
+            lambda: texture_from_image(image, f"{source} texture"),
+            source,
+            notes,
+        )
+        if texture is not None:
+            out["texture"] = texture
+    return out

@@ -31,12 +31,21 @@ from renderer.errors import ShadeError
 from renderer.io import file_materials, paths
 from renderer.io.paths import resolve_input, short, show
 from renderer.scene import normals as normals_module
-from renderer.scene.meshes import Mesh, validate
+from renderer.scene.meshes import AUTO_CREASE, Mesh, validate
 from renderer.scene.textures import srgb_to_linear
 
 SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+FRONTS = ("+z", "-z", "+x", "-x")
+# Where the default view of a mesh file looks from. glTF says it: "the front of a glTF asset faces +Z".
+# OBJ, PLY, STL and OFF have no convention, so +Z as well, unless the file names its front in a comment
+# near its top — an OBJ line ``# front -z``, a PLY header line ``comment front -z`` (one of FRONTS;
+# other readers skip comments). meshes/spot.obj faces −Z (its face is at its −Z end) and says so.
+FRONT_RULE = "glTF faces +Z; OBJ/PLY/STL/OFF +Z unless a comment '# front -z' (PLY: 'comment front -z') says"
+FRONT_SCAN_BYTES = 4096  # the hint is looked for in the file's first 4 KiB
+_FRONT_PREFIX = {".obj": b"#", ".ply": b"comment"}
+
 FILE_NORMALS = ("auto", "file", *normals_module.METHODS)
-DEFAULT_CREASE = 60.0  # degrees, for normals computed in "auto" mode
+DEFAULT_CREASE = AUTO_CREASE  # degrees, for normals computed in "auto" mode (as Mesh.from_arrays)
 
 
 @dataclass
@@ -58,6 +67,8 @@ class MeshFile:
     # used, and their stat signature: the cache reloads when one changes, appears or goes.
     reads: paths.Reads = field(default_factory=paths.Reads)
     dependencies: tuple = ()
+    # Which way the model faces, so the default view shows its front (see FRONT_RULE).
+    front: str = "+z"
 
     def meshes(self) -> list[Mesh]:
         return list({id(n.mesh): n.mesh for n in self.nodes if n.mesh is not None}.values())
@@ -239,13 +250,36 @@ def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFi
     _from_loaded(loaded, path, normals, crease, out, ctx)
     if ctx["kind"] == "gltf":  # an OBJ's MTL and textures are read (and noted) by file_materials too
         out.notes += [f"{short(path)}: {line}" for line in dict.fromkeys(map(str, unread))]
+    out.front = front_of(path, data)
     return out
+
+
+def front_of(path: Path, data: bytes | None = None) -> str:
+    """The way the model in ``path`` (whose bytes ``data`` are, when already read) faces (FRONT_RULE): a
+    ``front`` comment near the top of an OBJ or PLY, else +Z (glTF's rule, and the default otherwise)."""
+    prefix = _FRONT_PREFIX.get(Path(path).suffix.lower())
+    if prefix is None:
+        return "+z"
+    if data is None:
+        try:
+            with open(path, "rb") as f:
+                data = f.read(FRONT_SCAN_BYTES)
+        except OSError:
+            return "+z"
+    head = data[:FRONT_SCAN_BYTES]
+    for line in head.splitlines():
+        words = line[len(prefix) :].split() if line.startswith(prefix) else []
+        if len(words) == 2 and words[0].lower() in (b"front", b"front:"):
+            value = words[1].decode("ascii", "replace").lower()
+            if value in FRONTS or value in ("z", "x"):
+                return value if value[0] in "+-" else "+" + value
+    return "+z"
 
 
 def from_trimesh(loaded, path: Path, normals: str = "auto", crease: float | None = None) -> MeshFile:
     """A ``trimesh.Trimesh`` or ``trimesh.Scene`` made in memory as a MeshFile, checked and with normals
-    chosen as for a file (``path`` only names it in messages). Its geometry and vertex colours are used;
-    materials are read from files only."""
+    chosen as for a file (``path`` only names it in messages). Its geometry, texture coordinates, vertex
+    colours, and its materials and textures as trimesh holds them (``file_materials.trimesh_material``)."""
     if normals not in FILE_NORMALS:
         raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
     path = Path(path)
@@ -282,6 +316,8 @@ def _material(geom, source: str, out: MeshFile, ctx: dict) -> dict | None:
         material = (
             file_materials.obj_material(statements, source, ctx["textures"], out.notes) if statements else {}
         )
+    elif ctx["kind"] == "memory":
+        material = file_materials.trimesh_material(geom, source, ctx["textures"], out.notes)
     else:
         material = {}
     return material or None

@@ -19,7 +19,7 @@ from renderer.io.paths import confined_root, confinement, read_text_input, resol
 from renderer.io.textures import load_texture
 from renderer.scene import checks
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
-from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
 from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
 from renderer.scene.scene import Node, Scene
@@ -264,18 +264,24 @@ def _light(t: _Table):
     kind = t.string("type", "point", ["point", "directional"])
     cls = PointLight if kind == "point" else DirectionalLight
     color = t.vector("color", _default(cls, "color"), colour=True)
+    # "world" by default, so a scene file written before camera-space lights renders as it did.
+    extra = {"space": t.string("space", "world", list(SPACES))}
+    if t.has("intensity"):
+        extra["intensity"] = t.number("intensity", 1.0, min_value=0.0, max_value=COLOUR_MAX)
+        if max(color) * extra["intensity"] > COLOUR_MAX:
+            raise t.error("intensity", f"color × intensity must stay within {COLOUR_MAX:g}")
     if kind == "point":
         attenuation = t.vector("attenuation", _default(PointLight, "attenuation"))
         if min(attenuation) < 0 or sum(attenuation) <= 0:
             raise t.error(
                 "attenuation", f"c0, c1, c2 must be ≥ 0 and not all 0, got {show(list(attenuation))}"
             )
-        light = PointLight(t.vector("position", None), color, attenuation)
+        light = PointLight(t.vector("position", None), color, attenuation, **extra)
     else:
         direction = t.vector("direction", None)
         if not np.linalg.norm(direction) > 0:
             raise t.error("direction", "must not be the zero vector")
-        light = DirectionalLight(direction, color)
+        light = DirectionalLight(direction, color, **extra)
     t.done()
     return light
 
@@ -408,24 +414,45 @@ def scene_for_mesh(
     return scene_for_mesh_file(load_mesh_file(Path(path), normals, crease, confined=confined))
 
 
-def scene_for_mesh_file(mesh_file: MeshFile) -> Scene:
-    """A loaded mesh file (or trimesh object) in a scene: grey material, framed, one key light."""
-    scene = Scene()
+def scene_for_mesh_file(mesh_file: MeshFile, front: str | None = None) -> Scene:
+    """A loaded mesh file (or trimesh object) in a scene: grey material, framed from its front (the
+    file's, or ``front``), lit by the camera rig (a key and a fill light that move with the camera)."""
+    scene = Scene(front=front or mesh_file.front)
     root = scene.add(
         Node(name=mesh_file.path.stem, material=Material(diffuse=(0.6, 0.6, 0.6), specular=(0.3,) * 3))
     )
     scene.attach_file(root, mesh_file)
     frame(scene)
-    scene.lights = [DirectionalLight(direction=(0.5, -0.6, -1.0))]
+    scene.lights = camera_rig()
     scene.validate()
     return scene
+
+
+# The default view from the front of a model facing +Z: azimuth ≈ 19.3°, elevation ≈ 15.9° (the
+# long-standing default), turned about +Y for a model facing elsewhere (Scene.front).
+DEFAULT_DIRECTION = (0.35, 0.3, 1.0)
+_TURNS = {  # (x, y, z) of the +Z default → the same view of a model facing that way
+    "+z": lambda x, y, z: (x, y, z),
+    "-z": lambda x, y, z: (-x, y, -z),
+    "+x": lambda x, y, z: (z, y, -x),
+    "-x": lambda x, y, z: (-z, y, x),
+}
+
+
+def default_view_direction(front: str) -> np.ndarray:
+    """The unit direction from the target to the eye of the default view of a model facing ``front``."""
+    if front not in _TURNS:
+        raise ShadeError(f"front must be one of {', '.join(_TURNS)}, got {show(front)}")
+    d = np.array(_TURNS[front](*DEFAULT_DIRECTION), dtype=np.float64)
+    return d / np.linalg.norm(d)
 
 
 def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
     """Point the camera at the scene's bounding sphere so it fills most of the view, at any scale.
 
-    ``view``: (azimuth, elevation) in degrees of the eye seen from the centre (``--view``); None keeps
-    the long-standing default direction (0.35, 0.3, 1.0), azimuth ≈ 19.3°, elevation ≈ 15.9°. The camera's
+    ``view``: (azimuth, elevation) in degrees of the eye seen from the centre (``--view``); None looks
+    at the model's front (``scene.front``; for +Z the long-standing direction (0.35, 0.3, 1.0), azimuth
+    ≈ 19.3°, elevation ≈ 15.9°; the same view turned about +Y for a model facing elsewhere). The camera's
     projection is kept: a perspective one is moved back until the sphere fits its field of view, an
     orthographic one gets an ``ortho_height`` that holds the sphere, intrinsics keep their pixels.
     """
@@ -448,7 +475,7 @@ def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
         fov = math.degrees(2.0 * math.atan(min(w / (2.0 * cam.fx), h / (2.0 * cam.fy))))
     dist = radius / math.sin(math.radians(fov) / 2.0) * 1.05
     if view is None:
-        direction, up = np.array([0.35, 0.3, 1.0]) / np.linalg.norm([0.35, 0.3, 1.0]), np.array([0, 1.0, 0])
+        direction, up = default_view_direction(scene.front), np.array([0, 1.0, 0])
     else:
         direction, up = view_direction(*view)
     scene.camera = replace(

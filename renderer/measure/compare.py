@@ -2,7 +2,9 @@
 
 The reference is Phong on finer tessellations of the scene's built-in shapes (icosphere +2
 subdivisions, segment counts ×4: 16× the triangles); meshes from files stay as they are, so for them the
-reference is Phong on the same mesh. Error maps share one colour scale per sheet, so the panels compare.
+reference is Phong on the same mesh (no denser tessellation of a file exists), and the sheet says
+"reference: Phong itself" over the Phong panel instead of an RMSE and a ꟻLIP of 0. Error maps share one
+colour scale per sheet, so the panels compare.
 Beside the linear error, each model's perceived difference from the reference: the mean ꟻLIP of the two
 display images at 67 pixels per degree (renderer.measure.flip) and its map, in the row under the error maps.
 """
@@ -43,6 +45,12 @@ def refined(scene: Scene) -> Scene:
     return fine
 
 
+def phong_is_the_reference(scene: Scene) -> bool:
+    """No built-in shape to refine (a mesh file): the reference is Phong on the same mesh, so Phong's own
+    error is 0 by construction, not a measurement; the sheet and the lines say so instead of a number."""
+    return not any(node.mesh is not None and node.mesh.shape is not None for node in scene.walk())
+
+
 def _median_frame_ms(scene, size, model, repeats=5) -> float:
     from renderer.gpu.offscreen_render import render_array
 
@@ -66,6 +74,7 @@ def panels(scene: Scene, size) -> dict:
         err, rmse = _against(img, reference)
         perceived = flip(to_8bit(reference), to_8bit(img))
         out[model] = {
+            "itself": model is ShadingModel.PHONG and phong_is_the_reference(scene),
             "image": img,
             "error": err,
             "rmse": rmse,
@@ -140,7 +149,10 @@ def contact_sheet_image(
         x = pad + i * (w + pad)
         e = d["edges"].summary()
         label = f"{model.title}: {model.caption}"
-        title = f"RMSE {d['rmse']:.2e}, FLIP {d['flip']:.3f}, {d['ms']:.1f} ms"
+        if d["itself"]:
+            title = f"reference: Phong itself, {d['ms']:.1f} ms"
+        else:
+            title = f"RMSE {d['rmse']:.2e}, FLIP {d['flip']:.3f}, {d['ms']:.1f} ms"
         sub = f"edges: jump {e['intensity_jump']['mean']:.1e}, gradient jump {e['gradient_jump']['mean']:.1e}"
         draw.text((x, 2), label, fill=(0, 0, 0), font=_font(13))
         draw.text((x, 19), title, fill=(0, 0, 0), font=font)
@@ -151,11 +163,11 @@ def contact_sheet_image(
             line.line(list(profile), fill=(0, 0, 0), width=3)
             line.line(list(profile), fill=(255, 230, 40), width=1)
         sheet.paste(image, (x, title_h))
-        draw.text((x, title_h + h + 4), f"|{model.value} - reference|", fill=(0, 0, 0), font=font)
+        caption = "the reference (0 everywhere)" if d["itself"] else f"|{model.value} - reference|"
+        draw.text((x, title_h + h + 4), caption, fill=(0, 0, 0), font=font)
         sheet.paste(Image.fromarray(colormap(d["error"], vmax)), (x, 2 * title_h + h))
-        draw.text(
-            (x, 2 * (title_h + h) + 4), f"FLIP {model.value} vs reference, 67 ppd", fill=(0, 0, 0), font=font
-        )
+        flip_caption = "the reference (FLIP 0)" if d["itself"] else f"FLIP {model.value} vs reference, 67 ppd"
+        draw.text((x, 2 * (title_h + h) + 4), flip_caption, fill=(0, 0, 0), font=font)
         sheet.paste(Image.fromarray(d["flip_map"]), (x, 3 * title_h + 2 * h))
         if zoom:
             zx, zy, zw, zh = zoom
@@ -200,8 +212,13 @@ def format_panels(data: dict) -> list[str]:
     lines = []
     for model, d in data.items():
         e = d["edges"].summary()
+        rmse = (
+            "the reference (Phong itself)"
+            if d.get("itself")
+            else f"RMSE {d['rmse']:.2e}  FLIP {d['flip']:.4f}"
+        )
         lines.append(
-            f"{model.value:<8} RMSE {d['rmse']:.2e}  FLIP {d['flip']:.4f}  edges {e['edges']:>4}: "
+            f"{model.value:<8} {rmse}  edges {e['edges']:>4}: "
             f"intensity jump mean {e['intensity_jump']['mean']:.2e} p95 {e['intensity_jump']['p95']:.2e}, "
             f"gradient jump mean {e['gradient_jump']['mean']:.2e} p95 {e['gradient_jump']['p95']:.2e}  "
             f"{d['ms']:.1f} ms"

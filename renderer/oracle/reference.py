@@ -45,6 +45,8 @@ def shade_parts(
     modulated = np.broadcast_to(np.asarray(ambient, dtype=np.float64) * ka, p.shape).copy()
     added = np.broadcast_to(ke, p.shape).copy()
     for light in lights:
+        if light.space != "world":
+            raise ValueError("the reference takes world-space lights: place them with lights.in_world")
         if isinstance(light, PointLight):
             to_light = np.asarray(light.position, dtype=np.float64) - p
             d = np.linalg.norm(to_light, axis=-1, keepdims=True)
@@ -60,7 +62,7 @@ def shade_parts(
         ndotl = np.sum(n * l_dir, axis=-1, keepdims=True)
         ndoth = np.maximum(np.sum(n * h, axis=-1, keepdims=True), 0.0)
         spec = np.where(ndotl > 0.0, ndoth**material.shininess if material.shininess > 0 else 1.0, 0.0)
-        intensity = fatt * np.asarray(light.color, dtype=np.float64)
+        intensity = fatt * np.asarray(light.color, dtype=np.float64) * light.intensity
         modulated += intensity * kd * np.maximum(ndotl, 0.0)
         added += intensity * ks * spec
     return modulated, added

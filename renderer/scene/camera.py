@@ -15,7 +15,7 @@ rendering work the same for every camera.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass
 
 import numpy as np
 
@@ -46,6 +46,9 @@ def _check_projection(projection: str) -> None:
         raise ShadeError(f"camera: unknown projection {projection!r}; choose {' or '.join(PROJECTIONS)}")
 
 
+_DEFAULT_PLACEMENT = {"eye": (0.0, 0.0, 4.0), "target": (0.0, 0.0, 0.0), "up": (0.0, 1.0, 0.0)}
+
+
 @dataclass
 class Camera:
     """A camera: ``eye``/``target``/``up`` place it (or :meth:`from_pose` from a calibration), and one of
@@ -54,9 +57,9 @@ class Camera:
     ``ortho_height`` (world units) projects it; ``near`` and ``far`` bound it. Call :meth:`validate` to
     check it (``shade.render`` does)."""
 
-    eye: tuple[float, float, float] = (0.0, 0.0, 4.0)
-    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    eye: tuple[float, float, float] = _DEFAULT_PLACEMENT["eye"]
+    target: tuple[float, float, float] = _DEFAULT_PLACEMENT["target"]
+    up: tuple[float, float, float] = _DEFAULT_PLACEMENT["up"]
     fov_y: float = 40.0  # vertical field of view, degrees (perspective without intrinsics)
     near: float = 0.1
     far: float = 100.0
@@ -68,6 +71,21 @@ class Camera:
     cx: float | None = None
     cy: float | None = None
     intrinsics_size: tuple[int, int] | None = None
+    # What a scene file's [camera] also accepts: a calibration's pose instead of eye/target/up
+    # (``Camera(camera_from_world=M, fx=…)``, the same as ``Camera.from_pose(M, fx=…)``). Not a field:
+    # the camera keeps the eye/target/up it becomes.
+    camera_from_world: InitVar[object] = None
+
+    def __post_init__(self, camera_from_world) -> None:
+        if camera_from_world is None:
+            return
+        placed = [k for k in ("eye", "target", "up") if getattr(self, k) != _DEFAULT_PLACEMENT[k]]
+        if placed:
+            raise ShadeError(
+                f"camera: give either eye/target/up or camera_from_world, not both ({placed[0]})"
+            )
+        pose = Camera.from_pose(camera_from_world)
+        self.eye, self.target, self.up = pose.eye, pose.target, pose.up
 
     @classmethod
     def from_pose(cls, camera_from_world, **kwargs) -> "Camera":

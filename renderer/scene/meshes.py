@@ -21,6 +21,7 @@ __all__ = ["Mesh", "area_weighted_normals", "averaged_normals", "build_shape", "
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
+AUTO_CREASE = 60.0  # degrees: "auto" normals computed for a mesh file or Mesh.from_arrays
 
 
 # Each array field: (dtype, columns, what kinds of input are accepted). Positions must not be bool, faces
@@ -53,6 +54,19 @@ def frozen_array(value, what: str, dtype, columns: int, kinds: str) -> np.ndarra
     return array
 
 
+def _array(value, name: str, field: str, rows: int | None = None) -> np.ndarray:
+    """An argument of ``Mesh.from_arrays`` through the Mesh fields' own validator (``frozen_array``:
+    shape and kind), then finite and, for a per-vertex array, one row per vertex; else one line."""
+    what = f"Mesh.from_arrays: {name}"
+    array = frozen_array(value, what, *_ARRAY_FIELDS[field])
+    if rows is not None and len(array) != rows:
+        raise ShadeError(f"{what}: expected {rows} rows (one per vertex), got {len(array)}")
+    if array.dtype.kind == "f" and not np.isfinite(array).all():
+        bad = int(np.flatnonzero(~np.isfinite(array).all(axis=1))[0])
+        raise ShadeError(f"{what}: row {bad} is not finite")
+    return array
+
+
 @dataclass
 class Mesh:
     """Vertex positions, unit normals and counter-clockwise faces, with optional texture coordinates and
@@ -79,6 +93,61 @@ class Mesh:
                 self.__dict__.pop(derived, None)
             object.__setattr__(self, "content", Content())
         object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        positions,
+        faces,
+        normals="auto",
+        *,
+        crease: float | None = None,
+        uvs=None,
+        colors=None,
+    ) -> "Mesh":
+        """A mesh from arrays: ``positions`` (n, 3), ``faces`` (m, 3) integer indices (counter-clockwise
+        front), and vertex normals computed as a mesh file's are: ``"auto"`` (area-weighted, split at
+        creases sharper than 60°), one of ``normals.METHODS`` (with an optional ``crease`` in degrees), or
+        an (n, 3) array of your own. ``uvs`` (n, 2) texture coordinates with (0, 0) the top-left of the
+        image; ``colors`` (n, 3) linear RGB in [0, 1]. Computing normals welds vertices at one position
+        (a seam in ``uvs`` or ``colors`` stays split). Anything malformed is a one-line ShadeError."""
+        p = _array(positions, "positions", "positions")
+        f = _array(faces, "faces", "faces")
+        validate(p, f, "Mesh.from_arrays")
+        given = {"uvs": uvs, "colors": colors}
+        extra = {name: _array(a, name, name, len(p)) for name, a in given.items() if a is not None}
+        if "colors" in extra and not ((extra["colors"] >= 0) & (extra["colors"] <= 1)).all():
+            raise ShadeError("Mesh.from_arrays: colors must be linear RGB in [0, 1]")
+        if not isinstance(normals, str):
+            n = _array(normals, "normals", "normals", len(p))
+            length = np.linalg.norm(n, axis=1)
+            bad = np.flatnonzero(~(length > 1e-12))
+            if len(bad):
+                raise ShadeError(f"Mesh.from_arrays: normal {bad[0]} is zero ({len(bad)} such vertices)")
+            return cls(p, n / length[:, None], f, **extra)
+        methods = ("auto", *normals_module.METHODS)
+        if normals not in methods:
+            raise ShadeError(
+                f"Mesh.from_arrays: normals must be an (n, 3) array or one of {', '.join(methods)}"
+            )
+        if crease is not None and not (
+            isinstance(crease, int | float | np.integer | np.floating)
+            and not isinstance(crease, bool)
+            and 0.0 < crease <= 180.0
+        ):
+            raise ShadeError(f"Mesh.from_arrays: crease must be in (0, 180] degrees, got {crease!r:.40}")
+        method = "area" if normals == "auto" else normals
+        if normals == "auto" and crease is None:
+            crease = AUTO_CREASE
+        cp, cf, cn = normals_module.compute(p, f, method, crease)
+        if not extra:
+            return cls(cp, cn, cf)
+        columns = np.concatenate(list(extra.values()), axis=1)
+        cp, cf, cn, carried = normals_module.carry_attributes(f, columns, cp, cf, cn)
+        split = {"uvs": carried[:, :2]} if "uvs" in extra else {}
+        if "colors" in extra:
+            split["colors"] = carried[:, -3:]
+        return cls(cp, cn, cf, **split)
 
     @property
     def triangle_count(self) -> int:

@@ -114,6 +114,8 @@ class Scene:
     # Set by io.scene_file.frame: (the view it used, None for the default direction; the camera it made), so
     # a render at another aspect can frame it again, not crop it, while that camera is still the scene's.
     framing: tuple | None = None
+    # Which way the model faces ("+z", "-z", "+x", "-x"): frame()'s default view looks at that side.
+    front: str = "+z"
     # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
     world_matrix_updates: int = field(default=0, init=False, repr=False)
 

@@ -151,6 +151,11 @@ class Texture:
     def size(self) -> tuple[int, int]:
         return self.texels.shape[1], self.texels.shape[0]
 
+    def __repr__(self) -> str:
+        # Short: a Material's repr would otherwise print the texels (a megabyte of numbers for spot).
+        w, h = self.size
+        return f"Texture({self.source!r}, {w}x{h}, wrap={self.wrap!r})"
+
     @cached_property
     def mips(self) -> list[np.ndarray]:
         """Level 0 and every smaller level down to 1×1, each (h, w, 4) uint8 sRGB. Filtered in linear

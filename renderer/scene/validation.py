@@ -9,7 +9,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.scene import checks
-from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.lights import SPACES, DirectionalLight, PointLight
 from renderer.scene.materials import Material
 from renderer.scene.meshes import FLOAT32_MAX, Mesh, validate
 from renderer.scene.textures import WRAP_MODES, Texture
@@ -68,7 +68,11 @@ def check_light(light, what: str) -> None:
     point = checks.vector(getattr(light, where), f"{what}.{where}")
     if where == "direction" and not any(point):
         raise ShadeError(f"{what}.direction: must be non-zero and within ±1e30")
-    checks.colour(light.color, f"{what}.color")
+    color = checks.colour(light.color, f"{what}.color")
+    intensity = checks.number(light.intensity, f"{what}.intensity", 0.0, checks.COLOUR_MAX)
+    if max(color) * intensity > checks.COLOUR_MAX:
+        raise ShadeError(f"{what}.intensity: color × intensity must stay within {checks.COLOUR_MAX:g}")
+    checks.choice(light.space, f"{what}.space", SPACES)
     if isinstance(light, PointLight):
         c = checks.vector(light.attenuation, f"{what}.attenuation", 3, 0.0, checks.COORD_MAX)
         if not sum(c) > 0:

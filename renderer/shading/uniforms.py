@@ -159,19 +159,22 @@ ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
 
 
 def pack_lights(lights, ambient, origin) -> np.ndarray:
-    """The Lights block; point lights are made relative to ``origin`` (the eye) in float64 first."""
+    """The Lights block of world-space lights (``lights.in_world`` places camera-space ones for the
+    frame's camera first); point lights are made relative to ``origin`` (the eye) in float64 first."""
     from renderer.scene.lights import PointLight
 
     block = LIGHTS.zeros()
     block["ambient"] = (*ambient, len(lights))
     for i, light in enumerate(lights):
+        if light.space != "world":
+            raise ValueError("pack_lights takes world-space lights: place them with lights.in_world")
         slot = block["lights"][i]
         if isinstance(light, PointLight):
             slot["position_or_direction"] = (*(np.asarray(light.position, dtype=np.float64) - origin), 1.0)
             slot["attenuation"] = (*light.attenuation, 0.0)
         else:
             slot["position_or_direction"] = (*light.direction, 0.0)
-        slot["color"] = (*light.color, 0.0)
+        slot["color"] = (*(np.asarray(light.color, dtype=np.float64) * light.intensity), 0.0)
     return block
 
 

@@ -47,13 +47,29 @@ class _VersionAction(argparse.Action):
 
     def __call__(self, parser, namespace, values, option_string=None):
         print(version_line())  # on stdout, as argparse's own version action does
+        print(adapter_line())
         parser.exit()
+
+
+def adapter_line() -> str:
+    """``adapter: <device> (<backend>, <driver>)``, the GPU adapter renders run on; or why there is none
+    (still exit 0: the versions above are what --version is for)."""
+    from renderer.errors import ShadeError
+
+    try:
+        from renderer.gpu.device import adapter_summary
+
+        return f"adapter: {adapter_summary()}"
+    except ShadeError as exc:
+        return f"adapter: none ({exc})"
 
 
 def build_parser() -> common.Parser:
     parser = common.Parser(prog="shade", description="Flat, Gouraud and Phong shading on wgpu.")
     parser.add_argument(
-        "--version", action=_VersionAction, help="show shade's, wgpu-py's and Python's versions and exit"
+        "--version",
+        action=_VersionAction,
+        help="show shade's, wgpu-py's and Python's versions and the GPU adapter, and exit",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=common.Parser)
     for module in COMMANDS.values():

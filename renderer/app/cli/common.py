@@ -257,7 +257,8 @@ def add_camera_options(p) -> None:
         type=view,
         metavar="AZ,EL",
         help="look from this direction, degrees: azimuth about +Y from +Z toward +X, elevation up from the "
-        "XZ plane; the camera is placed to fit the scene's bounds (default for a mesh file: 19.3,15.9)",
+        "XZ plane; the camera is placed to fit the scene's bounds (default for a mesh file: its front, "
+        "19.3,15.9 for one facing +Z as glTF does, 199.3,15.9 for spot.obj, whose '# front -z' says so)",
     )
     g.add_argument(
         "--eye",

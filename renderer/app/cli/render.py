@@ -166,6 +166,11 @@ def _budget(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _count(n: int, noun: str) -> str:
+    """ "1 node", "5 nodes"."""
+    return f"{n:,} {noun}{'s' * (n != 1)}"
+
+
 def _stem(path: Path | None) -> str:
     return "default" if path is None else path.stem
 
@@ -255,6 +260,7 @@ def _run(args) -> int:
     stage("scenes")
     get_renderer()
     stage("adapter + device")
+    since = start
     for path, scene, plan in zip(inputs, scenes, plans, strict=True):
         for note in scene.notes:
             print(f"shade: note: {note}", file=sys.stderr)
@@ -320,19 +326,23 @@ def _run(args) -> int:
             tris = sum(n.mesh.triangle_count for n in nodes)
             models = sorted({ShadingModel(model or n.model or scene.model).value for n in nodes})
             written = ", ".join(str(p) for a, p in plan.items() if a not in ("output", "error_map"))
+            # Each INPUT's own time: the first's includes start-up and loading; later ones their frame.
+            now = time.perf_counter()
             print(
-                f"{plan['output']}: {size[0]}x{size[1]}, {'/'.join(models)}, {len(nodes)} nodes, "
-                f"{tris:,} triangles, {time.perf_counter() - start:.2f} s"
-                + (f"; also {written}" if written else "")
+                f"{plan['output']}: {size[0]}x{size[1]}, {'/'.join(models)}, {_count(len(nodes), 'node')}, "
+                f"{tris:,} triangles, {now - since:.2f} s" + (f"; also {written}" if written else "")
             )
+            since = now
     if args.timings:
         previous = start
         for name, t in stages:
             print(f"  {name:<50} {1e3 * (t - previous):7.1f} ms", file=sys.stderr)
             previous = t
         from renderer.gpu import ffi_cache
+        from renderer.gpu.device import adapter_summary
         from renderer.measure.bench_speed import peak_rss_mib
 
+        print(f"  adapter {adapter_summary()}", file=sys.stderr)
         print(f"  {ffi_cache.status()}", file=sys.stderr)
         print(f"  peak RSS {peak_rss_mib():.0f} MiB", file=sys.stderr)
     return 0

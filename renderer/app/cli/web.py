@@ -70,7 +70,8 @@ def run(args) -> int:
         nodes = scene.drawables()
         tris = sum(n.mesh.triangle_count for n, _ in nodes)
         print(
-            f"{args.output}: {size[0]}x{size[1]}, {len(nodes)} nodes, {tris:,} triangles, "
+            f"{args.output}: {size[0]}x{size[1]}, {len(nodes)} node{'s' * (len(nodes) != 1)}, "
+            f"{tris:,} triangles, "
             f"{len(page) / 2**20:.1f} MiB; open it in a browser with WebGPU"
         )
     if args.check:

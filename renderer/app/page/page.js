@@ -198,18 +198,29 @@
     return out;
   }
 
-  function lightsBlock(lights, eye) {
+  // A camera-space vector (x right, y up, +z back) in world space: Rᵀ·v, R the view's rotation.
+  function fromCamera(cam, v) {
+    const m = lookAt(cam.eye, cam.target, cam.up);
+    return [0, 1, 2].map((k) => m[k] * v[0] + m[4 + k] * v[1] + m[8 + k] * v[2]);
+  }
+
+  // Camera-space lights are placed for `cam` here, as renderer/scene/lights.py in_world does natively.
+  function lightsBlock(lights, cam) {
     const f = L.Lights.fields;
     const slot = f.lights.struct.fields;
     const out = new Float32Array(L.Lights.size / 4);
     putVec(out, f.ambient.offset, [...DATA.ambient, lights.length]);
     lights.forEach((light, i) => {
       const base = f.lights.offset + i * f.lights.stride;
+      const onCamera = light.space === "camera";
       if (light.type === "point") {
-        putVec(out, base + slot.position_or_direction.offset, [...sub(light.position, eye), 1]);
+        // Eye-relative: a camera-space position is already relative to the eye, only turned.
+        const rel = onCamera ? fromCamera(cam, light.position) : sub(light.position, cam.eye);
+        putVec(out, base + slot.position_or_direction.offset, [...rel, 1]);
         putVec(out, base + slot.attenuation.offset, [...light.attenuation, 0]);
       } else {
-        putVec(out, base + slot.position_or_direction.offset, [...light.direction, 0]);
+        const direction = onCamera ? fromCamera(cam, light.direction) : light.direction;
+        putVec(out, base + slot.position_or_direction.offset, [...direction, 0]);
       }
       putVec(out, base + slot.color.offset, [...light.color, 0]);
     });
@@ -421,7 +432,7 @@
       const [r, g, b] = DATA.background;
       const panels = state.model === "compare" ? MODELS.map((m, i) => [m, i]) : [[state.model === "scene" ? null : state.model, 0]];
       const third = Math.floor(width / 3);
-      device.queue.writeBuffer(lightsBuffer, 0, lightsBlock(state.lights, state.camera.eye));
+      device.queue.writeBuffer(lightsBuffer, 0, lightsBlock(state.lights, state.camera));
       panels.forEach(([model, i]) => {
         const [vx, vw] = state.model === "compare" ? [i * third, third] : [0, width];
         // One pass per panel, each with its own aspect: the camera block is written before each submit.
