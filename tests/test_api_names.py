@@ -44,6 +44,18 @@ def test_a_textured_trimesh_object_renders_textured_as_the_file_does():
     assert np.abs(shade.render(from_file, (64, 64)) - untextured).max() > 0.2  # the texture matters
 
 
+def test_a_mesh_file_named_by_a_relative_path_keeps_its_mtl_and_texture(monkeypatch):
+    """`shade render meshes/spot.obj` from the clone: the MTL and texture beside a relative OBJ path are
+    found (they were looked for at meshes/meshes/spot.mtl, and spot rendered grey with no note)."""
+    monkeypatch.chdir(ROOT)
+    from renderer.io import mesh_files
+
+    mesh_files.clear_cache()
+    scene = shade.load("meshes/spot.obj")
+    assert scene.roots[0].material.texture is not None and scene.notes == []
+    assert scene.roots[0].material.specular == (0.3, 0.3, 0.3)  # spot.mtl's Ks
+
+
 def test_a_trimesh_objects_vertex_colours_are_kept():
     import trimesh
 

@@ -10,9 +10,9 @@ import textwrap
 
 import numpy as np
 import pytest
+from conftest import MESHES
 from PIL import Image
 
-from conftest import MESHES
 from renderer.errors import ShadeError
 from renderer.gpu.offscreen_render import render_array
 from renderer.io import mesh_files

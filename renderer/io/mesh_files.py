@@ -191,7 +191,9 @@ def _resolver(folder: Path, file_name: str, notes: list[ShadeError], inside: boo
 
         def get(self, name: str) -> bytes:
             try:
-                return paths.read_input(paths.named_file(folder, name, inside), folder, what="file")
+                # named_file has joined ``folder`` already: read it as it stands (relative to the working
+                # directory when ``folder`` is), not joined to ``folder`` a second time.
+                return paths.read_input(paths.named_file(folder, name, inside), what="file")
             except ShadeError as exc:  # trimesh may swallow it: kept, and raised or noted after the load
                 notes.append(exc)
                 raise OSError(str(exc)) from None
