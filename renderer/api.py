@@ -225,7 +225,7 @@ def render(
     single, names, model, interpolation, msaa, size = check_render_options(
         scene, size, model, interpolation, outputs, camera, msaa, views
     )
-    checks.choice(dtype, "dtype ('float32': linear; 'uint8': sRGB, for PIL)", ("float32", "uint8"))
+    checks.choice(dtype, "dtype", ("float32", "uint8"))  # float32: linear; uint8: sRGB, for PIL
     if views is not None and dtype != "float32":
         raise ShadeError(
             "dtype='uint8' renders one view: call render(scene, camera=c, dtype='uint8') per view"

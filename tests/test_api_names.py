@@ -200,7 +200,7 @@ def test_uint8_colour_is_the_png_shade_render_writes(tmp_path):
 def test_other_dtypes_are_refused(dtype):
     with pytest.raises(ShadeError) as info:
         shade.render(shade.load(), (8, 8), dtype=dtype)
-    assert "dtype must be 'float32' (linear) or 'uint8'" in _one_line(info)
+    assert _one_line(info).startswith("dtype: must be one of float32, uint8; got ")
 
 
 # --- the adapter, named ---------------------------------------------------------------------------------

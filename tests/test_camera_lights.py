@@ -186,9 +186,9 @@ def test_bad_light_keys_are_named(tmp_path, light, message):
 @pytest.mark.parametrize(
     ("light", "message"),
     [
-        (PointLight((1, 1, 1), space="view"), "lights[0].space: must be world or camera"),
-        (PointLight((1, 1, 1), intensity=float("nan")), "lights[0].intensity: must be in"),
-        (DirectionalLight((0, 0, -1), intensity="2"), "lights[0].intensity: expected a number"),
+        (PointLight((1, 1, 1), space="view"), "lights[0].space: must be one of world, camera; got 'view'"),
+        (PointLight((1, 1, 1), intensity=float("nan")), "lights[0].intensity: expected a finite number"),
+        (DirectionalLight((0, 0, -1), intensity="2"), "lights[0].intensity: expected a finite number"),
         (DirectionalLight((0, 0, -1), intensity=-0.5), "lights[0].intensity: must be in"),
     ],
 )
