@@ -330,9 +330,12 @@ def test_job_file_expansion_is_counted_before_anything_is_built(tmp_path, capsys
 
 def test_worker_counts_are_checked_against_cpus_and_memory(tmp_path, capsys, tetra, monkeypatch):
     cpus = len(os.sched_getaffinity(0))
-    rc, _, err = run_cli(capsys, "batch", tetra, "--workers", cpus + 1, "-o", tmp_path / "out")
+    most = max(2, cpus)
+    rc, _, err = run_cli(capsys, "batch", tetra, "--workers", most + 1, "-o", tmp_path / "out")
     assert rc == 1
-    one_line(err, rf"--workers {cpus + 1}: this process may use {cpus} CPU")
+    one_line(err, rf"--workers {most + 1}: this process may use {cpus} CPUs?; at most {most} workers")
+    rc, _, err = run_cli(capsys, "batch", tetra, "--workers", 1000, "-o", tmp_path / "out")
+    assert rc == 1 and "at most" in err
     monkeypatch.setenv("SHADE_MEMORY_LIMIT", str(100 * 2**20))
     rc, _, err = run_cli(capsys, "batch", tetra, "--workers", "1", "-o", tmp_path / "out")
     assert rc == 1
@@ -355,6 +358,13 @@ def _server(behaviour: str):
             held.append(c)
             if behaviour == "http":
                 c.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n")
+            elif behaviour == "http-silent":  # speaks only when asked, as HTTP servers do
+
+                def answer(c=c):
+                    if c.recv(100).startswith(b"HEAD"):
+                        c.sendall(b"HTTP/1.0 200 OK\r\n\r\n")
+
+                threading.Thread(target=answer, daemon=True).start()
             elif behaviour == "huge":
                 c.sendall(b"\xff" * 16)
 
@@ -364,7 +374,9 @@ def _server(behaviour: str):
 
 @pytest.mark.parametrize(
     "behaviour, message",
-    [("silent", r"no answer within 1 s"), ("http", r"an HTTP server answered, but not as a Dask scheduler"),
+    [("silent", r"no answer within 1 s; not a Dask scheduler"),
+     ("http", r"an HTTP server answered, but not as a Dask scheduler"),
+     ("http-silent", r"an HTTP server within 1 s; not a Dask scheduler"),
      ("huge", r"something answered, but not as a Dask scheduler")],
 )  # fmt: skip
 def test_the_scheduler_connection_is_bounded_and_explained(behaviour, message):

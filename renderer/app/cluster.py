@@ -34,9 +34,10 @@ def check_workers(workers: int) -> None:
         cpus = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         cpus = os.cpu_count() or 1
-    if workers > cpus:
+    most = max(2, cpus)  # two workers on one core still test a distributed run
+    if workers > most:
         raise ShadeError(
-            f"--workers {workers}: this process may use {cpus} CPU{'s' * (cpus != 1)}; at most {cpus} "
+            f"--workers {workers}: this process may use {cpus} CPU{'s' * (cpus != 1)}; at most {most} "
             "workers (each one already renders on every core)"
         )
     memory.check_fits(
@@ -44,6 +45,17 @@ def check_workers(workers: int) -> None:
         {f"{workers} worker processes": workers * WORKER_BYTES},
         "use fewer --workers",
     )
+
+
+def _speaks_http(host: str, port: int, seconds: float) -> bool:
+    """Whether the silent server at host:port answers an HTTP request (to name it in the error)."""
+    try:
+        with socket.create_connection((host, port), timeout=seconds) as s:
+            s.settimeout(min(seconds, 3.0))
+            s.sendall(b"HEAD / HTTP/1.0\r\n\r\n")
+            return s.recv(5) == b"HTTP/"
+    except OSError:
+        return False
 
 
 def probe_scheduler(address: str, seconds: float = CONNECT_SECONDS) -> None:
@@ -69,8 +81,10 @@ def probe_scheduler(address: str, seconds: float = CONNECT_SECONDS) -> None:
                     raise ShadeError(f"--scheduler {address}: closed the connection without a word")
                 head += chunk
     except TimeoutError:
+        what = "an HTTP server" if _speaks_http(host, int(port), seconds) else "no answer"
         raise ShadeError(
-            f"--scheduler {address}: no answer within {seconds:g} s (not a Dask scheduler, or not reachable)"
+            f"--scheduler {address}: {what} within {seconds:g} s; not a Dask scheduler, which speaks first "
+            "(its dashboard is HTTP, usually :8787; the scheduler itself usually listens on :8786)"
         ) from None
     except OSError as exc:
         raise ShadeError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
