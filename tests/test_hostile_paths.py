@@ -55,14 +55,16 @@ def test_render_refuses_or_notes_each_hostile_path(case, tmp_path):
 
 def test_a_signal_that_trimesh_swallows_still_ends_the_render(tmp_path):
     """trimesh catches BaseException around the reads it makes (an MTL, an image): a SIGTERM delivered
-    inside them must still end shade render with 143 and no image (the guard re-raises it)."""
+    inside them must still end shade render with 143 and no image (the guard re-raises it; without the
+    guard this render exits 0 and writes the image)."""
     obj_with_mtl(tmp_path)
     script = (
         "import os, signal, sys\n"
         "from renderer.io import paths\n"
-        "real = paths.read_input\n"
+        "real, sent = paths.read_input, []\n"
         "def hooked(value, *a, **k):\n"
-        "    if str(value).endswith('.mtl'):\n"
+        "    if str(value).endswith('.mtl') and not sent:  # once: trimesh's read, inside its except\n"
+        "        sent.append(1)\n"
         "        os.kill(os.getpid(), signal.SIG%s)\n"
         "    return real(value, *a, **k)\n"
         "paths.read_input = hooked\n"
@@ -107,3 +109,12 @@ def test_a_fifo_texture_cannot_stall_a_render_that_is_then_signalled(tmp_path):
         p.kill()
     assert p.returncode in (143, -signal.SIGTERM), (p.returncode, err)
     assert "Traceback" not in err
+
+
+def test_an_accuracy_table_that_is_a_fifo_is_refused(tmp_path):
+    os.mkfifo(tmp_path / "t.json")
+    r = shade("render", "-o", "out.png", "--size", "16x16", "--error-budget", "0.01", "--accuracy-table",
+              "t.json", cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "t.json: is a FIFO" in r.stderr, r.stderr
+    assert not (tmp_path / "out.png").exists()

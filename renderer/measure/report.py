@@ -189,7 +189,9 @@ def load_table(path: Path | None = None) -> dict:
         if path is None:
             text = resources.files("renderer.io.data").joinpath(TABLE).read_text()
         else:
-            text = Path(path).read_text()
+            from renderer.io.paths import read_text_input  # a FIFO or device here cannot hang a render
+
+            text = read_text_input(Path(path), what="accuracy table", confined=False, limit=64 * 2**20)
         return json.loads(text)
     except (OSError, ValueError) as exc:
         raise ShadeError(
