@@ -263,3 +263,27 @@ def test_an_image_too_large_for_memory_is_refused_before_allocating(monkeypatch)
     big = np.broadcast_to(np.float32(0.5), (1024, 1024, 3))  # no memory of its own
     with pytest.raises(ShadeError, match=r"FLIP of a 1024x1024 pair needs about"):
         flip(big, big)
+
+
+@pytest.mark.parametrize(
+    "image",
+    [
+        _rng(8).random((37, 29, 3), dtype=np.float32) * 50,  # odd pixel count
+        np.zeros((16, 16, 3), np.float32),  # all equal: every key in one bin
+        _hdr_pairs()["hdr mostly black"][0],  # median 0
+        np.full((1, 1, 3), 3.0, np.float32),
+        np.concatenate([_rng(9).random((6, 10, 3), dtype=np.float32) - 0.5, np.ones((6, 10, 3), np.float32)]),
+        _smooth(3, 3, 4097) * np.float32(1e4),
+    ],
+    ids=["random", "constant", "mostly black", "1x1", "negatives and ties", "4097x3"],
+)
+def test_exposure_statistics_are_selected_exactly_on_the_gpu(image):
+    from renderer.gpu.device import get_device
+    from renderer.gpu.flip import luminance_max_median
+
+    lum = flip_metric.luminance(image).ravel()
+    y_max, y_median = luminance_max_median(get_device(), image)
+    assert y_max == pytest.approx(float(lum.max()), rel=1e-6, abs=1e-30)
+    assert y_median == pytest.approx(
+        float(np.partition(lum, lum.size // 2)[lum.size // 2]), rel=1e-6, abs=1e-30
+    )

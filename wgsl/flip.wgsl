@@ -268,3 +268,46 @@ fn magma_main(@builtin(global_invocation_id) id: vec3u) {
     let c = magma[u32(error_map[i] * 255.0 + 0.5) % 256u].xyz;
     magma_out[i] = pack4x8unorm(vec4f(c, 1.0));
 }
+
+// HDR-FLIP's exposure range needs the reference's largest and median luminance: an exact selection in two
+// histogram passes over the luminance's order-preserving 32-bit key — its high 16 bits, then, within the
+// bin that holds the median (found by the host from the first histogram), its low 16 bits.
+struct LuminanceParams {
+    high: u32, // the high 16 bits of the median's key (second pass)
+}
+
+@group(0) @binding(14) var<storage, read_write> key_histogram: array<atomic<u32>, 65536>;
+@group(0) @binding(15) var<storage, read_write> key_max: atomic<u32>;
+@group(0) @binding(16) var<uniform> u_luminance: LuminanceParams;
+
+// The float's bits, flipped so that unsigned order is the float order (negative values included).
+fn order_key(v: f32) -> u32 {
+    let bits = bitcast<u32>(v);
+    return select(bits | 0x80000000u, ~bits, (bits & 0x80000000u) != 0u);
+}
+
+fn reference_key(id: vec3u) -> u32 {
+    let c = reference_in[id.y * u_flip.width + id.x].xyz;
+    return order_key(0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z);
+}
+
+@compute @workgroup_size(8, 8)
+fn luminance_high_main(@builtin(global_invocation_id) id: vec3u) {
+    if id.x >= u_flip.width || id.y >= u_flip.height {
+        return;
+    }
+    let key = reference_key(id);
+    atomicAdd(&key_histogram[key >> 16u], 1u);
+    atomicMax(&key_max, key);
+}
+
+@compute @workgroup_size(8, 8)
+fn luminance_low_main(@builtin(global_invocation_id) id: vec3u) {
+    if id.x >= u_flip.width || id.y >= u_flip.height {
+        return;
+    }
+    let key = reference_key(id);
+    if key >> 16u == u_luminance.high {
+        atomicAdd(&key_histogram[key & 0xffffu], 1u);
+    }
+}

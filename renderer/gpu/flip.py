@@ -32,7 +32,10 @@ BINDINGS = {
     "reduce_main": (0, 8, 10, 11),
     "reduce_final_main": (10, 11),
     "magma_main": (0, 8, 12, 13),
+    "luminance_high_main": (0, 1, 14, 15),
+    "luminance_low_main": (0, 1, 14, 16),
 }
+KEY_BINS = 65536  # the luminance key's 16-bit halves
 
 
 @dataclass(frozen=True)
@@ -236,6 +239,60 @@ def run_flip(device, plan: FlipPlan, reference: np.ndarray, test: np.ndarray, ti
     times["readback"] = time.perf_counter() - t
     maps.stages = times if timed else {}
     return maps
+
+
+def _from_key(key: int) -> float:
+    """The float whose order_key (wgsl/flip.wgsl) is ``key``."""
+    bits = key & 0x7FFFFFFF if key & 0x80000000 else ~key & 0xFFFFFFFF
+    return float(np.array([bits], np.uint32).view(np.float32)[0])
+
+
+def _key_pass(device, entry: str, resources: dict, groups, histogram) -> np.ndarray:
+    pipeline = _pipeline(device, entry, {})
+    group = device.create_bind_group(
+        label=f"flip {entry}",
+        layout=pipeline.get_bind_group_layout(0),
+        entries=[{"binding": b, "resource": {"buffer": resources[b]}} for b in BINDINGS[entry]],
+    )
+    encoder = device.create_command_encoder(label=f"flip {entry}")
+    encoder.clear_buffer(histogram)
+    p = encoder.begin_compute_pass(label=f"flip {entry}")
+    p.set_pipeline(pipeline)
+    p.set_bind_group(0, group)
+    p.dispatch_workgroups(*groups)
+    p.end()
+    device.queue.submit([encoder.finish()])
+    return np.frombuffer(device.queue.read_buffer(histogram), np.uint32).astype(np.int64)
+
+
+def luminance_max_median(device, reference: np.ndarray) -> tuple[float, float]:
+    """The largest luminance of a linear (H, W, 3|4) float32 image and its median — element n // 2 in
+    order, as the reference's nth_element — selected exactly on the GPU by two histogram passes over the
+    luminance's 32-bit order key (the host finds the median's bin between them)."""
+    h, w = reference.shape[:2]
+    check_size(device, (w, h))
+    usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+    params = np.array([w, h, 0, 0] + [0] * 8, np.uint32)  # FlipParams: only the size is read
+
+    def buffer(label, data, use=usage):
+        return device.create_buffer_with_data(label=f"flip luminance {label}", data=data, usage=use)
+
+    resources = {
+        0: buffer("params", params, wgpu.BufferUsage.UNIFORM),
+        1: buffer("reference", _texels(reference), wgpu.BufferUsage.STORAGE),
+        14: device.create_buffer(label="flip luminance histogram", size=KEY_BINS * 4, usage=usage),
+        15: buffer("max", np.zeros(1, np.uint32)),
+    }
+    groups = ((w + TILE - 1) // TILE, (h + TILE - 1) // TILE)
+    rank = (w * h) // 2
+    high = np.cumsum(_key_pass(device, "luminance_high_main", resources, groups, resources[14]))
+    top = int(np.searchsorted(high, rank, side="right"))
+    before = int(high[top - 1]) if top else 0
+    resources[16] = buffer("bin", np.array([top, 0, 0, 0], np.uint32), wgpu.BufferUsage.UNIFORM)
+    low = np.cumsum(_key_pass(device, "luminance_low_main", resources, groups, resources[14]))
+    median_key = (top << 16) | int(np.searchsorted(low, rank - before, side="right"))
+    max_key = int(np.frombuffer(device.queue.read_buffer(resources[15]), np.uint32)[0])
+    return _from_key(max_key), _from_key(median_key)
 
 
 def _wait(device, run: _Run) -> None:

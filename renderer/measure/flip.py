@@ -151,11 +151,14 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     return F(0.2126) * rgb[..., 0] + F(0.7152) * rgb[..., 1] + F(0.0722) * rgb[..., 2]
 
 
-def exposure_range(reference: np.ndarray, tonemapper: str = "aces") -> tuple[float, float]:
+def exposure_range(
+    reference: np.ndarray, tonemapper: str = "aces", y_max_median: tuple[float, float] | None = None
+) -> tuple[float, float]:
     """HDR-FLIP's start and stop exposure for a linear reference image: from the exposure at which the
     brightest pixel, and the one at which the median luminance, reaches 0.85 after the tone curve (FLIP.h
     computeExposures). The median is taken as at least MEDIAN_FLOOR, as flip-evaluator 1.7 does; so is the
-    maximum (an all-black reference, where flip-evaluator stops the process)."""
+    maximum (an all-black reference, where flip-evaluator stops the process). ``y_max_median``: the two
+    luminances when known (flip() selects them on the GPU); else NumPy computes them here."""
     a0, b0, c0, d0, e0, f0 = TONE_MAPPERS[tonemapper]
     t = F(0.85)
     a, b, c = a0 - t * d0, b0 - t * e0, c0 - t * f0
@@ -164,9 +167,11 @@ def exposure_range(reference: np.ndarray, tonemapper: str = "aces") -> tuple[flo
     else:
         d1 = F(-0.5) * (b / a)
         x_max = d1 + np.sqrt(d1 * d1 - c / a)
-    lum = luminance(reference).ravel()
-    y_max = max(lum.max(), MEDIAN_FLOOR)
-    y_median = max(np.partition(lum, lum.size // 2)[lum.size // 2], MEDIAN_FLOOR)
+    if y_max_median is None:
+        lum = luminance(reference).ravel()
+        y_max_median = (lum.max(), np.partition(lum, lum.size // 2)[lum.size // 2])
+    y_max = max(F(y_max_median[0]), MEDIAN_FLOOR)
+    y_median = max(F(y_max_median[1]), MEDIAN_FLOOR)
     return float(np.log2(x_max / y_max)), float(np.log2(x_max / y_median))
 
 
@@ -277,7 +282,7 @@ def flip(
     reference's luminance, as flip-evaluator does) after ``tonemapper`` (aces, hable, reinhard). Raises
     ShadeError for mismatched sizes, NaN/Inf, or an image too large for this machine."""
     from renderer.gpu.device import get_device
-    from renderer.gpu.flip import check_size, run_flip
+    from renderer.gpu.flip import check_size, luminance_max_median, run_flip
 
     check_settings(ppd, tonemapper)
     ref_shape, test_shape = np.shape(reference), np.shape(test)
@@ -291,7 +296,9 @@ def flip(
     settings = {"ppd": float(ppd), "range": "hdr" if hdr else "ldr"}
     scales = [1.0]
     if hdr:
-        start, stop = exposure_range(ref, tonemapper)
+        start, stop = None, None
+        if start_exposure is None or stop_exposure is None:
+            start, stop = exposure_range(ref, tonemapper, luminance_max_median(device, ref))
         start = start if start_exposure is None else float(start_exposure)
         stop = stop if stop_exposure is None else float(stop_exposure)
         levels = exposures(start, stop, num_exposures)
