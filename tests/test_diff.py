@@ -154,3 +154,22 @@ def test_bad_options_exit_two_without_a_traceback(tmp_path):
     )
     assert r.returncode == 2 and "expected a FLIP value in [0, 1]" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_huge_png_is_refused_from_its_header(capsys, tmp_path):
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", 60000, 60000, 8, 2, 0, 0, 0)  # 3.6 billion pixels, no data behind
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(b""))
+        + chunk(b"IEND", b"")
+    )
+    (tmp_path / "huge.png").write_bytes(png)
+    rc, _, err = run(capsys, "diff", tmp_path / "huge.png", tmp_path / "huge.png")
+    assert rc == 1 and "60000x60000 is too large for FLIP" in err and err.count("\n") == 1

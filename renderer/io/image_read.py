@@ -84,10 +84,24 @@ def _probe_exr(path: Path) -> ImageInfo:
     return ImageInfo((int(x1 - x0 + 1), int(y1 - y0 + 1)), channels, 32, "linear", "exr")
 
 
-def _probe_pillow(path: Path) -> ImageInfo:
+def _open_pillow(path: Path):
+    """Pillow's image, its own decompression-bomb limit off: sizes are judged by the caller's memory check
+    (renderer.scene.memory) from the header, before anything is decoded."""
+    import warnings
+
     from PIL import Image
 
-    with Image.open(path) as im:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+        try:
+            return Image.open(path)
+        finally:
+            Image.MAX_IMAGE_PIXELS = limit
+
+
+def _probe_pillow(path: Path) -> ImageInfo:
+    with _open_pillow(path) as im:
         mode, size, fmt = im.mode, im.size, im.format
     if fmt == "PNG":
         bits, colour = _png_header(path)
@@ -100,9 +114,7 @@ def _probe_pillow(path: Path) -> ImageInfo:
 
 
 def _png_info(path: Path) -> dict:
-    from PIL import Image
-
-    with Image.open(path) as im:
+    with _open_pillow(path) as im:
         return dict(im.info)
 
 
@@ -154,9 +166,7 @@ def _read_exr(path: Path) -> np.ndarray:
 
 
 def _read_pillow(path: Path, info: ImageInfo) -> np.ndarray:
-    from PIL import Image
-
-    with Image.open(path) as im:
+    with _open_pillow(path) as im:
         im.load()
         if im.mode.startswith("I;16") or im.mode in ("I", "F"):
             a = np.asarray(im, dtype=np.float32)[..., None]
