@@ -41,6 +41,7 @@ nav:
   - Cameras and outputs: cameras-outputs.md
   - Lights and views: lights-and-views.md
   - The course: course.md
+  - The scanline rasterizer: scanline.md
   - Demo, browser, notebook: interactive.md
   - Batch rendering: batch.md
   - Many views: views.md

@@ -34,6 +34,7 @@ from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
 from renderer.scene.meshes import Mesh
+from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 from renderer.scene.scene import Scene
 from renderer.scene.textures import Texture
 
@@ -192,6 +193,8 @@ def render(
     msaa: int = 1,
     views: Iterable[Camera] | None = None,
     dtype: str = "float32",
+    rasterizer: Rasterizer | str | None = None,
+    scanline_mode: ScanlineMode | str | None = None,
 ):
     """Render ``scene`` offscreen and return NumPy arrays (row 0 at the top).
 
@@ -217,6 +220,10 @@ def render(
     sRGB-encoded, alpha 255 (opaque), ready for ``PIL.Image.fromarray`` — the same bytes as the PNG
     ``shade render`` writes. Depth, normals and ids are then drawn in a second frame.
 
+    ``rasterizer="scanline"`` draws with the course's scanline algorithm in a compute shader instead of
+    the GPU's rasterizer (``scanline_mode`` "incremental", the slide's I += C, or "direct"); None keeps
+    the scene's (hardware unless its file says otherwise). See docs/scanline.md.
+
     Safe from several threads: calls are serialised on the process's one device (see the module).
     """
     from renderer.gpu.offscreen_render import DEVICE_LOCK, render_array, render_display, render_outputs
@@ -238,6 +245,14 @@ def render(
             frame_for_size(scene, size)
         if camera is not None:  # a shallow copy: the nodes (and their GPU caches) are shared
             scene = replace(scene, camera=camera)
+        rasterizer = as_enum(Rasterizer, rasterizer, "rasterizer")
+        scanline_mode = as_enum(ScanlineMode, scanline_mode, "scanline_mode")
+        if rasterizer is not None or scanline_mode is not None:  # on a shallow copy, as the camera
+            scene = replace(
+                scene,
+                rasterizer=rasterizer or scene.rasterizer,
+                scanline_mode=scanline_mode or scene.scanline_mode,
+            )
         scene.validate()
         if views is not None:
             from renderer.gpu import views as multi

@@ -34,7 +34,7 @@ def test_case_passes(name):
 
 @pytest.mark.parametrize(
     ("name", "at_least"),
-    [("large-coordinates", 1e-2), ("depth", 0.3), ("degenerate", 1e-2)],
+    [("large-coordinates", 1e-2), ("depth", 0.3), ("degenerate", 1e-2), ("drift", 1e-5)],
 )
 def test_the_fix_is_what_makes_it_pass(name, at_least):
     """Switched off, each fix's case fails by a wide margin: the test would notice the fix regressing."""
@@ -44,7 +44,7 @@ def test_the_fix_is_what_makes_it_pass(name, at_least):
 
 
 def test_only_cases_with_a_switch_report_before_and_preconditions_fail_a_case_alone():
-    switched = {"large-coordinates", "depth", "degenerate"}
+    switched = {"large-coordinates", "depth", "degenerate", "drift"}
     assert {name for name, _ in stress.CASES if _run(name).before is not None} == switched
     drift, direct = stress.incremental_drift()
     assert drift > 100 * direct  # the CPU comparison the drift row reports stays what it says

@@ -27,6 +27,8 @@ from renderer.errors import ShadeError
 
 MODELS = ("flat", "gouraud", "phong")
 INTERPOLATIONS = ("perspective", "linear")
+RASTERIZERS = ("hardware", "scanline")
+SCANLINE_MODES = ("incremental", "direct")
 NORMALS = ("auto", "file", "averaged", "area", "angle", "flat")
 # Output kinds a job can ask for, and the end of each one's default file name (after the job's name).
 OUTPUTS = {
@@ -42,6 +44,8 @@ KEYS = {
     "input",
     "model",
     "interpolation",
+    "rasterizer",
+    "scanline_mode",
     "size",
     "msaa",
     "view",
@@ -79,6 +83,8 @@ class Job:
     input: str | None = None  # absolute path
     model: str | None = None
     interpolation: str | None = None
+    rasterizer: str | None = None  # None: the scene's (hardware unless its file says otherwise)
+    scanline_mode: str | None = None
     size: tuple[int, int] | None = None
     msaa: int = 1
     view: tuple[float, float] | None = None  # (azimuth, elevation) in degrees, framed (as render --view)
@@ -105,6 +111,9 @@ class Job:
         """Everything that decides the output, as JSON-able data (index excluded: order does not matter)."""
         d = asdict(self)
         d.pop("index")
+        for key in ("rasterizer", "scanline_mode"):  # unset: the digest of a job from before these keys
+            if d[key] is None:
+                d.pop(key)
         return d
 
 
@@ -238,6 +247,10 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
     common = {}
     if "interpolation" in raw:
         common["interpolation"] = _choice(raw["interpolation"], INTERPOLATIONS, origin, "interpolation")
+    if "rasterizer" in raw:
+        common["rasterizer"] = _choice(raw["rasterizer"], RASTERIZERS, origin, "rasterizer")
+    if "scanline_mode" in raw:
+        common["scanline_mode"] = _choice(raw["scanline_mode"], SCANLINE_MODES, origin, "scanline_mode")
     if "msaa" in raw:
         if raw["msaa"] not in (1, 4) or isinstance(raw["msaa"], bool):
             raise ShadeError(f"{origin}: msaa: must be 1 or 4, got {raw['msaa']!r}")
@@ -422,7 +435,8 @@ def finish(expanded: list[tuple[dict, str]], out_dir: Path, confine: str | None 
             owners[str(path)] = (index, kind)
             outputs[kind] = str(path)
         job_fields = {k: d[k] for k in ("input", "model", "size", "view") if d[k] is not None}
-        job_fields.update({k: d[k] for k in ("interpolation", "msaa", "normals", "crease") if k in d})
+        listed = ("interpolation", "rasterizer", "scanline_mode", "msaa", "normals", "crease")
+        job_fields.update({k: d[k] for k in listed if k in d})
         job_fields.update({k: d[k] for k in OPTION_KEYS if k in d})
         jobs.append(Job(index=index, outputs=outputs, confine=confine, **job_fields))
     return jobs

@@ -124,7 +124,7 @@ def render_job(job: Job, write: bool = True) -> JobResult:
 def _render_job(job: Job, write: bool) -> JobResult:
     from types import SimpleNamespace
 
-    from renderer.app.cli.common import apply_camera_options, load_input
+    from renderer.app.cli.common import apply_camera_options, apply_rasterizer_options, load_input
     from renderer.scene.materials import Interpolation, ShadingModel
 
     clock = [time.perf_counter()]
@@ -140,6 +140,7 @@ def _render_job(job: Job, write: bool) -> JobResult:
     scene = load_input(source, job.normals, job.crease, confine=job.confine, size=job.size)
     camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
     apply_camera_options(scene, camera)
+    apply_rasterizer_options(scene, job.rasterizer, job.scanline_mode)
     if job.background is not None:
         scene.background = job.background
     size = job.size or scene.size

@@ -18,6 +18,7 @@ from renderer.gpu.textures import GpuTextures
 from renderer.scene import transforms
 from renderer.scene.lights import in_world
 from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.scene.rasterizer import Rasterizer
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
@@ -195,6 +196,7 @@ class Renderer:
         # no matrix, plane, norm or uniform block): measured with cProfile in the README's Speed section.
         # The frame's part is kept per slot (_FrameSlot.memo).
         self._node_memo: dict[int, _NodeMemo] = {}
+        self._scanline = None
 
     def _frame_slot(self, index: int) -> "_FrameSlot":
         """The ``index``-th set of per-view blocks (u_camera, u_lights and their bind group), made on first
@@ -405,6 +407,15 @@ class Renderer:
             tuple(sorted(constants.items())), cull, front,
         )  # fmt: skip
 
+    @property
+    def scanline(self):
+        """The course's scanline rasterizer on this renderer's device and state, made on first use."""
+        if self._scanline is None:
+            from renderer.gpu.scanline import Scanline
+
+            self._scanline = Scanline(self)
+        return self._scanline
+
     # --- the frame ------------------------------------------------------------------------------------
 
     def render(
@@ -425,6 +436,11 @@ class Renderer:
         stats = FrameStats()
         w, h = target.size
         viewport = viewport or (0, 0, w, h)
+        if Rasterizer(scene.rasterizer) is Rasterizer.SCANLINE:
+            if statistics is not None or wireframe:
+                raise ShadeError("the scanline rasterizer has no pipeline statistics or wireframe overlay")
+            self.scanline.render(scene, target, model, interpolation, viewport, clear, stats, self._slots[0])
+            return self._held(stats)
         frame = self._collect(scene, target, model, interpolation, viewport, wireframe, stats, self._slots[0])
         self._encode(frame, target, clear, statistics)
         return self._held(stats)
@@ -445,6 +461,8 @@ class Renderer:
         ``render`` would draw it alone: the same pipelines, draws and blocks."""
         encoder = self.device.create_command_encoder(label=f"{len(scenes)} views encoder")
         for i, (scene, target) in enumerate(zip(scenes, targets, strict=True)):
+            if Rasterizer(scene.rasterizer) is Rasterizer.SCANLINE:
+                raise ShadeError("the scanline rasterizer draws one view per submit: use render()")
             stats = FrameStats()
             viewport = viewports[i] if viewports else (0, 0, *target.size)
             slot = self._frame_slot(i)
@@ -529,41 +547,9 @@ class Renderer:
         own = encoder is None
         if own:
             encoder = self.device.create_command_encoder(label="frame encoder")
-        bg = frame.background
-        colour = {
-            "view": target.color_view,
-            "resolve_target": target.resolve_view,
-            # Float: alpha 0, no coverage. 8-bit: alpha 1, finite (a non-finite fragment writes 0).
-            "clear_value": (bg[0], bg[1], bg[2], 1.0 if is_display_format(target.color_format) else 0.0),
-            "load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
-            "store_op": wgpu.StoreOp.store,
-        }
-        depth = {
-            "view": target.depth_view,
-            "depth_clear_value": 0.0 if self.reversed_z else 1.0,  # the far plane
-            "depth_load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
-            "depth_store_op": wgpu.StoreOp.store,
-        }
-        attachments = [colour]
-        for view, fmt in zip(target.output_views, OUTPUT_FORMATS[: len(target.output_views)], strict=True):
-            clear_value = (-1, 0, 0, 0) if fmt == "r32sint" else (0.0, 0.0, 0.0, 0.0)  # uncovered: −1, 0
-            attachments.append(
-                {
-                    "view": view,
-                    "clear_value": clear_value,
-                    "load_op": wgpu.LoadOp.clear if clear else wgpu.LoadOp.load,
-                    "store_op": wgpu.StoreOp.store,
-                }
-            )
-        rp = encoder.begin_render_pass(
-            label="frame pass", color_attachments=attachments, depth_stencil_attachment=depth
-        )
+        rp = begin_frame_pass(encoder, target, frame.background, clear, self.reversed_z, frame.viewport)
         if statistics is not None:
             statistics.begin(rp)
-        vx, vy, vw, vh = frame.viewport
-        if frame.viewport != (0, 0, *target.size):  # the whole target is a pass's default
-            rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
-            rp.set_scissor_rect(vx, vy, vw, vh)
         rp.set_bind_group(0, frame.frame_group)
         for draw in frame.draws + frame.wireframe:
             rp.set_pipeline(draw.pipeline)
@@ -583,3 +569,37 @@ class Renderer:
         if target.after_pass is not None:
             target.after_pass(encoder)
         self.device.queue.submit([encoder.finish()])
+
+
+def begin_frame_pass(encoder, target: Target, background, clear: bool, reversed_z: bool, viewport):
+    """The frame's render pass on ``target``: colour, depth and the extra outputs cleared to what an
+    uncovered pixel holds (or loaded, ``clear=False``), drawing into ``viewport`` (x, y, w, h). The
+    hardware path and the scanline path's present pass share it, so both leave the same clear values."""
+    bg = background
+    load = wgpu.LoadOp.clear if clear else wgpu.LoadOp.load
+    colour = {
+        "view": target.color_view,
+        "resolve_target": target.resolve_view,
+        # Float: alpha 0, no coverage. 8-bit: alpha 1, finite (a non-finite fragment writes 0).
+        "clear_value": (bg[0], bg[1], bg[2], 1.0 if is_display_format(target.color_format) else 0.0),
+        "load_op": load,
+        "store_op": wgpu.StoreOp.store,
+    }
+    depth = {
+        "view": target.depth_view,
+        "depth_clear_value": 0.0 if reversed_z else 1.0,  # the far plane
+        "depth_load_op": load,
+        "depth_store_op": wgpu.StoreOp.store,
+    }
+    attachments = [colour]
+    for view, fmt in zip(target.output_views, OUTPUT_FORMATS[: len(target.output_views)], strict=True):
+        clear_value = (-1, 0, 0, 0) if fmt == "r32sint" else (0.0, 0.0, 0.0, 0.0)  # uncovered: −1, 0
+        attachments.append({"view": view, "clear_value": clear_value, "load_op": load, "store_op": "store"})
+    rp = encoder.begin_render_pass(
+        label="frame pass", color_attachments=attachments, depth_stencil_attachment=depth
+    )
+    vx, vy, vw, vh = viewport
+    if tuple(viewport) != (0, 0, *target.size):  # the whole target is a pass's default
+        rp.set_viewport(vx, vy, vw, vh, 0.0, 1.0)
+        rp.set_scissor_rect(vx, vy, vw, vh)
+    return rp

@@ -353,7 +353,8 @@ def render_stacked(scene: Scene, size, views, names, model, interpolation, msaa:
     if known is not None:  # filled in place: the arrays are the memory
         memory.check_fits(f"{known} views of {w}x{h}", {"arrays": known * per_view}, "use fewer views")
     scenes = _scenes_for(scene, views)
-    if names == ["color"] and msaa == 1:
+    many = scene.rasterizer == "hardware"  # the scanline path draws one view per submit
+    if names == ["color"] and msaa == 1 and many:
         frames = ({"color": f} for f in render_views(scenes, size, model, interpolation))
     elif names == ["color"]:
         frames = ({"color": render_array(s, size, model, interpolation, msaa)} for s in scenes)

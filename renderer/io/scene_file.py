@@ -22,6 +22,7 @@ from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
 from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
+from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import WRAP_MODES
 
@@ -187,6 +188,9 @@ def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = 
         scene.size = (size[0], size[1])
     scene.model = ShadingModel(top.string("model", scene.model.value, MODELS))
     scene.background = top.vector("background", scene.background, colour=True)
+    rasterizers, modes = [r.value for r in Rasterizer], [m.value for m in ScanlineMode]
+    scene.rasterizer = Rasterizer(top.string("rasterizer", scene.rasterizer.value, rasterizers))
+    scene.scanline_mode = ScanlineMode(top.string("scanline_mode", scene.scanline_mode.value, modes))
     scene.camera = _camera(top.table("camera"), scene.size if top.has("size") else None)
     ambient = top.table("ambient")
     scene.ambient = ambient.vector("color", scene.ambient, colour=True)

@@ -388,38 +388,75 @@ def incremental_drift(span: int = 4096, c0: float = 0.1, c1: float = 0.9) -> tup
     return float(np.abs(inc - exact).max()), float(np.abs(direct - exact).max())
 
 
-def case_incremental_drift() -> CaseResult:
-    """Incremental I += C drifts in float32 along long spans; the GPU's interpolation does not."""
-    drift, direct = incremental_drift()
-    # A Gouraud-linear quad 4096 pixels wide, seen head-on. Its vertex colours are N·L under a light
-    # along −Z: vertex normals tilted so that the left edge gets 0.1 and the right edge 0.9.
-    w, h = 4096, 4
-    a = w / h  # with fov_y 90° at distance 1 the view spans ±a by ±1: the quad fills it exactly
-    p = np.array([[-a, -1, 0], [a, -1, 0], [a, 1, 0], [-a, 1, 0]])
-    nl = np.array([0.1, 0.9, 0.9, 0.1])
-    normals = np.stack([np.sqrt(1 - nl**2), np.zeros(4), nl], axis=1)
-    quad = make_mesh(p, np.array([[0, 1, 2], [0, 2, 3]]), normals, "ramp")
+DRIFT_WIDTH = 4096
+
+
+def drift_scene(width: int = DRIFT_WIDTH, height: int = 4) -> tuple[Scene, np.ndarray]:
+    """(a scene whose every row is one span across the whole image, the exact colour at each column's
+    pixel centre). One Gouraud triangle, seen head-on: its bottom edge a little wider than the view,
+    its apex far above, so each of the few rows is a single span of ``width`` pixels; the vertex colours
+    are N·L under a light along −Z (normals tilted so that the colour is 0.5 + 0.4·x / (1.01·a), a ramp
+    from about 0.1 to 0.9 across the image, depending on x only)."""
+    a = width / height  # with fov_y 90° at distance 1 the view spans ±a by ±1
+    p = np.array([[-1.01 * a, -1.01, 0.0], [1.01 * a, -1.01, 0.0], [0.0, 1e4, 0.0]])
+    nl = np.array([0.1, 0.9, 0.5])
+    normals = np.stack([np.sqrt(1 - nl**2), np.zeros(3), nl], axis=1)
+    ramp = make_mesh(p, np.array([[0, 1, 2]]), normals, "ramp")
     scene = Scene(
         camera=Camera(eye=(0, 0, 1.0), target=(0, 0, 0), fov_y=90.0, near=0.5, far=2.0),
         lights=[DirectionalLight((0.0, 0.0, -1.0))],
         ambient=(0.0, 0.0, 0.0),
+        size=(width, height),
     )
     material = Material(ambient=(0, 0, 0), diffuse=(1.0, 1.0, 1.0), specular=(0, 0, 0))
-    scene.add(Node("ramp", quad, material=material))
-    img = _render(scene, ShadingModel.GOURAUD, size=(w, h), interpolation=Interpolation.LINEAR)
-    row = img[1, :, 0].astype(np.float64)
-    xs = (np.arange(w) + 0.5) / w  # pixel centres in [0, 1] across the quad (which fills the width)
-    expected = 0.1 + 0.8 * xs
-    gpu_err = float(np.abs(row - expected).max())
-    # No "before": the renderer has no incremental mode to switch on. The course's I += C, run in
-    # float32 on the CPU over the same span, is a different computation and is reported beside it.
+    scene.add(Node("ramp", ramp, material=material))
+    x = ((np.arange(width) + 0.5) / width * 2.0 - 1.0) * a  # pixel centres in view units
+    return scene, 0.5 + 0.4 * x / (1.01 * a)
+
+
+def span_errors(image: np.ndarray, expected: np.ndarray) -> np.ndarray:
+    """Per column, the worst |red − expected| over the rows of a drift_scene image."""
+    return np.abs(image[..., 0].astype(np.float64) - expected[None, :]).max(axis=0)
+
+
+def drift_bound(pixels: int, magnitude: float = 1.0) -> float:
+    """How far the incremental form may drift after ``pixels`` steps, values up to ``magnitude``: each
+    I += C rounds to within u·|I| (u = 2⁻²⁴, float32's unit roundoff), and C itself carries a rounding
+    of about 4u·|ΔI| spread over the span (one division, the rounded end values), so
+    |drift(n)| ≤ n·u·magnitude + 4u·magnitude + the direct form's own error (a few u, counted as 8u)."""
+    u = 2.0**-24
+    return (pixels + 12) * u * magnitude
+
+
+def case_incremental_drift() -> CaseResult:
+    """Incremental I += C drifts in float32 along long spans; evaluating each pixel directly does not.
+    The renderer measures it both ways: the hardware rasterizer (barycentrics, as shipped) and the
+    scanline rasterizer in ``direct`` mode evaluate each pixel; ``incremental`` (the slide's form, the
+    switch turned off) accumulates along each 4,096-pixel span."""
+    from dataclasses import replace
+
+    drift, direct = incremental_drift()
+    scene, expected = drift_scene()
+    w, h = scene.size
+    images = {
+        "hardware": _render(scene, ShadingModel.GOURAUD, size=(w, h), interpolation=Interpolation.LINEAR)
+    }
+    for mode in ("direct", "incremental"):
+        scanline = replace(scene, rasterizer="scanline", scanline_mode=mode)
+        images[mode] = _render(scanline, ShadingModel.GOURAUD, size=(w, h))
+    errors = {name: float(span_errors(img, expected).max()) for name, img in images.items()}
+    nans = sum(metrics.nonfinite_pixels(img) for img in images.values())
     return CaseResult(
-        "incremental interpolation drift (4096 px)",
-        gpu_err,
+        f"incremental interpolation drift ({w} px spans)",
+        errors["hardware"],
         1e-5,
-        metrics.nonfinite_pixels(img),
-        detail=f"GPU vs exact ramp; for comparison float32 I += C on the CPU drifts {drift:.1e} "
+        nans,
+        before=errors["incremental"],
+        detail=f"vs the exact ramp: scanline direct {errors['direct']:.1e}, scanline incremental (before) "
+        f"within the derived bound {drift_bound(w):.1e}; float32 I += C on the CPU drifts {drift:.1e} "
         f"(direct evaluation {direct:.1e})",
+        precondition="the scanline incremental drift within n·u·max|I| (+12u)",
+        precondition_met=errors["incremental"] <= drift_bound(w),
     )
 
 

@@ -11,6 +11,7 @@ from renderer.scene.camera import Camera
 from renderer.scene.lights import MAX_LIGHTS, Light
 from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
 from renderer.scene.meshes import Mesh
+from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
 
@@ -116,6 +117,9 @@ class Scene:
     framing: tuple | None = None
     # Which way the model faces ("+z", "-z", "+x", "-x"): frame()'s default view looks at that side.
     front: str = "+z"
+    # Which rasterizer draws it (renderer/scene/rasterizer.py): the GPU's, or the course's scanline walk.
+    rasterizer: Rasterizer = Rasterizer.HARDWARE
+    scanline_mode: ScanlineMode = ScanlineMode.INCREMENTAL
     # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
     world_matrix_updates: int = field(default=0, init=False, repr=False)
 
@@ -232,6 +236,8 @@ class Scene:
         if self.model is None:
             raise ShadeError("scene.model must be one of flat, gouraud, phong; got None")
         self.model = as_enum(ShadingModel, self.model, "scene.model")
+        self.rasterizer = as_enum(Rasterizer, self.rasterizer, "rasterizer")
+        self.scanline_mode = as_enum(ScanlineMode, self.scanline_mode, "scanline_mode")
         if not isinstance(self.roots, list):
             raise ShadeError(f"scene.roots: expected a list of nodes, got {type(self.roots).__name__}")
         for node in self._checked_nodes():

@@ -19,6 +19,7 @@ _TYPES = {
     "vec2f": (8, 8, "<f4", (2,)),
     "vec3f": (12, 16, "<f4", (3,)),
     "vec4f": (16, 16, "<f4", (4,)),
+    "vec4u": (16, 16, "<u4", (4,)),
     "mat4x4f": (64, 16, "<f4", (4, 4)),
 }
 
@@ -157,6 +158,27 @@ MATERIAL = Struct(
 
 ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
 
+# The scanline rasterizer's own blocks (wgsl/scanline.wgsl, renderer/gpu/scanline.py), generated as a
+# separate include so the model shaders' source (which the web page embeds) is unchanged.
+RASTER = Struct(
+    "Raster",
+    [
+        # x: key of the node's first triangle (its place in the frame's draw order), y: triangle count,
+        # z: back-face culling (0 none, 1 front faces counter-clockwise, 2 clockwise), w: unused
+        Field("counts", "vec4u"),
+    ],
+)
+
+VIEW = Struct(
+    "View",
+    [
+        Field("viewport", "vec4f"),  # x, y, width, height in target pixels
+        Field("pass_index", "vec4u"),  # x: 0 depth, 1 owner, 2 colour
+    ],
+)
+
+SCANLINE = [RASTER, VIEW]
+
 
 def pack_lights(lights, ambient, origin) -> np.ndarray:
     """The Lights block of world-space lights (``lights.in_world`` places camera-space ones for the
@@ -234,3 +256,8 @@ def wgsl_source() -> str:
     """The generated ``#include <uniforms>``: constants and structs, in dependency order."""
     head = f"// Generated from renderer/uniforms.py: do not edit.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"
     return head + "\n".join(s.wgsl() for s in ALL)
+
+
+def scanline_wgsl_source() -> str:
+    """The generated ``#include <scanline_uniforms>``: the scanline rasterizer's blocks."""
+    return "// Generated from renderer/uniforms.py: do not edit.\n" + "\n".join(s.wgsl() for s in SCANLINE)

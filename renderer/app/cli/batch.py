@@ -61,6 +61,7 @@ def add_parser(sub) -> None:
     b.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: each scene's)")
     b.add_argument("--msaa", type=common.msaa, metavar="{1,4}", help="samples per pixel (default 1)")
     b.add_argument("--interpolation", choices=["perspective", "linear"], help="Gouraud colour interpolation")
+    common.add_rasterizer_options(b)
     b.add_argument(
         "--normals",
         choices=["auto", "file", "averaged", "area", "angle", "flat"],
@@ -125,7 +126,8 @@ def _defaults(args) -> dict:
         d["views"] = args.views
     if args.size:
         d["size"] = list(args.size)
-    for key in ("msaa", "interpolation", "normals", "crease", "name", "png_bits", "depth_scale"):
+    keys = ("msaa", "interpolation", "rasterizer", "scanline_mode", "normals", "crease", "name", "png_bits")
+    for key in (*keys, "depth_scale"):
         if getattr(args, key) is not None:
             d[key] = getattr(args, key)
     if args.background is not None:

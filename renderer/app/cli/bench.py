@@ -1,5 +1,5 @@
-"""``shade bench frame|speed|skips|textures|highlights|accuracy|outputs|flip``: benchmarks that print
-figures."""
+"""``shade bench frame|speed|skips|textures|scanline|highlights|accuracy|outputs|flip``: benchmarks that
+print figures."""
 
 from pathlib import Path
 
@@ -101,6 +101,24 @@ def add_parser(sub) -> None:
     t.add_argument(
         "--repeats", type=common.count(1), default=20, help="timed frames of each kind (default 20)"
     )
+    sc = bsub.add_parser(
+        "scanline",
+        help="the scanline rasterizer beside the hardware one: coverage agreement, values, frame times",
+        description="Coverage agreement and value differences of --rasterizer scanline (both modes) with the "
+        "hardware rasterizer on the built-in scenes and the meshes in meshes/ (textures and vertex colours "
+        "set aside), the farthest differing pixel centre from a projected edge (float64); then warm frame "
+        "times with triangles/s and megapixels/s, the rasterizers alternated frame by frame.",
+    )
+    sc.add_argument(
+        "--size", type=common.size, default=(256, 192), help="coverage image WxH (default 256x192)"
+    )
+    sc.add_argument(
+        "--speed-size", type=common.size, default=(512, 512), help="timed image WxH (default 512x512)"
+    )
+    sc.add_argument(
+        "--repeats", type=common.count(1), default=9, help="timed frames of each kind (default 9)"
+    )
+    sc.add_argument("--no-coverage", action="store_true", help="only the frame times")
     bsub.add_parser(
         "claims",
         help="the course's seven claims about flat, Gouraud and Phong, measured",
@@ -286,6 +304,17 @@ def run(args) -> int:
         rows = bench_textures(args.size, args.repeats, progress=common.progress)
         common.progress("")
         print("\n".join(format_textures(rows, args.size, args.repeats)))
+        return 0
+    if args.bench == "scanline":
+        from renderer.measure import scanline_bench as sb
+
+        if not args.no_coverage:
+            rows = sb.coverage(args.size, common.progress)
+            common.progress("")
+            print("\n".join(sb.format_coverage(rows, args.size)))
+        rows = sb.speed(args.speed_size, args.repeats, common.progress)
+        common.progress("")
+        print("\n".join(sb.format_speed(rows, args.speed_size, args.repeats)))
         return 0
     if args.bench == "highlights":
         from renderer.measure.seeing import format_highlight_sweep, highlight_sweep

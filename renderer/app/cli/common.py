@@ -299,3 +299,32 @@ def apply_camera_options(scene, args) -> None:
         scene.camera.validate()
     except ShadeError as exc:
         raise ShadeError(f"camera options: {exc}") from None
+
+
+def add_rasterizer_options(p) -> None:
+    """--rasterizer and --scanline-mode (render and batch): which rasterizer draws, docs/scanline.md."""
+    from renderer.scene.rasterizer import Rasterizer, ScanlineMode
+
+    g = p.add_argument_group("rasterizer (docs/scanline.md)")
+    g.add_argument(
+        "--rasterizer",
+        choices=[r.value for r in Rasterizer],
+        help="hardware: the GPU's (the default, or the scene file's `rasterizer`); scanline: the course's "
+        "edge walk and spans in a WGSL compute shader, values interpolated in screen space",
+    )
+    g.add_argument(
+        "--scanline-mode",
+        choices=[m.value for m in ScanlineMode],
+        help="how the scanline rasterizer steps its values: incremental, the slide's I += C (default), or "
+        "direct, each row and pixel from the edge constants",
+    )
+
+
+def apply_rasterizer_options(scene, rasterizer: str | None, scanline_mode: str | None) -> None:
+    """Set what --rasterizer/--scanline-mode (or a job's keys) say on the scene; None keeps the scene's."""
+    from renderer.scene.rasterizer import Rasterizer, ScanlineMode
+
+    if rasterizer is not None:
+        scene.rasterizer = Rasterizer(rasterizer)
+    if scanline_mode is not None:
+        scene.scanline_mode = ScanlineMode(scanline_mode)

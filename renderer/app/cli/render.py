@@ -152,6 +152,7 @@ def add_parser(sub) -> None:
     )
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     common.add_camera_options(r)
+    common.add_rasterizer_options(r)
 
 
 def _budget(text: str) -> tuple[str, float]:
@@ -254,6 +255,7 @@ def _run(args) -> int:
     for path in inputs:  # every INPUT loaded and checked before the first frame
         scene = common.load_input(path, args.normals, args.crease, confine=args.confine, size=args.size)
         common.apply_camera_options(scene, args)
+        common.apply_rasterizer_options(scene, args.rasterizer, args.scanline_mode)
         if args.background is not None:
             scene.background = args.background
         scenes.append(scene)
