@@ -20,11 +20,12 @@ from dataclasses import dataclass
 import wgpu
 
 from renderer.errors import ShadeError
-from renderer.gpu.mesh_buffers import VertexLayout, vertex_arrays, vertex_layout
+from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.gpu.pipelines import DEPTH_FORMAT, OUTPUT_FORMATS, is_display_format
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.rasterizer import ScanlineMode
-from renderer.shading import specialize, uniforms
+from renderer.shading import uniforms
+from renderer.shading.variants import MODELS, VertexLayout
 from renderer.wgsl import load_wgsl
 
 MODEL_CONSTANT = {ShadingModel.FLAT: 0, ShadingModel.GOURAUD: 1, ShadingModel.PHONG: 2}
@@ -130,7 +131,7 @@ class Scanline:
             targets = [{"format": color_format}] + (
                 [{"format": f} for f in OUTPUT_FORMATS] if outputs else []
             )
-            constants = specialize.fixed_constants(ShadingModel.GOURAUD, is_display_format(color_format))
+            constants = {"FINITE_ALPHA": 1.0} if is_display_format(color_format) else {}
             return self.device.create_render_pipeline(
                 label=f"scanline present/{color_format}" + ("/outputs" if outputs else ""),
                 layout=self.present_layout,
@@ -361,11 +362,11 @@ class Scanline:
                 r._write_node(node, world, index, stats)
                 memo.written = True
             node_model = ShadingModel(model or node.model or scene.model)
-            layout = vertex_layout(node_model)
+            layout = MODELS[node_model].attributes  # the untextured layout of the model's vertex stage
             gpu = self._mesh(node, layout)
             cull = CULL_MODE[memo.culling if r.cull and node.mesh.closed else ("none", "ccw")]
-            constants = {**frame.constants, **memo.constants} if r.specialize else {}
-            constants.update(specialize.fixed_constants(node_model, False))
+            constants = {**frame.constants, **memo.constants} if r.skip_terms else {}
+            constants.update(MODELS[node_model].constants)
             constants.update(MODEL=MODEL_CONSTANT[node_model], STRIDE=9 if layout.flat else 6)
             label = f"{node_model.value}/{mode.value}"
             vertex = self._compute("cs_vertex", constants, label)
