@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import MESHES, ROOT
 from PIL import Image
 
 from renderer.errors import ShadeError
@@ -456,3 +456,16 @@ def test_map_kd_with_spaces_backslashes_and_options_loads_the_texture(tmp_path):
     np.testing.assert_array_equal(texture.texels, QUADRANTS)
     assert texture.wrap == ("clamp-to-edge", "clamp-to-edge")
     assert any("map_Kd -s 4 4 1 (UV scale/offset) is not applied" in n for n in f.notes)
+
+
+def test_a_relative_path_or_a_linked_folder_finds_the_same_materials(tmp_path, monkeypatch):
+    # The resolver joined a relative folder twice (meshes/meshes/spot.mtl): trimesh then skipped the MTL
+    # without a word and spot rendered untextured, from the README's own `shade.load("meshes/spot.obj")`.
+    (tmp_path / "linked").symlink_to(MESHES)
+    reference = mesh_files.load_mesh_file(MESHES / "spot.obj").nodes[0].material["texture"].texels
+    for cwd, relative in ((MESHES.parent, "meshes/spot.obj"), (tmp_path, "linked/spot.obj")):
+        monkeypatch.chdir(cwd)
+        mesh_files.clear_cache()
+        material = mesh_files.load_mesh_file(Path(relative)).nodes[0].material
+        assert material is not None and material.get("texture") is not None, relative
+        np.testing.assert_array_equal(material["texture"].texels, reference)

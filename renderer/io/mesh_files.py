@@ -234,7 +234,9 @@ def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFi
             loaded = trimesh.load(
                 io.BytesIO(data),
                 file_type=suffix[1:],
-                resolver=_resolver(path.parent, path.name, unread, inside=suffix in (".gltf", ".glb")),
+                resolver=_resolver(
+                    path.parent.absolute(), path.name, unread, inside=suffix in (".gltf", ".glb")
+                ),
                 process=False,
             )
     except Exception as exc:  # trimesh raises many types for corrupt files; all mean "can't read"
