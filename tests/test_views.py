@@ -202,3 +202,13 @@ def test_png_pool_keeps_a_bounded_number_of_frames_waiting():
                 most[0] = max(most[0], live[0])
             pool.submit(slow, i)
     assert live[0] == 0 and most[0] <= 2 * 2 + 1  # the pool's bound, plus the one being handed over
+
+
+def test_large_views_go_fewer_per_submit(scene, monkeypatch):
+    # A batch is capped in bytes (a 1080p float view alone is 32 MiB): here one view per submit.
+    monkeypatch.setattr(multi, "BATCH_BYTES", 16 * SIZE[0] * SIZE[1])
+    scenes = _scenes(scene, 3)
+    frames = list(multi.render_views(scenes, SIZE, batch=16))
+    assert [key[1] for key in multi._targets] == [1]  # the targets made hold one view
+    for frame, s in zip(frames, scenes, strict=True):
+        assert frame.tobytes() == render_array(s, SIZE).tobytes()

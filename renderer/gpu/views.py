@@ -34,6 +34,9 @@ BYTES_PER_PIXEL = {"color": 16, "depth": 4, "normal": 12, "id": 4}  # of each re
 DEFAULT_BATCH = 16
 DEFAULT_RING = 2
 MAX_BATCH = 256  # WebGPU's default max-texture-array-layers
+# At most this many bytes of views per batch (its layers, and each readback buffer): 16 float views at
+# 256² are 16 MiB, while at 1080p one float view is 32 MiB and a batch gets 2.
+BATCH_BYTES = 64 << 20
 
 
 @dataclass
@@ -304,6 +307,8 @@ def render_views(
 
     if not 1 <= batch <= MAX_BATCH:
         raise ShadeError(f"views per submit must be 1..{MAX_BATCH}, got {batch}")
+    w, h = size
+    batch = max(1, min(batch, BATCH_BYTES // ((4 if display else 16) * w * h)))  # large views: fewer
     renderer = get_renderer()
     targets = view_targets(renderer, size, batch, display, srgb, ring)
     with _one_line_failures(size):
