@@ -277,3 +277,32 @@ def test_a_viewport_draws_into_its_part_of_the_target_only():
         images.append(target.read())
         target.destroy()
     np.testing.assert_array_equal(images[1], images[0])
+
+
+def test_edges_through_pixel_centres_follow_the_hardwares_top_left_rule():
+    """Ties decided by the fill rule: an orthographic camera, one unit a pixel, and two triangles that
+    share a diagonal through pixel centres, with horizontal and vertical edges on centre rows and columns.
+    Every centre on a shared edge goes to exactly one triangle, and each to the one the hardware picks."""
+
+    def at(px, py):  # pixel coordinates (y down) → world, on a 32×32 view of 32 units
+        return [px - 16.0, 16.0 - py, 0.0]
+
+    corners = [at(2.5, 2.5), at(20.5, 2.5), at(2.5, 20.5), at(20.5, 20.5), at(26.0, 9.5), at(29.5, 29.25)]
+    scene = _triangles(corners, [[0, 2, 1], [1, 2, 3], [1, 3, 4], [3, 5, 4]])
+    scene.camera = Camera(eye=(0, 0, 1.0), target=(0, 0, 0), projection="orthographic", ortho_height=32.0,
+                          near=0.5, far=2.0)  # fmt: skip
+    node = scene.roots[0]
+    scene.roots = []  # one node per triangle, so the id output says which triangle took a centre
+    for i, face in enumerate(node.mesh.faces):
+        points = node.mesh.positions[face]
+        scene.add(Node(f"t{i}", make_mesh(points, np.array([[0, 1, 2]]), node.mesh.normals[face], "t")))
+    size = (32, 32)
+    hw = render_outputs(scene, size, ShadingModel.FLAT)["id"]
+    on_centres = (hw >= 0).sum()
+    assert on_centres > 300 and (hw == 0).any() and (hw == 1).any()
+    assert all(hw[22 - k, k] in (0, 1) for k in range(3, 20))  # the shared diagonal's centres: no gap
+    assert (hw[2, 3:20] == 0).all()  # the top edge's centres are inside (top-left rule)
+    for mode in ("direct", "incremental"):
+        np.testing.assert_array_equal(
+            render_outputs(_scanline(scene, mode), size, ShadingModel.FLAT)["id"], hw
+        )
