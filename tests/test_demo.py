@@ -261,7 +261,7 @@ def _glyphs_drawn(shot, box, at):
 def test_each_panel_is_labelled_and_framed_as_the_offscreen_render(display, tmp_path):
     from renderer.gpu.offscreen_render import render_array
     from renderer.io.image_io import to_8bit
-    from renderer.scene.camera import widened
+    from renderer.scene.camera import fitted
 
     shot = tmp_path / "side.png"
     r = demo(display, f"key:c, screenshot:{shot}, quit", size="900x300")
@@ -273,7 +273,7 @@ def test_each_panel_is_labelled_and_framed_as_the_offscreen_render(display, tmp_
         ShadingModel.PHONG: ["Phong", "per fragment, normals interpolated"],
     }
     scene = load_default_scene()
-    panel_cam = widened(scene.camera, scene.size[0] / scene.size[1], 300 / 300)  # the scene's own aspect
+    panel_cam = fitted(scene.camera, scene.bounding_volumes(), scene.size[0] / scene.size[1], 300 / 300)
     boxes = [_label_box(lines, 300) for lines in expected.values()]
     for i, model in enumerate(ShadingModel):
         drawn, count = _glyphs_drawn(img, boxes[i], (300 * i + 4, 4))
@@ -281,14 +281,14 @@ def test_each_panel_is_labelled_and_framed_as_the_offscreen_render(display, tmp_
         for j in range(3):  # another panel's label is not what this one shows
             if j != i:
                 assert _glyphs_drawn(img, boxes[j], (300 * i + 4, 4))[0] < 0.9
-        # Below the label the panel is the offscreen render of the panel's own (widened) camera.
+        # Below the label the panel is the offscreen render of the panel's own (fitted) camera.
         scene.camera = panel_cam
         ref = to_8bit(render_array(scene, (300, 300), model=model)).astype(int)
         panel = img[:, 300 * i : 300 * (i + 1)]
         # Without the label and the divider lines between panels (a column each side of a border).
         diff = np.abs(panel[LABEL_ROWS:, 1:-1] - ref[LABEL_ROWS:, 1:-1]).max(axis=2)
         assert (diff <= 1).mean() > 0.999 and diff.max() <= 2, f"{model.value}: max {diff.max()}"
-    # Widened: every sphere is whole in every panel (no sphere cut at a panel border as before).
+    # Fitted: every sphere is whole in every panel (no sphere cut at a panel border).
     for node, world in scene.drawables():
         if node.mesh.shape is not None and node.mesh.shape[0] == "icosphere":
             right = np.cross(panel_cam.forward(), (0.0, 1.0, 0.0))
@@ -360,7 +360,7 @@ def test_profile_samples_the_float_image_and_marks_the_meshs_edges(display, tmp_
 
     from renderer.gpu.offscreen_render import render_array
     from renderer.measure.seeing import luminance
-    from renderer.scene.camera import widened
+    from renderer.scene.camera import fitted
 
     side, single, shot = tmp_path / "side.json", tmp_path / "single.json", tmp_path / "profile.png"
     script = (
@@ -374,10 +374,11 @@ def test_profile_samples_the_float_image_and_marks_the_meshs_edges(display, tmp_
     plot_h = 152  # the plot under the image: 38 % of 400 rows
     scene = load_default_scene()
     camera = scene.camera
-    # Side by side: each model's profile is its panel's float image (widened camera) along the line.
+    # Side by side: each model's profile is its panel's float image (fitted camera) along the line.
     data = json.loads(side.read_text())
     assert set(data) == {"flat", "gouraud", "phong"}
-    scene.camera = widened(camera, scene.size[0] / scene.size[1], 200 / (400 - plot_h))
+    aspect = scene.size[0] / scene.size[1]
+    scene.camera = fitted(camera, scene.bounding_volumes(), aspect, 200 / (400 - plot_h))
     for model in ShadingModel:
         lum = luminance(render_array(scene, (200, 400 - plot_h), model=model))
         p = data[model.value]

@@ -16,6 +16,7 @@ from renderer.app import notebook as nb
 from renderer.gpu.offscreen_render import render_array, render_display
 from renderer.io.image_io import to_8bit
 from renderer.io.scene_file import load_default_scene
+from renderer.scene.camera import fitted
 from renderer.scene.materials import ShadingModel
 
 NOTEBOOK = ROOT / "notebooks" / "shading-models.ipynb"
@@ -47,11 +48,15 @@ def test_the_notebook_runs_and_shows_scenes_and_frames_as_shade_render_does(exec
     # The scene cell shows the scene rendered at its size, pixel for pixel what shade render writes.
     shown = _png(_outputs(scene_cell, "image/png")[0])
     np.testing.assert_array_equal(shown, render_display(load_default_scene())[..., :3])
-    # The frame: three models side by side, each the offscreen render of that model.
+    # The frame: three models side by side, each the offscreen render of that model with the panel's
+    # camera (camera.fitted, as the demo's side by side).
     shown = _png(_outputs(frame_cell, "image/png")[0])
     assert shown.shape == (128, 3 * 256, 3)
+    panel = load_default_scene()
+    w, h = panel.size
+    panel.camera = fitted(panel.camera, panel.bounding_volumes(), w / h, 256 / 128)
     for i, model in enumerate(ShadingModel):
-        expected = to_8bit(render_array(load_default_scene(), (256, 128), model))
+        expected = to_8bit(render_array(panel, (256, 128), model))
         np.testing.assert_array_equal(shown[:, 256 * i : 256 * (i + 1)], expected)
     # The view is a widget (a frontend would show it live); its snapshot after C is side by side.
     assert _outputs(view_cell, "application/vnd.jupyter.widget-view+json")

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import MESHES, ROOT
 from PIL import Image
 
 from renderer.app import browser
@@ -24,6 +24,7 @@ from renderer.app.web import build_page, page_data
 from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.io.scene_file import load_default_scene, load_scene_file
 from renderer.scene import orbit as orbit_math
+from renderer.scene.materials import ShadingModel
 from renderer.shading import specialize, uniforms
 from renderer.shading.variants import VertexLayout, all_variants, variant
 
@@ -294,3 +295,56 @@ def test_a_textured_mesh_in_chromium_matches_shade_render(context, tmp_path):
     (result,) = browser.compare_models(page, scene, (128, 128), models=["phong"], context=context)
     # Measured 99.1 % within 1 level, 99.7 % within 2: the two samplers' filtering arithmetic differs.
     assert result.within_2 > 0.99 and result.float_median < 5e-3, result.line()
+
+
+@needs_browser
+@pytest.mark.parametrize("which", ["default", "spot"])
+def test_side_by_side_panels_are_fitted_labelled_and_divided(which, default_page, context, tmp_path):
+    """As the demo's C mode: each panel's camera is camera.fitted's (the page computes the nodes'
+    bounding volumes and the fit itself), each panel has its model's label, a divider between panels,
+    and no sliver of a neighbouring sphere at a panel's edge."""
+    from renderer.io.scene_file import frame_for_size, scene_for_mesh
+    from renderer.scene.camera import fitted
+
+    if which == "default":
+        scene, path = load_default_scene(), default_page
+    else:
+        scene = scene_for_mesh(MESHES / "spot.obj")
+        frame_for_size(scene, SIZE)
+        path = tmp_path / "spot.html"
+        path.write_text(build_page(scene, SIZE, "spot"))
+    page = browser.open_view(context, path, "model=compare")
+    third = SIZE[0] // 3
+    offsets = page.evaluate("() => window.shade.MODEL_OFFSETS")
+    model_fields = uniforms.layout(uniforms.MODEL)["fields"]
+    assert offsets == {name: model_fields[name]["offset"] for name in offsets}
+    volumes = page.evaluate("() => window.shade.boundingVolumes()")
+    for (c_js, r_js, box_js), (c, r, box) in zip(volumes, scene.bounding_volumes(), strict=True):
+        np.testing.assert_allclose(c_js, c, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(box_js, box, rtol=1e-6, atol=1e-6)
+        assert r_js == pytest.approx(r, rel=1e-5)
+    js = page.evaluate(
+        "([w, h, t]) => { const s = window.shade;"
+        " return s.fitted(s.state.camera, s.boundingVolumes(), w / h, t / h); }",
+        [*SIZE, third],
+    )
+    want = fitted(scene.camera, scene.bounding_volumes(), SIZE[0] / SIZE[1], third / SIZE[1])
+    for key in ("eye", "target", "up", "near", "far", "ortho_height"):
+        np.testing.assert_allclose(js[key], getattr(want, key), rtol=1e-6, err_msg=key)
+    labels = page.locator("#panels .panel")
+    assert labels.count() == 3 and page.locator("#panels").is_visible()
+    canvas = page.locator("#canvas").bounding_box()
+    for i, model in enumerate(ShadingModel):
+        assert labels.nth(i).inner_text().split("\n") == [model.title, model.caption]
+        assert labels.nth(i).bounding_box()["x"] == pytest.approx(canvas["x"] + i * third, abs=1)
+    style = "() => getComputedStyle(document.querySelectorAll('#panels .panel')[1]).borderLeftStyle"
+    assert page.evaluate(style) == "solid"  # a divider between panels
+    pixels = browser.canvas_pixels(page).astype(int)
+    warm = pixels[..., 0] - pixels[..., 2] > 15  # the spheres' and spot's colours; floor and sky are grey
+    for x in (0, third, 2 * third, SIZE[0]):
+        edge = warm[:, max(0, x - 2) : x + 2]
+        assert not edge.any(), f"a sliver of a mesh at x = {x}"
+    page.keyboard.press("c")
+    page.wait_for_timeout(200)
+    assert not page.locator("#panels").is_visible()  # only side by side
+    page.close()

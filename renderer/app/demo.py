@@ -25,7 +25,7 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.measure.profile import summary_lines
 from renderer.scene import orbit as orbit_math
-from renderer.scene.camera import widened
+from renderer.scene.camera import fitted
 from renderer.scene.lights import MAX_LIGHTS, PointLight
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import retessellated, retessellated_count
@@ -222,16 +222,17 @@ class Demo:
         return max(1, min(h // 2, max(110, round(0.38 * h)), 260))
 
     def panels(self) -> list[tuple[tuple[int, int, int, int], ShadingModel | None, Scene]]:
-        """(viewport, model, scene) per panel. Side by side each panel's camera is widened to the panel's
-        aspect: a third of the window shows the width the camera shows at the scene's own size (its
-        file's ``size``), as the author framed it, not a cut of it."""
+        """(viewport, model, scene) per panel. Side by side each panel's camera is fitted to the panel
+        (``camera.fitted``): moved along its view until what is whole in the view at the scene's own size
+        (its file's ``size``: every sphere of the default scene, a mesh file's mesh) fills the panel, no
+        farther back than ``widened``, which shows the whole width the author framed."""
         w, h = self.view_size[0], self.image_height()
         third = w // 3
         if not self.compare or third < 1:  # below 3 px there is no panel to draw (and no aspect ratio)
             return [((0, 0, w, h), self.model, self.scene)]
         framed = copy.copy(self.scene)
         sw, sh = self.scene.size
-        framed.camera = widened(self.scene.camera, sw / sh, third / h)
+        framed.camera = fitted(self.scene.camera, self.scene.bounding_volumes(), sw / sh, third / h)
         return [((i * third, 0, third, h), model, framed) for i, model in enumerate(ShadingModel)]
 
     def labels(self) -> list[tuple[tuple[int, int], list[str]]]:

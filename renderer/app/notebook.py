@@ -8,6 +8,7 @@ rendercanvas Jupyter canvas (jupyter_rfb) through ``renderer/gpu/surface.CanvasT
 and sliders for the model, shininess and tessellation.
 """
 
+import copy
 import io
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 import renderer.api  # noqa: F401  (registers Scene._repr_png_)
 from renderer.app.demo import MODELS, Demo
 from renderer.errors import ShadeError
+from renderer.scene.camera import fitted
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
 
@@ -69,11 +71,16 @@ def frame(
     msaa: int = 1,
 ) -> Frame:
     """Render ``scene`` offscreen (as ``shade render``) and return a ``Frame`` that displays itself.
-    ``model="compare"`` puts flat | Gouraud | Phong side by side, each at ``size``."""
+    ``model="compare"`` puts flat | Gouraud | Phong side by side, each at ``size`` with the camera fitted
+    to the panel as the demo's side by side (``camera.fitted``)."""
     from renderer.gpu.offscreen_render import render_array
 
     if model == "compare":
-        parts = [render_array(scene, size, m, interpolation, msaa) for m in ShadingModel]
+        # Each panel fitted as the demo's side by side: what is whole in the view fills the panel.
+        panel = copy.copy(scene)
+        w, h = size or scene.size
+        panel.camera = fitted(scene.camera, scene.bounding_volumes(), scene.size[0] / scene.size[1], w / h)
+        parts = [render_array(panel, size, m, interpolation, msaa) for m in ShadingModel]
         return Frame(np.concatenate(parts, axis=1), "compare")
     model = ShadingModel(model) if model is not None else None
     interpolation = Interpolation(interpolation) if interpolation is not None else None

@@ -256,8 +256,16 @@ def build_page(scene: Scene, size: tuple[int, int], title: str, model: str | Non
     data = data.replace("<", "\\u003c")
     values = {"TITLE": _html_escape(title), "STYLE": _resource("page.css"), "DATA": data}
     values["SCRIPT"] = _resource("page.js")
+    values["PANELS"] = panel_labels()
     # One pass, so a placeholder-like string inside the data is never substituted.
-    return re.sub(r"\{\{(TITLE|STYLE|DATA|SCRIPT)\}\}", lambda m: values[m.group(1)], _resource("page.html"))
+    placeholder = r"\{\{(TITLE|STYLE|DATA|SCRIPT|PANELS)\}\}"
+    return re.sub(placeholder, lambda m: values[m.group(1)], _resource("page.html"))
+
+
+def panel_labels() -> str:
+    """The side-by-side view's panel labels, as the demo's: the model and what it computes where."""
+    label = '<div class="panel"><b>{}</b><span>{}</span></div>'
+    return "".join(label.format(m.title, _html_escape(m.caption)) for m in ShadingModel)
 
 
 def _html_escape(text: str) -> str:

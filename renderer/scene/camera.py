@@ -219,3 +219,63 @@ def widened(camera: Camera, from_aspect: float, to_aspect: float) -> Camera:
         return replace(camera, ortho_height=camera.ortho_height * k)
     eye, target = np.asarray(camera.eye, dtype=np.float64), np.asarray(camera.target, dtype=np.float64)
     return replace(camera, eye=tuple(target + (eye - target) * k), far=camera.far * k)
+
+
+def _extent_k(camera: "Camera", centres: np.ndarray, radii: np.ndarray, aspect: float, margin: float):
+    """Per sphere (centre, radius; radius 0: a point), the smallest factor k by which the eye's distance
+    to the target can be scaled (``widened``'s move along the view; an orthographic camera's height)
+    with the sphere inside ``margin`` of a view of ``aspect``. k ≤ 1 (margin 1): whole in the view."""
+    view = camera.view_from_world()
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    rel = (np.asarray(centres, dtype=np.float64).reshape(-1, 3) - eye) @ view[:3, :3].T
+    x, y, z = np.abs(rel[:, 0]), np.abs(rel[:, 1]), rel[:, 2]
+    if camera.projection == "orthographic":
+        h = camera.ortho_height / 2.0 * margin
+        return np.maximum((x + radii) / (h * aspect), (y + radii) / h)
+    t = math.tan(math.radians(camera.fov_y) / 2.0)
+    tx, ty = t * aspect * margin, t * margin
+    # Inside the side plane through the eye: t·depth − offset ≥ r·sqrt(1 + t²); depth(k) = −z + (k − 1)·d.
+    needed = np.maximum((x + radii * math.sqrt(1 + tx * tx)) / tx, (y + radii * math.sqrt(1 + ty * ty)) / ty)
+    return 1.0 + (needed + z) / float(np.linalg.norm(eye - np.asarray(camera.target, dtype=np.float64)))
+
+
+def _volume_k(camera: "Camera", volumes, aspect: float, margin: float) -> np.ndarray:
+    """Per node, k for the tighter of its two bounds (its sphere, its box's eight corners)."""
+    centres = np.array([v[0] for v in volumes], dtype=np.float64).reshape(-1, 3)
+    radii = np.array([v[1] for v in volumes], dtype=np.float64)
+    corners = np.concatenate([np.asarray(v[2], dtype=np.float64) for v in volumes]).reshape(-1, 3)
+    sphere = _extent_k(camera, centres, radii, aspect, margin)
+    box = _extent_k(camera, corners, np.zeros(len(corners)), aspect, margin).reshape(-1, 8).max(axis=1)
+    return np.minimum(sphere, box)
+
+
+def fitted(camera: Camera, volumes, from_aspect: float, to_aspect: float, margin: float = 0.92) -> Camera:
+    """A side-by-side panel's camera, tighter than :func:`widened`: moved along its view (or an
+    orthographic height scaled) until the nodes whole in ``camera``'s own view at ``from_aspect`` fill
+    ``margin`` of a panel of ``to_aspect`` — a mesh fills its panel instead of a third of the width the
+    whole window showed. ``volumes``: each node's (world centre, radius, (8, 3) box corners), as
+    ``Scene.bounding_volumes``; a node only partly in view (a floor under everything) does not count;
+    with none whole, or intrinsics, ``widened``. Never farther back than ``widened``."""
+    from dataclasses import replace
+
+    wide = widened(camera, from_aspect, to_aspect)
+    if camera.has_intrinsics or not volumes:
+        return wide
+    whole = _volume_k(camera, volumes, from_aspect, 1.0) <= 1.0
+    if not whole.any():
+        return wide
+    k = float(_volume_k(camera, volumes, to_aspect, margin)[whole].max())
+    eye, target = np.asarray(camera.eye, dtype=np.float64), np.asarray(camera.target, dtype=np.float64)
+    if camera.projection == "orthographic":
+        k_wide = wide.ortho_height / camera.ortho_height
+        return replace(camera, ortho_height=camera.ortho_height * min(max(k, 0.25), k_wide))
+    k = min(max(k, 0.25), float(np.linalg.norm(np.subtract(wide.eye, target)) / np.linalg.norm(eye - target)))
+    moved = replace(camera, eye=tuple(target + (eye - target) * k), far=camera.far * max(k, 1.0))
+    # Moved in, what the fit holds must stay beyond the near plane (the eye is outside each whole sphere).
+    forward = moved.forward()
+    nearest = min(
+        float(np.dot(np.asarray(v[0], dtype=np.float64) - moved.eye, forward)) - v[1]
+        for v, w in zip(volumes, whole, strict=True)
+        if w
+    )
+    return replace(moved, near=min(camera.near, max(nearest * 0.5, camera.near * 1e-3)))

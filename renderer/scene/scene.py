@@ -275,6 +275,20 @@ class Scene:
         centre = (lo + hi) / 2.0
         return centre, max(float(np.linalg.norm(p - centre, axis=1).max()) for p in points)
 
+    def bounding_volumes(self) -> list[tuple[np.ndarray, float, np.ndarray]]:
+        """Per drawable, in drawables() order, two bounds of its mesh in world space: (the centre and
+        radius of its bounding sphere, the radius scaled by the largest stretch; the eight corners of
+        its model-space box). Each holds every vertex; a fit may use the tighter."""
+        out = []
+        for node, world in self.drawables():
+            centre, radius = node.mesh.bounding_sphere
+            lo, hi = node.mesh.positions.min(axis=0), node.mesh.positions.max(axis=0)
+            corners = np.array([[(lo, hi)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
+            stretch = float(np.linalg.norm(world[:3, :3], ord=2))
+            where = transforms.transform_points(world, np.vstack([centre[None], corners]))
+            out.append((where[0], radius * stretch, where[1:]))
+        return out
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of all meshes (float64)."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)

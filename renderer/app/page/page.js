@@ -229,6 +229,93 @@
 
   const bytes = (b64) => Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
 
+  // --- side by side: each panel's camera, as renderer/scene/camera.py widened and fitted ------------
+
+  function widened(cam, fromAspect, toAspect) {
+    const k = fromAspect / toAspect;
+    if (k <= 1 || cam.fx !== null) return cam;
+    if (cam.projection === "orthographic") return { ...cam, ortho_height: cam.ortho_height * k };
+    return { ...cam, eye: add(cam.target, mul(sub(cam.eye, cam.target), k)), far: cam.far * k };
+  }
+
+  // The factor the eye's distance (an orthographic height) may be scaled by with the sphere (radius 0:
+  // a point) inside `margin` of a view of `aspect` (camera.py _extent_k).
+  function extentK(cam, centre, radius, aspect, margin) {
+    const v = lookAt(cam.eye, cam.target, cam.up);
+    const d = sub(centre, cam.eye);
+    const [x, y, z] = [0, 1, 2].map((r) => v[r * 4] * d[0] + v[r * 4 + 1] * d[1] + v[r * 4 + 2] * d[2]);
+    if (cam.projection === "orthographic") {
+      const h = (cam.ortho_height / 2) * margin;
+      return Math.max((Math.abs(x) + radius) / (h * aspect), (Math.abs(y) + radius) / h);
+    }
+    const t = Math.tan(radians(cam.fov_y) / 2);
+    const [tx, ty] = [t * aspect * margin, t * margin];
+    const needed = Math.max((Math.abs(x) + radius * Math.sqrt(1 + tx * tx)) / tx, (Math.abs(y) + radius * Math.sqrt(1 + ty * ty)) / ty);
+    return 1 + (needed + z) / norm(sub(cam.eye, cam.target));
+  }
+
+  // A node's k for the tighter of its two bounds: its sphere, its box's eight corners (_volume_k).
+  const volumeK = (cam, [c, r, corners], aspect, margin) =>
+    Math.min(extentK(cam, c, r, aspect, margin), Math.max(...corners.map((p) => extentK(cam, p, 0, aspect, margin))));
+
+  function fitted(cam, volumes, fromAspect, toAspect, margin = 0.92) {
+    const wide = widened(cam, fromAspect, toAspect);
+    const whole = volumes.filter((v) => volumeK(cam, v, fromAspect, 1) <= 1);
+    if (cam.fx !== null || whole.length === 0) return wide;
+    const k = Math.max(...whole.map((v) => volumeK(cam, v, toAspect, margin)));
+    if (cam.projection === "orthographic") return { ...cam, ortho_height: cam.ortho_height * Math.min(Math.max(k, 0.25), wide.ortho_height / cam.ortho_height) };
+    const kk = Math.min(Math.max(k, 0.25), norm(sub(wide.eye, cam.target)) / norm(sub(cam.eye, cam.target)));
+    const moved = { ...cam, eye: add(cam.target, mul(sub(cam.eye, cam.target), kk)), far: cam.far * Math.max(kk, 1) };
+    const v = lookAt(moved.eye, moved.target, moved.up);
+    const forward = [-v[8], -v[9], -v[10]];
+    const nearest = Math.min(...whole.map(([c, r]) => dot(sub(c, moved.eye), forward) - r));
+    return { ...moved, near: Math.min(cam.near, Math.max(nearest * 0.5, cam.near * 1e-3)) };
+  }
+
+  // Byte offsets in the Model block (renderer/shading/uniforms.py MODEL; the page data carries only the
+  // blocks the script fills, and tests/test_web.py checks these against the Python layout).
+  const MODEL_OFFSETS = { linear_from_model: 0, translation_high: 128, translation_low: 144 };
+
+  // Each node's two bounds in world space (Scene.bounding_volumes): its own mesh's bounding sphere (box
+  // centre, farthest vertex) and box corners, through the node's Model block (linear part, translation).
+  function boundingVolumes() {
+    const step = DATA.steps.indexOf(0);
+    return DATA.nodes.map((node) => {
+      const v = new Float32Array(bytes(DATA.meshes[node.meshes[step]].smooth.vertices).buffer);
+      const lo = [Infinity, Infinity, Infinity];
+      const hi = [-Infinity, -Infinity, -Infinity];
+      for (let i = 0; i < v.length; i += 6)
+        for (let k = 0; k < 3; k++) {
+          lo[k] = Math.min(lo[k], v[i + k]);
+          hi[k] = Math.max(hi[k], v[i + k]);
+        }
+      const c = mul(add(lo, hi), 0.5);
+      let r = 0;
+      for (let i = 0; i < v.length; i += 6) r = Math.max(r, norm(sub([v[i], v[i + 1], v[i + 2]], c)));
+      const m = new Float32Array(bytes(node.model_block).buffer);
+      const at = (field, k) => m[MODEL_OFFSETS[field] / 4 + k];
+      // column-major: element (row, col) of linear_from_model at col * 4 + row
+      const a = [0, 1, 2].map((row) => [0, 1, 2].map((col) => at("linear_from_model", col * 4 + row)));
+      const world = (p) => [0, 1, 2].map((row) => dot(a[row], p) + at("translation_high", row) + at("translation_low", row));
+      const corners = [...Array(8).keys()].map((i) => world([0, 1, 2].map((k) => ((i >> k) & 1 ? hi : lo)[k])));
+      return [world(c), r * spectralNorm(a), corners];
+    });
+  }
+
+  // The largest singular value of a 3×3 (the largest stretch), by power iteration on AᵀA.
+  function spectralNorm(a) {
+    const ata = [0, 1, 2].map((i) => [0, 1, 2].map((j) => a[0][i] * a[0][j] + a[1][i] * a[1][j] + a[2][i] * a[2][j]));
+    let x = [1, 0.7, 0.3];
+    let s = 0;
+    for (let it = 0; it < 60; it++) {
+      const y = ata.map((row) => dot(row, x));
+      s = norm(y);
+      if (s === 0) return 0;
+      x = mul(y, 1 / s);
+    }
+    return Math.sqrt(s);
+  }
+
   // --- state -------------------------------------------------------------------------------------
 
   const initialModel = params.get("model") || DATA.model || "scene";
@@ -376,6 +463,7 @@
       });
       return { ...node, materialBytes, materialBuffer, group };
     });
+    const volumes = boundingVolumes();
 
     // The variant a node's draw uses under a model: the models' rules are in the table, not here.
     const variantOf = (node, model) => DATA.variant_of[model][node.interpolation][node.texture !== null ? "textured" : "plain"];
@@ -436,7 +524,8 @@
       panels.forEach(([model, i]) => {
         const [vx, vw] = state.model === "compare" ? [i * third, third] : [0, width];
         // One pass per panel, each with its own aspect: the camera block is written before each submit.
-        device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(state.camera, [vw, height]));
+        const cam = state.model === "compare" ? fitted(state.camera, volumes, width / height, vw / height) : state.camera;
+        device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(cam, [vw, height]));
         const encoder = device.createCommandEncoder({ label: "frame encoder" });
         const pass = encoder.beginRenderPass({
           label: "frame pass",
@@ -477,7 +566,20 @@
     const statusLine = document.getElementById("status");
     const captions = document.getElementById("captions");
 
+    // Side by side: a label per panel and a divider between panels, over the canvas (as the demo's).
+    const panelBox = document.getElementById("panels");
+    function showPanels() {
+      const compare = state.model === "compare";
+      panelBox.hidden = !compare;
+      const third = Math.floor(width / 3);
+      [...panelBox.children].forEach((panel, i) => {
+        panel.style.left = `${(i * third) / ratio}px`;
+        panel.style.width = `${third / ratio}px`;
+      });
+    }
+
     function showState() {
+      showPanels();
       radios.forEach((radio) => (radio.checked = radio.value === state.model));
       animate.checked = state.animate;
       tessellation.value = state.step;
@@ -633,7 +735,7 @@
     }
 
     // For tests and for reproducing a view from the console.
-    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, orbit, zoom, pan, data: DATA };
+    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, orbit, zoom, pan, fitted, boundingVolumes, MODEL_OFFSETS, data: DATA };
 
     showState();
     writeMaterials();
