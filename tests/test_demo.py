@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from PIL import Image
 
 from renderer.app.demo import Demo, parse_script
@@ -405,3 +406,17 @@ def test_profile_samples_the_float_image_and_marks_the_meshs_edges(display, tmp_
     assert jumps and max(jumps) < 0.02
     # The screenshot shows the plot under the image: a light panel in the bottom rows.
     assert _img(shot)[400 - plot_h + 5 :].mean() > 180
+
+
+def test_a_scanline_scene_runs_in_the_demo_and_refuses_what_it_cannot_do(display, tmp_path):
+    """A scene file with rasterizer = "scanline": the demo draws it (screen-space interpolation), and the
+    wireframe and interpolation keys say in one line why they do nothing there."""
+    scene = tmp_path / "scanline.toml"
+    scene.write_text(
+        'rasterizer = "scanline"\n' + (ROOT / "tests" / "scenes" / "torus_cube.toml").read_text()
+    )
+    shot = tmp_path / "scanline.png"
+    r = demo(display, f"key:w, key:i, key:2, screenshot:{shot}, quit", str(scene))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("no wireframe overlay") == 2
+    assert _img(shot).std() > 5  # something drawn

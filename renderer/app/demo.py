@@ -90,7 +90,9 @@ class Demo:
         self.fb_size = size  # the window's framebuffer once open (pan moves in units of its height)
         self.model: ShadingModel | None = None  # None: each node's own
         self.compare = self.animate = self.wireframe = False
-        self.interpolation = Interpolation.PERSPECTIVE
+        # A scene drawn by the scanline rasterizer (its file says so) interpolates in screen space only.
+        self.scanline = scene.rasterizer == "scanline"
+        self.interpolation = Interpolation.LINEAR if self.scanline else Interpolation.PERSPECTIVE
         self.dirty, self.running = True, True
         self.frame_ms = 0.0
         self.light_angle = 0.0
@@ -477,6 +479,8 @@ class Demo:
             self.compare = not self.compare
         elif k == "l":
             self.animate = not self.animate
+        elif k in ("i", "w") and self.scanline:
+            self.out("the scanline rasterizer interpolates in screen space and has no wireframe overlay")
         elif k == "i":
             linear = self.interpolation is Interpolation.LINEAR
             self.interpolation = Interpolation.PERSPECTIVE if linear else Interpolation.LINEAR
