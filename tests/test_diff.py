@@ -173,3 +173,28 @@ def test_a_huge_png_is_refused_from_its_header(capsys, tmp_path):
     (tmp_path / "huge.png").write_bytes(png)
     rc, _, err = run(capsys, "diff", tmp_path / "huge.png", tmp_path / "huge.png")
     assert rc == 1 and "60000x60000 is too large for FLIP" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("make", "kind"),
+    [
+        (lambda d: __import__("os").mkfifo(d / "t.png"), "a FIFO"),
+        (lambda d: (d / "t.png").symlink_to("/dev/zero"), "a character device"),
+        (lambda d: (d / "t.png").mkdir(), "a folder"),
+    ],
+)
+def test_a_fifo_device_or_folder_is_named_and_never_opened(tmp_path, make, kind):
+    """A FIFO without a writer would block any reader and /dev/zero never ends: both are judged from their
+    stat and refused in one line, in a child process with a timeout so a hang fails instead of blocking."""
+    Image.new("RGB", (4, 4)).save(tmp_path / "r.png")
+    make(tmp_path)
+    for pair in (("r.png", "t.png"), ("t.png", "r.png")):
+        r = subprocess.run(
+            [sys.executable, "-m", "renderer", "diff", *pair],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert r.returncode == 1 and r.stderr.count("\n") == 1, r.stderr
+        assert f"t.png: is {kind}" in r.stderr and "Traceback" not in r.stderr

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import paths
 
 
 @dataclass(frozen=True)
@@ -37,9 +38,18 @@ def _first_line(exc: BaseException) -> str:
 
 
 def _check_file(path: Path) -> None:
-    if not path.is_file():
-        raise ShadeError(f"{path}: no such image file")
-    if path.stat().st_size == 0:
+    """Judged by ``stat`` before anything opens the file, with the words ``paths.read_input`` uses: a FIFO
+    or a device would block a reader (or never end), so it is named and refused, not opened."""
+    try:
+        mode = path.stat()
+    except FileNotFoundError:
+        raise ShadeError(f"{path}: no such image file") from None
+    except OSError as exc:
+        raise ShadeError(f"{path}: cannot read image ({exc.strerror})") from None
+    kind = paths.not_regular(mode.st_mode)
+    if kind:
+        raise ShadeError(f"{path}: is {kind}, not a regular file")
+    if mode.st_size == 0:
         raise ShadeError(f"{path}: image file is empty")
 
 

@@ -146,7 +146,7 @@ _KINDS = (
 )
 
 
-def _not_regular(mode: int) -> str | None:
+def not_regular(mode: int) -> str | None:
     """What a non-regular file is (for the error line), or None for a regular file."""
     for test, what in _KINDS:
         if test(mode):
@@ -280,7 +280,7 @@ def _attempt(
         raise _Failure(
             f"unreadable: {exc.strerror}", f"{short(text)}: cannot read ({exc.strerror or exc})"
         ) from None
-    kind = _not_regular(st.st_mode)
+    kind = not_regular(st.st_mode)
     if kind:
         raise _Failure(f"not a regular file: {kind}", f"{short(text)}: is {kind}, not a regular file")
     try:
@@ -297,7 +297,7 @@ def _attempt(
 
 def _read_open(fd: int, path: Path, text: str, what: str, limit: int, confined: bool, empty_ok: bool):
     st = os.fstat(fd)
-    kind = _not_regular(st.st_mode)
+    kind = not_regular(st.st_mode)
     if kind:  # swapped for something else between the stat and the open
         raise _Failure(f"not a regular file: {kind}", f"{short(text)}: is {kind}, not a regular file")
     if confined and _confine.get() is not None:
