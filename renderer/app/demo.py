@@ -426,9 +426,6 @@ class Demo:
     def _title(self) -> None:
         self.canvas.set_title(self.title())
 
-    def _mark(self) -> None:
-        self.dirty = True
-
     # --- input ----------------------------------------------------------------------------------------
 
     def on_event(self, event: dict) -> None:

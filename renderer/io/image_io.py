@@ -207,13 +207,6 @@ def check_float_output(path) -> Path:
     return writer.check_output(path)
 
 
-def image_writer(image: np.ndarray, path, encode_srgb: bool = True):
-    """Content for the writer: a linear float (H, W, 4) image as 8-bit RGB in ``path``'s format."""
-    from PIL import Image
-
-    return pil_writer(Image.fromarray(to_8bit(image, encode_srgb), "RGB"), path)
-
-
 def npy_writer(image: np.ndarray):
     return lambda f: np.save(f, image.astype(np.float32, copy=False))
 

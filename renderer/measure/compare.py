@@ -108,19 +108,6 @@ def _scale_bar(width: int, vmax: float) -> Image.Image:
     return bar
 
 
-def contact_sheet(
-    scene: Scene,
-    size,
-    path: Path,
-    zoom: tuple[int, int, int, int] | None = None,
-    profile: tuple[float, float, float, float] | None = None,
-) -> dict:
-    """Render the panels and write the sheet to ``path`` (through the writer); returns the panel data."""
-    sheet, data = contact_sheet_image(scene, size, zoom, profile)
-    writer.write_file(path, pil_writer(sheet, path))
-    return data
-
-
 def contact_sheet_image(
     scene: Scene,
     size,

@@ -5,7 +5,6 @@ accurate) joined by a black line, its points ringed.
 """
 
 import math
-from pathlib import Path
 
 from PIL import Image, ImageDraw, ImageFont
 
@@ -84,15 +83,6 @@ def _panel(draw: ImageDraw.ImageDraw, x0: int, title: str, points: list[dict], t
             draw.ellipse([px - r, py - r, px + r, py + r], fill=colour)
         if p["pareto"]:
             draw.ellipse([px - 7, py - 7, px + 7, py + 7], outline=(0, 0, 0))
-
-
-def pareto_plot(results: list[dict], path: Path, time_key: str = "render_ms", note: str = "") -> None:
-    """Write the plot to ``path`` (through the one writer; format from the extension)."""
-    from renderer.io.image_io import pil_writer
-    from renderer.io.writer import write_file
-
-    img = pareto_image(results, time_key, note)
-    write_file(path, pil_writer(img, path))
 
 
 def pareto_image(results: list[dict], time_key: str = "render_ms", note: str = "") -> Image.Image:
