@@ -1,4 +1,4 @@
-"""Numerical stability: every case of the catalogue (renderer/stress.py) passes on this GPU, the fixes
+"""Numerical stability: every case of the catalogue (renderer/measure/stress.py) passes on this GPU, the fixes
 measurably matter (the same case with the fix switched off fails), and the real WGSL lighting function
 meets its documented fallbacks on hostile inputs.
 """

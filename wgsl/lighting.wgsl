@@ -1,5 +1,5 @@
 // The one local illumination model, used unchanged by flat, Gouraud and Phong; only where it is
-// evaluated differs. It is also written out in the README and mirrored in renderer/reference.py:
+// evaluated differs. It is also written out in the README and mirrored in renderer/oracle/reference.py:
 //
 //   colour = ke + Ia·ka + Σ fatt·Is·( kd·max(N·L, 0) + ks·max(N·H, 0)^n · [N·L > 0] )
 //   V = normalize(E − P), H = normalize(L + V)

@@ -4,7 +4,7 @@ a glTF's (or a multi-object OBJ's) node hierarchy, with one-line errors for ever
 Vertex normals (``normals``): ``auto`` (the default) uses the normals stored in the file when every one
 is finite and non-zero, else computes area-weighted normals with a 60° crease, so a CAD part keeps its
 sharp edges and a smooth scan stays smooth; ``file`` insists on stored normals; ``averaged``, ``area``,
-``angle`` and ``flat`` compute them (renderer/normals.py), with an optional crease angle.
+``angle`` and ``flat`` compute them (renderer/scene/normals.py), with an optional crease angle.
 
 Faces with a repeated vertex or exactly zero area are dropped (and counted in the notes): they cover no
 pixel and have no normal. Loaded files are cached per process by path, size, mtime and normal options

@@ -254,7 +254,8 @@ def layout(struct: Struct) -> dict:
 
 def wgsl_source() -> str:
     """The generated ``#include <uniforms>``: constants and structs, in dependency order."""
-    head = f"// Generated from renderer/uniforms.py: do not edit.\nconst MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"
+    head = "// Generated from renderer/shading/uniforms.py: do not edit.\n"
+    head += f"const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"
     return head + "\n".join(s.wgsl() for s in ALL)
 
 
