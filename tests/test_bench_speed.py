@@ -3,8 +3,7 @@ round by round, every side given the same workloads, and the workload identical 
 
 import numpy as np
 
-from renderer.measure import bench_speed
-from renderer.measure.peers import workload
+from renderer.measure import bench_speed, workload
 
 
 class FakeSide:

@@ -302,7 +302,7 @@ def test_each_panel_is_labelled_and_framed_as_the_offscreen_render(display, tmp_
 
 
 def test_help_overlay_appears_and_disappears(display, tmp_path):
-    from renderer.app.cli.demo import DEMO_KEYS
+    from renderer.app.demo_keys import DEMO_KEYS
     from renderer.io.text import text_box
 
     a, b, c = (tmp_path / f"{k}.png" for k in "abc")

@@ -1,4 +1,6 @@
-"""The architecture as a rule: which role folder of ``renderer/`` may import which (no GPU needed).
+"""The architecture as a rule: which role folder of ``renderer/`` may import which, no circle of imports,
+and no module importing from a folder nested inside its own (``app/cli/`` sits above ``app/``, as
+``measure/peers/`` above ``measure/``: the deeper folder uses the shallower, never the reverse). No GPU.
 
 Every ``import`` and ``from … import`` counts, also those inside functions (deferred for start-up time).
 """
@@ -69,8 +71,9 @@ def imports_of(source: str, module: str, is_package: bool = False) -> list[tuple
             base = node.module or ""
             if node.level:
                 base = ".".join(package[: len(package) - (node.level - 1)] + ([base] if base else []))
-            # `from renderer.io import image_io` imports the module renderer.io.image_io
-            found += [(node.lineno, f"{base}.{a.name}" if base.count(".") < 2 else base) for a in node.names]
+            # `from renderer.io import image_io` imports the module renderer.io.image_io; `from
+            # renderer.io.image_io import to_8bit` the module renderer.io.image_io (resolve() finds it).
+            found += [(node.lineno, f"{base}.{a.name}") for a in node.names]
     return found
 
 
@@ -95,6 +98,103 @@ def all_modules():
     # wgsl/ sits at the top level but is installed as renderer.wgsl: its loader is checked too.
     for path in sorted((ROOT / "wgsl").glob("*.py")):
         yield path, "renderer.wgsl" + ("" if path.stem == "__init__" else f".{path.stem}")
+
+
+# The console entry points start the command line: the only modules below app/cli/ that may import it.
+ENTRY_POINTS = {"renderer.__main__", "renderer.app.start"}
+
+
+def resolve(name: str, modules) -> str | None:
+    """The module an imported name lives in: the longest prefix of it that is one of ``modules``."""
+    parts = name.split(".")
+    while parts and ".".join(parts) not in modules:
+        parts.pop()
+    return ".".join(parts) or None
+
+
+def module_graph() -> dict[str, set[str]]:
+    """Each module of the package → the package's modules it imports."""
+    paths = {module: path for path, module in all_modules()}
+    graph = {}
+    for module, path in paths.items():
+        names = imports_of(path.read_text(), module, path.name == "__init__.py")
+        graph[module] = {resolve(n, paths) for _, n in names} - {None, module}
+    return graph
+
+
+def circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected parts of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while not part or part[-1] != v:
+                part.append(stack.pop())
+            if len(part) > 1:
+                found.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def folder_of(module: str, packages: set[str]) -> str:
+    return module if module in packages else module.rsplit(".", 1)[0]
+
+
+def upward(graph: dict[str, set[str]], packages: set[str]) -> list[str]:
+    """Imports from a module into a folder nested inside its own folder (renderer/'s own modules, the
+    facade over every role, and the entry points excepted)."""
+    bad = []
+    for module, targets in sorted(graph.items()):
+        here = folder_of(module, packages)
+        if here == "renderer" or module in ENTRY_POINTS:
+            continue
+        for target in sorted(targets):
+            if folder_of(target, packages).startswith(here + "."):
+                bad.append(f"{module} imports {target}, from a folder above its own")
+    return bad
+
+
+def _packages() -> set[str]:
+    return {module for path, module in all_modules() if path.name == "__init__.py"}
+
+
+def test_no_circle_of_imports():
+    found = circles(module_graph())
+    assert not found, "circles of imports: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+def test_no_import_into_a_folder_above_its_own():
+    bad = upward(module_graph(), _packages())
+    assert not bad, "\n".join(bad)
+
+
+def test_the_graph_rules_catch_what_they_name():
+    graph = {"r.a.x": {"r.a.y"}, "r.a.y": {"r.a.z"}, "r.a.z": {"r.a.x"}, "r.a.w": {"r.a.x"}}
+    assert circles(graph) == [["r.a.x", "r.a.y", "r.a.z"]]
+    assert circles({"r.a.x": {"r.a.y"}, "r.a.y": set()}) == []
+    packages = {"r.a", "r.a.cli"}
+    assert upward({"r.a.job": {"r.a.cli.common"}}, packages) == [
+        "r.a.job imports r.a.cli.common, from a folder above its own"
+    ]
+    assert upward({"r.a.cli.common": {"r.a.job"}, "r.a.cli": {"r.a.cli.common"}}, packages) == []
+    assert resolve("renderer.io.image_io.to_8bit", {"renderer.io", "renderer.io.image_io"}) == (
+        "renderer.io.image_io"
+    )
 
 
 def test_the_layering_holds():

@@ -79,7 +79,7 @@ def batch_process(job_file: Path, folder: Path, workers: int | None) -> dict:
 
 STAGE_FUNCTIONS = {
     # stage -> (file suffix, function) whose cumulative time in the profile is that stage; disjoint calls.
-    "load (scene, options)": [("app/cli/common.py", "load_input"), ("scene/orbit.py", "orbit")],
+    "load (scene, options)": [("app/inputs.py", "load_input"), ("scene/orbit.py", "orbit")],
     "render (uniforms, pipelines, draw, submit)": [("gpu/frame.py", "render")],
     "readback (GPU wait + copy to NumPy)": [("gpu/offscreen.py", f) for f in ("read", "read_display")],
     "encode + write (PNG deflate, file)": [

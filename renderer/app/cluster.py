@@ -13,7 +13,7 @@ import socket
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
-from renderer.app.cli.common import MAX_WORKERS
+from renderer.app.limits import MAX_WORKERS
 from renderer.errors import ShadeError
 
 DASHBOARD_PORT = 8787

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from renderer.app.demo_keys import DEMO_KEYS
 from renderer.errors import ShadeError
 from renderer.measure.profile import summary_lines
 from renderer.scene import orbit as orbit_math
@@ -293,8 +294,6 @@ class Demo:
         else:
             self.overlay.remove("plot")
         if self.help_visible:
-            from renderer.app.cli.demo import DEMO_KEYS
-
             lines = ["shade demo: keys and mouse (H hides this)", "", *DEMO_KEYS.splitlines()]
             box = text_box(lines, size=13, background=(0, 0, 0, 225), pad=10)
             box = box[: max(1, h - 8), : max(1, w - 8)]
@@ -488,8 +487,6 @@ class Demo:
         elif k == "s":
             self._pending_screenshot = self.screenshot_name()
         elif k == "h":
-            from renderer.app.cli.demo import DEMO_KEYS
-
             self.help_visible = not self.help_visible
             self.out(DEMO_KEYS)
         elif k == "p":

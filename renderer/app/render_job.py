@@ -124,7 +124,7 @@ def render_job(job: Job, write: bool = True) -> JobResult:
 def _render_job(job: Job, write: bool) -> JobResult:
     from types import SimpleNamespace
 
-    from renderer.app.cli.common import apply_camera_options, apply_rasterizer_options, load_input
+    from renderer.app.inputs import apply_camera_options, apply_rasterizer_options, load_input
     from renderer.scene.materials import Interpolation, ShadingModel
 
     clock = [time.perf_counter()]
@@ -262,7 +262,7 @@ def _group_scenes(jobs: list[Job]) -> tuple[dict, dict]:
     from dataclasses import replace
     from types import SimpleNamespace
 
-    from renderer.app.cli.common import apply_camera_options, load_input
+    from renderer.app.inputs import apply_camera_options, load_input
 
     first = jobs[0]
     base = load_input(None if first.input is None else Path(first.input), first.normals, first.crease,

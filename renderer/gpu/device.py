@@ -98,3 +98,10 @@ def get_device():
 def adapter_summary() -> str:
     info = get_device().adapter.info
     return f"{info['device']} ({info['backend_type']}, {info['description']})"
+
+
+def gpu_reason(exc: BaseException) -> str:
+    """The telling line of a wgpu error (its first line is often just "Validation Error")."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    telling = [line for line in lines if "memory" in line.lower()] or lines[-1:] or [type(exc).__name__]
+    return telling[0][:160]

@@ -18,6 +18,7 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
+from renderer.gpu.device import gpu_reason
 from renderer.scene import memory
 from renderer.scene.meshes import Mesh, face_normals
 from renderer.shading.variants import VertexLayout
@@ -113,8 +114,6 @@ def upload(device, mesh: Mesh, layout: VertexLayout, label: str) -> GpuMesh:
     except MemoryError:
         raise ShadeError(f"{label}: out of memory building the vertex buffers; use a coarser mesh") from None
     except wgpu.GPUError as exc:
-        from renderer.gpu.offscreen_render import gpu_reason
-
         raise ShadeError(f"{label}: the GPU could not allocate vertex buffers ({gpu_reason(exc)})") from None
 
 

@@ -14,6 +14,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.gpu.device import gpu_reason
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.scene import Scene
 
@@ -60,13 +61,6 @@ def target_memory(device, size: tuple[int, int], msaa: int, display: bool = Fals
         colour = texel * msaa + (texel if msaa > 1 else 0)  # MSAA adds a resolve texture
         parts["render target"] = (colour + 4 * msaa) * w * h  # + depth32float per sample
     return parts
-
-
-def gpu_reason(exc: BaseException) -> str:
-    """The telling line of a wgpu error (its first line is often just "Validation Error")."""
-    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    telling = [line for line in lines if "memory" in line.lower()] or lines[-1:] or [type(exc).__name__]
-    return telling[0][:160]
 
 
 def new_target(

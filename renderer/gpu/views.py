@@ -268,7 +268,7 @@ _targets: dict = {}
 def view_targets(renderer, size, batch: int, display: bool, srgb: bool = True, ring: int = DEFAULT_RING):
     """The process's ViewTargets for these settings, kept for the next call (the last one only: a batch
     of 16 float views at 1080p is 0.5 GiB), refused with the numbers when they cannot fit."""
-    from renderer.gpu.offscreen_render import gpu_reason
+    from renderer.gpu.device import gpu_reason
     from renderer.scene import memory
 
     key = (size, batch, display, srgb, ring)

@@ -1,4 +1,4 @@
-"""``shade bench speed``: warm frames of the one workload (renderer/measure/peers/workload.py: an icosphere
+"""``shade bench speed``: warm frames of the one workload (renderer/measure/workload.py: an icosphere
 with smooth normals under one point light, or one triangle for the fixed cost) for each model, size and
 readback — ``display`` (8-bit sRGB, what a PNG needs) and ``float`` (linear float32, what measuring
 needs) — and, with ``--peers``, the same workloads through the moderngl peer, a raw wgpu-py loop (the floor
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.measure.peers import workload
-from renderer.measure.peers.serve import WARMUP, peak_rss_mib
+from renderer.measure import workload
+from renderer.measure.serve import WARMUP, peak_rss_mib
 from renderer.scene.camera import Camera
 from renderer.scene.lights import PointLight
 from renderer.scene.materials import Material, ShadingModel

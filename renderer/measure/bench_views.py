@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from renderer.measure import workload
 from renderer.measure.bench_speed import PEERS, PeerProcess, workload_scene
-from renderer.measure.peers import workload
 from renderer.scene.materials import ShadingModel
 from renderer.scene.orbit import orbit
 
@@ -226,7 +226,7 @@ def layouts(size=(256, 256), views: int = 64, subdivisions: int = 5, batch: int 
 def turntable_memory(shade_turntable, frames: int, size=(256, 256), subdivisions: int = 5, at=1000) -> dict:
     """Peak resident memory (VmHWM) of this process after frame ``at`` and after the last frame of a
     ``frames``-frame turntable of the sphere (written to a temporary folder)."""
-    from renderer.measure.peers.serve import peak_rss_mib
+    from renderer.measure.serve import peak_rss_mib
 
     marks: dict[int, float] = {}
 

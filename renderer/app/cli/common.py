@@ -5,6 +5,12 @@ import math
 import sys
 from pathlib import Path
 
+# Re-exported (the commands use them as common.<name>); they live in the application layer, which
+# batch jobs share without importing the command line.
+from renderer.app.inputs import apply_camera_options as apply_camera_options
+from renderer.app.inputs import apply_rasterizer_options as apply_rasterizer_options
+from renderer.app.inputs import load_input as load_input
+from renderer.app.limits import MAX_WORKERS as MAX_WORKERS
 from renderer.errors import ShadeError
 
 
@@ -80,10 +86,6 @@ def msaa(text: str) -> int:
     return int(text)
 
 
-# The most worker processes a local Dask cluster may have (--workers of batch and bench accuracy).
-MAX_WORKERS = 1024
-
-
 def count(low: int = 1, high: int | None = None):
     """An integer option in low..high (``high`` None: no upper bound)."""
 
@@ -146,80 +148,6 @@ def choices(allowed: list[str]):
     return parse
 
 
-def load_input(
-    path: Path | None,
-    normals: str = "auto",
-    crease: float | None = None,
-    confine: Path | None = None,
-    size: tuple[int, int] | None = None,
-):
-    """INPUT as a Scene: the default scene, a scene file, or a mesh file framed for ``size`` (the size it
-    will be rendered at, when not its default: a portrait image must not crop the sides). ``confine``: the
-    folder every mesh a scene file names must resolve inside (``--confine``)."""
-    from renderer.io.paths import confined_root, confinement, show
-    from renderer.io.scene_file import frame_for_size
-
-    if path is not None and "\0" in str(path):
-        raise ShadeError(f"{show(str(path))}: a path cannot contain a NUL byte")
-    if confine is not None:
-        confine = confined_root(confine)
-    with confinement(confine):
-        scene = _load_input(path, normals, crease, confine)
-    if size:
-        frame_for_size(scene, size)
-    return scene
-
-
-def _load_input(path: Path | None, normals: str, crease: float | None, confine: Path | None):
-    from renderer.io import scene_file
-    from renderer.io.mesh_files import SUFFIXES
-    from renderer.io.paths import short
-
-    sample = _sample(path)
-    if sample is not None:
-        scene = _load_input(sample, normals, crease, confine)
-        if len(path.parts) > 1:  # meshes/spot.obj outside a checkout: say which file was read
-            scene.notes.append(f"{short(path)}: no such file here; read the sample mesh {short(sample)}")
-        return scene
-    if path is None or path.suffix.lower() == ".toml":
-        if path is None:
-            scene = scene_file.load_default_scene()
-        else:
-            scene = scene_file.load_scene_file(path, confine=confine)
-        if normals != "auto" or crease is not None:
-            scene.notes.append(
-                "--normals and --crease apply to a mesh-file INPUT; in a scene file set "
-                "normals and crease per node"
-            )
-        return scene
-    if path.suffix.lower() in SUFFIXES:
-        if crease is not None and not 0 < crease <= 180:
-            raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
-        return scene_file.scene_for_mesh(path, normals, crease)
-    if not path.exists():
-        if not path.suffix and len(path.parts) == 1:  # a shipped scene's name: `shade demo three_colours`
-            if str(path) not in scene_file.packaged_scenes():
-                from renderer.io import samples
-
-                scenes, meshes = ", ".join(scene_file.packaged_scenes()), ", ".join(samples.samples())
-                raise ShadeError(
-                    f"{short(path)}: no such file, nor a built-in scene ({scenes}) or sample mesh ({meshes})"
-                )
-            return scene_file.load_packaged_scene(str(path))
-        raise ShadeError(f"{short(path)}: no such file")
-    raise ShadeError(f"{short(path)}: not a scene (.toml) or mesh file ({', '.join(sorted(SUFFIXES))})")
-
-
-def _sample(path: Path | None) -> Path | None:
-    """The sample mesh an INPUT names when it is not a file: ``spot``, or ``meshes/spot.obj`` after a wheel
-    install (a built-in scene's name wins: ``default``, ``three_colours``)."""
-    from renderer.io import samples, scene_file
-
-    if path is None or path.exists() or (len(path.parts) == 1 and str(path) in scene_file.packaged_scenes()):
-        return None
-    return samples.find(path)
-
-
 def progress(message: str) -> None:
     """A status line on a terminal's stderr, rewritten in place; nothing when stderr is a file or pipe."""
     if sys.stderr.isatty():
@@ -276,31 +204,6 @@ def add_camera_options(p) -> None:
     )
 
 
-def apply_camera_options(scene, args) -> None:
-    """Apply --fov, then --view (framing with that field of view), then --eye/--target/--up; checked
-    before any rendering."""
-    from dataclasses import replace
-
-    from renderer.io.scene_file import fit_depth_range, frame
-
-    cam = scene.camera
-    if args.fov is not None:  # in [0.01, 179]: checked by the parser
-        cam = replace(cam, fov_y=args.fov, projection="perspective", fx=None, fy=None, cx=None, cy=None)
-    scene.camera = cam
-    if args.view is not None:
-        if not scene.drawables():
-            raise ShadeError("--view frames the scene's meshes, and this scene has none")
-        frame(scene, args.view)
-    changes = {k: tuple(getattr(args, k)) for k in ("eye", "target", "up") if getattr(args, k) is not None}
-    if changes:
-        scene.camera = replace(scene.camera, **changes)
-        fit_depth_range(scene)  # the framing's near/far were chosen for its own eye
-    try:
-        scene.camera.validate()
-    except ShadeError as exc:
-        raise ShadeError(f"camera options: {exc}") from None
-
-
 def add_rasterizer_options(p) -> None:
     """--rasterizer and --scanline-mode (render and batch): which rasterizer draws, docs/scanline.md."""
     from renderer.scene.rasterizer import Rasterizer, ScanlineMode
@@ -318,13 +221,3 @@ def add_rasterizer_options(p) -> None:
         help="how the scanline rasterizer steps its values: incremental, the slide's I += C (default), or "
         "direct, each row and pixel from the edge constants",
     )
-
-
-def apply_rasterizer_options(scene, rasterizer: str | None, scanline_mode: str | None) -> None:
-    """Set what --rasterizer/--scanline-mode (or a job's keys) say on the scene; None keeps the scene's."""
-    from renderer.scene.rasterizer import Rasterizer, ScanlineMode
-
-    if rasterizer is not None:
-        scene.rasterizer = Rasterizer(rasterizer)
-    if scanline_mode is not None:
-        scene.scanline_mode = ScanlineMode(scanline_mode)

@@ -4,12 +4,7 @@ import argparse
 from pathlib import Path
 
 from renderer.app.cli import common
-
-DEMO_KEYS = """keys: 1 2 3 flat / Gouraud / Phong · C side by side · L animate the light · + - tessellation
-      I Gouraud perspective/linear · W wireframe · P profile view · S screenshot · H this help · Esc quit
-mouse: drag to orbit · scroll to zoom · right-drag or shift-drag to pan
-       in the profile view (P): drag a line across the image; the plot under it shows the linear
-       luminance along it, the mesh edges it crosses (grey) and the C0 and C1 jump at each"""
+from renderer.app.demo_keys import DEMO_KEYS
 
 
 def add_parser(sub) -> None:

@@ -10,8 +10,8 @@ GL_FRAMEBUFFER_SRGB on (``readback: display``). Run as its own process (serve.py
 
 import numpy as np
 
-from renderer.measure.peers import workload
-from renderer.measure.peers.serve import main
+from renderer.measure import workload
+from renderer.measure.serve import main
 
 LIGHTING = """
 uniform vec3 eye;

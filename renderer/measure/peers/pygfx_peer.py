@@ -10,8 +10,8 @@ with supersampling and anti-aliasing off, back faces culled (``side="front"``), 
 
 import numpy as np
 
-from renderer.measure.peers import workload
-from renderer.measure.peers.serve import main
+from renderer.measure import workload
+from renderer.measure.serve import main
 
 
 class PygfxSide:

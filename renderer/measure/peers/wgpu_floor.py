@@ -11,8 +11,8 @@ shade itself.
 
 import numpy as np
 
-from renderer.measure.peers import workload
-from renderer.measure.peers.serve import main
+from renderer.measure import workload
+from renderer.measure.serve import main
 
 WGSL = """
 struct U { clip_from_world: mat4x4f, eye: vec4f, light: vec4f, ambient: vec4f, kd: vec4f, ks: vec4f }
