@@ -53,4 +53,5 @@ nav:
       - Numerical stability: stability.md
       - The cold start: cffi-cold-start.md
       - Shader variants: shader-variants.md
+      - The wgpu-py floor and moderngl: floor-vs-moderngl.md
   - Contributing: contributing.md
