@@ -332,3 +332,31 @@ def normals_effect(results: list[Result]) -> dict:
 
 def as_dicts(results: list[Result]) -> list[dict]:
     return [asdict(r) for r in results]
+
+
+def _render_row(row: dict, size: tuple[int, int]) -> np.ndarray:
+    """The display frame of one table row's configuration, re-rendered."""
+    from renderer.gpu.offscreen_render import get_renderer
+
+    study = STUDIES[row["surface"]]
+    normals = NORMALS[0] if row["normals"] == "face" else row["normals"]
+    scene = study_scene(study, row["shape"], row["params"], normals)
+    renderer = get_renderer()
+    offscreen = _offscreen(renderer, size)
+    v = VARIANTS[row["variant"]]
+    renderer.render(scene, offscreen.target, model=v.model, interpolation=v.interpolation)
+    image = offscreen.read()
+    renderer.forget(scene.roots[0])
+    return image
+
+
+def add_flip(table: dict, ppd: float = FLIP_PPD, progress=lambda i, n: None) -> dict:
+    """``table`` (a ``shade bench accuracy`` JSON document) with ``flip`` set on every result and
+    ``meta["flip_ppd"]``; every other figure is left as it was."""
+    w, h = (int(v) for v in table["meta"]["size"].split("x"))
+    results = table["results"]
+    for i, row in enumerate(results):
+        row["flip"] = display_flip(_render_row(row, (w, h)), _exact(row["surface"], (w, h)), ppd)
+        progress(i + 1, len(results))
+    table["meta"]["flip_ppd"] = ppd
+    return table

@@ -3,8 +3,9 @@ exact image's, at a viewing distance (default 67 pixels per degree) — what ``s
 column, its Pareto front by perceived error, ``--error-budget flip:E`` and the README's claims use.
 
 Both images are compared as a viewer sees them: the 8-bit sRGB display image (the PNG), the whole frame
-(background included: it is part of what is seen, and equal in both). ``add_flip`` fills the figures into
-a table measured before the column existed, re-rendering each configuration once and changing nothing else.
+(background included: it is part of what is seen, and equal in both). ``accuracy.add_flip`` fills the
+figures into a table measured before the column existed (it re-renders the study's configurations, so it
+lives with the study: this module imports nothing of it).
 """
 
 import math
@@ -24,37 +25,6 @@ def display_flip(image: np.ndarray, exact: np.ndarray, ppd: float = FLIP_PPD) ->
     from renderer.io.image_io import to_8bit
 
     return flip(to_8bit(exact), to_8bit(image), ppd=ppd, magma=False).mean
-
-
-def _render(row: dict, size: tuple[int, int]) -> np.ndarray:
-    from renderer.gpu.offscreen_render import get_renderer
-    from renderer.measure import accuracy
-    from renderer.measure.variants import VARIANTS
-
-    study = accuracy.STUDIES[row["surface"]]
-    normals = accuracy.NORMALS[0] if row["normals"] == "face" else row["normals"]
-    scene = accuracy.study_scene(study, row["shape"], row["params"], normals)
-    renderer = get_renderer()
-    offscreen = accuracy._offscreen(renderer, size)
-    v = VARIANTS[row["variant"]]
-    renderer.render(scene, offscreen.target, model=v.model, interpolation=v.interpolation)
-    image = offscreen.read()
-    renderer.forget(scene.roots[0])
-    return image
-
-
-def add_flip(table: dict, ppd: float = FLIP_PPD, progress=lambda i, n: None) -> dict:
-    """``table`` (a ``shade bench accuracy`` JSON document) with ``flip`` set on every result and
-    ``meta["flip_ppd"]``; every other figure is left as it was."""
-    from renderer.measure import accuracy
-
-    w, h = (int(v) for v in table["meta"]["size"].split("x"))
-    results = table["results"]
-    for i, row in enumerate(results):
-        row["flip"] = display_flip(_render(row, (w, h)), accuracy._exact(row["surface"], (w, h)), ppd)
-        progress(i + 1, len(results))
-    table["meta"]["flip_ppd"] = ppd
-    return table
 
 
 def pareto_by_flip(rows: list[dict]) -> set[int]:
