@@ -315,7 +315,7 @@ class Scanline:
                 cp.set_bind_group(2, draw.mesh_group)
                 _dispatch(cp, draw.triangle_count)
         cp.end()
-        from renderer.gpu.frame import begin_frame_pass
+        from renderer.gpu.frame_pass import begin_frame_pass
 
         rp = begin_frame_pass(encoder, target, scene.background, clear, True, viewport)
         rp.set_pipeline(self._present(target.color_format, outputs))
