@@ -638,6 +638,8 @@ class Demo:
                 if self.script:
                     self._run_script_step()
         finally:
+            if getattr(self, "surface", None) is not None:
+                self.surface.release()
             self.canvas.close()
             glfw.terminate()
 

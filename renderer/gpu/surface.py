@@ -56,5 +56,17 @@ class CanvasTarget:
         order = [2, 1, 0] if self.format.startswith("bgra") else [0, 1, 2]
         return np.ascontiguousarray(texels[..., order])
 
+    def release(self) -> None:
+        """Before the window goes: unconfigure the surface, so no surface texture outlives the native
+        window it draws into (the demo's process once crashed with SIGSEGV after its last frame, at
+        exit, under heavy load; not reproduced in 36 runs since, so this is a precaution, not a proven
+        fix). wgpu-py 0.32's queue.on_submitted_work_done_sync does not match wgpu-native's callback
+        type, so no wait for the queue here."""
+        self.context.unconfigure()
+        if self.depth is not None:
+            self.depth.destroy()
+        self.texture = self.depth = None
+        self.size = (0, 0)
+
     def present(self) -> None:
         """Nothing to do: rendercanvas presents when the draw function returns."""
