@@ -17,7 +17,7 @@ from renderer.errors import ShadeError
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
-from renderer.scene import checks
+from renderer.scene import checks, memory
 from renderer.scene.camera import PROJECTIONS, Camera, view_direction
 from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
 from renderer.scene.materials import Interpolation, Material, ShadingModel
@@ -30,6 +30,13 @@ from renderer.scene.textures import WRAP_MODES
 # colours, intensities and shininess in [0, 1e6], sides up to 16384.
 COORD_MAX, COLOUR_MAX, MAX_SIZE = checks.COORD_MAX, checks.COLOUR_MAX, checks.MAX_SIZE
 MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 MiB
+# ``copies`` places a node many times without a table each: at most as many nodes as the largest scene
+# file could write out (a million), and what they take is estimated before any is made.
+MAX_COPIES = 1_000_000
+# Bytes one copied node takes in this process (its Node, Material, transform tuples and the name; the
+# mesh is shared): tracemalloc over 100,000 copies measured a peak of 1.1 KiB each, rounded up for
+# the renderer's per-node uniforms and draw records made at the first frame.
+NODE_BYTES = 4096
 
 
 class _Table:
@@ -354,12 +361,93 @@ def _mesh(t: _Table, base: Path, confine: Path | None = None):
         raise t.error("mesh", str(exc)) from None
 
 
+def _copies(t: _Table, translate: tuple[float, ...], placed: int) -> list[tuple[float, ...]] | None:
+    """``copies = { grid = [nx, ny, nz], spacing = [dx, dy, dz] }`` or ``copies = { translations =
+    [[x, y, z], ...] }``: each copy's translate (the node's own plus the offset; a grid runs x fastest),
+    or None without the key. ``placed``: copies already made in this scene. Counts and memory are
+    checked before any copy is made."""
+    if not t.has("copies"):
+        return None
+    c = t.table("copies")
+    if c.has("grid") == c.has("translations"):
+        raise c.error(
+            "grid", "give either grid = [nx, ny, nz] with spacing, or translations = [[x, y, z], ...]"
+        )
+    if c.has("grid"):
+        grid = c.raw("grid")
+        if not (isinstance(grid, list) and len(grid) == 3 and all(type(n) is int for n in grid)):
+            raise c.error("grid", f"expected [nx, ny, nz] integers, got {show(grid)}")
+        if min(grid) < 1:
+            raise c.error("grid", f"each count must be at least 1, got {show(grid)}")
+        if not c.has("spacing"):
+            raise c.error("spacing", "missing: a grid needs spacing = [dx, dy, dz]")
+        spacing = c.vector("spacing", None)
+        count = grid[0] * grid[1] * grid[2]
+    else:
+        offsets = c.raw("translations")
+        if not isinstance(offsets, list) or not offsets:
+            raise c.error("translations", f"expected a non-empty list of [x, y, z], got {show(offsets)}")
+        count = len(offsets)
+    c.done()
+    _check_copy_count(c, "grid" if c.has("grid") else "translations", count, placed)
+    if c.has("grid"):
+        nx, ny, nz = grid
+        offsets = [
+            [ix * spacing[0], iy * spacing[1], iz * spacing[2]]
+            for iz in range(nz)
+            for iy in range(ny)
+            for ix in range(nx)
+        ]
+    return [_copy_translate(c, translate, offset, i) for i, offset in enumerate(offsets)]
+
+
+def _check_copy_count(c: _Table, key: str, count: int, placed: int) -> None:
+    if placed + count > MAX_COPIES:
+        raise c.error(key, f"{count:,} copies: a scene holds at most {MAX_COPIES:,} copied nodes")
+    memory.check_fits(f"{c.origin}: {c.where}: {count:,} copies", {"nodes": count * NODE_BYTES}, "use fewer")
+
+
+def _copy_translate(c: _Table, translate, offset, i: int) -> tuple[float, ...]:
+    key = f"translations[{i}]"
+    offset = _Table({key: offset}, c.where, c.origin).vector(key, None) if c.has("translations") else offset
+    moved = tuple(a + b for a, b in zip(translate, offset, strict=True))
+    if not all(abs(x) <= COORD_MAX for x in moved):
+        raise c.error(
+            "translations" if c.has("translations") else "grid", f"copy {i} lies beyond ±{COORD_MAX:g}"
+        )
+    return moved
+
+
+def _copy_nodes(node: Node, placements: list | None) -> list[Node]:
+    """``node`` itself, or its copies ``name[i]`` at ``placements``: ordinary nodes sharing the mesh,
+    each with a material of its own (so changing one copy's colour changes only that copy)."""
+    if placements is None:
+        return [node]
+    return [
+        replace(node, name=f"{node.name}[{i}]", translate=moved, material=replace(node.material), children=[])
+        for i, moved in enumerate(placements)
+    ]
+
+
+def _attach(scene: Scene, node: Node, mesh, overrides: dict, t: _Table, notes: bool) -> None:
+    """A mesh file hung under ``node``; its notes joined once, not once per copy."""
+    before = len(scene.notes)
+    try:
+        scene.attach_file(node, mesh, overrides)
+    except ShadeError as exc:
+        raise t.error("material.texture", str(exc)) from None
+    if not notes:
+        del scene.notes[before:]
+
+
 def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None = None) -> None:
-    nodes, parents = {}, {}
+    nodes, parents, copied, placed = {}, {}, set(), 0
     for t in tables:
         name = t.string("name", f"node{len(nodes)}")
-        if name in nodes:
+        if name in nodes or name in copied:
             raise t.error("name", f"duplicate node name {show(name)}")
+        translate = t.vector("translate", _default(Node, "translate"))
+        placements = _copies(t, translate, placed)
         model = t.string("model", None, MODELS)
         interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
         mesh = _mesh(t, base, confine)
@@ -373,24 +461,30 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
         node = Node(
             name=name,
             mesh=mesh if not isinstance(mesh, MeshFile) else None,
-            translate=t.vector("translate", _default(Node, "translate")),
+            translate=translate,
             rotate=t.vector("rotate", _default(Node, "rotate")),
             scale=t.vector("scale", _default(Node, "scale")),
             material=material,
             model=ShadingModel(model) if model else None,
             interpolation=Interpolation(interpolation) if interpolation else None,
         )
-        if isinstance(mesh, MeshFile):
-            try:
-                scene.attach_file(node, mesh, overrides)
-            except ShadeError as exc:
-                raise t.error("material.texture", str(exc)) from None
         parent = t.string("parent", None)
         t.done()
-        nodes[name], parents[name] = node, (parent, t)
+        made = _copy_nodes(node, placements)
+        for i, one in enumerate(made):
+            if isinstance(mesh, MeshFile):
+                _attach(scene, one, mesh, overrides, t, notes=i == 0)
+            if one.name != name and one.name in nodes:
+                raise t.error("name", f"duplicate node name {show(one.name)} (a copy of {show(name)})")
+            nodes[one.name], parents[one.name] = one, (parent, t)
+        if placements is not None:
+            copied.add(name)
+            placed += len(made)
     for name, (parent, t) in parents.items():
         if parent is None:
             scene.add(nodes[name])
+        elif parent in copied and parent not in nodes:
+            raise t.error("parent", f"node {show(parent)} has copies; a copied node cannot be a parent")
         elif parent not in nodes:
             raise t.error("parent", f"no node named {show(parent)}")
         else:
