@@ -94,6 +94,8 @@ def test_linear_png_is_not_srgb(tmp_path):
         (["bench", "frame", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
         (["bench", "speed", "--cold-runs", "x"], "--cold-runs: expected an integer, got 'x'"),
         (["bench", "accuracy", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
+        (["bench", "nodes", "--counts", "10,0"], "--counts: each count must be 1..100000, got '10,0'"),
+        (["bench", "nodes", "--counts", "1e9"], "--counts: expected comma-separated integers, got '1e9'"),
         (["turntable", "--frames", "0"], "--frames: must be 1..100000, got 0"),
         (["turntable", "-o", "README.md"], "README.md: exists and is not a folder"),
         (["bench", "accuracy", "-o", "README.md"], "README.md: exists and is not a folder"),
@@ -202,6 +204,16 @@ def test_bench_frame_prints_a_median(tmp_path):
     r = shade("bench", "frame", "--subdivisions", "2", "--size", "64x64", "--repeats", "3")
     assert r.returncode == 0, r.stderr
     assert "phong 320 triangles 64x64: median" in r.stdout
+
+
+def test_bench_nodes_prints_the_table_and_the_profile():
+    r = shade("bench", "nodes", "--counts", "4,9", "--size", "32x32", "--rounds", "1", "--frames", "1",
+              "--profile-nodes", "9")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    rows = {ln.split()[0]: ln.split() for ln in r.stdout.splitlines() if "visible" in ln}
+    assert rows["4"][-3:] == ["4", "0", "0"] and rows["9"][-3:] == ["9", "0", "0"]  # draws, culled, writes
+    assert "static frame, 9 nodes, cProfile of 10 frames (0 uniform writes in the last)" in r.stdout
+    assert "moderngl per-object loop: skipped" in r.stdout
 
 
 def test_bench_frame_profile_names_where_a_frame_goes():

@@ -1,4 +1,4 @@
-"""``shade bench frame|speed|skips|textures|scanline|highlights|accuracy|outputs|flip``: benchmarks that
+"""``shade bench frame|speed|skips|textures|scanline|nodes|highlights|accuracy|outputs|flip``: benchmarks that
 print figures."""
 
 from pathlib import Path
@@ -119,6 +119,35 @@ def add_parser(sub) -> None:
         "--repeats", type=common.count(1), default=9, help="timed frames of each kind (default 9)"
     )
     sc.add_argument("--no-coverage", action="store_true", help="only the frame times")
+    nd = bsub.add_parser(
+        "nodes",
+        help="frame time of many small nodes (80-triangle icospheres on a grid), a static frame's profile",
+        description="Warm frames of N icospheres of 80 triangles (one shared mesh) on a grid, all in view, "
+        "Phong, 8-bit display readback, each scene with its own renderer, the scenes alternated round by "
+        "round; medians. --offscreen adds 1,000 visible + 9,000 off-screen nodes under the 1,000-node "
+        "camera. Then cProfile of static frames: Python time per node (shade's functions, wgpu-py's).",
+    )
+    nd.add_argument(
+        "--counts",
+        type=_counts,
+        default=[10, 100, 1000],
+        metavar="LIST",
+        help="comma-separated node counts (default 10,100,1000; each 1..100000)",
+    )
+    nd.add_argument(
+        "--offscreen", action="store_true", help="also 10,000 nodes of which 9,000 are off-screen"
+    )
+    nd.add_argument("--size", type=common.size, default=(512, 512), metavar="WxH", help="default 512x512")
+    nd.add_argument("--rounds", type=common.count(1, 100), default=5, help="alternated rounds (default 5)")
+    nd.add_argument(
+        "--frames", type=common.count(1, 100), default=3, help="timed frames per case per round (default 3)"
+    )
+    nd.add_argument(
+        "--profile-nodes",
+        type=common.count(0, 100000),
+        default=300,
+        help="nodes in the profiled static frame (default 300; 0: no profile)",
+    )
     bsub.add_parser(
         "claims",
         help="the course's seven claims about flat, Gouraud and Phong, measured",
@@ -270,6 +299,19 @@ def add_parser(sub) -> None:
     )
 
 
+def _counts(text: str) -> list[int]:
+    """'10,100,1000' → [10, 100, 1000], each 1..100,000."""
+    import argparse
+
+    try:
+        values = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text[:40]!r}") from None
+    if not all(1 <= v <= 100_000 for v in values):
+        raise argparse.ArgumentTypeError(f"each count must be 1..100000, got {text[:40]!r}")
+    return values
+
+
 def run(args) -> int:
     if args.bench == "accuracy":
         return run_accuracy(args)
@@ -315,6 +357,16 @@ def run(args) -> int:
         rows = sb.speed(args.speed_size, args.repeats, common.progress)
         common.progress("")
         print("\n".join(sb.format_speed(rows, args.speed_size, args.repeats)))
+        return 0
+    if args.bench == "nodes":
+        from renderer.measure import nodes_bench as nb
+
+        rows = nb.run(args.counts, args.offscreen, args.size, args.rounds, args.frames, common.progress)
+        common.progress("")
+        print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
+        print(nb.moderngl_status())
+        if args.profile_nodes:
+            print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
         return 0
     if args.bench == "highlights":
         from renderer.measure.seeing import format_highlight_sweep, highlight_sweep
