@@ -460,3 +460,20 @@ def test_a_worker_count_out_of_range_is_refused_before_any_work(tmp_path, capsys
     assert exc.value.code == 2
     assert "argument --workers: must be 1..1024, got 0" in capsys.readouterr().err
     assert not out.exists()  # nothing made, nothing printed of a sweep
+
+
+def test_a_sample_or_built_in_scene_name_is_an_input_as_for_shade_render(tmp_path, monkeypatch):
+    # `shade render spot` and `shade render three_colours` name a sample mesh and a built-in scene; a batch
+    # INPUT of the same name gives the same PNG, and a rerun skips it (its digest covers the sample's files).
+    monkeypatch.chdir(tmp_path)  # no file called spot here
+    argv = ["batch", "spot", "three_colours", "--size", "48x32", "-o", "out", "-q"]
+    assert main(argv) == 0
+    for name in ("spot", "three_colours"):
+        assert main(["render", name, "--size", "48x32", "-o", f"{name}.png", "-q"]) == 0
+        (png,) = (tmp_path / "out").glob(f"{name}-*.png")
+        assert png.read_bytes() == (tmp_path / f"{name}.png").read_bytes()
+    done = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out").glob("*.png")}
+    assert main(argv) == 0
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out").glob("*.png")} == done
+    # A name that is neither stays render's one-line error, recorded as that job's failure.
+    assert main(["batch", "nosuchsample", "-o", "out2", "-q"]) == 1

@@ -80,7 +80,7 @@ class Job:
     """One render: INPUT (None: the built-in default scene) under the given options, to ``outputs``."""
 
     index: int
-    input: str | None = None  # absolute path
+    input: str | None = None  # absolute path, or a sample or built-in scene name (``spot``)
     model: str | None = None
     interpolation: str | None = None
     rasterizer: str | None = None  # None: the scene's (hardware unless its file says otherwise)
@@ -211,6 +211,15 @@ def layered(*tables: dict) -> dict:
     return out
 
 
+def _input_path(name: str, base: Path) -> str:
+    """A job's INPUT as the worker will read it: a path made absolute against ``base``, except a bare name
+    that is no file there (``spot``, ``three_colours``), which stays a name, so the worker resolves it to a
+    sample mesh or a built-in scene exactly as ``shade render spot`` does."""
+    path = os.path.normpath(os.path.join(os.path.abspath(base), name))
+    bare = os.sep not in name and not os.path.splitext(name)[1]
+    return name if bare and not os.path.lexists(path) else path
+
+
 def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[dict]:
     """One job table (whose ``input``, ``model``, ``size`` and ``view`` may be lists, and ``views`` a count
     of evenly spaced azimuths) as the product of its lists, each a flat dict of checked values; refused
@@ -319,7 +328,7 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
         )
     jobs = []
     for i in inputs:
-        path = None if i is None else os.path.normpath(os.path.join(os.path.abspath(base), i))
+        path = None if i is None else _input_path(i, base)
         for m in models:
             for s in sizes:
                 for k, v in enumerate(views):
