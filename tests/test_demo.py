@@ -49,7 +49,9 @@ def display():
 
 
 def demo(display, script, *args, env_extra=None, size=SIZE):
-    env = {**os.environ, "DISPLAY": display, **(env_extra or {})}
+    # faulthandler: a demo process has (rarely, under heavy load) died of SIGSEGV; if it happens again the
+    # failing test's stderr shows the Python stack it died in.
+    env = {**os.environ, "DISPLAY": display, "PYTHONFAULTHANDLER": "1", **(env_extra or {})}
     return subprocess.run(
         [sys.executable, "-m", "renderer", "demo", "--size", size, *args, "--script", script],
         capture_output=True,
