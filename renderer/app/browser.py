@@ -177,20 +177,13 @@ def float64_images(scene: Scene, size: tuple[int, int]):
     not apply (a texture, a triangle behind the eye, or too many triangles)."""
     from renderer.gpu.frame import Renderer
     from renderer.oracle import reference
+    from renderer.oracle.images import world_corners
     from renderer.oracle.raster_reference import rasterize
-    from renderer.scene import transforms
     from renderer.scene.lights import in_world
 
     if any(Renderer.texture_of(node) is not None for node, _ in scene.drawables()):
         return None  # the oracle's lighting has no texture lookups
-    pos, nrm, materials = [], [], []
-    for node, world in scene.drawables():
-        p = transforms.transform_points(world, node.mesh.positions)
-        n = node.mesh.normals @ transforms.normal_from_model(world)[:3, :3].T
-        pos.append(p[node.mesh.faces])
-        nrm.append(n[node.mesh.faces])
-        materials += [node.material] * node.mesh.triangle_count
-    pos, nrm = np.concatenate(pos), np.concatenate(nrm)
+    pos, nrm, materials = world_corners(scene)
     if len(pos) > ORACLE_TRIANGLES:
         return None
     clip = (

@@ -15,7 +15,9 @@ from renderer.scene import transforms
 MAX_TRIANGLES = 20_000
 
 
-def _corners(scene) -> tuple[np.ndarray, np.ndarray, list]:
+def world_corners(scene) -> tuple[np.ndarray, np.ndarray, list]:
+    """(m, 3, 3) world positions and normals of every drawn triangle's corners, in draw order, and the
+    material of each triangle."""
     pos, nrm, materials = [], [], []
     for node, world in scene.drawables():
         p = transforms.transform_points(world, node.mesh.positions)
@@ -28,7 +30,7 @@ def _corners(scene) -> tuple[np.ndarray, np.ndarray, list]:
 
 def clip_corners(scene, size: tuple[int, int]) -> np.ndarray:
     """(m, 3, 4) float64 clip-space corners of every drawn triangle, in draw order."""
-    pos = _corners(scene)[0]
+    pos = world_corners(scene)[0]
     homogeneous = np.concatenate([pos, np.ones((*pos.shape[:2], 1))], axis=-1)
     return homogeneous @ scene.camera.clip_from_world(size[0] / size[1], size=size).T
 
@@ -37,7 +39,7 @@ def float64_images(scene, size: tuple[int, int]) -> tuple[dict[str, np.ndarray],
     """(images (H, W, 3) named flat, gouraud, gouraud-linear, phong, phong-linear; the Raster), or None
     where the oracle does not apply (a triangle behind the eye, or more than MAX_TRIANGLES). Back faces
     are not culled: use it on scenes where none is visible (closed meshes seen from outside)."""
-    pos, nrm, materials = _corners(scene)
+    pos, nrm, materials = world_corners(scene)
     if len(pos) > MAX_TRIANGLES:
         return None
     clip = clip_corners(scene, size)
