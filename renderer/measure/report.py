@@ -5,6 +5,7 @@ and the measured table that ``shade render --error-budget`` chooses from.
 import csv
 import json
 import platform
+from collections.abc import Callable
 from dataclasses import fields
 from datetime import UTC, datetime
 from importlib import resources
@@ -103,19 +104,27 @@ def _indistinguishable(results: list[Result]) -> dict:
     return {k: _pick(r) for k, r in indistinguishable_at(as_dicts(results)).items()}
 
 
+def _cheapest_lines(cheapest: dict, error: Callable[[dict], str]) -> list[str]:
+    """One line per surface and target: the cheapest configuration reaching it, with ``error(c)`` its
+    measured error (RMSE or mean FLIP), or "none measured"."""
+    lines = []
+    for surface, targets in cheapest.items():
+        for target, c in targets.items():
+            what = "none measured"
+            if c is not None:
+                what = f"{c['variant']:<14} {c['shape']} {format_params(c['params'])} ({c['normals']}), "
+                what += f"{c['triangles']:,} triangles, {error(c)}, {c['render_ms']:.2f} ms"
+            lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
+    return lines
+
+
 def flip_lines(s: dict) -> list[str]:
     """The perceived-error part of the summary: cheapest per FLIP target, and where each model becomes
     indistinguishable (renderer.measure.perceived.INDISTINGUISHABLE)."""
     from renderer.measure.perceived import INDISTINGUISHABLE
 
     lines = ["", "Cheapest configuration (render time) reaching each mean FLIP (what a viewer sees):"]
-    for surface, targets in s["cheapest_for_flip"].items():
-        for target, c in targets.items():
-            what = "none measured"
-            if c is not None:
-                what = f"{c['variant']:<14} {c['shape']} {format_params(c['params'])} ({c['normals']}), "
-                what += f"{c['triangles']:,} triangles, FLIP {c['flip']:.4f}, {c['render_ms']:.2f} ms"
-            lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
+    lines += _cheapest_lines(s["cheapest_for_flip"], lambda c: f"FLIP {c['flip']:.4f}")
     lines += ["", f"Indistinguishable (mean FLIP ≤ {INDISTINGUISHABLE:g} from there on), analytic normals:"]
     for key, c in s["indistinguishable_at"].items():
         what = "not within the measured tessellations"
@@ -131,13 +140,7 @@ def summary_lines(results: list[Result]) -> list[str]:
     lines = ["", "Convergence order (slope of log RMSE vs log mean edge length, analytic normals):"]
     lines += [f"  {k:<40} {v:5.2f}" for k, v in s["convergence_order_analytic"].items()]
     lines += ["", "Cheapest configuration (render time) reaching each RMSE:"]
-    for surface, targets in s["cheapest_for_target"].items():
-        for target, c in targets.items():
-            what = "none measured"
-            if c is not None:
-                what = f"{c['variant']:<14} {c['shape']} {format_params(c['params'])} ({c['normals']}), "
-                what += f"{c['triangles']:,} triangles, RMSE {c['rmse']:.2e}, {c['render_ms']:.2f} ms"
-            lines.append(f"  {surface:<9} ≤ {target:<6} {what}")
+    lines += _cheapest_lines(s["cheapest_for_target"], lambda c: f"RMSE {c['rmse']:.2e}")
     lines += ["", "RMSE with averaged normals / with analytic normals (median over tessellations):"]
     lines += [f"  {k:<40} {v:5.3f}" for k, v in s["averaged_over_analytic_rmse"].items()]
     return lines + flip_lines(s)
