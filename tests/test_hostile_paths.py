@@ -111,6 +111,59 @@ def test_a_fifo_texture_cannot_stall_a_render_that_is_then_signalled(tmp_path):
     assert "Traceback" not in err
 
 
+SIGNAL_IN_NATIVE_CALLBACKS = """
+import os, signal
+from renderer.gpu import device, offscreen_render
+from renderer.io.writer import Terminated, signal_cleanup
+
+def signalled(real):
+    def call(*args):
+        os.kill(os.getpid(), signal.SIGTERM)  # arrives while wgpu-native is about to call back into Python
+        result = real(*args)
+        print("returned", real.__name__)
+        return result
+    return call
+
+real_adapter = device._vulkan_adapter
+device._vulkan_adapter = signalled(real_adapter)
+with signal_cleanup():
+    try:
+        device.get_device()
+    except Terminated:
+        print("terminated after the device request")
+    device._vulkan_adapter = real_adapter
+    from wgpu.backends.wgpu_native import GPUBuffer
+    from renderer.io.scene_file import load_default_scene
+
+    scene = load_default_scene()
+    GPUBuffer.map_sync = signalled(GPUBuffer.map_sync)
+    try:
+        offscreen_render.render_array(scene, (8, 8))
+    except Terminated:
+        print("terminated after the readback")
+"""
+
+
+def test_a_signal_during_the_device_request_or_a_readback_waits_for_it_then_ends_the_command(tmp_path):
+    """wgpu-py resolves the device request and a buffer mapping in Python callbacks that wgpu-native calls;
+    an exception raised there is "ignored" by cffi (a SIGTERM then ended `shade render` with exit 1 and an
+    AssertionError from wgpu-py instead of 143). The signal is held until the call is done, then raised."""
+    r = subprocess.run(
+        [sys.executable, "-c", SIGNAL_IN_NATIVE_CALLBACKS],
+        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "Exception ignored" not in r.stderr, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines == [
+        "returned _vulkan_adapter",
+        "terminated after the device request",
+        "returned map_sync",
+        "terminated after the readback",
+    ], r.stdout
+
+
 def test_an_accuracy_table_that_is_a_fifo_is_refused(tmp_path):
     os.mkfifo(tmp_path / "t.json")
     r = shade("render", "-o", "out.png", "--size", "16x16", "--error-budget", "0.01", "--accuracy-table",

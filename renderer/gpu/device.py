@@ -78,6 +78,16 @@ def _vulkan_adapter(wgpu):
 @cache
 def get_device():
     """The process's device (created on first use). Raises ShadeError when no adapter is available."""
+    from renderer.io.writer import holding_signals
+
+    # wgpu-py hands the adapter and device to Python callbacks that wgpu-native calls: a SIGTERM's
+    # exception raised inside one is "ignored" by cffi and the request then fails its own assertion
+    # (exit 1 instead of 143). The signal waits until the device exists.
+    with holding_signals():
+        return _request_device()
+
+
+def _request_device():
     _quiet_wsi()
     _vulkan_only()
     import wgpu

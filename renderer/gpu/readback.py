@@ -4,6 +4,8 @@ view of the mapped bytes as the texture's texel type. The offscreen target and t
 import numpy as np
 import wgpu
 
+from renderer.io.writer import holding_signals
+
 ROW_ALIGNMENT = 256  # WebGPU: bytes_per_row of a texture-to-buffer copy is a multiple of 256
 
 
@@ -46,7 +48,7 @@ class Readback:
         # reads back as zeros unless a submit comes between. This buffer is only ever written by the copy
         # just submitted, so that submit is a wasted round trip every frame (tests/test_display.py reads
         # consecutive different frames to show each readback is its own frame).
-        self.buffer.map_sync("READ_NOSYNC")
+        map_for_read(self.buffer)
         try:
             data = np.frombuffer(self.buffer.read_mapped(copy=False), dtype=np.uint8).reshape(h, self.row)
             # One copy out of the mapped memory (it is gone after unmap), viewed as the texel type.
@@ -56,3 +58,11 @@ class Readback:
 
     def destroy(self) -> None:
         self.buffer.destroy()
+
+
+def map_for_read(buffer) -> None:
+    """Wait for the copy into ``buffer`` and map it, "READ_NOSYNC" (read_copied's comment says why). wgpu-py
+    resolves the mapping in a Python callback that wgpu-native calls: a SIGINT/SIGTERM's exception raised
+    there would be swallowed by cffi, so the signal waits until the mapping is done."""
+    with holding_signals():
+        buffer.map_sync("READ_NOSYNC")

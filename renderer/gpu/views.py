@@ -24,7 +24,7 @@ from renderer.errors import ShadeError
 from renderer.gpu.frame import Target
 from renderer.gpu.offscreen import DISPLAY_FORMATS
 from renderer.gpu.pipelines import DEPTH_FORMAT
-from renderer.gpu.readback import padded_row
+from renderer.gpu.readback import map_for_read, padded_row
 from renderer.scene.scene import Scene
 
 LAYOUTS = ("layers", "separate", "atlas")
@@ -147,7 +147,7 @@ class ViewTargets:
     def map(self, slot: int) -> None:
         """Wait for the copy into buffer ``slot`` and map it. READ_NOSYNC: the buffer is only ever written
         by the copy already submitted (readback.py says why plain READ would cost an extra submit)."""
-        self.buffers[slot].map_sync("READ_NOSYNC")
+        map_for_read(self.buffers[slot])
 
     def take(self, slot: int, count: int) -> np.ndarray:
         """The ``count`` views of mapped buffer ``slot``, copied out; the buffer is unmapped."""

@@ -290,7 +290,10 @@ def guarded():
 
 
 @contextmanager
-def _holding_signals():
+def holding_signals():
+    """A SIGINT or SIGTERM that arrives inside waits until the block is done and is raised then: around
+    work that must not be cut in half (a set's renames) or that runs Python inside native callbacks,
+    where a raised exception would be swallowed (wgpu-py's device request)."""
     _signals.holding += 1
     try:
         yield
@@ -528,7 +531,7 @@ class OutputSet:
                             raise
                         raise _oserror(item.path, exc) from None
             folders = set()
-            with _holding_signals():
+            with holding_signals():
                 for item in self._items:
                     if item.tmp is None:
                         continue
