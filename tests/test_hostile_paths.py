@@ -93,7 +93,8 @@ def test_a_fifo_texture_cannot_stall_a_render_that_is_then_signalled(tmp_path):
     r = shade("render", "quad.obj", "-o", "out.png", "--size", "16x16", cwd=tmp_path)
     assert r.returncode == 0 and "p.png: is a FIFO" in r.stderr, r.stderr
     p = subprocess.Popen(
-        [sys.executable, "-m", "renderer", "render", "quad.obj", "-o", "b.png", "--size", "16x16"],
+        # Big enough to still be running when the signal comes (a 16x16 render could end within 0.3 s).
+        [sys.executable, "-m", "renderer", "render", "quad.obj", "-o", "b.png", "--size", "2048x2048"],
         cwd=tmp_path,
         env=dict(os.environ, PYTHONPATH=str(ROOT)),
         stderr=subprocess.PIPE,
@@ -103,6 +104,7 @@ def test_a_fifo_texture_cannot_stall_a_render_that_is_then_signalled(tmp_path):
         import time
 
         time.sleep(0.3)  # somewhere in start-up, imports or the load: wherever, it must end with 143
+        assert p.poll() is None, "the render ended before the signal: nothing was tested"
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=TIMEOUT)
     finally:
@@ -162,6 +164,40 @@ def test_a_signal_during_the_device_request_or_a_readback_waits_for_it_then_ends
         "returned map_sync",
         "terminated after the readback",
     ], r.stdout
+
+
+SIGNAL_DURING_TRIMESH_IMPORT = """
+import os, signal, sys
+from renderer.io import mesh_files
+from renderer.io.writer import Terminated, signal_cleanup
+
+class SignalOnImport:  # a SIGTERM arrives while trimesh imports its own modules
+    def find_spec(self, name, path=None, target=None):
+        if name == "trimesh.base":
+            os.kill(os.getpid(), signal.SIGTERM)
+        return None
+
+sys.meta_path.insert(0, SignalOnImport())
+with signal_cleanup():
+    try:
+        mesh_files._import_trimesh()
+    except Terminated:
+        print("terminated after the import")
+import trimesh
+print("trimesh usable:", trimesh.creation.box().faces.shape)
+"""
+
+
+def test_a_signal_during_trimeshs_import_waits_for_it_then_ends_the_command(tmp_path):
+    """trimesh's import catches BaseException around optional imports: a SIGTERM arriving during it was lost
+    or broke the import (a TypeError traceback, exit 1). Held, it is raised once the import is done."""
+    r = subprocess.run(
+        [sys.executable, "-c", SIGNAL_DURING_TRIMESH_IMPORT],
+        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["terminated after the import", "trimesh usable: (12, 3)"], r.stdout
 
 
 def test_an_accuracy_table_that_is_a_fifo_is_refused(tmp_path):

@@ -217,12 +217,24 @@ def _refuse_outside(path: Path, unread: list[ShadeError]) -> None:
             raise ShadeError(f"{short(path)}: {exc}") from None
 
 
+def _import_trimesh():
+    """trimesh, imported on first use (it costs start-up time a built-in scene does not need) with SIGINT
+    and SIGTERM held: its import wraps failed optional imports in an ExceptionWrapper (it catches
+    BaseException), so a signal arriving during it was lost, or broke the import and ended the command
+    with a TypeError traceback. Held, the signal is raised once the import is done."""
+    from renderer.io.writer import holding_signals
+
+    with holding_signals():
+        import trimesh
+    return trimesh
+
+
 def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFile:
     import io
 
-    import trimesh  # deferred: it costs start-up time that a built-in scene does not need
-
     from renderer.io.writer import guarded
+
+    trimesh = _import_trimesh()
 
     suffix = path.suffix.lower()
     if suffix == ".stl":
