@@ -45,6 +45,7 @@ nav:
   - Demo, browser, notebook: interactive.md
   - Batch rendering: batch.md
   - Many views: views.md
+  - Many nodes: many-nodes.md
   - Benchmarks: benchmarks.md
   - Perceptual error (FLIP): flip.md
   - What is promised: reliability.md

@@ -52,7 +52,10 @@ def test_gltf_keeps_its_hierarchy_and_shares_the_wheel_mesh():
 
     stats = Renderer(get_renderer().device).render(scene, Offscreen(get_renderer().device, (64, 48)).target)
     assert (stats.draws, stats.meshes_uploaded, stats.meshes_held) == (5, 4, 4)  # once per mesh, not instance
-    assert stats.nodes_created == stats.nodes_held == 5
+    # The two wheels (one mesh, one pipeline key) are one instanced draw; the other three nodes have
+    # uniform blocks of their own.
+    assert (stats.draw_calls, stats.instanced_draws, stats.instanced_nodes) == (4, 1, 2)
+    assert stats.nodes_created == stats.nodes_held == 3
 
 
 def test_stored_normals_are_used_and_missing_ones_computed():

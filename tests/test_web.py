@@ -53,7 +53,7 @@ def test_the_page_holds_the_same_wgsl_buffers_and_blocks_as_the_native_renderer(
     page = build_page(scene, SIZE, "default")
     data = _data_of(page)
     # Every variant without outputs, each the text the native pipeline compiles, not a rewrite.
-    drawn = [v for v in all_variants() if not v.outputs]
+    drawn = [v for v in all_variants() if not (v.outputs or v.instanced)]
     assert sorted(data["variants"]) == sorted(v.name for v in drawn)
     for v in drawn:
         entry = data["variants"][v.name]

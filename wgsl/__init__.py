@@ -18,7 +18,11 @@ _INCLUDE = re.compile(r"^\s*#include\s+<([A-Za-z0-9_]+)>\s*$")
 def _generated() -> dict:
     from renderer.shading import uniforms
 
-    return {"uniforms": uniforms.wgsl_source, "scanline_uniforms": uniforms.scanline_wgsl_source}
+    return {
+        "uniforms": uniforms.wgsl_source,
+        "scanline_uniforms": uniforms.scanline_wgsl_source,
+        "instance_uniforms": uniforms.instance_wgsl_source,
+    }
 
 
 class WgslIncludeError(LookupError):
@@ -41,16 +45,17 @@ def load_wgsl(name: str) -> str:
     return _Expander().unit(name, "load_wgsl")
 
 
-def resolve_includes(text: str, name: str) -> str:
-    """``text`` (a generated module, called ``name`` in errors) with every include resolved."""
-    return _Expander().lines(text, name)
+def resolve_includes(text: str, name: str, skip: tuple[str, ...] = ()) -> str:
+    """``text`` (a generated module, called ``name`` in errors) with every include resolved; the units in
+    ``skip`` are left out (an instanced module declares group 1 itself, instead of node_bindings)."""
+    return _Expander(skip).lines(text, name)
 
 
 class _Expander:
     """One resolution: each unit is pasted once, where it is first included."""
 
-    def __init__(self):
-        self.done: set[str] = set()
+    def __init__(self, skip: tuple[str, ...] = ()):
+        self.done: set[str] = set(skip)
 
     def unit(self, unit: str, included_from: str) -> str:
         if unit in self.done:

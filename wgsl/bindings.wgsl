@@ -3,9 +3,7 @@
 
 @group(0) @binding(0) var<uniform> u_camera: Camera;
 @group(0) @binding(1) var<uniform> u_lights: Lights;
-@group(1) @binding(0) var<uniform> u_model: Model;
-@group(1) @binding(1) var<uniform> u_material: Material;
-
+#include <node_bindings>
 // Positions are eye-relative: world − eye, so the eye is the origin here. The node's translation and
 // the eye arrive as float32 high + low parts; subtracting high from high first is exact for nearby
 // values (Sterbenz), so a scene at 1e7 keeps float32 precision near the camera. (u_camera.eye says

@@ -63,7 +63,8 @@ def _variant_entry(shader: ShaderVariant) -> dict:
 def _variants() -> tuple[dict, dict]:
     """(every variant the page draws with — no depth/normal/id outputs there — by name; the name drawn
     for each model, interpolation and kind, the models' rules applied by ``variant()``)."""
-    entries = {v.name: _variant_entry(v) for v in all_variants() if not v.outputs}
+    # The page draws node by node (its instanced path is not written yet): no instanced variants.
+    entries = {v.name: _variant_entry(v) for v in all_variants() if not (v.outputs or v.instanced)}
     table = {
         m.value: {
             i.value: {kind: variant(m, i, kind == "textured").name for kind in KINDS} for i in Interpolation

@@ -4,6 +4,7 @@ pipelines are specialised to the terms the scene uses (override constants), node
 not drawn, closed meshes are back-face culled, and GPU objects are cached per mesh, node and pipeline key.
 """
 
+import dataclasses
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -13,6 +14,7 @@ import wgpu
 
 from renderer.errors import ShadeError
 from renderer.gpu.frame_pass import begin_frame_pass
+from renderer.gpu.instances import InstanceGroups, Pending
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
@@ -50,13 +52,16 @@ class Target:
 class FrameStats:
     """What one ``Renderer.render`` call did: the public report tests and benchmarks count through."""
 
-    draws: int = 0
+    draws: int = 0  # nodes drawn (an instanced draw counts each of its nodes)
     culled: int = 0  # nodes outside the view, not drawn
+    draw_calls: int = 0  # draw calls issued: one per node drawn alone, one per instanced group
+    instanced_draws: int = 0  # of those, instanced draws (gpu/instances.py)
+    instanced_nodes: int = 0  # nodes drawn by them
     triangles: int = 0
     uniform_bytes: int = 0  # written this frame
     uniform_writes: int = 0
     pipelines_created: int = 0
-    pipeline_keys: tuple[PipelineKey, ...] = ()  # the pipeline of each draw, in draw order
+    pipeline_keys: tuple[PipelineKey, ...] = ()  # the pipeline of each draw call, in draw order
     meshes_uploaded: int = 0  # (mesh, vertex layout) copies made this frame
     nodes_created: int = 0  # nodes given uniform buffers and a bind group this frame
     world_matrices: int = 0  # world matrices the scene recomputed for this frame
@@ -76,6 +81,7 @@ class Draw:
     index_buffer: object
     count: int  # indices
     texture_group: object | None = None  # group 2 (texture + sampler) of a textured pipeline
+    instances: int = 1  # an instanced draw's member count (its group 1 holds their blocks)
 
 
 @dataclass
@@ -165,7 +171,8 @@ def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
 class Renderer:
     """Draws scenes. Switches exist to *measure* what the fixes and skips buy, and stay on otherwise:
     ``camera_relative=False`` uploads float32 world coordinates (the naive way), ``reversed_z=False`` uses
-    the conventional depth mapping, ``skip_terms=False`` evaluates every term, ``cull=False`` draws all.
+    the conventional depth mapping, ``skip_terms=False`` evaluates every term, ``cull=False`` draws all,
+    ``instancing=False`` draws every node with a call of its own (gpu/instances.py groups them otherwise).
     """
 
     def __init__(
@@ -175,11 +182,13 @@ class Renderer:
         reversed_z: bool = True,
         skip_terms: bool = True,
         cull: bool = True,
+        instancing: bool = True,
     ):
         self.device = device
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
-        self.skip_terms, self.cull = skip_terms, cull
+        self.skip_terms, self.cull, self.instancing = skip_terms, cull, instancing
         self.pipelines = Pipelines(device)
+        self.instances = InstanceGroups(device, self.pipelines.instance_layout)
         self.textures = GpuTextures(device, self.pipelines.texture_layout)
         # One camera + lights block per view of a multi-view submit (render_views); a single frame uses
         # the first. Each view needs its own: queue writes land before the submit, so views sharing one
@@ -495,7 +504,7 @@ class Renderer:
         frame = self._frame_state(scene, (viewport[2], viewport[3]), stats, slot)
         origin, planes, frame_constants = frame.origin, frame.planes, frame.constants
         created = self.pipelines.created
-        draws, drawn, keys = [], [], []
+        pending: list[Pending] = []
         if wireframe and target.output_views:
             raise ShadeError("the wireframe overlay cannot be drawn with depth/normal/id outputs")
         # A node's id is its index here, culled or not, so ids do not depend on the view.
@@ -504,9 +513,6 @@ class Renderer:
             if self.cull and not self._visible(memo, origin, planes):
                 stats.culled += 1
                 continue
-            if not memo.written:
-                self._write_node(node, world, index, stats)
-                memo.written = True
             # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
             # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
             texture = self.texture_of(node)
@@ -518,18 +524,12 @@ class Renderer:
                 bool(target.output_views),
             )
             key = self._pipeline_key(node, shader, target, memo, frame_constants)
-            mesh = self.gpu_mesh(node, shader.vertex_layout, stats)
-            group = self._node_resources(node)[2]
-            pipeline = self.pipelines.get(key)
-            texture_group = self.textures.bind_group(texture) if textured else None
+            pending.append(Pending(node, world, index, memo, key, texture))
             stats.textured_draws += textured
-            draws.append(
-                Draw(pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count, texture_group)
-            )
-            drawn.append((node, group))
-            keys.append(key)
             stats.draws += 1
             stats.triangles += node.mesh.triangle_count
+        # The wireframe overlay reads each node's own u_model: such a frame is drawn node by node.
+        draws, drawn, keys = self._batch(pending, id(slot), stats, grouped=self.instancing and not wireframe)
         lines = []
         if wireframe:
             pipeline = self.pipelines.wireframe(target.color_format, target.sample_count)
@@ -541,6 +541,50 @@ class Renderer:
         stats.pipeline_keys = tuple(keys)
         stats.world_matrices = scene.world_matrix_updates - updates
         return Frame(draws, lines, viewport, scene.background, slot.frame_group)
+
+    def _batch(self, pending: list[Pending], slot: int, stats: FrameStats, grouped: bool):
+        """The draw calls of the frame's visible nodes: one instanced draw per batch of nodes sharing a
+        mesh, a pipeline key and a texture (where the group fits the storage-buffer limit), one draw per
+        node otherwise; in the order of each batch's first node (see docs/many-nodes.md for the one case
+        where that order shows: nodes of different batches at exactly equal depth)."""
+        batches: dict[tuple, list[Pending]] = {}
+        for p in pending:
+            batches.setdefault(p.batch_key(p.key.variant.vertex_layout), []).append(p)
+        draws, drawn, keys = [], [], []
+        for batch_key, batch in batches.items():
+            if grouped and self.instances.fits(len(batch)):
+                draw, key = self._instanced_draw(batch_key, batch, slot, stats)
+                draws.append(draw)
+                keys.append(key)
+                continue
+            for p in batch:
+                if not p.memo.written:
+                    self._write_node(p.node, p.world, p.index, stats)
+                    p.memo.written = True
+                draw = self._node_draw(p.node, p.key, p.texture, self._node_resources(p.node)[2], stats)
+                draws.append(draw)
+                drawn.append((p.node, draw.group))
+                keys.append(p.key)
+        stats.draw_calls = len(draws)
+        return draws, drawn, keys
+
+    def _node_draw(self, node: Node, key: PipelineKey, texture, group, stats: FrameStats, instances=1):
+        mesh = self.gpu_mesh(node, key.variant.vertex_layout, stats)
+        texture_group = self.textures.bind_group(texture) if texture is not None else None
+        pipeline = self.pipelines.get(key)
+        return Draw(
+            pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count, texture_group, instances
+        )
+
+    def _instanced_draw(self, batch_key: tuple, batch: list[Pending], slot: int, stats: FrameStats):
+        """(the draw, its pipeline key) of one batch: the batch's key with the instanced variant."""
+        first = batch[0]
+        key = dataclasses.replace(first.key, variant=dataclasses.replace(first.key.variant, instanced=True))
+        group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats)
+        draw = self._node_draw(first.node, key, first.texture, group.bind_group, stats, len(batch))
+        stats.instanced_draws += 1
+        stats.instanced_nodes += len(batch)
+        return draw, key
 
     def _encode(self, frame: Frame, target: Target, clear: bool, statistics, encoder=None) -> None:
         """Record the collected draws into one render pass and submit it; into ``encoder`` (not
@@ -559,7 +603,7 @@ class Renderer:
                 rp.set_bind_group(2, draw.texture_group)
             rp.set_vertex_buffer(0, draw.vertex_buffer)
             rp.set_index_buffer(draw.index_buffer, wgpu.IndexFormat.uint32)
-            rp.draw_indexed(draw.count)
+            rp.draw_indexed(draw.count, draw.instances)
         if statistics is not None:
             statistics.end(rp)
         rp.end()

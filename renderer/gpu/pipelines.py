@@ -63,6 +63,21 @@ class Pipelines:
             label="shade textured pipeline layout",
             bind_group_layouts=[self.frame_layout, self.node_layout, self.texture_layout],
         )
+        # An instanced draw's group 1: the group's Instance blocks and the members it draws, both read by
+        # the vertex stage and the fragment stage (wgsl/instance_bindings.wgsl).
+        storage = {"type": wgpu.BufferBindingType.read_only_storage}
+        self.instance_layout = device.create_bind_group_layout(
+            label="instances: blocks+members",
+            entries=[{"binding": b, "visibility": visibility, "buffer": storage} for b in (0, 1)],
+        )
+        self.instanced_layout = device.create_pipeline_layout(
+            label="shade instanced pipeline layout",
+            bind_group_layouts=[self.frame_layout, self.instance_layout],
+        )
+        self.instanced_textured_layout = device.create_pipeline_layout(
+            label="shade instanced textured pipeline layout",
+            bind_group_layouts=[self.frame_layout, self.instance_layout, self.texture_layout],
+        )
         self._modules: dict[ShaderVariant, object] = {}
         self._pipelines: dict[PipelineKey, object] = {}
         self.created = 0  # pipelines built so far (each key once)
@@ -102,6 +117,11 @@ class Pipelines:
             self.created += 1
         return self._pipelines[key]
 
+    def _layout_of(self, variant: ShaderVariant):
+        if variant.instanced:
+            return self.instanced_textured_layout if variant.textured else self.instanced_layout
+        return self.textured_layout if variant.textured else self.layout
+
     def _create(self, key: PipelineKey):
         variant = key.variant
         module = self.module(variant)
@@ -114,12 +134,13 @@ class Pipelines:
         label += "" if key.reversed_z else "/standard-z"
         label += "".join(f"/{k}={v:g}" for k, v in key.constants) + f"/cull-{key.cull_mode}"
         label += "/outputs" if variant.outputs else ""
+        label += "/instanced" if variant.instanced else ""
         # Reversed Z: nearer is larger. The standard mapping exists only to measure what reversed Z fixes.
         compare = wgpu.CompareFunction.greater if key.reversed_z else wgpu.CompareFunction.less
         constants = {**dict(key.constants), **variant.constants(is_display_format(key.color_format))}
         return self.device.create_render_pipeline(
             label=label,
-            layout=self.textured_layout if variant.textured else self.layout,
+            layout=self._layout_of(variant),
             # The same override values go to both stages: a constant given to one stage only leaves the
             # other at its default.
             vertex={

@@ -158,6 +158,10 @@ MATERIAL = Struct(
 
 ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
 
+# One node of an instanced draw: its two blocks side by side in a storage buffer (wgsl/instance_bindings),
+# packed by the same pack_model / pack_material, so an instanced node's shader sees the same bytes.
+INSTANCE = Struct("Instance", [Field("model", MODEL), Field("material", MATERIAL)])
+
 # The scanline rasterizer's own blocks (wgsl/scanline.wgsl, renderer/gpu/scanline.py), generated as a
 # separate include so the model shaders' source (which the web page embeds) is unchanged.
 RASTER = Struct(
@@ -257,6 +261,20 @@ def wgsl_source() -> str:
     head = "// Generated from renderer/shading/uniforms.py: do not edit.\n"
     head += f"const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\n"
     return head + "\n".join(s.wgsl() for s in ALL)
+
+
+def instance_wgsl_source() -> str:
+    """The generated ``#include <instance_uniforms>``: the Instance struct (kept out of ``<uniforms>`` so
+    the per-node modules' text, which the web page embeds, is unchanged)."""
+    return "// Generated from renderer/shading/uniforms.py: do not edit.\n" + INSTANCE.wgsl()
+
+
+def pack_instance(world_from_model: np.ndarray, material, index: int, camera_relative: bool = True):
+    """An Instance: exactly the bytes ``pack_model`` and ``pack_material`` give the per-node blocks."""
+    block = INSTANCE.zeros()
+    block["model"] = pack_model(world_from_model, index, camera_relative)
+    block["material"] = pack_material(material)
+    return block
 
 
 def scanline_wgsl_source() -> str:

@@ -1,9 +1,9 @@
 """Shader variants, declared once: every pipeline's WGSL interface is generated from here.
 
-A variant is one point on the axes of ``ShaderVariant`` (model, interpolation, textured, outputs). What a
-pipeline needs that is not an override constant — the vertex layout, the ``VertexIn`` and ``Varyings``
-structs with their ``@location`` numbers and ``@interpolate`` qualifiers, the entry points and the
-override values a variant always sets — is derived from the variant and the per-model rules in
+A variant is one point on the axes of ``ShaderVariant`` (model, interpolation, textured, outputs,
+instanced). What a pipeline needs that is not an override constant — the vertex layout, the ``VertexIn``
+and ``Varyings`` structs with their ``@location`` numbers and ``@interpolate`` qualifiers, the entry
+points and the override values a variant always sets — is derived from the variant and the per-model rules in
 ``MODELS``, the way ``uniforms.py`` derives the uniform structs: the generated text is plain WGSL (no
 template logic), and ``shade wgsl --dump`` prints the whole module of any variant.
 
@@ -153,6 +153,9 @@ class ShaderVariant:
     interpolation: Interpolation = Interpolation.PERSPECTIVE
     textured: bool = False  # texture coordinates and tint in, bind group 2 sampled
     outputs: bool = False  # depth, normal and id beside the colour (wgsl/outputs.wgsl)
+    # One draw for many nodes: u_model and u_material read per instance from storage buffers (group 1:
+    # wgsl/instance_bindings.wgsl) instead of one node's uniform blocks; the rest of the module is the same.
+    instanced: bool = False
 
     def __post_init__(self):
         if self.interpolation not in self.rule.interpolations:
@@ -166,7 +169,8 @@ class ShaderVariant:
     def name(self) -> str:
         """``gouraud/linear/textured/outputs``: the label of its module and the page's key."""
         parts = [self.model.value, self.interpolation.value]
-        return "/".join(parts + ["textured"] * self.textured + ["outputs"] * self.outputs)
+        parts += ["textured"] * self.textured + ["outputs"] * self.outputs
+        return "/".join(parts + ["instanced"] * self.instanced)
 
     @property
     def vertex_layout(self) -> VertexLayout:
@@ -209,6 +213,8 @@ class ShaderVariant:
             ]
         if self.textured:
             out += [Varying("uv", "vec2f", "perspective"), Varying("tint", "vec3f", "perspective")]
+        if self.instanced:
+            out.append(Varying("instance", "u32", "flat"))  # whose blocks the fragment stage reads
         return out
 
     def wgsl(self) -> str:
@@ -226,6 +232,7 @@ AXES = {
     "interpolation": tuple(Interpolation),
     "textured": (False, True),
     "outputs": (False, True),
+    "instanced": (False, True),
 }
 assert tuple(AXES) == tuple(f.name for f in fields(ShaderVariant))
 
@@ -236,6 +243,7 @@ def variant(
     interpolation: Interpolation | str | None = None,
     textured: bool = False,
     outputs: bool = False,
+    instanced: bool = False,
 ) -> ShaderVariant:
     """The variant drawn for these choices: an interpolation the model does not have (only Gouraud has
     LINEAR) falls back to its first, so every model accepts every option and no two keys draw alike."""
@@ -243,7 +251,7 @@ def variant(
     interpolation = Interpolation(interpolation or Interpolation.PERSPECTIVE)
     if interpolation not in MODELS[model].interpolations:
         interpolation = MODELS[model].interpolations[0]
-    return ShaderVariant(model, interpolation, textured, outputs)
+    return ShaderVariant(model, interpolation, textured, outputs, instanced)
 
 
 def all_variants() -> list[ShaderVariant]:
@@ -276,8 +284,17 @@ def _varyings_struct(variant: ShaderVariant) -> str:
     return "\n".join([*lines, "}"]) + "\n"
 
 
+# The instanced entry points first load the instance's blocks into the module's u_model and u_material
+# (private variables there: wgsl/instance_bindings.wgsl), so the model and lighting text is unchanged.
+_LOAD = ["u_model = instances[{0}].model;", "u_material = instances[{0}].material;"]
+
+
 def _vertex_body(variant: ShaderVariant) -> list[str]:
-    body = ["let p = rel_position(v.position);", "out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);"]
+    body = []
+    if variant.instanced:
+        body += ["let instance = instance_nodes[instance_index];", *(s.format("instance") for s in _LOAD)]
+        body.append("out.instance = instance;")
+    body += ["let p = rel_position(v.position);", "out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);"]
     if variant.rule.lit is Stage.VERTEX:
         body.append("let lit = vertex_lit(v);")
         colours = {"modulated": "lit.modulated", "added": "lit.added"} if variant.textured else {}
@@ -300,7 +317,7 @@ def _carried(variant: ShaderVariant, name: str) -> str:
 
 
 def _fragment_body(variant: ShaderVariant) -> list[str]:
-    body = []
+    body = [s.format("in.instance") for s in _LOAD] if variant.instanced else []
     if variant.rule.lit is Stage.FRAGMENT:
         body.append("let lit = fragment_lit(in.rel_position, in.normal);")
         modulated, added, total = "lit.modulated", "lit.added", "lit.total"
@@ -325,6 +342,7 @@ def _fragment_body(variant: ShaderVariant) -> list[str]:
 def _generate(variant: ShaderVariant) -> str:
     # outputs.wgsl always: the models' normal functions use shading_normal(); unused code costs nothing.
     includes = [
+        *["instance_bindings"] * variant.instanced,
         "lighting",
         "outputs",
         *["texturing"] * variant.textured,
@@ -340,7 +358,7 @@ def _generate(variant: ShaderVariant) -> str:
         variant.vertex_layout.wgsl(),
         (_LINEAR_NOTE if variant.linear else "") + _varyings_struct(variant),
         "@vertex",
-        f"fn {vs}(v: VertexIn) -> Varyings {{",
+        f"fn {vs}(v: VertexIn{_INSTANCE_INDEX * variant.instanced}) -> Varyings {{",
         "    var out: Varyings;",
         *(f"    {line}" for line in _vertex_body(variant)),
         "    return out;",
@@ -354,14 +372,21 @@ def _generate(variant: ShaderVariant) -> str:
     return "\n".join(parts) + "\n"
 
 
+_INSTANCE_INDEX = ", @builtin(instance_index) instance_index: u32"
+
+
 def _dump_options(variant: ShaderVariant) -> str:
     options = [f"--model {variant.model.value}"]
     options += [f"--interpolation {variant.interpolation.value}"] * variant.linear
-    return " ".join(options + ["--textured"] * variant.textured + ["--outputs"] * variant.outputs)
+    options += ["--textured"] * variant.textured + ["--outputs"] * variant.outputs
+    return " ".join(options + ["--instanced"] * variant.instanced)
 
 
 @cache
 def _source(variant: ShaderVariant) -> str:
     from renderer.wgsl import resolve_includes
 
-    return resolve_includes(variant.wgsl(), f"<{variant.name}>")
+    # An instanced module has its own group 1 (instance_bindings): the per-node uniform blocks of
+    # bindings.wgsl (node_bindings) are left out.
+    skip = ("node_bindings",) if variant.instanced else ()
+    return resolve_includes(variant.wgsl(), f"<{variant.name}>", skip=skip)

@@ -35,6 +35,7 @@ def add_parser(sub) -> None:
     w.add_argument("--textured", action="store_true", help="the textured variant (uv and tint, group 2)")
     w.add_argument("--outputs", action="store_true", help="the variant with depth, normal and id outputs")
     w.add_argument("--display", action="store_true", help="as drawn into an 8-bit display target")
+    w.add_argument("--instanced", action="store_true", help="the variant of an instanced draw (many nodes)")
     w.set_defaults(parser=w)
 
 
@@ -52,7 +53,11 @@ def run(args) -> int:
         args.parser.error("--dump needs --model")
     try:
         v = ShaderVariant(
-            ShadingModel(args.model), Interpolation(args.interpolation), args.textured, args.outputs
+            ShadingModel(args.model),
+            Interpolation(args.interpolation),
+            args.textured,
+            args.outputs,
+            args.instanced,
         )
     except ShadeError as exc:
         args.parser.error(str(exc))

@@ -1,0 +1,113 @@
+"""Instanced draws (renderer/gpu/instances.py) against the per-node path they replace: the same scene drawn
+with ``instancing=False`` (one draw per node, uniform blocks) is the reference, and the instanced frame
+must equal it byte for byte — the 8-bit display image, the float32 colour, and the depth/normal/id
+outputs — for every model, textured or not, mirrored nodes, far from the origin. The frame must also
+really be instanced (fewer draw calls than nodes), and fall back node by node past the buffer limit."""
+
+import numpy as np
+import pytest
+
+import renderer as shade
+from renderer.gpu.frame import Renderer
+from renderer.gpu.instances import INSTANCE_BYTES
+from renderer.gpu.offscreen_render import get_renderer, new_target, render_array, render_outputs
+from renderer.scene.meshes import build_shape
+from renderer.scene.textures import Texture
+
+SIZE = (96, 72)
+
+
+def _scene(offset=(0.0, 0.0, 0.0)) -> shade.Scene:
+    """Eight spheres sharing one mesh in three models and two colours (one mirrored: its own winding),
+    interleaved in drawable order, two textured planes, and one sphere behind another (depth decides)."""
+    ox, oy, oz = offset
+    scene = shade.Scene(
+        camera=shade.Camera(eye=(ox, oy + 1.5, oz + 9.0), target=(ox, oy, oz), near=1.0, far=30.0),
+        lights=[
+            shade.PointLight(position=(ox + 3.0, oy + 4.0, oz + 6.0)),
+            shade.DirectionalLight((0, -1, -1)),
+        ],
+    )
+    sphere = build_shape("icosphere", {"subdivisions": 2})
+    plane = build_shape("plane", {})
+    texels = np.random.default_rng(3).integers(0, 256, (8, 8, 4), dtype=np.uint8)
+    texels[..., 3] = 255
+    texture = Texture(texels, "random 8x8")
+    models = ["phong", "flat", "gouraud", "phong", "flat", "gouraud", "phong", "phong"]
+    for i, model in enumerate(models):
+        colour = (0.8, 0.3, 0.2) if i % 2 else (0.2, 0.5, 0.9)
+        node = shade.Node(
+            f"s{i}", sphere, translate=(ox + (i % 4) * 2.2 - 3.3, oy + (i // 4) * 2.2 - 1.1, oz),
+            scale=(-1.0, 1.0, 1.0) if i == 3 else (1.0, 1.0, 1.0),
+            material=shade.Material(diffuse=colour, shininess=20.0 + i), model=model,
+        )  # fmt: skip
+        scene.add(node)
+        if i == 1:  # a textured plane between the spheres in drawable order
+            scene.add(
+                shade.Node(
+                    "p0", plane, translate=(ox - 2.0, oy - 2.6, oz), material=shade.Material(texture=texture)
+                )
+            )
+    scene.add(
+        shade.Node("p1", plane, translate=(ox + 2.0, oy - 2.6, oz), material=shade.Material(texture=texture))
+    )
+    scene.add(shade.Node("behind", sphere, translate=(ox - 3.3, oy - 1.1, oz - 1.5)))
+    return scene
+
+
+def _display(renderer: Renderer, scene):
+    target = new_target(renderer.device, SIZE, 1, display=True, srgb=True).read_in_frame()
+    stats = renderer.render(scene, target.target)
+    return stats, target.read_display()
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (1e7, -3e6, 2e7)], ids=["origin", "far"])
+def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
+    scene = _scene(offset)
+    device = get_renderer().device
+    per_node, instanced = Renderer(device, instancing=False), Renderer(device)
+    s0, image0 = _display(per_node, scene)
+    s1, image1 = _display(instanced, scene)
+    assert s0.instanced_draws == 0 and s0.draw_calls == s0.draws == len(scene.drawables())
+    # Batches: phong, flat, gouraud sphere in two colours (one key each: colours are instance data),
+    # the mirrored phong sphere, the default-material sphere (other constants), the two planes.
+    assert s1.draws == s0.draws and s1.instanced_draws >= 3 and s1.draw_calls < s0.draw_calls
+    assert image0.tobytes() == image1.tobytes()
+    assert (
+        render_array(scene, SIZE, renderer=per_node).tobytes()
+        == render_array(scene, SIZE, renderer=instanced).tobytes()
+    )
+    outputs0 = render_outputs(scene, SIZE, renderer=per_node)
+    outputs1 = render_outputs(scene, SIZE, renderer=instanced)
+    for name in ("color", "depth", "normal", "id"):
+        assert outputs0[name].tobytes() == outputs1[name].tobytes(), name
+    # Every node's id is in the instanced id output (the per-node path's ids are checked in test_outputs).
+    assert set(np.unique(outputs1["id"])) == {-1, *range(len(scene.drawables()))}
+
+
+def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_leaves_the_group():
+    scene = _scene()
+    device = get_renderer().device
+    renderer, reference = Renderer(device), Renderer(device, instancing=False)
+    _display(renderer, scene)
+    static, _ = _display(renderer, scene)
+    assert (static.uniform_writes, static.uniform_bytes) == (0, 0)
+    node = scene.drawables()[0][0]
+    node.translate = (node.translate[0], node.translate[1] + 0.25, node.translate[2])
+    moved, image = _display(renderer, scene)
+    assert (moved.uniform_writes, moved.uniform_bytes) == (1, INSTANCE_BYTES)
+    assert image.tobytes() == _display(reference, scene)[1].tobytes()
+    node.translate = (100.0, 0.0, 0.0)  # out of view: culled, its group drawn without it
+    culled, image = _display(renderer, scene)
+    assert culled.culled == 1 and image.tobytes() == _display(reference, scene)[1].tobytes()
+
+
+def test_a_group_past_the_storage_buffer_limit_is_drawn_node_by_node(monkeypatch):
+    scene = _scene()
+    device = get_renderer().device
+    renderer = Renderer(device)
+    monkeypatch.setattr(renderer.instances, "max_instances", 2)  # as if a binding held two instances
+    stats, image = _display(renderer, scene)
+    assert stats.instanced_nodes == 2 * stats.instanced_draws  # only the two-member groups
+    assert stats.draw_calls > stats.instanced_draws and stats.draws == len(scene.drawables())
+    assert image.tobytes() == _display(Renderer(device, instancing=False), scene)[1].tobytes()
