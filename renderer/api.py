@@ -22,7 +22,7 @@ format cannot hold faithfully.
 
 import copy
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -195,6 +195,7 @@ def render(
     dtype: str = "float32",
     rasterizer: Rasterizer | str | None = None,
     scanline_mode: ScanlineMode | str | None = None,
+    out: str | os.PathLike | Sequence | None = None,
 ):
     """Render ``scene`` offscreen and return NumPy arrays (row 0 at the top).
 
@@ -215,6 +216,10 @@ def render(
 
     ``views``: a sequence or iterator of cameras; each array then gains a leading axis, one frame per
     camera, each identical to ``render(scene, size, camera=c)``, drawn many per submit (docs/views.md).
+    ``out`` streams them to files instead and returns the paths written: a pattern such as
+    ``"frames/{i:05d}.png"`` or one path per view; each file is the one ``shade render`` writes for that
+    camera (PNG, or JPEG, WebP, TIFF, BMP by suffix), written whole or not at all; names are checked
+    before any work (renderer/gpu/view_files.py).
 
     ``dtype="uint8"`` returns the colour as the display image instead: uint8 (H, W, 4), RGB clamped and
     sRGB-encoded, alpha 255 (opaque), ready for ``PIL.Image.fromarray`` — the same bytes as the PNG
@@ -233,7 +238,11 @@ def render(
         scene, size, model, interpolation, outputs, camera, msaa, views
     )
     checks.choice(dtype, "dtype", ("float32", "uint8"))  # float32: linear; uint8: sRGB, for PIL
-    if views is not None and dtype != "float32":
+    if out is not None:
+        from renderer.gpu.view_files import check_out
+
+        check_out(out, views, names, dtype)
+    elif views is not None and dtype != "float32":
         raise ShadeError(
             "dtype='uint8' renders one view: call render(scene, camera=c, dtype='uint8') per view"
         )
@@ -257,6 +266,10 @@ def render(
         if views is not None:
             from renderer.gpu import views as multi
 
+            if out is not None:
+                from renderer.gpu.view_files import render_files
+
+                return render_files(scene, size or scene.size, views, out, model, interpolation, msaa)
             stacks = multi.render_stacked(scene, size or scene.size, views, names, model, interpolation, msaa)
             return stacks[0] if single else stacks
         frame: dict = {}

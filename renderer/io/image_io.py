@@ -176,12 +176,18 @@ class PngWriter:
         return self
 
     def __exit__(self, *exc) -> None:
+        if exc[0] is not None:
+            # Leaving on an error or a signal: frames not started are dropped, those being written finish
+            # (each whole), and their own failures (a temporary the signal handler removed) do not hide it.
+            if self.pool is not None:
+                self.pool.shutdown(cancel_futures=True)
+            return
         try:
             for f in self.pending:
                 f.result()
         finally:
             if self.pool is not None:
-                self.pool.shutdown(cancel_futures=exc[0] is not None)
+                self.pool.shutdown()
 
 
 save_image = save_png  # the name says what it does now: the format follows the extension
