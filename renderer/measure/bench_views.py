@@ -3,9 +3,10 @@ moderngl loop (renderer/measure/peers/moderngl_peer.py, in its own process), the
 Phong sphere and the same orbiting cameras on every side, rounds in a new random order each, medians of
 the per-round ratios.
 
-Rows: the views written as PNGs (shade's turntable — many views per submit, PNGs encoded by a small pool
-— against moderngl rendering, reading back 8-bit and encoding each PNG in a worker thread with the same
-PNG writer); rendering alone with 8-bit readback, no files; the views as float arrays through
+Rows: the views written as PNGs (shade's turntable and ``shade.render(views=, out=)`` — many views per
+submit, PNGs encoded by a small pool — against moderngl rendering, reading back 8-bit and encoding each
+PNG in a worker thread with the same PNG writer); rendering alone with 8-bit readback, no files; the
+views as float arrays through
 ``shade.render(views=...)`` against one ``shade.render`` call per view. Then the timeline of one
 multi-view run (when each batch was encoded, submitted and mapped: whether they overlap), optionally the
 three target layouts, and optionally a long turntable's memory.
@@ -27,6 +28,7 @@ from renderer.scene.orbit import orbit
 
 PAIRS = (
     ("png: shade", "png: moderngl"),
+    ("png: shade.render(out=)", "png: moderngl"),
     ("png: shade 1 view/submit, 1 PNG thread", "png: moderngl"),
     ("render 8-bit: shade views", "render 8-bit: moderngl"),
     ("render 8-bit: shade views", "render 8-bit: shade 1 view/call"),
@@ -88,8 +90,15 @@ def shade_sides(spec: dict, views: int, tmp: str, shade_turntable, api_render) -
             lambda: shade_turntable(workload_scene(spec), out, views, size, phong, **options)
         )
 
+    api_out = Path(tmp) / "api"
+    api_out.mkdir()
+    pattern = str(api_out / "frame_{i:04d}.png")
+
     return {
         "png: shade": png("shade"),
+        "png: shade.render(out=)": lambda: _timed(
+            lambda: api_render(workload_scene(spec), size, model="phong", views=cams, out=pattern)
+        ),
         "png: shade 1 view/submit, 1 PNG thread": png("shade-1", batch=1, workers=1),
         "render 8-bit: shade views": lambda: _timed(
             lambda: list(render_views(scenes, size, phong, display=True))
@@ -150,13 +159,14 @@ def run(
                 seconds.setdefault(name, []).append(wall)
                 cpu.setdefault(name, []).append(used)
         same = _same_png(tmp) if peer is not None else None
+        api_files = _same_files(Path(tmp) / "api", Path(tmp) / "shade")
     info = peer.info() if peer is not None else "moderngl not installed (pip install -e '.[peers]')"
     if peer is not None:
         peer.quit()
     fps = {name: [views / s for s in values] for name, values in seconds.items()}
     cpu_ms = {name: [1e3 * c / views for c in values] for name, values in cpu.items()}
     return {"spec": spec, "views": views, "rounds": rounds, "fps": fps, "cpu_ms": cpu_ms, "peer": info,
-            "same_picture": same, "pairs": pairs(fps)}  # fmt: skip
+            "same_picture": same, "api_files_identical": api_files, "pairs": pairs(fps)}  # fmt: skip
 
 
 def pairs(fps: dict) -> list[dict]:
@@ -169,6 +179,14 @@ def pairs(fps: dict) -> list[dict]:
                 {"a": a, "b": b, "ratios": [float(x) for x in ratios], "median": float(np.median(ratios))}
             )
     return out
+
+
+def _same_files(a: Path, b: Path) -> bool:
+    """Whether two folders hold the same files, byte for byte (the API's and the turntable's PNGs)."""
+    names = sorted(p.name for p in a.iterdir())
+    if names != sorted(p.name for p in b.iterdir()):
+        return False
+    return all((a / n).read_bytes() == (b / n).read_bytes() for n in names)
 
 
 def _same_png(tmp: str) -> float:
@@ -260,6 +278,9 @@ def format_views(result: dict) -> list[str]:
     for p in result["pairs"]:
         label = f"{p['a']} ÷ {p['b']}"
         lines.append(f"{label:84s} {p['median']:.2f}  ({' '.join(f'{x:.2f}' for x in p['ratios'])})")
+    if "api_files_identical" in result:
+        same = "identical" if result["api_files_identical"] else "NOT identical"
+        lines.append(f"shade.render(out=)'s PNGs and shade turntable's, byte for byte: {same}")
     if result["same_picture"] is not None:
         lines.append(
             f"same picture (shade vs moderngl frame 1, pixels within 2 levels): {result['same_picture']:.1%}"
