@@ -7,8 +7,8 @@
 //                  e = ΔE^(1 − ΔF); an HDR evaluation keeps the largest error over its exposures
 //   reduce_main, reduce_final_main   the sum (for the mean), the maximum and a 100-bin histogram
 //   magma_main     the error map in the magma colour map, as the reference draws it
-// Reference and test share each dispatch: a buffer of 2·N texels holds the reference in [0, N), the test
-// in [N, 2N). Image borders are clamped (the reference's Min(Max(0, x + i), w − 1)).
+// Reference and test share each dispatch: layer 0 of each image texture holds the reference, layer 1 the
+// test. Image borders are clamped (the reference's Min(Max(0, x + i), w − 1)).
 #include <flip_color>
 
 // Filter radii from the viewing distance (pixels per degree), and the colour-difference scale: set per
@@ -46,24 +46,36 @@ struct FlipStats {
     histogram: array<atomic<u32>, 100>,
 }
 
+// The images between the passes are 2-layer rgba32float textures (layer 0 the reference, 1 the test),
+// written as storage textures and read by textureLoad: lavapipe gathers a texel's four channels in one
+// vector fetch, where a storage buffer's vec4 costs four lane-by-lane loads, and a texture is not held to
+// the 128 MiB limit of a storage binding. The filter weights are a uniform array: its index is the same
+// for every pixel, so each weight is one scalar load.
 @group(0) @binding(0) var<uniform> u_flip: FlipParams;
-@group(0) @binding(1) var<storage, read> reference_in: array<vec4f>;
-@group(0) @binding(2) var<storage, read> test_in: array<vec4f>;
-@group(0) @binding(3) var<storage, read_write> ycxcz: array<vec4f>;
-@group(0) @binding(4) var<storage, read> spatial_weights: array<vec4f>; // Y, Cx, Cz₁, Cz₂
-@group(0) @binding(5) var<storage, read> feature_weights: array<vec4f>; // G, G', G'', 0
-@group(0) @binding(6) var<storage, read_write> spatial_x: array<vec4f>;
-@group(0) @binding(7) var<storage, read_write> feature_x: array<vec4f>;
-@group(0) @binding(8) var<storage, read_write> error_map: array<f32>;
-@group(0) @binding(9) var<storage, read_write> exposure_map: array<f32>;
-@group(0) @binding(10) var<storage, read_write> partial_sums: array<f32>;
-@group(0) @binding(11) var<storage, read_write> stats: FlipStats;
-@group(0) @binding(12) var<storage, read_write> magma_out: array<u32>;
-@group(0) @binding(13) var<uniform> magma: array<vec4f, 256>;
+@group(0) @binding(1) var input_images: texture_2d_array<f32>;
+@group(0) @binding(2) var<uniform> weights: array<vec4f, 4096>; // spatial Y, Cx, Cz₁, Cz₂; then G, G', G''
+@group(0) @binding(3) var ycxcz_out: texture_storage_2d_array<rgba32float, write>;
+@group(0) @binding(4) var ycxcz: texture_2d_array<f32>;
+@group(0) @binding(5) var spatial_x_out: texture_storage_2d_array<rgba32float, write>;
+@group(0) @binding(6) var feature_x_out: texture_storage_2d_array<rgba32float, write>;
+@group(0) @binding(7) var spatial_x: texture_2d_array<f32>;
+@group(0) @binding(8) var feature_x: texture_2d_array<f32>;
+@group(0) @binding(9) var<storage, read_write> error_map: array<f32>;
+@group(0) @binding(10) var<storage, read_write> exposure_map: array<f32>;
+@group(0) @binding(11) var<storage, read_write> partial_sums: array<f32>;
+@group(0) @binding(12) var<storage, read_write> stats: FlipStats;
+@group(0) @binding(13) var<storage, read_write> magma_out: array<u32>;
+@group(0) @binding(14) var<uniform> magma: array<vec4f, 256>;
 
-fn pixel_count() -> u32 {
-    return u_flip.width * u_flip.height;
-}
+// `weights` holds both filters, each in a block of WEIGHT_BLOCK slots: over the larger radius, the
+// smaller filter padded with zeros, and one zero more at each end. The spatial weight of offset k is at
+// SPATIAL_CENTRE + k, the feature weights at FEATURE_CENTRE + k. A zero weight leaves a sum as it is, so
+// one loop can run over both filters' radii, and over two neighbouring outputs' taps at once (a pass
+// computes two pixels per invocation: each texel it loads is used by both).
+override FILTER_RADIUS: i32;
+override WEIGHT_BLOCK: i32 = 2 * FILTER_RADIUS + 3;
+override SPATIAL_CENTRE: i32 = FILTER_RADIUS + 1;
+override FEATURE_CENTRE: i32 = WEIGHT_BLOCK + FILTER_RADIUS + 1;
 
 fn tone_map(c: vec3f) -> vec3f {
     if TONE_MAPPER == 1u {
@@ -87,112 +99,136 @@ fn to_ldr_linear(texel: vec4f) -> vec3f {
     return clamp(c, vec3f(0.0), vec3f(1.0));
 }
 
+fn inside(id: vec3u) -> bool {
+    return id.x < u_flip.width && id.y < u_flip.height;
+}
+
 @compute @workgroup_size(8, 8)
 fn prepare_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
+    if !inside(id) {
         return;
     }
-    let i = id.y * u_flip.width + id.x;
-    let n = pixel_count();
-    ycxcz[i] = vec4f(xyz_to_ycxcz(linear_rgb_to_xyz(to_ldr_linear(reference_in[i]))), 0.0);
-    ycxcz[n + i] = vec4f(xyz_to_ycxcz(linear_rgb_to_xyz(to_ldr_linear(test_in[i]))), 0.0);
+    let p = vec2i(id.xy);
+    for (var image = 0; image < 2; image++) {
+        let c = xyz_to_ycxcz(linear_rgb_to_xyz(to_ldr_linear(textureLoad(input_images, p, image, 0))));
+        textureStore(ycxcz_out, p, image, vec4f(c, 0.0));
+    }
 }
 
-// Along x for one image (base 0: reference, N: test): the CSF filter of Y and Cx, the two Gaussians of Cz,
-// and the feature filters of Y normalised to [0, 1] — each summed from −r to r, as the reference.
-fn filter_row(base: u32, x: i32, y: u32) {
-    let w = i32(u_flip.width);
-    let row = base + y * u_flip.width;
-    var s = vec4f(0.0);
-    for (var k = -SPATIAL_RADIUS; k <= SPATIAL_RADIUS; k++) {
-        let c = ycxcz[row + u32(clamp(x + k, 0, w - 1))];
-        let wt = spatial_weights[k + SPATIAL_RADIUS];
-        s += vec4f(wt.x * c.x, wt.y * c.y, wt.z * c.z, wt.w * c.z);
+// Along x for one image (0: reference, 1: test), at p and its right neighbour: the CSF filter of Y and Cx,
+// the two Gaussians of Cz, and the feature filters of Y normalised to [0, 1] — each summed from −r to r
+// in order, as the reference, with the image's border clamped (its Min(Max(0, x + i), w − 1)).
+fn filter_row(image: i32, p: vec2i) {
+    let last = i32(u_flip.width) - 1;
+    var s0 = vec4f(0.0);
+    var s1 = vec4f(0.0);
+    var f0 = vec3f(0.0);
+    var f1 = vec3f(0.0);
+    for (var k = -FILTER_RADIUS; k <= FILTER_RADIUS + 1; k++) {
+        let c = textureLoad(ycxcz, vec2i(clamp(p.x + k, 0, last), p.y), image, 0);
+        let cs = c.xyzz;
+        s0 += weights[SPATIAL_CENTRE + k] * cs;
+        s1 += weights[SPATIAL_CENTRE + k - 1] * cs;
+        let luma = c.x * ONE_OVER_116 + SIXTEEN_OVER_116;
+        f0 += weights[FEATURE_CENTRE + k].yzx * luma;
+        f1 += weights[FEATURE_CENTRE + k - 1].yzx * luma;
     }
-    var dx = 0.0;
-    var ddx = 0.0;
-    var g = 0.0;
-    for (var k = -FEATURE_RADIUS; k <= FEATURE_RADIUS; k++) {
-        let luma = ycxcz[row + u32(clamp(x + k, 0, w - 1))].x * ONE_OVER_116 + SIXTEEN_OVER_116;
-        let wt = feature_weights[k + FEATURE_RADIUS];
-        dx += wt.y * luma;
-        ddx += wt.z * luma;
-        g += wt.x * luma;
+    textureStore(spatial_x_out, p, image, s0);
+    textureStore(feature_x_out, p, image, vec4f(f0, 0.0));
+    if p.x < last {
+        textureStore(spatial_x_out, p + vec2i(1, 0), image, s1);
+        textureStore(feature_x_out, p + vec2i(1, 0), image, vec4f(f1, 0.0));
     }
-    let i = row + u32(x);
-    spatial_x[i] = s;
-    feature_x[i] = vec4f(dx, ddx, g, 0.0);
 }
 
+// One invocation: pixels (2x, y) and (2x + 1, y).
 @compute @workgroup_size(8, 8)
 fn filter_x_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
+    let p = vec2i(i32(2u * id.x), i32(id.y));
+    if p.x >= i32(u_flip.width) || id.y >= u_flip.height {
         return;
     }
-    filter_row(0u, i32(id.x), id.y);
-    filter_row(pixel_count(), i32(id.x), id.y);
+    filter_row(0, p);
+    filter_row(1, p);
 }
 
-// The filtered colour of one image at (x, y), turned into Hunt-adjusted CIELab (clamped in linear RGB
-// first, as the reference).
-fn filtered_lab(base: u32, x: u32, y: i32) -> vec3f {
-    let h = i32(u_flip.height);
-    var s = vec4f(0.0);
-    for (var k = -SPATIAL_RADIUS; k <= SPATIAL_RADIUS; k++) {
-        let c = spatial_x[base + u32(clamp(y + k, 0, h - 1)) * u_flip.width + x];
-        s += spatial_weights[k + SPATIAL_RADIUS] * c;
-    }
+// The filtered colour of one image, turned into linear RGB clamped to [0, 1] (as the reference), then
+// Hunt-adjusted CIELab.
+fn filtered_lab(s: vec4f) -> vec3f {
     let ycc = vec3f(s.x, s.y, s.z + s.w);
     let rgb = clamp(xyz_to_linear_rgb(ycxcz_to_xyz(ycc)), vec3f(0.0), vec3f(1.0));
     return hunt(xyz_to_cielab(linear_rgb_to_xyz(rgb)));
 }
 
-// Edge and point strengths of one image at (x, y): |∇| of the 1st and 2nd derivative filters.
-fn features(base: u32, x: u32, y: i32) -> vec2f {
-    let h = i32(u_flip.height);
-    var dx = 0.0;
-    var ddx = 0.0;
-    var dy = 0.0;
-    var ddy = 0.0;
-    for (var k = -FEATURE_RADIUS; k <= FEATURE_RADIUS; k++) {
-        let f = feature_x[base + u32(clamp(y + k, 0, h - 1)) * u_flip.width + x];
-        let wt = feature_weights[k + FEATURE_RADIUS];
-        dx += wt.x * f.x;
-        ddx += wt.x * f.y;
-        dy += wt.y * f.z;
-        ddy += wt.z * f.z;
-    }
-    return vec2f(sqrt(dx * dx + dy * dy), sqrt(ddx * ddx + ddy * ddy));
+// Edge and point strengths from the y-filtered (dx, ddx) and (dy, ddy): |∇| of the 1st and 2nd
+// derivative filters.
+fn features(d: vec4f) -> vec2f {
+    return vec2f(sqrt(d.x * d.x + d.z * d.z), sqrt(d.y * d.y + d.w * d.w));
 }
 
 // HyAB^0.7 re-mapped so that [0, PCCMAX) covers [0, 0.95) and [PCCMAX, CMAX] the rest up to 1.
-fn color_difference(x: u32, y: i32) -> f32 {
-    let d = pow0(hyab(filtered_lab(0u, x, y), filtered_lab(pixel_count(), x, y)), GQC);
+fn color_difference(reference: vec4f, test: vec4f) -> f32 {
+    let d = pow0(hyab(filtered_lab(reference), filtered_lab(test)), GQC);
     if d < PCCMAX {
         return d * (GPT / PCCMAX);
     }
     return GPT + ((d - PCCMAX) / (CMAX - PCCMAX)) * (1.0 - GPT);
 }
 
-fn feature_difference(x: u32, y: i32) -> f32 {
-    let r = features(0u, x, y);
-    let t = features(pixel_count(), x, y);
-    let d = abs(r - t);
+fn feature_difference(reference: vec4f, test: vec4f) -> f32 {
+    let d = abs(features(reference) - features(test));
     // pow(v, 0.5) in the reference: sqrt is the same correctly rounded value.
     return sqrt(FEATURE_NORMALIZATION * max(d.x, d.y));
 }
 
-@compute @workgroup_size(8, 8)
-fn filter_y_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
-        return;
+// The y-filtered values of one image at p and the pixel below it.
+struct Filtered {
+    spatial0: vec4f, // Y, Cx, Cz₁, Cz₂
+    spatial1: vec4f,
+    features0: vec4f, // dx, ddx, dy, ddy
+    features1: vec4f,
+}
+
+fn filter_column(image: i32, p: vec2i) -> Filtered {
+    let last = i32(u_flip.height) - 1;
+    var out: Filtered;
+    for (var k = -FILTER_RADIUS; k <= FILTER_RADIUS + 1; k++) {
+        let q = vec2i(p.x, clamp(p.y + k, 0, last));
+        let c = textureLoad(spatial_x, q, image, 0);
+        out.spatial0 += weights[SPATIAL_CENTRE + k] * c;
+        out.spatial1 += weights[SPATIAL_CENTRE + k - 1] * c;
+        let f = textureLoad(feature_x, q, image, 0).xyzz; // dx, ddx, G, G
+        out.features0 += weights[FEATURE_CENTRE + k].xxyz * f;
+        out.features1 += weights[FEATURE_CENTRE + k - 1].xxyz * f;
     }
-    let e = pow0(color_difference(id.x, i32(id.y)), 1.0 - feature_difference(id.x, i32(id.y)));
-    let i = id.y * u_flip.width + id.x;
-    // The error map starts at 0 (cleared); each exposure replaces a pixel only where it is larger.
+    return out;
+}
+
+// e = ΔE^(1 − ΔF) at one pixel; the error map starts at 0 (cleared) and each exposure replaces a pixel
+// only where it is larger.
+fn store_error(p: vec2i, reference_spatial: vec4f, test_spatial: vec4f, reference_features: vec4f,
+               test_features: vec4f) {
+    let color = color_difference(reference_spatial, test_spatial);
+    let e = pow0(color, 1.0 - feature_difference(reference_features, test_features));
+    let i = u32(p.y) * u_flip.width + u32(p.x);
     if e > error_map[i] {
         error_map[i] = e;
         exposure_map[i] = u_flip.exposure_index;
+    }
+}
+
+// One invocation: pixels (x, 2y) and (x, 2y + 1).
+@compute @workgroup_size(8, 8)
+fn filter_y_main(@builtin(global_invocation_id) id: vec3u) {
+    let p = vec2i(i32(id.x), i32(2u * id.y));
+    if id.x >= u_flip.width || p.y >= i32(u_flip.height) {
+        return;
+    }
+    let r = filter_column(0, p);
+    let t = filter_column(1, p);
+    store_error(p, r.spatial0, t.spatial0, r.features0, t.features0);
+    if p.y + 1 < i32(u_flip.height) {
+        store_error(p + vec2i(0, 1), r.spatial1, t.spatial1, r.features1, t.features1);
     }
 }
 
@@ -218,7 +254,7 @@ fn reduce_main(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
         atomicStore(&wg_histogram[lid], 0u);
     }
     workgroupBarrier();
-    let n = pixel_count();
+    let n = u_flip.width * u_flip.height;
     let start = wid.x * REDUCE_GROUP * REDUCE_PER_THREAD + lid;
     var s = 0.0;
     var m = 0.0;
@@ -260,7 +296,7 @@ fn reduce_final_main(@builtin(local_invocation_index) lid: u32) {
 
 @compute @workgroup_size(8, 8)
 fn magma_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
+    if !inside(id) {
         return;
     }
     let i = id.y * u_flip.width + id.x;
@@ -276,9 +312,9 @@ struct LuminanceParams {
     high: u32, // the high 16 bits of the median's key (second pass)
 }
 
-@group(0) @binding(14) var<storage, read_write> key_histogram: array<atomic<u32>, 65536>;
-@group(0) @binding(15) var<storage, read_write> key_max: atomic<u32>;
-@group(0) @binding(16) var<uniform> u_luminance: LuminanceParams;
+@group(0) @binding(15) var<storage, read_write> key_histogram: array<atomic<u32>, 65536>;
+@group(0) @binding(16) var<storage, read_write> key_max: atomic<u32>;
+@group(0) @binding(17) var<uniform> u_luminance: LuminanceParams;
 
 // The float's bits, flipped so that unsigned order is the float order (negative values included).
 fn order_key(v: f32) -> u32 {
@@ -287,13 +323,13 @@ fn order_key(v: f32) -> u32 {
 }
 
 fn reference_key(id: vec3u) -> u32 {
-    let c = reference_in[id.y * u_flip.width + id.x].xyz;
+    let c = textureLoad(input_images, vec2i(id.xy), 0, 0).xyz;
     return order_key(0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z);
 }
 
 @compute @workgroup_size(8, 8)
 fn luminance_high_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
+    if !inside(id) {
         return;
     }
     let key = reference_key(id);
@@ -303,7 +339,7 @@ fn luminance_high_main(@builtin(global_invocation_id) id: vec3u) {
 
 @compute @workgroup_size(8, 8)
 fn luminance_low_main(@builtin(global_invocation_id) id: vec3u) {
-    if id.x >= u_flip.width || id.y >= u_flip.height {
+    if !inside(id) {
         return;
     }
     let key = reference_key(id);
