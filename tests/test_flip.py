@@ -287,3 +287,46 @@ def test_exposure_statistics_are_selected_exactly_on_the_gpu(image):
     assert y_median == pytest.approx(
         float(np.partition(lum, lum.size // 2)[lum.size // 2]), rel=1e-6, abs=1e-30
     )
+
+
+def test_the_largest_filters_the_passes_hold():
+    # 7560 ppd: a spatial filter over 1021 pixels, 2 · 2045 of the 4096 weight slots; 7600 ppd needs more.
+    a = _rng(11).random((5, 7, 3), dtype=np.float32)
+    b = np.clip(a + 0.1, 0, 1).astype(np.float32)
+    ours = flip(a, b, ppd=7560.0)
+    ref_map, ref_mean, _ = fe.evaluate(a, b, "LDR", applyMagma=False, parameters={"ppd": 7560.0})
+    _check(ours, ref_map, ref_mean)
+    with pytest.raises(
+        ShadeError, match="7600 pixels per degree needs filters over 1027 pixels: at most 1022"
+    ):
+        flip(a, b, ppd=7600.0)
+
+
+def test_a_pair_above_the_storage_binding_limit():
+    # 4097x1031 holds more pixels than the 2048x2048 that fitted one storage binding before (lavapipe:
+    # 128 MiB). The test image differs from the reference only in its bottom-right corner, so every error
+    # outside a crop around it is exactly 0 and inside it equals flip-evaluator's on the crop (its borders
+    # are further from the difference than the filters reach: 2 + 2 pixels at 8 ppd).
+    w, h, ppd = 4097, 1031, 8.0
+    assert w * h > 2048 * 2048
+    x, y = np.arange(w)[None, :], np.arange(h)[:, None]
+    ref = np.empty((h, w, 3), np.float32)
+    ref[..., 0] = 0.5 + 0.5 * np.sin(x / 7)
+    ref[..., 1] = y / (h - 1)
+    ref[..., 2] = 0.2 + 0.6 * ((x // 64 + y // 64) % 2)  # a checkerboard: edges
+    test = ref.copy()
+    test[h - 20 :, w - 30 :] = np.clip(ref[h - 20 :, w - 30 :] + _rng(10).normal(0, 0.05, (20, 30, 3)), 0, 1)
+    ours = flip(ref, test, ppd=ppd, magma=False)
+    crop = (slice(h - 40, h), slice(w - 60, w))
+    ref_map, ref_mean, _ = fe.evaluate(
+        np.ascontiguousarray(ref[crop]),
+        np.ascontiguousarray(test[crop]),
+        "LDR",
+        applyMagma=False,
+        parameters={"ppd": ppd},
+    )
+    assert np.percentile(np.abs(ours.error[crop] - ref_map[..., 0]), 99.9) <= PIXEL_TOLERANCE
+    outside = ours.error.copy()
+    outside[crop] = 0.0
+    assert not outside.any()
+    assert ours.mean == pytest.approx(ref_mean * ref_map.size / (w * h), abs=1e-7)

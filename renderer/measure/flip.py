@@ -253,9 +253,12 @@ def plan(size, ppd: float, hdr: bool, srgb: bool, tonemapper: str, scales, want_
 def check_settings(ppd: float, tonemapper: str) -> None:
     if not (isinstance(ppd, (int, float)) and 0 < ppd < math.inf):
         raise ShadeError(f"pixels per degree must be a finite number > 0, got {ppd!r}")
-    if spatial_radius(ppd) > 4096:
+    from renderer.gpu.flip import MAX_FILTER_RADIUS  # what the passes' uniform array of weights holds
+
+    radius = max(spatial_radius(ppd), feature_radius(ppd))
+    if radius > MAX_FILTER_RADIUS:
         raise ShadeError(
-            f"{ppd:g} pixels per degree needs filters over {spatial_radius(ppd)} pixels: at most 4096"
+            f"{ppd:g} pixels per degree needs filters over {radius} pixels: at most {MAX_FILTER_RADIUS}"
         )
     if tonemapper not in TONE_MAPPERS:
         raise ShadeError(f"unknown tone mapper {tonemapper!r}; use one of {', '.join(TONE_MAPPERS)}")
