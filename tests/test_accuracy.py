@@ -182,7 +182,23 @@ def test_quick_sweep_writes_table_csv_json_and_plot(tmp_path):
     assert all(0 < float(row["flip"]) < 1 for row in rows)  # every configuration differs visibly a little
     doc = json.loads((out / "accuracy.json").read_text())
     assert doc["meta"]["size"] == "256x256" and "llvmpipe" in doc["meta"]["machine"]["adapter"]
-    assert Image.open(out / "accuracy.png").size[0] == 2 * 460
+    assert Image.open(out / "accuracy.png").size == (2 * 460, 2 * 400 + 46)  # rows: RMSE, FLIP; legend
+
+
+def test_plot_draws_the_flip_front_in_its_own_row():
+    from renderer.measure.plot import PANEL_H, pareto_image
+
+    table = json.loads(resources.files("renderer.io.data").joinpath("accuracy.json").read_text())
+    rows = [r for r in table["results"] if r["surface"] == "sphere"]
+    both = np.asarray(pareto_image(rows))
+    rmse_only = np.asarray(pareto_image([{**r, "flip": None} for r in rows]))
+    assert both.shape[0] == rmse_only.shape[0] + PANEL_H
+    assert (both[:PANEL_H] == rmse_only[:PANEL_H]).all()  # the RMSE row is as it was
+    assert (both[PANEL_H : 2 * PANEL_H] < 128).any(axis=2).sum() > 1000  # axes, labels, points, front
+    # Another front by FLIP (every point on it) changes the FLIP row alone.
+    moved = np.asarray(pareto_image([{**r, "pareto_flip": True} for r in rows]))
+    assert (moved[:PANEL_H] == both[:PANEL_H]).all()
+    assert (moved[PANEL_H : 2 * PANEL_H] != both[PANEL_H : 2 * PANEL_H]).any(axis=2).sum() > 500
 
 
 def test_bad_sweep_options_are_one_line(tmp_path):

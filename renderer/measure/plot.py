@@ -1,7 +1,9 @@
 """Error-versus-time scatter plots on log axes, drawn with Pillow (no plotting dependency).
 
 One panel per surface; one colour per model variant; the Pareto front (nothing both faster and more
-accurate) joined by a black line, its points ringed.
+accurate) joined by a black line, its points ringed. A first row of panels plots the error in linear RGB
+(RMSE) and its front; where the results hold a perceived error (mean ꟻLIP), a second row plots that and
+its own front.
 """
 
 import math
@@ -31,16 +33,32 @@ def _label(v: float) -> str:
     return f"{v:g}" if -2 <= e <= 3 else f"1e{e}"
 
 
-def _panel(draw: ImageDraw.ImageDraw, x0: int, title: str, points: list[dict], time_key: str) -> None:
+# The error each row of panels plots (log axis), the flag of its Pareto front, and its title.
+ROWS = (
+    ("rmse", "pareto", "RMSE (linear RGB, log)"),
+    ("flip", "pareto_flip", "mean FLIP (log)"),
+)
+
+
+def _panel(
+    draw: ImageDraw.ImageDraw,
+    origin: tuple[int, int],
+    title: str,
+    points: list[dict],
+    time_key: str,
+    row=ROWS[0],
+) -> None:
+    error_key, front_key, _ = row
+    x0, y0 = origin
     font, small = _font(14), _font(11)
     xs = [p[time_key] for p in points]
-    ys = [p["rmse"] for p in points]
+    ys = [p[error_key] for p in points]
     xlo, xhi = min(xs) / 1.3, max(xs) * 1.3
     ylo, yhi = min(ys) / 1.5, max(ys) * 1.5
     lx0, lx1 = math.log10(xlo), math.log10(xhi)
     ly0, ly1 = math.log10(ylo), math.log10(yhi)
     left, right = x0 + MARGIN_L, x0 + PANEL_W - MARGIN_R
-    top, bottom = MARGIN_T, PANEL_H - MARGIN_B
+    top, bottom = y0 + MARGIN_T, y0 + PANEL_H - MARGIN_B
 
     def to_px(x: float, y: float) -> tuple[float, float]:
         u = (math.log10(x) - lx0) / (lx1 - lx0)
@@ -62,45 +80,54 @@ def _panel(draw: ImageDraw.ImageDraw, x0: int, title: str, points: list[dict], t
             draw.line([left, py, right, py], fill=(200, 200, 200))
             draw.text((left - 4, py), _label(d), fill=(0, 0, 0), font=small, anchor="rm")
     draw.rectangle([left, top, right, bottom], outline=(0, 0, 0))
-    draw.text(((left + right) / 2, 6), title, fill=(0, 0, 0), font=font, anchor="ma")
+    draw.text(((left + right) / 2, y0 + 6), title, fill=(0, 0, 0), font=font, anchor="ma")
     draw.text(
-        ((left + right) / 2, PANEL_H - 18),
+        ((left + right) / 2, y0 + PANEL_H - 18),
         f"{time_key.replace('_ms', '')} time per frame (ms, log)",
         fill=(0, 0, 0),
         font=small,
         anchor="ma",
     )
-    front = sorted((p for p in points if p["pareto"]), key=lambda p: p[time_key])
+    front = sorted((p for p in points if p[front_key]), key=lambda p: p[time_key])
     if len(front) > 1:
-        draw.line([to_px(p[time_key], p["rmse"]) for p in front], fill=(0, 0, 0), width=2)
+        draw.line([to_px(p[time_key], p[error_key]) for p in front], fill=(0, 0, 0), width=2)
     for p in points:
-        px, py = to_px(p[time_key], p["rmse"])
+        px, py = to_px(p[time_key], p[error_key])
         colour = COLOURS.get(p["variant"], (120, 120, 120))
         r = 4 if p["normals"] != "averaged" else 3
         if p["normals"] == "averaged":
             draw.rectangle([px - r, py - r, px + r, py + r], outline=colour, width=2)
         else:
             draw.ellipse([px - r, py - r, px + r, py + r], fill=colour)
-        if p["pareto"]:
+        if p[front_key]:
             draw.ellipse([px - 7, py - 7, px + 7, py + 7], outline=(0, 0, 0))
 
 
-def pareto_image(results: list[dict], time_key: str = "render_ms", note: str = "") -> Image.Image:
-    """Write the plot of ``results`` (dicts as in accuracy.Result) to ``path`` (PNG)."""
+def pareto_image(
+    results: list[dict], time_key: str = "render_ms", note: str = "", flip_ppd: float | None = None
+) -> Image.Image:
+    """The plot of ``results`` (dicts as in accuracy.Result): a row of panels by RMSE, and one by mean
+    ꟻLIP when the results hold it (points without a positive value are left out of that row), measured
+    at ``flip_ppd`` pixels per degree when given."""
     surfaces = list(dict.fromkeys(r["surface"] for r in results))
+    rows = [ROWS[0]]
+    if any((r.get("flip") or 0) > 0 for r in results):
+        rows.append(ROWS[1])
     legend_h = 46
-    img = Image.new("RGB", (PANEL_W * len(surfaces), PANEL_H + legend_h), (255, 255, 255))
+    plots_h = PANEL_H * len(rows)
+    img = Image.new("RGB", (PANEL_W * len(surfaces), plots_h + legend_h), (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    for i, surface in enumerate(surfaces):
-        _panel(
-            draw,
-            i * PANEL_W,
-            f"{surface}: RMSE (linear RGB, log) vs time",
-            [r for r in results if r["surface"] == surface],
-            time_key,
-        )
+    for j, row in enumerate(rows):
+        for i, surface in enumerate(surfaces):
+            points = [r for r in results if r["surface"] == surface and (r.get(row[0]) or 0) > 0]
+            if points:
+                label = (
+                    row[2] if row is ROWS[0] or flip_ppd is None else f"mean FLIP at {flip_ppd:.0f} ppd (log)"
+                )
+                title = f"{surface}: {label} vs time"
+                _panel(draw, (i * PANEL_W, j * PANEL_H), title, points, time_key, row)
     font = _font(12)
-    x, y = 12, PANEL_H + 6
+    x, y = 12, plots_h + 6
     for name, colour in COLOURS.items():
         draw.ellipse([x, y + 2, x + 9, y + 11], fill=colour)
         draw.text((x + 14, y), name, fill=(0, 0, 0), font=font)
@@ -111,5 +138,5 @@ def pareto_image(results: list[dict], time_key: str = "render_ms", note: str = "
     draw.ellipse([x, y - 1, x + 14, y + 13], outline=(0, 0, 0))
     draw.text((x + 20, y), "Pareto front", fill=(0, 0, 0), font=font)
     if note:
-        draw.text((12, PANEL_H + 26), note, fill=(80, 80, 80), font=font)
+        draw.text((12, plots_h + 26), note, fill=(80, 80, 80), font=font)
     return img

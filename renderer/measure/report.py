@@ -165,7 +165,12 @@ def write_outputs(results: list[Result], out_dir: Path, meta: dict) -> dict[str,
     with OutputSet() as out:
         out.add(paths["csv"], table.getvalue().encode("utf-8"))
         out.add(paths["json"], json.dumps(doc, indent=1).encode("utf-8"))
-        out.add(paths["png"], pil_writer(pareto_image(as_dicts(results), note=note), paths["png"]))
+        out.add(
+            paths["png"],
+            pil_writer(
+                pareto_image(as_dicts(results), note=note, flip_ppd=meta.get("flip_ppd")), paths["png"]
+            ),
+        )
     return paths
 
 
