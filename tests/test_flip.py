@@ -3,8 +3,8 @@ a set of pairs made here: renders against their exact references, noise, blur, s
 shifts, HDR values above 1, a mostly black pair, odd sizes and several viewing distances.
 
 Goals (issue 29): the mean within 1e-4 (absolute) of flip-evaluator's, every pixel's value within 1e-3 at
-the 99.9th percentile. Measured here (lavapipe): means agree to ~1e-6, the worst pixel anywhere to ~1e-5
-(float32 rounding: GPU pow is exp2(y·log2 x), FMA contraction, a tree sum for the mean).
+the 99.9th percentile. Measured here (lavapipe): means agree to 7e-6 (the 1×1 pair), the worst pixel
+anywhere to 8e-5 (float32 rounding: GPU pow is exp2(y·log2 x), FMA contraction, a tree sum for the mean).
 """
 
 from functools import cache
