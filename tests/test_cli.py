@@ -208,12 +208,26 @@ def test_bench_frame_prints_a_median(tmp_path):
 
 def test_bench_nodes_prints_the_table_and_the_profile():
     r = shade("bench", "nodes", "--counts", "4,9", "--size", "32x32", "--rounds", "1", "--frames", "1",
-              "--profile-nodes", "9")  # fmt: skip
+              "--profile-nodes", "9", "--no-peers")  # fmt: skip
     assert r.returncode == 0, r.stderr
     rows = {ln.split()[0]: ln.split() for ln in r.stdout.splitlines() if "visible" in ln}
-    assert rows["4"][-3:] == ["4", "0", "0"] and rows["9"][-3:] == ["9", "0", "0"]  # draws, culled, writes
+    # draws, calls, culled, writes: each grid is one instanced draw
+    assert rows["4"][-4:] == ["4", "1", "0", "0"] and rows["9"][-4:] == ["9", "1", "0", "0"]
     assert "static frame, 9 nodes, cProfile of 10 frames (0 uniform writes in the last)" in r.stdout
-    assert "moderngl per-object loop: skipped" in r.stdout
+    assert "moderngl: not run (--no-peers)" in r.stdout
+
+
+def test_bench_nodes_times_the_moderngl_loop_and_instanced_draw_beside_shade():
+    pytest.importorskip("moderngl")
+    r = shade("bench", "nodes", "--counts", "4", "--size", "32x32", "--rounds", "1", "--frames", "1",
+              "--profile-nodes", "0")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    (row,) = [ln.split() for ln in r.stdout.splitlines() if "visible" in ln]
+    assert len(row) == 13 and all(float(x) > 0 for x in row[-4:])  # two moderngl columns, two ratios
+    assert "moderngl side: moderngl 5." in r.stdout
+    # The same grid, light and Phong drawn alike: within a level on average (the figure is printed).
+    diffs = r.stdout.split("(worst case): ")[1].split()
+    assert float(diffs[1].rstrip(",")) < 1.0 and float(diffs[3]) < 1.0
 
 
 def test_bench_frame_profile_names_where_a_frame_goes():

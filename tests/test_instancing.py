@@ -65,7 +65,7 @@ def _display(renderer: Renderer, scene):
 def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
     scene = _scene(offset)
     device = get_renderer().device
-    per_node, instanced = Renderer(device, instancing=False), Renderer(device)
+    per_node, instanced = Renderer(device, instancing=False, bundles=False), Renderer(device)
     s0, image0 = _display(per_node, scene)
     s1, image1 = _display(instanced, scene)
     assert s0.instanced_draws == 0 and s0.draw_calls == s0.draws == len(scene.drawables())
@@ -85,7 +85,7 @@ def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
     assert set(np.unique(outputs1["id"])) == {-1, *range(len(scene.drawables()))}
 
 
-def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_leaves_the_group():
+def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_is_not_drawn():
     scene = _scene()
     device = get_renderer().device
     renderer, reference = Renderer(device), Renderer(device, instancing=False)
@@ -97,9 +97,56 @@ def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_leaves_the_
     moved, image = _display(renderer, scene)
     assert (moved.uniform_writes, moved.uniform_bytes) == (1, INSTANCE_BYTES)
     assert image.tobytes() == _display(reference, scene)[1].tobytes()
-    node.translate = (100.0, 0.0, 0.0)  # out of view: culled, its group drawn without it
+    node.translate = (100.0, 0.0, 0.0)  # out of view: the cull pass leaves it out of its draw
     culled, image = _display(renderer, scene)
-    assert culled.culled == 1 and image.tobytes() == _display(reference, scene)[1].tobytes()
+    assert (culled.culled, culled.gpu_tested) == (0, 10) and renderer.gpu_visible() == 9
+    assert image.tobytes() == _display(reference, scene)[1].tobytes()
+    # Culled on the CPU instead, the group's member list is rewritten without it.
+    cpu = Renderer(device, gpu_cull=False)
+    stats, image = _display(cpu, scene)
+    assert (stats.culled, stats.gpu_tested, stats.instanced_nodes) == (1, 0, 9)
+    assert image.tobytes() == _display(reference, scene)[1].tobytes()
+
+
+def test_the_cull_pass_keeps_exactly_the_nodes_the_cpu_test_keeps_in_their_order():
+    """300 spheres scattered in and around the frustum (many across its planes): the members the GPU
+    compacts are the CPU's visible ones (frame.py's float64 test), in drawable order."""
+    rng = np.random.default_rng(7)
+    scene = shade.Scene(camera=shade.Camera(eye=(0.0, 0.0, 10.0), near=1.0, far=25.0))
+    mesh = build_shape("icosphere", {"subdivisions": 1})
+    for i, (x, y, z) in enumerate(rng.uniform((-14, -11, -22), (14, 11, 12), (300, 3))):
+        scene.add(shade.Node(f"n{i}", mesh, translate=(x, y, z), scale=(0.5, 0.5, 0.5)))
+    renderer = Renderer(get_renderer().device)
+    stats, _ = _display(renderer, scene)
+    (group,) = renderer._last_cull_groups
+    memos = [renderer._node_memo[id(node)] for node, _ in scene.drawables()]
+    frame = renderer._slots[0].memo
+    expected = [i for i, m in enumerate(memos) if renderer._visible(m, frame.origin, frame.planes)]
+    assert 30 < len(expected) < 270 and stats.gpu_tested == 300
+    assert renderer.gpu_visible() == len(expected)
+    members = np.frombuffer(renderer.device.queue.read_buffer(group.members), dtype=np.uint32)
+    assert members[: len(expected)].tolist() == expected
+
+
+def test_the_gpu_skips_the_culled_instances():
+    """Pipeline statistics: 9 spheres in view and 40 beside it cost the vertex shader, the clipper and
+    the fragment shader exactly what the 9 alone cost, and change no pixel."""
+    from renderer.gpu.statistics import PipelineStatistics, supported
+    from renderer.measure.nodes_bench import grid_scene
+
+    device = get_renderer().device
+    if not supported(device):
+        pytest.skip("the adapter has no pipeline-statistics queries")
+    counts, images = [], []
+    for scene in (grid_scene(9), grid_scene(9, 40)):
+        statistics = PipelineStatistics(device)
+        target = new_target(device, SIZE, 1, display=True, srgb=True).read_in_frame()
+        stats = Renderer(device).render(scene, target.target, model="phong", statistics=statistics)
+        counts.append(statistics.read())
+        images.append(target.read_display())
+        assert stats.instanced_draws == 1 and stats.gpu_tested == len(scene.drawables())
+    assert counts[0] == counts[1] and counts[0]["vertex-shader-invocations"] > 0
+    assert images[0].tobytes() == images[1].tobytes()
 
 
 def test_a_group_past_the_storage_buffer_limit_is_drawn_node_by_node(monkeypatch):
@@ -111,3 +158,30 @@ def test_a_group_past_the_storage_buffer_limit_is_drawn_node_by_node(monkeypatch
     assert stats.instanced_nodes == 2 * stats.instanced_draws  # only the two-member groups
     assert stats.draw_calls > stats.instanced_draws and stats.draws == len(scene.drawables())
     assert image.tobytes() == _display(Renderer(device, instancing=False), scene)[1].tobytes()
+
+
+def test_a_render_bundle_is_recorded_once_and_replayed_while_the_draws_stay():
+    scene = _scene()
+    device = get_renderer().device
+    renderer, direct = Renderer(device), Renderer(device, bundles=False, instancing=False)
+    target = new_target(device, SIZE, 1, display=True, srgb=True).read_in_frame()
+    images = []
+    for _ in range(3):  # static frames: one recording, then replays
+        renderer.render(scene, target.target)
+        images.append(target.read_display())
+    assert renderer.bundles.recorded == 1
+    node = scene.drawables()[0][0]  # s0, a Phong sphere of shininess 20
+    node.material.shininess = 64.0  # an instance block changes, not the draw list
+    renderer.render(scene, target.target)
+    images.append(target.read_display())
+    assert renderer.bundles.recorded == 1
+    node.model = "gouraud"  # another pipeline for that node: the draws change
+    renderer.render(scene, target.target)
+    images.append(target.read_display())
+    assert renderer.bundles.recorded == 2
+    references = []
+    for shininess, model in ((20.0, "phong"), (64.0, "phong"), (64.0, "gouraud")):
+        node.material.shininess, node.model = shininess, model
+        references.append(_display(direct, scene)[1].tobytes())
+    assert len(set(references)) == 3  # each change shows
+    assert [i.tobytes() for i in images] == [references[0]] * 3 + references[1:]

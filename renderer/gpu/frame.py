@@ -13,6 +13,8 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
+from renderer.gpu.bundles import Bundles, record_draws
+from renderer.gpu.cull import Culling
 from renderer.gpu.frame_pass import begin_frame_pass
 from renderer.gpu.instances import InstanceGroups, Pending
 from renderer.gpu.mesh_buffers import GpuMesh, upload
@@ -57,6 +59,9 @@ class FrameStats:
     draw_calls: int = 0  # draw calls issued: one per node drawn alone, one per instanced group
     instanced_draws: int = 0  # of those, instanced draws (gpu/instances.py)
     instanced_nodes: int = 0  # nodes drawn by them
+    # Of the nodes counted in ``draws``, those the cull pass tests on the GPU (gpu/cull.py): how many it
+    # kept is ``Renderer.gpu_visible()``, read on request.
+    gpu_tested: int = 0
     triangles: int = 0
     uniform_bytes: int = 0  # written this frame
     uniform_writes: int = 0
@@ -82,6 +87,7 @@ class Draw:
     count: int  # indices
     texture_group: object | None = None  # group 2 (texture + sampler) of a textured pipeline
     instances: int = 1  # an instanced draw's member count (its group 1 holds their blocks)
+    indirect: object | None = None  # its indirect arguments, where the cull pass writes the count
 
 
 @dataclass
@@ -93,6 +99,9 @@ class Frame:
     viewport: tuple[int, int, int, int]
     background: tuple[float, float, float]
     frame_group: object  # group 0 (u_camera, u_lights) of the view's slot
+    cull_frame_group: object | None = None  # the cull pass's group 0 (camera, frustum) of that slot
+    cull_groups: list = dataclasses.field(default_factory=list)  # gpu/instances.Group, one dispatch each
+    slot: int = 0  # id() of the slot it was collected for (its render bundle is kept per slot)
 
 
 def _plain(v):
@@ -172,7 +181,10 @@ class Renderer:
     """Draws scenes. Switches exist to *measure* what the fixes and skips buy, and stay on otherwise:
     ``camera_relative=False`` uploads float32 world coordinates (the naive way), ``reversed_z=False`` uses
     the conventional depth mapping, ``skip_terms=False`` evaluates every term, ``cull=False`` draws all,
-    ``instancing=False`` draws every node with a call of its own (gpu/instances.py groups them otherwise).
+    ``instancing=False`` draws every node with a call of its own (gpu/instances.py groups them otherwise),
+    ``gpu_cull=False`` tests an instanced draw's nodes against the frustum on the CPU (gpu/cull.py's
+    compute pass does otherwise), ``bundles=False`` encodes the draw calls every frame (gpu/bundles.py
+    replays them otherwise).
     """
 
     def __init__(
@@ -183,12 +195,17 @@ class Renderer:
         skip_terms: bool = True,
         cull: bool = True,
         instancing: bool = True,
+        gpu_cull: bool = True,
+        bundles: bool = True,
     ):
         self.device = device
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
         self.skip_terms, self.cull, self.instancing = skip_terms, cull, instancing
         self.pipelines = Pipelines(device)
-        self.instances = InstanceGroups(device, self.pipelines.instance_layout)
+        self.culling = Culling(device) if gpu_cull and cull else None
+        self.instances = InstanceGroups(device, self.pipelines.instance_layout, self.culling)
+        self._last_cull_groups: list = []  # the GPU-culled groups of the last frame (gpu_visible)
+        self.bundles = Bundles(device) if bundles else None
         self.textures = GpuTextures(device, self.pipelines.texture_layout)
         # One camera + lights block per view of a multi-view submit (render_views); a single frame uses
         # the first. Each view needs its own: queue writes land before the submit, so views sharing one
@@ -502,7 +519,7 @@ class Renderer:
         each draw's pipeline and buffers. Nothing is encoded yet."""
         updates = scene.world_matrix_updates
         frame = self._frame_state(scene, (viewport[2], viewport[3]), stats, slot)
-        origin, planes, frame_constants = frame.origin, frame.planes, frame.constants
+        planes, frame_constants = frame.planes, frame.constants
         created = self.pipelines.created
         pending: list[Pending] = []
         if wireframe and target.output_views:
@@ -510,9 +527,6 @@ class Renderer:
         # A node's id is its index here, culled or not, so ids do not depend on the view.
         for index, (node, world) in enumerate(scene.drawables()):
             memo = self._node_memo_for(node, world, index)
-            if self.cull and not self._visible(memo, origin, planes):
-                stats.culled += 1
-                continue
             # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
             # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
             texture = self.texture_of(node)
@@ -525,11 +539,9 @@ class Renderer:
             )
             key = self._pipeline_key(node, shader, target, memo, frame_constants)
             pending.append(Pending(node, world, index, memo, key, texture))
-            stats.textured_draws += textured
-            stats.draws += 1
-            stats.triangles += node.mesh.triangle_count
         # The wireframe overlay reads each node's own u_model: such a frame is drawn node by node.
-        draws, drawn, keys = self._batch(pending, id(slot), stats, grouped=self.instancing and not wireframe)
+        grouped = self.instancing and not wireframe
+        draws, drawn, keys, culled = self._batch(pending, slot, frame, stats, grouped)
         lines = []
         if wireframe:
             pipeline = self.pipelines.wireframe(target.color_format, target.sample_count)
@@ -540,24 +552,42 @@ class Renderer:
         stats.pipelines_created = self.pipelines.created - created
         stats.pipeline_keys = tuple(keys)
         stats.world_matrices = scene.world_matrix_updates - updates
-        return Frame(draws, lines, viewport, scene.background, slot.frame_group)
+        result = Frame(draws, lines, viewport, scene.background, slot.frame_group, None, culled, id(slot))
+        if culled:
+            write = lambda buffer, block: self._write(buffer, block, stats)  # noqa: E731
+            result.cull_frame_group = self.culling.frame_group(slot, planes, write)
+        if slot is self._slots[0]:
+            self._last_cull_groups = culled
+        return result
 
-    def _batch(self, pending: list[Pending], slot: int, stats: FrameStats, grouped: bool):
-        """The draw calls of the frame's visible nodes: one instanced draw per batch of nodes sharing a
-        mesh, a pipeline key and a texture (where the group fits the storage-buffer limit), one draw per
+    def _batch(self, pending: list[Pending], slot, frame: _FrameMemo, stats: FrameStats, grouped: bool):
+        """The draw calls of the frame's nodes: one instanced draw per batch of nodes sharing a mesh, a
+        pipeline key and a texture (where the group fits the storage-buffer limit), one draw per visible
         node otherwise; in the order of each batch's first node (see docs/many-nodes.md for the one case
-        where that order shows: nodes of different batches at exactly equal depth)."""
+        where that order shows: nodes of different batches at exactly equal depth). Also returns the
+        groups the cull pass tests on the GPU (every node of theirs is given to it, in view or not)."""
         batches: dict[tuple, list[Pending]] = {}
         for p in pending:
-            batches.setdefault(p.batch_key(p.key.variant.vertex_layout), []).append(p)
-        draws, drawn, keys = [], [], []
+            batches.setdefault(p.batch_key(), []).append(p)
+        draws, drawn, keys, culled = [], [], [], []
         for batch_key, batch in batches.items():
+            gpu = grouped and self.instances.fits(len(batch)) and self.culling is not None
+            if not gpu:
+                for p in batch:
+                    p.visible = not self.cull or self._visible(p.memo, frame.origin, frame.planes)
+                stats.culled += sum(not p.visible for p in batch)
+            shown = batch if gpu else [p for p in batch if p.visible]
+            stats.draws += len(shown)
+            stats.triangles += sum(p.node.mesh.triangle_count for p in shown)
+            stats.textured_draws += sum(p.texture is not None for p in shown)
             if grouped and self.instances.fits(len(batch)):
-                draw, key = self._instanced_draw(batch_key, batch, slot, stats)
-                draws.append(draw)
-                keys.append(key)
+                if shown:
+                    draw, key, group = self._instanced_draw(batch_key, batch, id(slot), stats, gpu)
+                    draws.append(draw)
+                    keys.append(key)
+                    culled += [group] if gpu else []
                 continue
-            for p in batch:
+            for p in shown:
                 if not p.memo.written:
                     self._write_node(p.node, p.world, p.index, stats)
                     p.memo.written = True
@@ -566,7 +596,7 @@ class Renderer:
                 drawn.append((p.node, draw.group))
                 keys.append(p.key)
         stats.draw_calls = len(draws)
-        return draws, drawn, keys
+        return draws, drawn, keys, culled
 
     def _node_draw(self, node: Node, key: PipelineKey, texture, group, stats: FrameStats, instances=1):
         mesh = self.gpu_mesh(node, key.variant.vertex_layout, stats)
@@ -576,15 +606,25 @@ class Renderer:
             pipeline, group, mesh.vertex_buffer, mesh.index_buffer, mesh.count, texture_group, instances
         )
 
-    def _instanced_draw(self, batch_key: tuple, batch: list[Pending], slot: int, stats: FrameStats):
-        """(the draw, its pipeline key) of one batch: the batch's key with the instanced variant."""
+    def _instanced_draw(self, batch_key: tuple, batch: list[Pending], slot: int, stats: FrameStats, gpu):
+        """(the draw, its pipeline key, its group) of one batch: the batch's key with the instanced
+        variant; drawn indirectly where the cull pass (``gpu``) writes the instance count."""
         first = batch[0]
         key = dataclasses.replace(first.key, variant=dataclasses.replace(first.key.variant, instanced=True))
-        group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats)
-        draw = self._node_draw(first.node, key, first.texture, group.bind_group, stats, len(batch))
+        mesh = self.gpu_mesh(first.node, key.variant.vertex_layout, stats)
+        group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats, mesh.count)
+        shown = len(batch) if gpu else len(group.drawn) // 4
+        draw = self._node_draw(first.node, key, first.texture, group.bind_group, stats, shown)
+        draw.indirect = group.args
         stats.instanced_draws += 1
-        stats.instanced_nodes += len(batch)
-        return draw, key
+        stats.instanced_nodes += shown
+        stats.gpu_tested += len(batch) if gpu else 0
+        return draw, key, group
+
+    def gpu_visible(self) -> int:
+        """How many of the last frame's ``gpu_tested`` nodes (slot 0) the cull pass kept: read back
+        from the draws' indirect arguments now, so it waits for that frame (ask when you want it)."""
+        return self.instances.visible(self._last_cull_groups)
 
     def _encode(self, frame: Frame, target: Target, clear: bool, statistics, encoder=None) -> None:
         """Record the collected draws into one render pass and submit it; into ``encoder`` (not
@@ -592,18 +632,17 @@ class Renderer:
         own = encoder is None
         if own:
             encoder = self.device.create_command_encoder(label="frame encoder")
+        if frame.cull_groups:
+            self.culling.encode(encoder, frame.cull_frame_group, [g.cull_group for g in frame.cull_groups])
         rp = begin_frame_pass(encoder, target, frame.background, clear, self.reversed_z, frame.viewport)
         if statistics is not None:
             statistics.begin(rp)
-        rp.set_bind_group(0, frame.frame_group)
-        for draw in frame.draws + frame.wireframe:
-            rp.set_pipeline(draw.pipeline)
-            rp.set_bind_group(1, draw.group)
-            if draw.texture_group is not None:
-                rp.set_bind_group(2, draw.texture_group)
-            rp.set_vertex_buffer(0, draw.vertex_buffer)
-            rp.set_index_buffer(draw.index_buffer, wgpu.IndexFormat.uint32)
-            rp.draw_indexed(draw.count, draw.instances)
+        draws = frame.draws + frame.wireframe
+        if self.bundles is not None and draws:
+            rp.execute_bundles([self.bundles.bundle(frame.slot, target, frame.frame_group, draws)])
+        else:
+            rp.set_bind_group(0, frame.frame_group)
+            record_draws(rp, draws)
         if statistics is not None:
             statistics.end(rp)
         rp.end()

@@ -5,6 +5,10 @@ same bytes) and a list of the members the draw covers (``instance_nodes``, index
 ``instance_index``): wgsl/instance_bindings.wgsl. A member's block is written only when its node's memo
 (world matrix, material, index) changed; the whole buffer only when the group's membership did.
 
+Where the cull pass runs (renderer/gpu/cull.py) a group holds every node of its batch, in view or not,
+and the GPU writes the member list and the instance count of the draw's indirect arguments; otherwise
+(``Renderer(gpu_cull=False)``, or culling off) the CPU writes the list of the members it drew.
+
 Groups are kept per frame slot (one per view of a multi-view submit): queue writes land before the
 submit, so two views sharing one group's buffers would both draw the last view's members.
 """
@@ -31,9 +35,11 @@ class Pending:
     memo: object  # the renderer's _NodeMemo: replaced whenever its world, material or index changes
     key: object  # its per-node PipelineKey
     texture: object | None
+    visible: bool = True  # the CPU's frustum test (a culled node is kept only for a GPU-culled group)
 
-    def batch_key(self, layout) -> tuple:
-        return (self.key, id(self.node.mesh.content), layout, id(self.texture))
+    def batch_key(self) -> tuple:
+        """What the nodes of one instanced draw share (the key's variant fixes the vertex layout)."""
+        return (self.key, id(self.node.mesh.content), id(self.texture))
 
 
 @dataclass
@@ -45,14 +51,16 @@ class Group:
     members: object  # storage buffer of u32 slots, in draw order
     bind_group: object
     memos: list = field(default_factory=list)  # the memo each slot's block was written from
-    drawn: bytes = b""  # what ``members`` holds
+    drawn: bytes = b""  # what ``members`` holds (written by the CPU)
+    args: object | None = None  # the indirect draw's arguments, where the GPU culls this group
+    cull_group: object | None = None  # the cull dispatch's bind group
 
 
 class InstanceGroups:
     """The groups of every slot, made on first use, rebuilt when their membership changes."""
 
-    def __init__(self, device, layout):
-        self.device, self.layout = device, layout
+    def __init__(self, device, layout, culling=None):
+        self.device, self.layout, self.culling = device, layout, culling
         self._groups: dict[tuple, Group] = {}
         limit = device.limits.get("max-storage-buffer-binding-size", 128 << 20)
         # The most members one group's storage buffers can bind; a larger group is drawn node by node.
@@ -61,18 +69,22 @@ class InstanceGroups:
     def fits(self, count: int) -> bool:
         return MIN_INSTANCES <= count <= self.max_instances
 
-    def group(self, slot: int, key: tuple, pending: list[Pending], camera_relative: bool, stats) -> Group:
-        """The group of ``pending`` (one batch) in frame slot ``slot``, its changed blocks written."""
+    def group(
+        self, slot: int, key: tuple, pending: list[Pending], camera_relative: bool, stats, index_count: int
+    ) -> Group:
+        """The group of ``pending`` (one batch) in frame slot ``slot``, its changed blocks written; culled
+        by the GPU where this has a ``culling`` (then ``pending`` holds the nodes out of view too)."""
         nodes = tuple(id(p.node) for p in pending)
         group = self._groups.get((slot, key))
-        if group is None or group.nodes != nodes:
+        if group is None or group.nodes != nodes or (group.args is None) != (self.culling is None):
             if group is not None:
-                group.blocks.destroy()
-                group.members.destroy()
-            group = self._make(nodes, pending[0].node.name)
+                self._destroy(group)
+            group = self._make(nodes, pending[0].node.name, index_count)
             self._groups[(slot, key)] = group
         self._write_blocks(group, pending, camera_relative, stats)
-        drawn = np.arange(len(pending), dtype=np.uint32).tobytes()
+        if group.args is not None:
+            return group
+        drawn = np.flatnonzero([p.visible for p in pending]).astype(np.uint32).tobytes()
         if group.drawn != drawn:
             self.device.queue.write_buffer(group.members, 0, drawn)
             group.drawn = drawn
@@ -80,22 +92,40 @@ class InstanceGroups:
             stats.uniform_writes += 1
         return group
 
-    def _make(self, nodes: tuple[int, ...], name: str) -> Group:
+    def _make(self, nodes: tuple[int, ...], name: str, index_count: int) -> Group:
         n = len(nodes)
+        label = f"{name} ×{n}"
         usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
-        blocks = self.device.create_buffer(
-            label=f"{name} ×{n} instances", size=n * INSTANCE_BYTES, usage=usage
+        blocks = self.device.create_buffer(label=f"{label} instances", size=n * INSTANCE_BYTES, usage=usage)
+        # COPY_SRC: tests read back what the cull pass compacted.
+        members = self.device.create_buffer(
+            label=f"{label} members", size=n * 4, usage=usage | wgpu.BufferUsage.COPY_SRC
         )
-        members = self.device.create_buffer(label=f"{name} ×{n} members", size=n * 4, usage=usage)
         bind_group = self.device.create_bind_group(
-            label=f"{name} ×{n} instance bind group",
+            label=f"{label} instance bind group",
             layout=self.layout,
             entries=[
                 {"binding": 0, "resource": {"buffer": blocks}},
                 {"binding": 1, "resource": {"buffer": members}},
             ],
         )
-        return Group(nodes, blocks, members, bind_group, [None] * n)
+        group = Group(nodes, blocks, members, bind_group, [None] * n)
+        if self.culling is not None:
+            args = uniforms.DRAW_ARGS.zeros()
+            args["index_count"], args["instance_count"] = index_count, n
+            group.args = self.device.create_buffer_with_data(
+                label=f"{label} draw arguments",
+                data=args.tobytes(),
+                usage=usage | wgpu.BufferUsage.INDIRECT | wgpu.BufferUsage.COPY_SRC,
+            )
+            group.cull_group = self.culling.group(label, blocks, members, group.args)
+        return group
+
+    @staticmethod
+    def _destroy(group: Group) -> None:
+        for buffer in (group.blocks, group.members, group.args):
+            if buffer is not None:
+                buffer.destroy()
 
     def _write_blocks(self, group: Group, pending: list[Pending], camera_relative: bool, stats) -> None:
         """Write the blocks of the members whose memo changed, in runs of neighbouring slots."""
@@ -107,18 +137,21 @@ class InstanceGroups:
             first, last = int(run[0]), int(run[-1])
             data = np.empty(last - first + 1, dtype=uniforms.INSTANCE.dtype)
             for j, p in enumerate(pending[first : last + 1]):
-                data[j] = uniforms.pack_instance(p.world, p.node.material, p.index, camera_relative)
+                sphere = (p.memo.centre, p.memo.radius)
+                data[j] = uniforms.pack_instance(p.world, p.node.material, p.index, sphere, camera_relative)
                 group.memos[first + j] = p.memo
             self.device.queue.write_buffer(group.blocks, first * INSTANCE_BYTES, data.tobytes())
             stats.uniform_bytes += data.nbytes
             stats.uniform_writes += 1
 
-    def forget(self, node_id: int) -> None:
-        """Drop the groups a released node belonged to (their buffers with them)."""
-        for key in [k for k, g in self._groups.items() if node_id in g.nodes]:
-            group = self._groups.pop(key)
-            group.blocks.destroy()
-            group.members.destroy()
+    def visible(self, groups: list[Group]) -> int:
+        """How many members of these GPU-culled groups their last cull pass kept: read back now, so
+        it waits for the frame that wrote them (call it when the count is wanted, not every frame)."""
+        offset = uniforms.DRAW_ARGS.offsets["instance_count"]
+        return sum(
+            int(np.frombuffer(self.device.queue.read_buffer(g.args, offset, 4), dtype=np.uint32)[0])
+            for g in groups
+        )
 
     @property
     def held(self) -> int:

@@ -1,4 +1,5 @@
-"""``shade bench nodes``: the frame time of many small nodes, as the per-node path draws them today.
+"""``shade bench nodes``: the frame time of many small nodes, beside moderngl's per-object loop and
+instanced draw.
 
 N icospheres of 80 triangles (one shared mesh, a material each) on a square grid, all in view, Phong,
 8-bit display readback; each scene has its own Renderer on the one device (so switching scenes between
@@ -6,8 +7,9 @@ frames does not rewrite another scene's uniforms) and the scenes' warm frames ar
 round; medians. The off-screen case adds nodes beside the visible grid, outside the same camera's view.
 A cProfile of static frames (nothing changed, no uniform written) gives the Python time per node (all
 of it but lock waits: the readback waiting for the GPU), and within it shade's own functions and
-wgpu-py's. The moderngl per-object loop is not implemented here yet: it is reported as skipped, with
-the reason.
+wgpu-py's. Beside each case, the moderngl side in its own process (renderer/measure/peers/
+moderngl_nodes.py: its per-object loop and its instanced draw, the same grid, light, Phong and readback,
+culling on the CPU) is timed in the same rounds.
 """
 
 import math
@@ -47,61 +49,111 @@ def grid_scene(visible: int, hidden: int = 0) -> Scene:
 class _Case:
     """One scene, its own Renderer and 8-bit target; ``frame()`` renders and reads back."""
 
-    def __init__(self, label: str, scene: Scene, size: tuple[int, int]):
+    def __init__(self, label: str, visible: int, hidden: int, size: tuple[int, int]):
         from renderer.gpu.device import get_device
         from renderer.gpu.frame import Renderer
         from renderer.gpu.offscreen_render import new_target
 
-        self.label, self.scene = label, scene
+        self.label, self.visible, self.hidden, self.size = label, visible, hidden, size
+        self.scene = grid_scene(visible, hidden)
         self.renderer = Renderer(get_device())
         self.target = new_target(self.renderer.device, size, 1, display=True, srgb=True).read_in_frame()
         self.times: list[float] = []
+        self.peer_times: dict[str, list[float]] = {mode: [] for mode in PEER_MODES}
 
     def frame(self):
         stats = self.renderer.render(self.scene, self.target.target, model=ShadingModel.PHONG)
         image = self.target.read_display()
         return stats, image
 
+    def peer_spec(self, mode: str) -> dict:
+        return {"nodes": self.visible, "hidden": self.hidden, "size": list(self.size), "mode": mode}
+
+
+# The moderngl side's two ways (renderer/measure/peers/moderngl_nodes.py), in the table's order.
+PEER_MODES = ("loop", "instanced")
+PEER_MODULE = "renderer.measure.peers.moderngl_nodes"
+
 
 def cases(counts: list[int], offscreen: bool, size: tuple[int, int]) -> list[_Case]:
-    made = [_Case(f"{n:,} visible", grid_scene(n), size) for n in counts]
+    made = [_Case(f"{n:,} visible", n, 0, size) for n in counts]
     if offscreen:
-        made.append(_Case("1,000 visible + 9,000 off-screen", grid_scene(1000, 9000), size))
+        made.append(_Case("1,000 visible + 9,000 off-screen", 1000, 9000, size))
     return made
 
 
+def start_peer(peers: bool, progress):
+    """(the moderngl side in its own process, or None; the line the table prints about it)."""
+    import importlib.util
+
+    if not peers:
+        return None, "moderngl: not run (--no-peers)"
+    if importlib.util.find_spec("moderngl") is None:
+        return None, "moderngl: skipped (moderngl not importable; pip install -e '.[peers]')"
+    from renderer.measure.bench_speed import PeerProcess
+
+    progress("starting the moderngl side")
+    peer = PeerProcess("moderngl", PEER_MODULE)
+    return peer, f"moderngl side: {peer.info()}, in its own process"
+
+
 def run(
-    counts: list[int], offscreen: bool, size: tuple[int, int], rounds: int, frames: int, progress
-) -> list[dict]:
-    """Warm frames of each case, alternated: ``rounds`` rounds of ``frames`` timed frames per case."""
+    counts: list[int],
+    offscreen: bool,
+    size: tuple[int, int],
+    rounds: int,
+    frames: int,
+    progress,
+    peers: bool = True,
+) -> tuple[list[dict], str]:
+    """Warm frames of each case, alternated: ``rounds`` rounds of ``frames`` timed frames per case, each
+    case's shade frames followed by the moderngl loop's and the moderngl instanced draw's."""
     all_cases = cases(counts, offscreen, size)
-    rows = []
+    peer, peer_line = start_peer(peers, progress)
     for case in all_cases:
-        stats, image = case.frame()  # first frame: pipelines, upload, uniforms
-        case.first = stats
-        case.lit = int((image[..., :3].max(axis=2) > 0).sum())
-    for r in range(rounds):
-        for case in all_cases:
-            progress(f"round {r + 1}/{rounds}: {case.label}")
-            for _ in range(frames):
-                t = time.perf_counter()
-                stats, _ = case.frame()
-                case.times.append(time.perf_counter() - t)
-            case.last = stats
-    for case in all_cases:
-        rows.append(
-            {
-                "label": case.label,
-                "nodes": len(case.scene.roots),
-                "median_ms": 1e3 * float(np.median(case.times)),
-                "iqr_ms": 1e3 * float(np.subtract(*np.percentile(case.times, [75, 25]))),
-                "draws": case.last.draws,
-                "culled": case.last.culled,
-                "uniform_writes": case.last.uniform_writes,
-                "lit_pixels": case.lit,
-            }
-        )
-    return rows
+        stats, case.image = case.frame()  # first frame: pipelines, upload, uniforms
+        case.lit = int((case.image[..., :3].max(axis=2) > 0).sum())
+    try:
+        for r in range(rounds):
+            for case in all_cases:
+                progress(f"round {r + 1}/{rounds}: {case.label}")
+                for _ in range(frames):
+                    t = time.perf_counter()
+                    stats, _ = case.frame()
+                    case.times.append(time.perf_counter() - t)
+                case.last = stats
+                for mode in PEER_MODES if peer else ():
+                    peer.setup(case.peer_spec(mode))
+                    case.peer_times[mode] += [1e-3 * t for t in peer.time(frames)]
+        rows = [_row(case, peer) for case in all_cases]
+    finally:
+        if peer is not None:
+            peer.quit()
+    return rows, peer_line
+
+
+def _row(case: _Case, peer) -> dict:
+    last = case.last
+    # Culled: on the CPU (nodes drawn alone), and by the cull pass (read back once, after the timing).
+    culled = last.culled + last.gpu_tested - (case.renderer.gpu_visible() if last.gpu_tested else 0)
+    row = {
+        "label": case.label,
+        "nodes": len(case.scene.roots),
+        "median_ms": 1e3 * float(np.median(case.times)),
+        "iqr_ms": 1e3 * float(np.subtract(*np.percentile(case.times, [75, 25]))),
+        "draws": last.draws - (culled - last.culled),  # nodes drawn: less those the cull pass dropped
+        "calls": last.draw_calls,
+        "culled": culled,
+        "uniform_writes": last.uniform_writes,
+        "lit_pixels": case.lit,
+    }
+    for mode in PEER_MODES if peer else ():
+        row[f"moderngl_{mode}_ms"] = 1e3 * float(np.median(case.peer_times[mode]))
+        peer.setup(case.peer_spec(mode))
+        # How alike the pictures are (8-bit levels; the peers' GLSL is Blinn-Phong as shade's, not its text).
+        diff = np.abs(peer.image()[..., :3].astype(np.int16) - case.image[..., :3].astype(np.int16))
+        row[f"moderngl_{mode}_diff"] = float(diff.mean())
+    return row
 
 
 def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
@@ -111,7 +163,7 @@ def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
     import io
     import pstats
 
-    case = _Case(f"{n}", grid_scene(n), size)
+    case = _Case(f"{n}", n, 0, size)
     case.frame()
     case.frame()
     profiler = cProfile.Profile()
@@ -143,31 +195,39 @@ def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
     }
 
 
-def moderngl_status() -> str:
-    try:
-        import moderngl  # noqa: F401
-    except ImportError as exc:
-        return (
-            f"moderngl per-object loop: skipped (moderngl not importable: {exc}; pip install -e '.[peers]')"
-        )
-    return "moderngl per-object loop: skipped (not implemented in this bench yet; moderngl is installed)"
-
-
 def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: int) -> list[str]:
+    peers = "moderngl_loop_ms" in rows[0]
     lines = [
         f"shade bench nodes: icospheres of 80 triangles, {size[0]}x{size[1]}, Phong, 8-bit display readback; "
         f"warm frames, {rounds} rounds x {frames} frames per case, alternated; median (IQR)",
-        f"{'case':>34}  {'frame ms':>16}  {'µs/node':>8}  {'draws':>6}  {'culled':>6}  {'writes':>6}",
+        f"{'case':>34}  {'shade ms':>16}  {'µs/node':>7}  {'draws':>6}  {'calls':>5}  {'culled':>6}  "
+        f"{'writes':>6}" + ("  mgl loop ms  mgl inst ms  shade/loop  shade/inst" if peers else ""),
     ]
     for r in rows:
         frame = f"{r['median_ms']:.1f} ({r['iqr_ms']:.1f})"
         per = 1e3 * r["median_ms"] / r["nodes"]
-        counts = f"{r['draws']:>6}  {r['culled']:>6}  {r['uniform_writes']:>6}"
-        lines.append(f"{r['label']:>34}  {frame:>16}  {per:>8.0f}  {counts}")
+        counts = f"{r['draws']:>6}  {r['calls']:>5}  {r['culled']:>6}  {r['uniform_writes']:>6}"
+        line = f"{r['label']:>34}  {frame:>16}  {per:>7.0f}  {counts}"
+        if peers:
+            loop, inst = r["moderngl_loop_ms"], r["moderngl_instanced_ms"]
+            ratios = f"{r['median_ms'] / loop:>10.2f}  {r['median_ms'] / inst:>10.2f}"
+            line += f"  {loop:>11.1f}  {inst:>11.1f}  {ratios}"
+        lines.append(line)
     by = {r["label"]: r for r in rows}
     if "1,000 visible" in by and "1,000 visible + 9,000 off-screen" in by:
-        ratio = by["1,000 visible + 9,000 off-screen"]["median_ms"] / by["1,000 visible"]["median_ms"]
-        lines.append(f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {ratio:.2f}x")
+        off, alone = by["1,000 visible + 9,000 off-screen"], by["1,000 visible"]
+        ratios = [f"shade {off['median_ms'] / alone['median_ms']:.2f}x"]
+        for mode in PEER_MODES if peers else ():
+            key = f"moderngl_{mode}_ms"
+            ratios.append(f"moderngl {mode} {off[key] / alone[key]:.2f}x")
+        lines.append(
+            f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {', '.join(ratios)}"
+        )
+    if peers:
+        diffs = ", ".join(
+            f"{mode} {max(r[f'moderngl_{mode}_diff'] for r in rows):.2f}" for mode in PEER_MODES
+        )
+        lines.append(f"moderngl's images vs shade's, mean |difference| in 8-bit levels (worst case): {diffs}")
     return lines
 
 

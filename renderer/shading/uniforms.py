@@ -159,8 +159,33 @@ MATERIAL = Struct(
 ALL = [CAMERA, LIGHT, LIGHTS, MODEL, MATERIAL]
 
 # One node of an instanced draw: its two blocks side by side in a storage buffer (wgsl/instance_bindings),
-# packed by the same pack_model / pack_material, so an instanced node's shader sees the same bytes.
-INSTANCE = Struct("Instance", [Field("model", MODEL), Field("material", MATERIAL)])
+# packed by the same pack_model / pack_material, so an instanced node's shader sees the same bytes; and
+# its bounding sphere for the cull pass (wgsl/cull.wgsl).
+INSTANCE = Struct(
+    "Instance",
+    [
+        Field("model", MODEL),
+        Field("material", MATERIAL),
+        # The sphere's world centre as float32 high + low parts (xyz; as the translation: relative to the
+        # eye's high + low parts on the GPU); w of the high part: the radius in world units.
+        Field("sphere_high", "vec4f"),
+        Field("sphere_low", "vec4f"),
+    ],
+)
+
+# The frame's frustum for the cull pass: the six inward planes (n, d) of the eye-relative space, |n| = 1,
+# as frame.frustum_planes makes them for the CPU test.
+FRUSTUM = Struct("Frustum", [Field("planes", "vec4f", 6)])
+
+# What draw_indexed_indirect reads (WebGPU's GPUDrawIndexedIndirect layout); the cull pass writes
+# instance_count, the rest is written once. base_vertex is an i32 there, always 0 here.
+DRAW_ARGS = Struct(
+    "DrawArgs",
+    [
+        Field(n, "u32")
+        for n in ("index_count", "instance_count", "first_index", "base_vertex", "first_instance")
+    ],
+)
 
 # The scanline rasterizer's own blocks (wgsl/scanline.wgsl, renderer/gpu/scanline.py), generated as a
 # separate include so the model shaders' source (which the web page embeds) is unchanged.
@@ -266,14 +291,19 @@ def wgsl_source() -> str:
 def instance_wgsl_source() -> str:
     """The generated ``#include <instance_uniforms>``: the Instance struct (kept out of ``<uniforms>`` so
     the per-node modules' text, which the web page embeds, is unchanged)."""
-    return "// Generated from renderer/shading/uniforms.py: do not edit.\n" + INSTANCE.wgsl()
+    head = "// Generated from renderer/shading/uniforms.py: do not edit.\n"
+    return head + "\n".join(s.wgsl() for s in (INSTANCE, FRUSTUM, DRAW_ARGS))
 
 
-def pack_instance(world_from_model: np.ndarray, material, index: int, camera_relative: bool = True):
-    """An Instance: exactly the bytes ``pack_model`` and ``pack_material`` give the per-node blocks."""
+def pack_instance(world_from_model, material, index: int, sphere, camera_relative: bool = True):
+    """An Instance: exactly the bytes ``pack_model`` and ``pack_material`` give the per-node blocks, and
+    ``sphere`` = (world centre, radius) split as the translation is."""
     block = INSTANCE.zeros()
     block["model"] = pack_model(world_from_model, index, camera_relative)
     block["material"] = pack_material(material)
+    centre, radius = sphere
+    high, low = split(centre)
+    block["sphere_high"], block["sphere_low"] = (*high, radius), (*low, 0.0)
     return block
 
 

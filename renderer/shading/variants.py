@@ -30,7 +30,7 @@ Adding a model: an enum member, one WGSL file with the stage functions above, on
 import itertools
 from dataclasses import dataclass, field, fields
 from enum import Enum, StrEnum
-from functools import cache
+from functools import cache, cached_property
 
 from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
@@ -172,7 +172,7 @@ class ShaderVariant:
         parts += ["textured"] * self.textured + ["outputs"] * self.outputs
         return "/".join(parts + ["instanced"] * self.instanced)
 
-    @property
+    @cached_property  # asked for every node of every frame; an enum lookup by value is not free
     def vertex_layout(self) -> VertexLayout:
         attributes = self.rule.attributes.attributes + (TEXTURED_ATTRIBUTES if self.textured else ())
         return VertexLayout(attributes)

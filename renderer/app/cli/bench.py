@@ -125,7 +125,9 @@ def add_parser(sub) -> None:
         description="Warm frames of N icospheres of 80 triangles (one shared mesh) on a grid, all in view, "
         "Phong, 8-bit display readback, each scene with its own renderer, the scenes alternated round by "
         "round; medians. --offscreen adds 1,000 visible + 9,000 off-screen nodes under the 1,000-node "
-        "camera. Then cProfile of static frames: Python time per node (shade's functions, wgpu-py's).",
+        "camera. Beside each case moderngl's per-object loop and instanced draw (the same grid, light, "
+        "Phong, culling and readback) in its own process. Then cProfile of static frames: Python time per "
+        "node.",
     )
     nd.add_argument(
         "--counts",
@@ -142,6 +144,7 @@ def add_parser(sub) -> None:
     nd.add_argument(
         "--frames", type=common.count(1, 100), default=3, help="timed frames per case per round (default 3)"
     )
+    nd.add_argument("--no-peers", action="store_true", help="without the moderngl loop and instanced columns")
     nd.add_argument(
         "--profile-nodes",
         type=common.count(0, 100000),
@@ -361,10 +364,18 @@ def run(args) -> int:
     if args.bench == "nodes":
         from renderer.measure import nodes_bench as nb
 
-        rows = nb.run(args.counts, args.offscreen, args.size, args.rounds, args.frames, common.progress)
+        rows, peer = nb.run(
+            args.counts,
+            args.offscreen,
+            args.size,
+            args.rounds,
+            args.frames,
+            common.progress,
+            not args.no_peers,
+        )
         common.progress("")
         print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
-        print(nb.moderngl_status())
+        print(peer)
         if args.profile_nodes:
             print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
         return 0
