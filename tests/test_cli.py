@@ -217,17 +217,22 @@ def test_bench_nodes_prints_the_table_and_the_profile():
     assert "moderngl: not run (--no-peers)" in r.stdout
 
 
-def test_bench_nodes_times_the_moderngl_loop_and_instanced_draw_beside_shade():
+def test_bench_nodes_times_the_peers_loop_and_instanced_draw_beside_shade():
+    import importlib.util
+
     pytest.importorskip("moderngl")
     r = shade("bench", "nodes", "--counts", "4", "--size", "32x32", "--rounds", "1", "--frames", "1",
               "--profile-nodes", "0")  # fmt: skip
     assert r.returncode == 0, r.stderr
     (row,) = [ln.split() for ln in r.stdout.splitlines() if "visible" in ln]
-    assert len(row) == 13 and all(float(x) > 0 for x in row[-4:])  # two moderngl columns, two ratios
+    sides = [name for name in ("moderngl", "pygfx") if importlib.util.find_spec(name)]
+    # Per side: its loop's and its instanced draw's frame, each with shade's ratio to it.
+    assert len(row) == 9 + 4 * len(sides) and all(float(x) > 0 for x in row[9:])
     assert "moderngl side: moderngl 5." in r.stdout
-    # The same grid, light and Phong drawn alike: within a level on average (the figure is printed).
-    diffs = r.stdout.split("(worst case): ")[1].split()
-    assert float(diffs[1].rstrip(",")) < 1.0 and float(diffs[3]) < 1.0
+    # moderngl draws the same grid, light and Phong: the same pixels covered, within a level on average.
+    for mode in ("loop", "instanced"):
+        line = next(ln for ln in r.stdout.splitlines() if ln.startswith(f"moderngl {mode}: pixels"))
+        assert "covered the same as shade's" in line and float(line.split("at most ")[1].split()[0]) < 1.0
 
 
 def test_bench_frame_profile_names_where_a_frame_goes():

@@ -7,9 +7,9 @@ frames does not rewrite another scene's uniforms) and the scenes' warm frames ar
 round; medians. The off-screen case adds nodes beside the visible grid, outside the same camera's view.
 A cProfile of static frames (nothing changed, no uniform written) gives the Python time per node (all
 of it but lock waits: the readback waiting for the GPU), and within it shade's own functions and
-wgpu-py's. Beside each case, the moderngl side in its own process (renderer/measure/peers/
-moderngl_nodes.py: its per-object loop and its instanced draw, the same grid, light, Phong and readback,
-culling on the CPU) is timed in the same rounds.
+wgpu-py's. Beside each case, moderngl and pygfx, each in its own process (renderer/measure/peers/
+moderngl_nodes.py, pygfx_nodes.py: each one's per-object loop and its instanced draw of the same grid,
+light, Phong and 8-bit readback), are timed in the same rounds.
 """
 
 import math
@@ -59,7 +59,7 @@ class _Case:
         self.renderer = Renderer(get_device())
         self.target = new_target(self.renderer.device, size, 1, display=True, srgb=True).read_in_frame()
         self.times: list[float] = []
-        self.peer_times: dict[str, list[float]] = {mode: [] for mode in PEER_MODES}
+        self.peer_times: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
 
     def frame(self):
         stats = self.renderer.render(self.scene, self.target.target, model=ShadingModel.PHONG)
@@ -70,9 +70,13 @@ class _Case:
         return {"nodes": self.visible, "hidden": self.hidden, "size": list(self.size), "mode": mode}
 
 
-# The moderngl side's two ways (renderer/measure/peers/moderngl_nodes.py), in the table's order.
-PEER_MODES = ("loop", "instanced")
-PEER_MODULE = "renderer.measure.peers.moderngl_nodes"
+# The other sides, each in its own process (renderer/measure/peers/): name → (module, package).
+PEERS = {
+    "moderngl": ("renderer.measure.peers.moderngl_nodes", "moderngl"),
+    "pygfx": ("renderer.measure.peers.pygfx_nodes", "pygfx"),
+}
+# The table's peer columns: (column, side, mode): each side's per-object loop and its instanced draw.
+COLUMNS = [(f"{name} {mode}", name, mode) for name in PEERS for mode in ("loop", "instanced")]
 
 
 def cases(counts: list[int], offscreen: bool, size: tuple[int, int]) -> list[_Case]:
@@ -82,19 +86,23 @@ def cases(counts: list[int], offscreen: bool, size: tuple[int, int]) -> list[_Ca
     return made
 
 
-def start_peer(peers: bool, progress):
-    """(the moderngl side in its own process, or None; the line the table prints about it)."""
+def start_peers(peers: bool, progress) -> tuple[dict, list[str]]:
+    """({name: the side in its own process}, a line per side saying what it is or why it did not run)."""
     import importlib.util
 
     if not peers:
-        return None, "moderngl: not run (--no-peers)"
-    if importlib.util.find_spec("moderngl") is None:
-        return None, "moderngl: skipped (moderngl not importable; pip install -e '.[peers]')"
+        return {}, ["peers: not run (--no-peers)"]
     from renderer.measure.bench_speed import PeerProcess
 
-    progress("starting the moderngl side")
-    peer = PeerProcess("moderngl", PEER_MODULE)
-    return peer, f"moderngl side: {peer.info()}, in its own process"
+    started, lines = {}, []
+    for name, (module, package) in PEERS.items():
+        if importlib.util.find_spec(package) is None:
+            lines.append(f"{name}: skipped ({package} not importable; pip install -e '.[peers]')")
+            continue
+        progress(f"starting the {name} side")
+        started[name] = PeerProcess(name, module)
+        lines.append(f"{name} side: {started[name].info()}, in its own process")
+    return started, lines
 
 
 def run(
@@ -105,11 +113,11 @@ def run(
     frames: int,
     progress,
     peers: bool = True,
-) -> tuple[list[dict], str]:
+) -> tuple[list[dict], list[str]]:
     """Warm frames of each case, alternated: ``rounds`` rounds of ``frames`` timed frames per case, each
-    case's shade frames followed by the moderngl loop's and the moderngl instanced draw's."""
+    case's shade frames followed by each peer's loop and instanced draw."""
     all_cases = cases(counts, offscreen, size)
-    peer, peer_line = start_peer(peers, progress)
+    sides, lines = start_peers(peers, progress)
     for case in all_cases:
         stats, case.image = case.frame()  # first frame: pipelines, upload, uniforms
         case.lit = int((case.image[..., :3].max(axis=2) > 0).sum())
@@ -122,17 +130,18 @@ def run(
                     stats, _ = case.frame()
                     case.times.append(time.perf_counter() - t)
                 case.last = stats
-                for mode in PEER_MODES if peer else ():
-                    peer.setup(case.peer_spec(mode))
-                    case.peer_times[mode] += [1e-3 * t for t in peer.time(frames)]
-        rows = [_row(case, peer) for case in all_cases]
+                for column, name, mode in COLUMNS:
+                    if name in sides:
+                        sides[name].setup(case.peer_spec(mode))
+                        case.peer_times[column] += [1e-3 * t for t in sides[name].time(frames)]
+        rows = [_row(case, sides) for case in all_cases]
     finally:
-        if peer is not None:
-            peer.quit()
-    return rows, peer_line
+        for side in sides.values():
+            side.quit()
+    return rows, lines
 
 
-def _row(case: _Case, peer) -> dict:
+def _row(case: _Case, sides: dict) -> dict:
     last = case.last
     # Culled: on the CPU (nodes drawn alone), and by the cull pass (read back once, after the timing).
     culled = last.culled + last.gpu_tested - (case.renderer.gpu_visible() if last.gpu_tested else 0)
@@ -146,14 +155,58 @@ def _row(case: _Case, peer) -> dict:
         "culled": culled,
         "uniform_writes": last.uniform_writes,
         "lit_pixels": case.lit,
+        "peers": {},
     }
-    for mode in PEER_MODES if peer else ():
-        row[f"moderngl_{mode}_ms"] = 1e3 * float(np.median(case.peer_times[mode]))
-        peer.setup(case.peer_spec(mode))
-        # How alike the pictures are (8-bit levels; the peers' GLSL is Blinn-Phong as shade's, not its text).
-        diff = np.abs(peer.image()[..., :3].astype(np.int16) - case.image[..., :3].astype(np.int16))
-        row[f"moderngl_{mode}_diff"] = float(diff.mean())
+    for column, name, mode in COLUMNS:
+        if name not in sides:
+            continue
+        sides[name].setup(case.peer_spec(mode))
+        image = sides[name].image()[..., :3].astype(np.int16)
+        # How alike the pictures are: the pixels covered, and the mean 8-bit difference from shade's.
+        lit = int((image.max(axis=2) > 0).sum())
+        diff = float(np.abs(image - case.image[..., :3].astype(np.int16)).mean())
+        row["peers"][column] = {
+            "ms": 1e3 * float(np.median(case.peer_times[column])),
+            "lit": lit,
+            "diff": diff,
+        }
     return row
+
+
+def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: int) -> list[str]:
+    columns = list(rows[0]["peers"])
+    lines = [
+        f"shade bench nodes: icospheres of 80 triangles, {size[0]}x{size[1]}, Phong, 8-bit display readback; "
+        f"warm frames, {rounds} rounds x {frames} frames per case, alternated; median ms (IQR); "
+        "shade/X = shade's frame over X's",
+        f"{'case':>34}  {'shade ms':>16}  {'µs/node':>7}  {'draws':>6}  {'calls':>5}  {'culled':>6}  "
+        f"{'writes':>6}" + "".join(f"  {c:>18}  {'shade/' + c.split()[1][:4]:>10}" for c in columns),
+    ]
+    for r in rows:
+        frame = f"{r['median_ms']:.1f} ({r['iqr_ms']:.1f})"
+        per = 1e3 * r["median_ms"] / r["nodes"]
+        counts = f"{r['draws']:>6}  {r['calls']:>5}  {r['culled']:>6}  {r['uniform_writes']:>6}"
+        line = f"{r['label']:>34}  {frame:>16}  {per:>7.0f}  {counts}"
+        for c in columns:
+            ms = r["peers"][c]["ms"]
+            line += f"  {ms:>18.1f}  {r['median_ms'] / ms:>10.2f}"
+        lines.append(line)
+    by = {r["label"]: r for r in rows}
+    if "1,000 visible" in by and "1,000 visible + 9,000 off-screen" in by:
+        off, alone = by["1,000 visible + 9,000 off-screen"], by["1,000 visible"]
+        ratios = [f"shade {off['median_ms'] / alone['median_ms']:.2f}x"]
+        ratios += [f"{c} {off['peers'][c]['ms'] / alone['peers'][c]['ms']:.2f}x" for c in columns]
+        lines.append(
+            f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {', '.join(ratios)}"
+        )
+    for c in columns:
+        worst = max(rows, key=lambda r: r["peers"][c]["diff"])
+        same = all(r["peers"][c]["lit"] == r["lit_pixels"] for r in rows)
+        lines.append(
+            f"{c}: pixels covered {'the same as' if same else 'NOT the same as'} shade's in every case; "
+            f"mean 8-bit difference from shade's image at most {worst['peers'][c]['diff']:.2f} levels"
+        )
+    return lines
 
 
 def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
@@ -193,42 +246,6 @@ def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
         "wait_us_per_node": wait * per,
         "top": out.getvalue(),
     }
-
-
-def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: int) -> list[str]:
-    peers = "moderngl_loop_ms" in rows[0]
-    lines = [
-        f"shade bench nodes: icospheres of 80 triangles, {size[0]}x{size[1]}, Phong, 8-bit display readback; "
-        f"warm frames, {rounds} rounds x {frames} frames per case, alternated; median (IQR)",
-        f"{'case':>34}  {'shade ms':>16}  {'µs/node':>7}  {'draws':>6}  {'calls':>5}  {'culled':>6}  "
-        f"{'writes':>6}" + ("  mgl loop ms  mgl inst ms  shade/loop  shade/inst" if peers else ""),
-    ]
-    for r in rows:
-        frame = f"{r['median_ms']:.1f} ({r['iqr_ms']:.1f})"
-        per = 1e3 * r["median_ms"] / r["nodes"]
-        counts = f"{r['draws']:>6}  {r['calls']:>5}  {r['culled']:>6}  {r['uniform_writes']:>6}"
-        line = f"{r['label']:>34}  {frame:>16}  {per:>7.0f}  {counts}"
-        if peers:
-            loop, inst = r["moderngl_loop_ms"], r["moderngl_instanced_ms"]
-            ratios = f"{r['median_ms'] / loop:>10.2f}  {r['median_ms'] / inst:>10.2f}"
-            line += f"  {loop:>11.1f}  {inst:>11.1f}  {ratios}"
-        lines.append(line)
-    by = {r["label"]: r for r in rows}
-    if "1,000 visible" in by and "1,000 visible + 9,000 off-screen" in by:
-        off, alone = by["1,000 visible + 9,000 off-screen"], by["1,000 visible"]
-        ratios = [f"shade {off['median_ms'] / alone['median_ms']:.2f}x"]
-        for mode in PEER_MODES if peers else ():
-            key = f"moderngl_{mode}_ms"
-            ratios.append(f"moderngl {mode} {off[key] / alone[key]:.2f}x")
-        lines.append(
-            f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {', '.join(ratios)}"
-        )
-    if peers:
-        diffs = ", ".join(
-            f"{mode} {max(r[f'moderngl_{mode}_diff'] for r in rows):.2f}" for mode in PEER_MODES
-        )
-        lines.append(f"moderngl's images vs shade's, mean |difference| in 8-bit levels (worst case): {diffs}")
-    return lines
 
 
 def format_profile(p: dict) -> list[str]:

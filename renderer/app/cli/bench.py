@@ -144,7 +144,7 @@ def add_parser(sub) -> None:
     nd.add_argument(
         "--frames", type=common.count(1, 100), default=3, help="timed frames per case per round (default 3)"
     )
-    nd.add_argument("--no-peers", action="store_true", help="without the moderngl loop and instanced columns")
+    nd.add_argument("--no-peers", action="store_true", help="without the moderngl and pygfx columns")
     nd.add_argument(
         "--profile-nodes",
         type=common.count(0, 100000),
@@ -364,7 +364,7 @@ def run(args) -> int:
     if args.bench == "nodes":
         from renderer.measure import nodes_bench as nb
 
-        rows, peer = nb.run(
+        rows, peers = nb.run(
             args.counts,
             args.offscreen,
             args.size,
@@ -375,7 +375,7 @@ def run(args) -> int:
         )
         common.progress("")
         print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
-        print(peer)
+        print("\n".join(peers))
         if args.profile_nodes:
             print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
         return 0
