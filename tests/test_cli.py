@@ -214,7 +214,7 @@ def test_bench_nodes_prints_the_table_and_the_profile():
     # draws, calls, culled, writes: each grid is one instanced draw
     assert rows["4"][-4:] == ["4", "1", "0", "0"] and rows["9"][-4:] == ["9", "1", "0", "0"]
     assert "static frame, 9 nodes, cProfile of 10 frames (0 uniform writes in the last)" in r.stdout
-    assert "moderngl: not run (--no-peers)" in r.stdout
+    assert "peers: not run (--no-peers)" in r.stdout
 
 
 def test_bench_nodes_times_the_peers_loop_and_instanced_draw_beside_shade():
