@@ -422,3 +422,33 @@ def test_a_scanline_scene_runs_in_the_demo_and_refuses_what_it_cannot_do(display
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("no wireframe overlay") == 2
     assert _img(shot).std() > 5  # something drawn
+
+
+def test_the_stepping_view_shows_the_traced_walk_and_its_keys_step_it(display, tmp_path):
+    """T opens the scanline stepping view; N, M step it; ] picks another triangle; T leaves. The window
+    shows the figure the stepper draws from the scanline rasterizer's own trace (computed here again, in
+    this process, on the same GPU), and prints the same values."""
+    from renderer.app.stepper import SCANLINE, StepView
+
+    shots = {k: tmp_path / f"{k}.png" for k in ("steps", "other", "left")}
+    script = (
+        f"key:2, key:t, key:n, key:n, key:m, screenshot:{shots['steps']}, key:], "
+        f"screenshot:{shots['other']}, key:t, screenshot:{shots['left']}, quit"
+    )
+    r = demo(display, script, size="640x360")
+    assert r.returncode == 0, r.stderr
+    printed = []
+    view = StepView(printed.append)
+    view.refresh(load_default_scene(), ShadingModel.GOURAUD, (640, 360))
+    for key in "nnm":
+        view.press(key)
+    expected = view.image((640, 360))[..., :3].astype(int)
+    img = {k: _img(p) for k, p in shots.items()}
+    # The window's sRGB surface re-encodes the overlay's sRGB texture: at most a level of rounding.
+    diff = np.abs(img["steps"] - expected).max(axis=2)
+    assert diff.max() <= 1, f"max {diff.max()}"
+    assert "\n".join(printed) in r.stdout  # the same header and scanline values, printed as stepped
+    # The current span is outlined in the scanline colour; the other triangle is another figure; T leaves.
+    assert (np.abs(img["steps"] - SCANLINE).max(axis=2) == 0).sum() > 200
+    assert np.abs(img["other"] - img["steps"]).max(axis=2).astype(bool).mean() > 0.05
+    assert np.abs(img["left"] - img["steps"]).max(axis=2).astype(bool).mean() > 0.5

@@ -131,3 +131,26 @@ def test_frame_and_scene_show_themselves_without_a_notebook():
     f = nb.frame(scene, (64, 32), model="gouraud")
     assert f.size == (64, 32) and f.model == "gouraud"
     np.testing.assert_array_equal(_png(f._repr_png_()), to_8bit(np.asarray(f)))
+
+
+def test_the_views_stepping_buttons_walk_the_traced_triangle(view):
+    """The notebook view's stepping view is the demo's: its canvas shows the figure of the traced walk
+    and its buttons step it as the keys do."""
+    from renderer.app.stepper import StepView
+
+    view.press("2")
+    view._stepping.value = True  # the toggle, as a user clicks it
+    first = view.snapshot().pixels.astype(int)
+    assert view.demo.stepping and view.walk is not None  # traced when drawn
+    buttons = view._step_controls_box.children[0].children
+    next_pixel = next(b for b in buttons if b.description == "next pixel")
+    next_pixel.click()
+    stepped = view.snapshot().pixels.astype(int)
+    reference = StepView(lambda line: None)
+    reference.refresh(view.demo.scene, ShadingModel.GOURAUD, (240, 120))
+    reference.press("m")
+    assert np.abs(stepped - reference.image((240, 120))[..., :3]).max() <= 1
+    assert np.abs(stepped - first).max() > 20  # M moved: the figure changed
+    assert "C_PQ = (" in view._step_text.value
+    view._stepping.value = False
+    assert not view.demo.stepping

@@ -25,6 +25,12 @@
 // as their bits), 1 elects the first-drawn triangle among those at that depth (the hardware's strict
 // `greater` test keeps the first), 2 lets that triangle write its colour. A present pass copies the
 // buffers into the frame's target.
+//
+// TRACE (the demo's stepping view): the colour pass also records one triangle's walk — its setup, each
+// scanline's P, Q and C_PQ, each pixel's I_M and the colour written — into `trace`, so what the view shows
+// are the values this shader computed (u_view.pass_index.y = that triangle's key + 1; only the first part
+// of a triangle the near plane cut is recorded). Layout (vec4f): TRACE_HEADER setup slots, 4 per row, then
+// 2 per pixel (renderer/gpu/scanline_trace.py reads it).
 #include <outputs>
 #include <scanline_uniforms>
 
@@ -33,6 +39,7 @@ override INCREMENTAL: bool = true;  // I += C along the walk, or each value from
 override OUTPUTS: bool = false;  // the colour pass also writes the normal and view depth
 override SUBPIXEL: f32 = 256.0;  // vertex positions snapped to 1/SUBPIXEL pixel
 override STRIDE: u32 = 6u;  // floats per mesh vertex: 6 smooth (position, normal), 9 flat (+ centroid)
+override TRACE: bool = false;  // record the traced triangle's walk in `trace`
 
 const FLAT: u32 = 0u;
 const GOURAUD: u32 = 1u;
@@ -55,6 +62,10 @@ struct Shaded {
 @group(3) @binding(2) var<storage, read_write> owner: array<atomic<u32>>;  // ~key of the winner, 0 none
 @group(3) @binding(3) var<storage, read_write> colour_out: array<vec4f>;  // rgb, w: node index
 @group(3) @binding(4) var<storage, read_write> extra_out: array<vec4f>;  // xyz: normal, w: view depth
+@group(3) @binding(5) var<storage, read_write> trace: array<vec4f>;  // TRACE: one triangle's walk
+
+const TRACE_HEADER: u32 = 16u;
+var<private> tracing: bool;  // this invocation walks the traced triangle in the colour pass
 
 fn invocation(gid: vec3u, groups: vec3u) -> u32 {
     return gid.x + gid.y * groups.x * 64u;  // 2-D dispatches past 65,535 workgroups
@@ -118,6 +129,15 @@ fn scale(x: Lanes, s: f32) -> Lanes {
 // x + t·c: one value at a distance t along an edge or span from the constants.
 fn along(x: Lanes, t: f32, c: Lanes) -> Lanes {
     return add(x, scale(c, t));
+}
+
+// The lane the model interpolates, as the trace records it: Gouraud's (and flat's) colour, Phong's normal.
+fn traced(x: Lanes) -> vec3f {
+    return select(x.b.xyz, x.e.xyz, MODEL != FLAT && MODEL != GOURAUD);
+}
+
+fn trace_pixel_slot(pixel: u32) -> u32 {
+    return TRACE_HEADER + 4u * u32(u_view.viewport.w) + 2u * pixel;
 }
 
 // A corner before projection (clip space), as the vertex pass left it or as clipping made it.
@@ -207,6 +227,9 @@ fn fragment(pixel: u32, m: Lanes, tri: Triangle) {
             colour = lighting(m.c.xyz, m.e.xyz);
         }
         colour_out[pixel] = vec4f(colour, u_model.translation_low.w);
+        if TRACE && tracing {
+            trace[trace_pixel_slot(pixel) + 1u] = vec4f(colour, 1.0);  // what this pixel shows
+        }
         if OUTPUTS {
             if MODEL != FLAT {
                 normal = shading_normal(m.c.xyz, m.e.xyz);
@@ -258,16 +281,26 @@ fn span(row: u32, p: EdgePoint, q: EdgePoint, p_left: bool, tri: Triangle) {
     let right = select(p.g, q.g, p_left);
     let first_x = clamp(ceil(left - 0.5), 0.0, width);
     let last_x = clamp(ceil(right - 0.5), 0.0, width);
+    let dx = q.x - p.x;
+    let c_pq = scale(sub(q.i, p.i), select(0.0, 1.0 / dx, dx != 0.0));
+    if TRACE && tracing {
+        let slot = TRACE_HEADER + 4u * row;
+        trace[slot] = vec4f(p.x, q.x, p.g, q.g);
+        trace[slot + 1u] = vec4f(traced(p.i), first_x);
+        trace[slot + 2u] = vec4f(traced(q.i), last_x);
+        trace[slot + 3u] = vec4f(traced(c_pq), 1.0);  // w: the row was walked
+    }
     if !(first_x < last_x) {
         return;
     }
-    let dx = q.x - p.x;
-    let c_pq = scale(sub(q.i, p.i), select(0.0, 1.0 / dx, dx != 0.0));
     var m = along(p.i, first_x + 0.5 - p.x, c_pq);
     let base = row * u32(width);
     for (var x = u32(first_x); x < u32(last_x); x++) {
         if !INCREMENTAL {
             m = along(p.i, f32(x) + 0.5 - p.x, c_pq);
+        }
+        if TRACE && tracing {
+            trace[trace_pixel_slot(base + x)] = vec4f(traced(m), 1.0);  // I_M, walked
         }
         fragment(base + x, m, tri);
         if INCREMENTAL {
@@ -328,18 +361,37 @@ fn raster_triangle(a: Vertex, b: Vertex, c: Vertex, tri: Triangle) {
     let top = clamp(ceil(v1.grid.y - 0.5), 0.0, height);
     let middle = clamp(ceil(v2.grid.y - 0.5), 0.0, height);
     let bottom = clamp(ceil(v3.grid.y - 0.5), 0.0, height);
+    let long = edge(v1, v3);  // C13
+    let upper = edge(v1, v2);  // C12
+    let lower = edge(v2, v3);  // C23
+    // P's edge is left of Q's where vertex 2 lies left of the long edge (on the grid: coverage).
+    let p_left = v2.grid.x < v1.grid.x + (v2.grid.y - v1.grid.y) * long.dg;
+    if TRACE && tracing {
+        trace_setup(array<Vertex, 3>(v1, v2, v3), array<Edge, 3>(upper, long, lower), vec4f(top, middle, bottom,
+            select(0.0, 1.0, p_left)), tri);
+    }
     if !(top < bottom) {
         return;  // no row centre between the top and bottom vertex (or a coordinate not a number)
     }
-    let long = edge(v1, v3);  // C13
-    // P's edge is left of Q's where vertex 2 lies left of the long edge (on the grid: coverage).
-    let p_left = v2.grid.x < v1.grid.x + (v2.grid.y - v1.grid.y) * long.dg;
     var q = on_edge(long, top + 0.5);
-    q = half_rows(top, middle, edge(v1, v2), long, q, p_left, tri);  // C12
+    q = half_rows(top, middle, upper, long, q, p_left, tri);
     if !(top < middle) {
         q = on_edge(long, middle + 0.5);
     }
-    half_rows(middle, bottom, edge(v2, v3), long, q, p_left, tri);  // C23
+    half_rows(middle, bottom, lower, long, q, p_left, tri);
+}
+
+// The traced triangle's setup: rows (top, middle, bottom, P left of Q), then per vertex (x, y, snapped x,
+// snapped y) and its value, per edge 1–2, 1–3, 2–3 (C, dx/dy), the flat colour and the key.
+fn trace_setup(v: array<Vertex, 3>, e: array<Edge, 3>, rows: vec4f, tri: Triangle) {
+    trace[0] = rows;
+    trace[1] = vec4f(u_view.viewport.zw, 1.0, bitcast<f32>(tri.key));  // z: a triangle was traced
+    for (var k = 0u; k < 3u; k++) {
+        trace[2u + k] = vec4f(v[k].xy, v[k].grid);
+        trace[5u + k] = vec4f(traced(v[k].v), 0.0);
+        trace[8u + k] = vec4f(traced(e[k].c), e[k].dx);
+    }
+    trace[11] = vec4f(tri.colour, 0.0);
 }
 
 // Back-face culling on the projected winding, as the hardware pipeline's cull mode and front face.
@@ -386,6 +438,11 @@ fn cs_raster(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups)
         }
     }
     for (var k = 1u; k + 1u < n; k++) {
+        // The trace follows the first part only (the whole triangle when the near plane does not cut it).
+        tracing = TRACE && k == 1u && u_view.pass_index.x == 2u && u_view.pass_index.y == tri.key + 1u;
+        if TRACE && tracing {
+            trace[12] = vec4f(f32(n), 0.0, 0.0, 0.0);  // corners after clipping: 3, or 4 (two parts)
+        }
         raster_part(polygon[0], polygon[k], polygon[k + 1u], tri);
     }
 }

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.app.demo_keys import DEMO_KEYS
+from renderer.app.stepper import STEP_SECONDS, StepView
 from renderer.errors import ShadeError
 from renderer.measure.profile import summary_lines
 from renderer.scene import orbit as orbit_math
@@ -111,6 +112,8 @@ class Demo:
         self.overlay = None  # made on the first frame, for the target's colour format
         self.overlays = True  # labels, help and profile over the frame (the notebook view turns them off)
         self.view_size = size  # the size of what is drawn into (the window's framebuffer)
+        self.stepping = False  # T: the scanline stepping view (renderer/app/stepper.py) instead
+        self.steps = StepView(out)
 
     # --- window ---------------------------------------------------------------------------------------
 
@@ -197,6 +200,9 @@ class Demo:
         """The current view into ``target``: one model, or the three side by side, with the labels, help
         and profile over it (the window and the notebook view both draw through here)."""
         self.view_size = target.size
+        if self.stepping:
+            self._render_steps(target)
+            return
         for i, (viewport, model, scene) in enumerate(self.panels()):
             self.renderer.render(
                 scene,
@@ -211,6 +217,20 @@ class Demo:
             return
         self._refresh_profiles()
         self._update_overlay(target.color_format)
+        self.overlay.draw(target)
+
+    def _render_steps(self, target) -> None:
+        """The stepping view: one triangle's scanline walk, traced by the scanline rasterizer and drawn
+        magnified, opaque over the whole target (so no frame is drawn under it)."""
+        from renderer.gpu.overlay import Overlay
+
+        self.steps.refresh(self.scene, self.model, target.size)
+        if self.overlay is None or self.overlay.color_format != target.color_format:
+            self.overlay = Overlay(self.renderer.device, target.color_format)
+        for name in self.overlay.names():
+            if name != "steps":
+                self.overlay.remove(name)
+        self.overlay.set("steps", self.steps.image(target.size), (0, 0))
         self.overlay.draw(target)
 
     # --- layout: panels, labels, help, profile ------------------------------------------------------
@@ -275,7 +295,7 @@ class Demo:
 
         w, h = self.view_size
         for name in self.overlay.names():  # the panels may have changed: labels and lines are re-set
-            if name.startswith(("label", "line")):
+            if name.startswith(("label", "line", "steps")):
                 self.overlay.remove(name)
         for i, ((x, y), lines) in enumerate(self.labels()):
             panel_w = self.panels()[i][0][2]
@@ -415,6 +435,10 @@ class Demo:
         self.out(f"screenshot: {path}")
 
     def title(self) -> str:
+        if self.stepping:
+            walk = self.steps.stepper.walk if self.steps.stepper is not None else None
+            what = f"triangle {walk.triangle} of {walk.node[:40]!r}" if walk else "no triangle"
+            return f"shade — scanline steps — {what} — {self.frame_ms:.1f} ms"
         label = (
             "flat | Gouraud | Phong" if self.compare else (self.model.value if self.model else "scene models")
         )
@@ -469,8 +493,13 @@ class Demo:
     def press(self, key: str) -> None:
         """One key's action (the keyboard and --script both come here)."""
         k = key.lower()
+        if self.stepping and self.steps.press(key):
+            self.dirty = True
+            return
         if key in MODELS:
             self.model, self.compare = MODELS[key], False
+        elif k == "t":
+            self.stepping = not self.stepping
         elif k == "c":
             self.compare = not self.compare
         elif k == "l":
@@ -628,6 +657,10 @@ class Demo:
                     now = time.perf_counter()
                     self._animate_light(now - last)
                     last = now
+                elif self.stepping and self.steps.animate:
+                    glfw.wait_events_timeout(STEP_SECONDS)
+                    self.steps.tick()
+                    self.dirty = True
                 elif not self.script:
                     glfw.wait_events()  # sleep until input: no redraw of an unchanged scene
                     last = time.perf_counter()

@@ -5,7 +5,8 @@ widget is needed, so a notebook executed headless (nbclient) keeps the pictures 
 is the demo in a notebook cell: the same state and input handlers (``renderer/app/demo.py``: orbit,
 zoom, pan, the model keys, side by side, tessellation) drawn by the same ``Renderer`` into a
 rendercanvas Jupyter canvas (jupyter_rfb) through ``renderer/gpu/surface.CanvasTarget``, with buttons
-and sliders for the model, shininess and tessellation.
+and sliders for the model, shininess and tessellation, and the demo's scanline stepping view (one
+triangle walked by the scanline rasterizer, ``renderer/app/stepper.py``) with buttons to step it.
 """
 
 import copy
@@ -144,8 +145,36 @@ class View:
         )
         self._tessellation.observe(lambda change: self.set_step(change["new"]), names="value")
         self._status = widgets.Label(self.demo.title())
-        controls = [self._model, widgets.HBox([self._shininess, self._tessellation]), self._status]
+        controls = [self._model, widgets.HBox([self._shininess, self._tessellation]), self._step_controls()]
+        controls.append(self._status)
         self.widget = widgets.VBox([self.canvas, *controls])
+
+    def _step_controls(self):
+        """The stepping view's toggle, its step buttons (the demo's keys T, B, N, M, ]) and its values."""
+        import ipywidgets as widgets
+
+        self._stepping = widgets.ToggleButton(value=False, description="scanline steps")
+        self._stepping.observe(lambda change: self.set_stepping(change["new"]), names="value")
+        buttons = []
+        for label, key in (("previous scanline", "b"), ("next scanline", "n"), ("next pixel", "m"),
+                           ("next triangle", "]")):  # fmt: skip
+            button = widgets.Button(description=label)
+            button.on_click(lambda _, key=key: self.press(key))
+            buttons.append(button)
+        self._step_text = widgets.HTML("")
+        self._step_controls_box = widgets.VBox([widgets.HBox([self._stepping, *buttons]), self._step_text])
+        return self._step_controls_box
+
+    def set_stepping(self, on: bool) -> None:
+        """The stepping view on or off (the demo's T)."""
+        if self.demo.stepping != bool(on):
+            self.press("t")
+
+    @property
+    def walk(self):
+        """The traced triangle's walk (``renderer.gpu.scanline_trace.Walk``) the stepping view shows."""
+        stepper = self.demo.steps.stepper
+        return stepper.walk if stepper is not None else None
 
     def _ipython_display_(self) -> None:
         from IPython.display import display
@@ -193,6 +222,8 @@ class View:
 
     def _changed(self) -> None:
         self._status.value = self.demo.title()
+        if self._stepping.value != self.demo.stepping:
+            self._stepping.value = self.demo.stepping
         if self.demo.dirty:
             self.canvas.request_draw()
 
@@ -212,6 +243,11 @@ class View:
             return
         self.demo.render_into(target)
         self.demo.dirty = False
+        stepper = self.demo.steps.stepper if self.demo.stepping else None
+        if stepper is not None:  # the values beside the canvas too, as text a notebook keeps
+            from html import escape
+
+            self._step_text.value = "<pre>" + escape("\n".join(stepper.lines())) + "</pre>"
         if self._want_shot:
             self._shot, self._want_shot = self.target.screenshot(), False
 

@@ -30,6 +30,7 @@ from renderer.wgsl import load_wgsl
 
 MODEL_CONSTANT = {ShadingModel.FLAT: 0, ShadingModel.GOURAUD: 1, ShadingModel.PHONG: 2}
 SHADED_BYTES = 64  # struct Shaded: four vec4f per vertex
+TRACE_HEADER = 16  # scanline.wgsl's TRACE_HEADER: vec4f slots of a trace before its rows
 WORKGROUP = 64
 MAX_GROUPS_X = 65535  # WebGPU's per-dimension dispatch limit; larger counts go 2-D
 CULL_MODE = {("none", "ccw"): 0, ("none", "cw"): 0, ("back", "ccw"): 1, ("back", "cw"): 2}
@@ -87,7 +88,7 @@ class Scanline:
             "scanline mesh: raster+vertices+indices+shaded", [uniform, read_only, read_only, storage]
         )
         self.buffers_layout = layout(
-            "scanline buffers: view+depth+owner+colour+extra", [uniform] + [storage] * 4, both
+            "scanline buffers: view+depth+owner+colour+extra+trace", [uniform] + [storage] * 5, both
         )
         empty = device.create_bind_group_layout(label="scanline empty group", entries=[])
         self.compute_layout = device.create_pipeline_layout(
@@ -106,6 +107,8 @@ class Scanline:
         self._raster_blocks: dict[tuple, tuple[tuple, object, bytes]] = {}
         self._buffers: dict = {}  # (viewport size, outputs) → frame buffers and their groups
         self.created = 0  # compute and present pipelines built
+        # The last frame's drawn nodes: (key of the first triangle, triangle count, node, model).
+        self.drawn: list[tuple[int, int, object, ShadingModel]] = []
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
@@ -252,50 +255,64 @@ class Scanline:
             for old in list(self._buffers)[: max(0, len(self._buffers) - 2)]:  # keep the last three
                 for buffer in self._buffers.pop(old)[2]:
                     buffer.destroy()
-            x, y, w, h = viewport
-            pixels = w * h
-            storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
-            make = self.device.create_buffer
-            depth = make(label=f"scanline depth bits {w}x{h}", size=4 * pixels, usage=storage)
-            owner = make(label=f"scanline owner {w}x{h}", size=4 * pixels, usage=storage)
-            colour = make(label=f"scanline colour {w}x{h}", size=16 * pixels, usage=storage)
-            extra = make(
-                label=f"scanline normal+depth {w}x{h}", size=16 * (pixels if outputs else 1), usage=storage
-            )
-            groups, views = [], []
-            for index in range(3):
-                block = uniforms.VIEW.zeros()
-                block["viewport"], block["pass_index"] = (x, y, w, h), (index, 0, 0, 0)
-                view = self.device.create_buffer_with_data(
-                    label=f"scanline u_view pass {index}",
-                    data=block.tobytes(),
-                    usage=wgpu.BufferUsage.UNIFORM,
-                )
-                views.append(view)
-                groups.append(
-                    self.device.create_bind_group(
-                        label=f"scanline buffers pass {index}",
-                        layout=self.buffers_layout,
-                        entries=[
-                            {"binding": b, "resource": {"buffer": buf}}
-                            for b, buf in enumerate((view, depth, owner, colour, extra))
-                        ],
-                    )
-                )
-            self._buffers[key] = ((depth, owner), groups, (depth, owner, colour, extra, *views))
+            self._buffers[key] = self._make_frame_buffers(viewport, outputs)
         entry = self._buffers.pop(key)
         self._buffers[key] = entry  # most recently used last
         return entry[0], entry[1]
 
+    def _make_frame_buffers(self, viewport, outputs: bool, trace_key: int | None = None):
+        """((depth, owner), the three passes' groups 3, every buffer made). ``trace_key``: the colour
+        pass records that triangle's walk into the trace buffer (the last one made; 16 bytes otherwise)."""
+        x, y, w, h = viewport
+        pixels = w * h
+        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
+        make = self.device.create_buffer
+        depth = make(label=f"scanline depth bits {w}x{h}", size=4 * pixels, usage=storage)
+        owner = make(label=f"scanline owner {w}x{h}", size=4 * pixels, usage=storage)
+        colour = make(label=f"scanline colour {w}x{h}", size=16 * pixels, usage=storage)
+        extra = make(
+            label=f"scanline normal+depth {w}x{h}", size=16 * (pixels if outputs else 1), usage=storage
+        )
+        trace_slots = TRACE_HEADER + 4 * h + 2 * pixels if trace_key is not None else 1
+        trace = make(label=f"scanline trace {w}x{h}", size=16 * trace_slots, usage=storage)
+        groups, views = [], []
+        for index in range(3):
+            block = uniforms.VIEW.zeros()
+            traced = 0 if trace_key is None else trace_key + 1
+            block["viewport"], block["pass_index"] = (x, y, w, h), (index, traced, 0, 0)
+            view = self.device.create_buffer_with_data(
+                label=f"scanline u_view pass {index}", data=block.tobytes(), usage=wgpu.BufferUsage.UNIFORM
+            )
+            views.append(view)
+            groups.append(
+                self.device.create_bind_group(
+                    label=f"scanline buffers pass {index}",
+                    layout=self.buffers_layout,
+                    entries=[
+                        {"binding": b, "resource": {"buffer": buf}}
+                        for b, buf in enumerate((view, depth, owner, colour, extra, trace))
+                    ],
+                )
+            )
+        return (depth, owner), groups, (depth, owner, colour, extra, trace, *views)
+
     # --- the frame ------------------------------------------------------------------------------------
 
-    def render(self, scene, target, model, interpolation, viewport, clear: bool, stats, slot):
+    def render(self, scene, target, model, interpolation, viewport, clear: bool, stats, slot, trace_key=None):
         """Draw ``scene`` into ``target`` (``viewport`` x, y, w, h) with the scanline walk; ``stats`` is
-        the frame's FrameStats, filled as the hardware path fills it."""
+        the frame's FrameStats, filled as the hardware path fills it.
+
+        ``trace_key``: also record that triangle's walk (its key: its place in the frame's draw order)
+        and return (the trace, the owner of each pixel) as uint32 arrays: the stepping view's values."""
         self._refuse(scene, target, interpolation)
         outputs = bool(target.output_views)
-        draws = self._collect(scene, model, (viewport[2], viewport[3]), outputs, stats, slot)
-        (depth, owner), groups = self._frame_buffers(tuple(viewport), outputs)
+        traced = trace_key is not None
+        draws = self._collect(scene, model, (viewport[2], viewport[3]), outputs, stats, slot, traced)
+        if traced:
+            made = self._make_frame_buffers(tuple(viewport), outputs, trace_key)
+            (depth, owner), groups = made[:2]
+        else:
+            (depth, owner), groups = self._frame_buffers(tuple(viewport), outputs)
         encoder = self.device.create_command_encoder(label="scanline frame encoder")
         encoder.clear_buffer(depth)
         encoder.clear_buffer(owner)
@@ -325,6 +342,29 @@ class Scanline:
         if target.after_pass is not None:
             target.after_pass(encoder)
         self.device.queue.submit([encoder.finish()])
+        if traced:
+            return self._read_trace(made[2])
+        return None
+
+    def trace(self, scene, target, model, key: int, stats) -> tuple:
+        """One frame into ``target`` (all of it, cleared) recording triangle ``key``'s walk: (the trace,
+        the owner of each pixel) as uint32 arrays (renderer/gpu/scanline_trace.py reads them)."""
+        slot = self.renderer._frame_slot(0)
+        return self.render(scene, target, model, None, (0, 0, *target.size), True, stats, slot, key)
+
+    def _read_trace(self, buffers) -> tuple:
+        """(the trace as uint32 words, the owner buffer as uint32) of a traced frame; its buffers go."""
+        import numpy as np
+
+        from renderer.io.writer import holding_signals
+
+        owner, trace = buffers[1], buffers[4]
+        with holding_signals():  # read_buffer maps in a callback wgpu-native calls (readback.py)
+            words = np.frombuffer(self.device.queue.read_buffer(trace), np.uint32).copy()
+            owners = np.frombuffer(self.device.queue.read_buffer(owner), np.uint32).copy()
+        for buffer in buffers:
+            buffer.destroy()
+        return words, owners
 
     def _refuse(self, scene, target, interpolation) -> None:
         r = self.renderer
@@ -344,7 +384,9 @@ class Scanline:
                     "(this one has a texture or vertex colours); use --rasterizer hardware"
                 )
 
-    def _collect(self, scene, model, size: tuple[int, int], outputs: bool, stats, slot) -> list[_Draw]:
+    def _collect(
+        self, scene, model, size: tuple[int, int], outputs: bool, stats, slot, trace=False
+    ) -> list[_Draw]:
         """What the hardware path's _collect decides (culled nodes, uniform blocks, constants), as
         compute dispatches."""
         r = self.renderer
@@ -353,6 +395,7 @@ class Scanline:
         mode = ScanlineMode(scene.scanline_mode)
         incremental = 1.0 if mode is ScanlineMode.INCREMENTAL else 0.0
         draws, key = [], 0
+        self.drawn = []
         for index, (node, world) in enumerate(scene.drawables()):
             memo = r._node_memo_for(node, world, index)
             if r.cull and not r._visible(memo, frame.origin, frame.planes):
@@ -371,10 +414,13 @@ class Scanline:
             label = f"{node_model.value}/{mode.value}"
             vertex = self._compute("cs_vertex", constants, label)
             raster_constants = {**constants, "INCREMENTAL": incremental, "OUTPUTS": float(outputs)}
+            if trace:
+                raster_constants["TRACE"] = 1.0
             raster = self._compute("cs_raster", raster_constants, label)
             group = self._mesh_group(node, (id(node.mesh), layout), gpu, (key, gpu.triangle_count, cull))
             node_group = self._node_group(node)
             draws.append(_Draw(raster, vertex, node_group, group, gpu.vertex_count, gpu.triangle_count))
+            self.drawn.append((key, gpu.triangle_count, node, node_model))
             key += gpu.triangle_count
             stats.draws += 1
             stats.triangles += node.mesh.triangle_count

@@ -202,7 +202,7 @@ VIEW = Struct(
     "View",
     [
         Field("viewport", "vec4f"),  # x, y, width, height in target pixels
-        Field("pass_index", "vec4u"),  # x: 0 depth, 1 owner, 2 colour
+        Field("pass_index", "vec4u"),  # x: 0 depth, 1 owner, 2 colour; y: traced key + 1 (0: none)
     ],
 )
 
