@@ -21,6 +21,7 @@ from PIL import Image
 from renderer.app import browser
 from renderer.app.cli.common import load_input
 from renderer.app.web import build_page, page_data
+from renderer.errors import ShadeError
 from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.io.scene_file import load_default_scene, load_scene_file
 from renderer.scene import orbit as orbit_math
@@ -348,3 +349,39 @@ def test_side_by_side_panels_are_fitted_labelled_and_divided(which, default_page
     page.wait_for_timeout(200)
     assert not page.locator("#panels").is_visible()  # only side by side
     page.close()
+
+
+@needs_browser
+@pytest.mark.parametrize("mode", ["incremental", "direct"])
+def test_the_scanline_rasterizer_in_chromium_is_the_native_one(mode, default_page, context):
+    """?rasterizer=scanline: the page runs wgsl/scanline.wgsl in WebGPU compute (page/scanline.js), and
+    SwiftShader's walk is lavapipe's: the same covered pixels (coverage is decided in the shader, on the
+    same 1/256-px grid), values within float32 rounding, the canvas within a level of the native PNG."""
+    from renderer.gpu.offscreen_render import render_array, render_display
+
+    scene = dataclasses.replace(load_default_scene(), rasterizer="scanline", scanline_mode=mode)
+    for model in ShadingModel:
+        page = browser.open_view(
+            context, default_page, f"ui=0&model={model.value}&rasterizer=scanline&scanline_mode={mode}"
+        )
+        assert f"scanline rasterizer (compute, {mode})" in page.evaluate(
+            "document.getElementById('status').textContent"
+        )
+        web, native = browser.float_pixels(page, SIZE), render_array(scene, SIZE, model)
+        covered = native[..., 3] > 0
+        # Measured: 0 differing pixels, values at most 4.5e-6 apart (p99 8e-7) for every model and mode.
+        assert ((web[..., 3] > 0) != covered).sum() == 0
+        assert np.abs(web[..., :3] - native[..., :3]).max(axis=2)[covered].max() < 2e-5
+        shown = browser.canvas_pixels(page).astype(int)
+        assert np.abs(shown - render_display(scene, SIZE, model)[..., :3].astype(int)).max() <= 1
+        page.close()
+
+
+@needs_browser
+def test_the_pages_scanline_rasterizer_refuses_textures_in_one_line(context, tmp_path):
+    page = tmp_path / "spot.html"
+    page.write_text(build_page(load_input(ROOT / "meshes" / "spot.obj"), (64, 64), "spot"))
+    with pytest.raises(
+        ShadeError, match=r"the page did not draw in Chromium \(scanline\).*untextured meshes only"
+    ):
+        browser.open_view(context, page, "ui=0&rasterizer=scanline")

@@ -29,7 +29,7 @@ from renderer.scene.meshes import Mesh, retessellated
 from renderer.scene.scene import Scene
 from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
-from renderer.shading.variants import ShaderVariant, VertexLayout, all_variants, variant
+from renderer.shading.variants import MODELS, ShaderVariant, VertexLayout, all_variants, variant
 
 # Tessellation steps offered for built-in shapes (icosphere subdivisions ± step, segments × 2^step).
 STEPS = (-2, -1, 0, 1, 2, 3)
@@ -238,6 +238,34 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "nodes": nodes,
         "captions": CAPTIONS,
         "notes": list(scene.notes),
+        "rasterizer": str(scene.rasterizer),
+        "scanline_mode": str(scene.scanline_mode),
+        "scanline": _scanline_entry(),
+    }
+
+
+def _scanline_entry() -> dict:
+    """What page/scanline.js needs to run the scanline rasterizer: its WGSL (the one loader's), the
+    override values per model (renderer/gpu/scanline.py's), the vertex layout each model reads and its
+    floats per vertex, and the byte layouts of the Raster and View blocks it fills."""
+    from renderer.gpu.scanline import MODEL_CONSTANT, SHADED_BYTES
+    from renderer.wgsl import load_wgsl
+
+    stride = {layout_name(layout): 9 if layout.flat else 6 for layout in VertexLayout if not layout.textured}
+    return {
+        "wgsl": load_wgsl("scanline"),
+        "constants": {
+            m.value: {
+                **MODELS[m].constants,
+                "MODEL": MODEL_CONSTANT[m],
+                "STRIDE": stride[layout_name(MODELS[m].attributes)],
+            }
+            for m in ShadingModel
+        },
+        "layout": {m.value: layout_name(MODELS[m].attributes) for m in ShadingModel},
+        "stride": stride,
+        "shaded_bytes": SHADED_BYTES,
+        "blocks": {s.name: uniforms.layout(s) for s in uniforms.SCANLINE},
     }
 
 
@@ -257,9 +285,10 @@ def build_page(scene: Scene, size: tuple[int, int], title: str, model: str | Non
     data = data.replace("<", "\\u003c")
     values = {"TITLE": _html_escape(title), "STYLE": _resource("page.css"), "DATA": data}
     values["SCRIPT"] = _resource("page.js")
+    values["SCANLINE"] = _resource("scanline.js")
     values["PANELS"] = panel_labels()
     # One pass, so a placeholder-like string inside the data is never substituted.
-    placeholder = r"\{\{(TITLE|STYLE|DATA|SCRIPT|PANELS)\}\}"
+    placeholder = r"\{\{(TITLE|STYLE|DATA|SCRIPT|SCANLINE|PANELS)\}\}"
     return re.sub(placeholder, lambda m: values[m.group(1)], _resource("page.html"))
 
 

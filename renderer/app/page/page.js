@@ -4,7 +4,8 @@
 // byte offsets that renderer/shading/uniforms.py declares (carried in DATA.layouts).
 //
 // Query parameters: ?model=flat|gouraud|phong|compare (or scene), ?ui=0 (only the canvas, at the scene's
-// size, top-left, no margins). <body data-ready> is set once the first frame is on screen; <body
+// size, top-left, no margins), ?rasterizer=scanline (the course's scanline algorithm in WebGPU compute,
+// page/scanline.js; default: the scene's, else the browser's rasterizer) and ?scanline_mode=direct. <body data-ready> is set once the first frame is on screen; <body
 // data-error> says why nothing can be drawn.
 "use strict";
 (() => {
@@ -327,6 +328,8 @@
     lightAngle: 0,
     shininess: null, // null: each node's own
     step: DATA.steps.indexOf(0),
+    rasterizer: params.get("rasterizer") || DATA.rasterizer,
+    scanlineMode: params.get("scanline_mode") || DATA.scanline_mode,
   };
 
   // --- WebGPU ------------------------------------------------------------------------------------
@@ -461,7 +464,7 @@
           { binding: 1, resource: { buffer: materialBuffer } },
         ],
       });
-      return { ...node, materialBytes, materialBuffer, group };
+      return { ...node, materialBytes, materialBuffer, modelBuffer, group };
     });
     const volumes = boundingVolumes();
 
@@ -501,6 +504,21 @@
       return pipelines.get(key);
     }
 
+    // The scanline rasterizer (compute), made when first asked for.
+    let scanline = null;
+    if (state.rasterizer === "scanline") {
+      if (nodes.some((node) => node.texture !== null)) {
+        fail("scanline", "The scanline rasterizer draws untextured meshes only (a node here has a texture or vertex colours): open the page with ?rasterizer=hardware.");
+        return;
+      }
+      scanline = window.shadeScanline(device, DATA, { cameraBuffer, lightsBuffer, upload });
+      const errors = await scanline.errors();
+      if (errors.length) {
+        fail("wgsl", `scanline.wgsl does not compile here: ${errors.join("; ")}`);
+        return;
+      }
+    }
+
     const depth = device.createTexture({ label: `page depth ${width}x${height}`, size: [width, height], format: "depth32float", usage: GPUTextureUsage.RENDER_ATTACHMENT });
     const depthView = depth.createView();
 
@@ -527,6 +545,16 @@
         const cam = state.model === "compare" ? fitted(state.camera, volumes, width / height, vw / height) : state.camera;
         device.queue.writeBuffer(cameraBuffer, 0, cameraBlock(cam, [vw, height]));
         const encoder = device.createCommandEncoder({ label: "frame encoder" });
+        if (scanline) {
+          const draws = nodes.map((node) => {
+            const nodeModel = model || node.model;
+            return { node, model: nodeModel, meshIndex: node.meshes[state.step], kind: DATA.scanline.layout[nodeModel] };
+          });
+          const viewport = [vx, 0, vw, height];
+          scanline.encode(encoder, { view, depthView, format: targetFormat, viewport, first: i === 0, background: DATA.background, draws, mode: state.scanlineMode });
+          device.queue.submit([encoder.finish()]);
+          return;
+        }
         const pass = encoder.beginRenderPass({
           label: "frame pass",
           // Alpha 0 where nothing is drawn, as the native target: alpha = coverage (the canvas is opaque).
@@ -596,6 +624,7 @@
         }),
       );
       statusLine.textContent = `${width}×${height} · ${nodes.length} node${nodes.length === 1 ? "" : "s"} · WebGPU on ${adapterName}`;
+      if (scanline) statusLine.textContent += ` · scanline rasterizer (compute, ${state.scanlineMode})`;
       if (DATA.notes.length) statusLine.textContent += ` · note: ${DATA.notes.join("; ")}`;
     }
 
