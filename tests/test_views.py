@@ -46,6 +46,11 @@ def test_batches_and_ring_wrap_give_each_view_its_own_frame(scene, display):
     for frame, s in zip(frames, scenes, strict=True):
         alone = render_display(s, SIZE, check=False) if display else render_array(s, SIZE)
         assert frame.dtype == alone.dtype and frame.tobytes() == alone.tobytes()
+    # Copied out straight into a caller's stack (the API's), each batch into its own rows.
+    stack = np.zeros((8, SIZE[1], SIZE[0], 4), frames[0].dtype)
+    into = list(multi.render_views(scenes, SIZE, display=display, batch=3, ring=2, out=stack))
+    assert all(np.shares_memory(f, stack) for f in into)
+    assert stack.tobytes() == np.stack(frames).tobytes()
 
 
 def test_views_that_differ_in_lights_and_model_stay_apart(scene):

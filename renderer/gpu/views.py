@@ -149,8 +149,9 @@ class ViewTargets:
         by the copy already submitted (readback.py says why plain READ would cost an extra submit)."""
         map_for_read(self.buffers[slot])
 
-    def take(self, slot: int, count: int) -> np.ndarray:
-        """The ``count`` views of mapped buffer ``slot``, copied out; the buffer is unmapped."""
+    def take(self, slot: int, count: int, out: np.ndarray | None = None) -> np.ndarray:
+        """The ``count`` views of mapped buffer ``slot``, copied out (into ``out``, (count, H, W, 4) of
+        the views' type, when given: the API's stack, one copy instead of two); the buffer is unmapped."""
         w, h = self.size
         buffer = self.buffers[slot]
         try:
@@ -159,12 +160,15 @@ class ViewTargets:
                 cols, rows = self.grid
                 grid = data.reshape(rows, h, self.row)[:, :, : w * cols * self.texel]
                 grid = grid.reshape(rows, h, cols, w * self.texel).transpose(0, 2, 1, 3)
-                views = grid.reshape(rows * cols, h, w * self.texel)[:count].copy()
+                views = grid.reshape(rows * cols, h, w * self.texel)[:count]
             else:
-                views = data.reshape(-1, h, self.row)[:count, :, : w * self.texel].copy()
+                views = data.reshape(-1, h, self.row)[:count, :, : w * self.texel]
+            if out is None:
+                out = np.empty((count, h, w, 4), np.uint8 if self.display else np.float32)
+            np.copyto(out.reshape(count, h, w * 4).view(np.uint8), views)
         finally:
             buffer.unmap()
-        return views.view(np.uint8 if self.display else np.float32).reshape(count, h, w, 4)
+        return out
 
     def destroy(self) -> None:
         for obj in (*self.textures, self.depth, *self.buffers):
@@ -190,9 +194,11 @@ def stream(
     interpolation=None,
     timeline: Timeline | None = None,
     submit_ahead: bool = False,
+    out: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
     """Each scene's frame (a (H, W, 4) array, in order), ``targets.batch`` views per submit. Every scene
-    must be of ``targets.size``.
+    must be of ``targets.size``; with ``out`` (N, H, W, 4), frame k is copied into ``out[k]`` and yielded
+    from there (the scenes must then be at most N).
 
     Batch i+1 is always encoded before batch i is mapped, so Python's encoding overlaps the rasterizer.
     By default it is submitted right after batch i is mapped (before i is copied out): wgpu-py 0.32 maps
@@ -203,22 +209,24 @@ def stream(
     ring = len(targets.buffers)
     if not submit_ahead and ring < 2:
         raise ShadeError("encoding ahead needs two readback buffers (ring=2)")
-    pending: deque = deque()  # submitted and not yet read: (slot, views, timeline row)
+    pending: deque = deque()  # submitted and not yet read: (slot, views, timeline row, first index)
+    first = 0
     for k, chunk in enumerate(batches(scenes, targets.batch)):
         slot = k % ring
         if submit_ahead and len(pending) == ring:  # the oldest batch holds the buffer this one needs
-            yield from _read(targets, *pending.popleft())
+            yield from _read(targets, *pending.popleft(), out)
         command, row = _encode(renderer, targets, chunk, slot, model, interpolation, timeline)
         mapped = None
         if not submit_ahead and pending:
             mapped = pending.popleft()
             _stamp(mapped[2], targets.map, mapped[0])
         _stamp(row, renderer.device.queue.submit, [command])
-        pending.append((slot, len(chunk), row))
+        pending.append((slot, len(chunk), row, first))
+        first += len(chunk)
         if mapped is not None:  # copied out while the rasterizer works on the batch just submitted
-            yield from targets.take(mapped[0], mapped[1])
+            yield from _take(targets, mapped, out)
     while pending:
-        yield from _read(targets, *pending.popleft())
+        yield from _read(targets, *pending.popleft(), out)
 
 
 def _encode(renderer, targets: ViewTargets, chunk, slot: int, model, interpolation, timeline):
@@ -244,9 +252,14 @@ def _stamp(row, fn, *args) -> None:
         row.append(time.perf_counter())
 
 
-def _read(targets: ViewTargets, slot: int, count: int, row) -> Iterator[np.ndarray]:
+def _take(targets: ViewTargets, batch, out) -> np.ndarray:
+    slot, count, _row, first = batch
+    return targets.take(slot, count, None if out is None else out[first : first + count])
+
+
+def _read(targets: ViewTargets, slot: int, count: int, row, first: int, out) -> Iterator[np.ndarray]:
     _stamp(row, targets.map, slot)
-    yield from targets.take(slot, count)
+    yield from _take(targets, (slot, count, row, first), out)
 
 
 def views_memory(device, size: tuple[int, int], batch: int, display: bool, ring: int) -> dict[str, int]:
@@ -299,10 +312,11 @@ def render_views(
     ring: int = DEFAULT_RING,
     timeline: Timeline | None = None,
     submit_ahead: bool = False,
+    out: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
     """Each scene drawn at ``size`` as ``render_array`` (float32) or, with ``display``, as
     ``render_display(check=False)`` (uint8) would draw it alone, byte for byte, in order; ``batch`` views
-    per submit, ``ring`` submits in flight."""
+    per submit, ``ring`` submits in flight; ``out``: see ``stream``."""
     from renderer.gpu.offscreen_render import _one_line_failures, get_renderer
 
     if not 1 <= batch <= MAX_BATCH:
@@ -312,7 +326,7 @@ def render_views(
     renderer = get_renderer()
     targets = view_targets(renderer, size, batch, display, srgb, ring)
     with _one_line_failures(size):
-        yield from stream(renderer, targets, scenes, model, interpolation, timeline, submit_ahead)
+        yield from stream(renderer, targets, scenes, model, interpolation, timeline, submit_ahead, out)
 
 
 def _scenes_for(scene: Scene, views) -> Iterator[Scene]:
@@ -359,6 +373,11 @@ def render_stacked(scene: Scene, size, views, names, model, interpolation, msaa:
         memory.check_fits(f"{known} views of {w}x{h}", {"arrays": known * per_view}, "use fewer views")
     scenes = _scenes_for(scene, views)
     many = scene.rasterizer == "hardware"  # the scanline path draws one view per submit
+    if names == ["color"] and msaa == 1 and many and known is not None:
+        stack = np.empty((known, h, w, 4), np.float32)  # each batch copied out straight into it
+        for _ in render_views(scenes, size, model, interpolation, out=stack):
+            pass
+        return (stack,)
     if names == ["color"] and msaa == 1 and many:
         frames = ({"color": f} for f in render_views(scenes, size, model, interpolation))
     elif names == ["color"]:
