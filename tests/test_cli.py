@@ -96,6 +96,7 @@ def test_linear_png_is_not_srgb(tmp_path):
         (["bench", "accuracy", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
         (["bench", "nodes", "--counts", "10,0"], "--counts: each count must be 1..100000, got '10,0'"),
         (["bench", "nodes", "--counts", "1e9"], "--counts: expected comma-separated integers, got '1e9'"),
+        (["bench", "nodes", "--peers", "vulkan"], "--peers: expected moderngl and/or pygfx, comma-separated"),
         (["turntable", "--frames", "0"], "--frames: must be 1..100000, got 0"),
         (["turntable", "-o", "README.md"], "README.md: exists and is not a folder"),
         (["bench", "accuracy", "-o", "README.md"], "README.md: exists and is not a folder"),

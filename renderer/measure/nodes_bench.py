@@ -86,7 +86,7 @@ def cases(counts: list[int], offscreen: bool, size: tuple[int, int]) -> list[_Ca
     return made
 
 
-def start_peers(peers: bool, progress) -> tuple[dict, list[str]]:
+def start_peers(peers: list[str], progress) -> tuple[dict, list[str]]:
     """({name: the side in its own process}, a line per side saying what it is or why it did not run)."""
     import importlib.util
 
@@ -96,6 +96,8 @@ def start_peers(peers: bool, progress) -> tuple[dict, list[str]]:
 
     started, lines = {}, []
     for name, (module, package) in PEERS.items():
+        if name not in peers:
+            continue
         if importlib.util.find_spec(package) is None:
             lines.append(f"{name}: skipped ({package} not importable; pip install -e '.[peers]')")
             continue
@@ -112,7 +114,7 @@ def run(
     rounds: int,
     frames: int,
     progress,
-    peers: bool = True,
+    peers: list[str] = ("moderngl", "pygfx"),
 ) -> tuple[list[dict], list[str]]:
     """Warm frames of each case, alternated: ``rounds`` rounds of ``frames`` timed frames per case, each
     case's shade frames followed by each peer's loop and instanced draw."""

@@ -146,6 +146,13 @@ def add_parser(sub) -> None:
     )
     nd.add_argument("--no-peers", action="store_true", help="without the moderngl and pygfx columns")
     nd.add_argument(
+        "--peers",
+        type=_peer_list,
+        default=["moderngl", "pygfx"],
+        metavar="LIST",
+        help="which peers beside shade (default moderngl,pygfx; pygfx's 10,000 meshes take minutes)",
+    )
+    nd.add_argument(
         "--profile-nodes",
         type=common.count(0, 100000),
         default=300,
@@ -302,6 +309,17 @@ def add_parser(sub) -> None:
     )
 
 
+def _peer_list(text: str) -> list[str]:
+    """'moderngl,pygfx' → the peers of ``bench nodes``."""
+    import argparse
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in ("moderngl", "pygfx")]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"expected moderngl and/or pygfx, comma-separated, got {text!r}")
+    return names
+
+
 def _counts(text: str) -> list[int]:
     """'10,100,1000' → [10, 100, 1000], each 1..100,000."""
     import argparse
@@ -371,7 +389,7 @@ def run(args) -> int:
             args.rounds,
             args.frames,
             common.progress,
-            not args.no_peers,
+            [] if args.no_peers else args.peers,
         )
         common.progress("")
         print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
