@@ -185,3 +185,34 @@ def test_a_render_bundle_is_recorded_once_and_replayed_while_the_draws_stay():
         references.append(_display(direct, scene)[1].tobytes())
     assert len(set(references)) == 3  # each change shows
     assert [i.tobytes() for i in images] == [references[0]] * 3 + references[1:]
+
+
+def test_many_instance_blocks_packed_at_once_are_the_bytes_of_one_by_one():
+    """An instanced draw's blocks are packed as stacked arrays (uniforms.pack_instances): the bytes of
+    pack_instance node by node — rotations, mirrors, non-uniform scales, 1e7 translations, any material."""
+    from renderer.errors import ShadeError
+    from renderer.scene import transforms
+    from renderer.shading import uniforms
+
+    rng = np.random.default_rng(11)
+    worlds, materials, centres, radii = [], [], [], []
+    for _ in range(40):
+        world = transforms.translate(rng.uniform(-1e7, 1e7, 3)) @ transforms.rotate_xyz(
+            rng.uniform(-180, 180, 3)
+        )
+        worlds.append(world @ np.diag([*rng.uniform(0.1, 3.0, 3) * rng.choice([-1, 1], 3), 1.0]))
+        materials.append(
+            shade.Material(diffuse=tuple(rng.uniform(0, 1, 3)), shininess=float(rng.uniform(1, 90)))
+        )
+        centres.append(rng.uniform(-1e7, 1e7, 3))
+        radii.append(float(rng.uniform(0.1, 5)))
+    for relative in (True, False):
+        one_by_one = b"".join(
+            uniforms.pack_instance(w, m, i, (c, r), relative).tobytes()
+            for i, (w, m, c, r) in enumerate(zip(worlds, materials, centres, radii, strict=True))
+        )
+        at_once = uniforms.pack_instances(worlds, materials, range(40), centres, radii, relative)
+        assert at_once.tobytes() == one_by_one
+    worlds[5] = np.diag([1.0, 0.0, 1.0, 1.0])
+    with pytest.raises(ShadeError, match="transform is singular"):
+        uniforms.pack_instances(worlds, materials, range(40), centres, radii)

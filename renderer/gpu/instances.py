@@ -135,11 +135,16 @@ class InstanceGroups:
         runs = np.split(np.asarray(stale), np.flatnonzero(np.diff(stale) > 1) + 1)
         for run in runs:
             first, last = int(run[0]), int(run[-1])
-            data = np.empty(last - first + 1, dtype=uniforms.INSTANCE.dtype)
-            for j, p in enumerate(pending[first : last + 1]):
-                sphere = (p.memo.centre, p.memo.radius)
-                data[j] = uniforms.pack_instance(p.world, p.node.material, p.index, sphere, camera_relative)
-                group.memos[first + j] = p.memo
+            run_of = pending[first : last + 1]
+            data = uniforms.pack_instances(
+                [p.world for p in run_of],
+                [p.node.material for p in run_of],
+                [p.index for p in run_of],
+                [p.memo.centre for p in run_of],
+                [p.memo.radius for p in run_of],
+                camera_relative,
+            )
+            group.memos[first : last + 1] = [p.memo for p in run_of]
             self.device.queue.write_buffer(group.blocks, first * INSTANCE_BYTES, data.tobytes())
             stats.uniform_bytes += data.nbytes
             stats.uniform_writes += 1

@@ -307,6 +307,39 @@ def pack_instance(world_from_model, material, index: int, sphere, camera_relativ
     return block
 
 
+def pack_instances(worlds, materials, indices, centres, radii, camera_relative: bool = True) -> np.ndarray:
+    """``pack_instance`` of many nodes at once (an instanced draw's first frame writes every member):
+    the same float64 operations on stacked arrays, so the same bytes (tests/test_instancing.py)."""
+    from renderer.errors import ShadeError
+
+    w = np.asarray(worlds, dtype=np.float64).reshape(-1, 4, 4)
+    a = w[:, :3, :3]
+    det = np.linalg.det(a)
+    if not (np.isfinite(det) & (np.abs(det) >= 1e-300)).all():
+        raise ShadeError("transform is singular (a scale of 0 on some axis?): normals are undefined")
+    out = np.zeros(len(w), dtype=INSTANCE.dtype)
+    model, material = out["model"], out["material"]
+    linear = w.copy()
+    linear[:, :3, 3] = 0.0
+    model["linear_from_model"] = np.transpose(linear, (0, 2, 1))  # column-major, as mat() stores
+    normal = np.tile(np.eye(4), (len(w), 1, 1))
+    normal[:, :3, :3] = np.transpose(np.linalg.inv(a), (0, 2, 1))
+    model["normal_from_model"] = np.transpose(normal, (0, 2, 1))
+    high, low = split(w[:, :3, 3])
+    if not camera_relative:
+        low = np.zeros_like(low)
+    model["translation_high"][:, :3], model["translation_high"][:, 3] = high, 1.0
+    model["translation_low"][:, :3], model["translation_low"][:, 3] = low, np.asarray(indices, np.float64)
+    for name in ("emissive", "ambient", "diffuse"):
+        material[name][:, :3] = np.array([getattr(m, name) for m in materials], dtype=np.float64)
+    material["specular"][:, :3] = np.array([m.specular for m in materials], dtype=np.float64)
+    material["specular"][:, 3] = np.array([m.shininess for m in materials], dtype=np.float64)
+    high, low = split(np.asarray(centres, dtype=np.float64).reshape(-1, 3))
+    out["sphere_high"][:, :3], out["sphere_high"][:, 3] = high, np.asarray(radii, dtype=np.float64)
+    out["sphere_low"][:, :3] = low
+    return out
+
+
 def scanline_wgsl_source() -> str:
     """The generated ``#include <scanline_uniforms>``: the scanline rasterizer's blocks."""
     return "// Generated from renderer/uniforms.py: do not edit.\n" + "\n".join(s.wgsl() for s in SCANLINE)
