@@ -306,3 +306,23 @@ def test_edges_through_pixel_centres_follow_the_hardwares_top_left_rule():
         np.testing.assert_array_equal(
             render_outputs(_scanline(scene, mode), size, ShadingModel.FLAT)["id"], hw
         )
+
+
+def test_nodes_of_one_pipeline_are_one_dispatch_per_pass():
+    """Eight nodes with one model and material: one batch, so the frame is 4 dispatches (a vertex pass
+    and three walks), and each node is still drawn with its own Model and Material blocks (its place and
+    its id) and its own triangle keys: coverage and ids as the hardware's, Gouraud as its linear one."""
+    from renderer.gpu.offscreen_render import get_renderer
+
+    sphere = load_default_scene().roots[1]
+    scene = Scene(camera=Camera(eye=(0.0, 0.0, 9.0), fov_y=40.0), lights=[PointLight((2.0, 3.0, 6.0))])
+    for i in range(8):
+        scene.add(Node(f"ball {i}", sphere.mesh, translate=((i % 4) * 1.6 - 2.4, (i // 4) * 1.6 - 0.8, 0.0)))
+    size = (128, 64)
+    hardware = render_outputs(scene, size, ShadingModel.GOURAUD, Interpolation.LINEAR)
+    scan = render_outputs(_scanline(scene, "direct"), size, ShadingModel.GOURAUD)
+    assert get_renderer().scanline.dispatches == 4
+    assert len(np.unique(hardware["id"])) == 9  # every ball is in view, and the background
+    np.testing.assert_array_equal(scan["id"], hardware["id"])
+    covered = hardware["id"] >= 0
+    assert _colour_error(scan["color"], hardware["color"], covered) < COVERED_TOL

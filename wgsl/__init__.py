@@ -40,9 +40,10 @@ def _read(name: str, included_from: str) -> str:
 
 
 @cache
-def load_wgsl(name: str) -> str:
-    """The full source of ``name.wgsl`` with every include resolved."""
-    return _Expander().unit(name, "load_wgsl")
+def load_wgsl(name: str, skip: tuple[str, ...] = ()) -> str:
+    """The full source of ``name.wgsl`` with every include resolved; the units in ``skip`` are left out
+    (the scanline module declares group 1 itself, instead of node_bindings)."""
+    return _Expander(skip).unit(name, "load_wgsl")
 
 
 def resolve_includes(text: str, name: str, skip: tuple[str, ...] = ()) -> str:

@@ -26,13 +26,32 @@
 // `greater` test keeps the first), 2 lets that triangle write its colour. A present pass copies the
 // buffers into the frame's target.
 //
+// One dispatch per pass for a whole batch: the nodes of a frame drawn with the same pipeline (model and
+// override constants). Their vertices and indices lie end to end in one buffer (indices rebased), their
+// Model and Material blocks in `instances` (group 1, the instanced draws' Instance blocks, loaded into
+// u_model and u_material as instance_bindings.wgsl does: this module is built without node_bindings), and
+// `nodes` says where each node's vertices and triangles start, the key of its first triangle and its cull
+// mode; an invocation finds its node by binary search there.
+//
 // TRACE (the demo's stepping view): the colour pass also records one triangle's walk — its setup, each
 // scanline's P, Q and C_PQ, each pixel's I_M and the colour written — into `trace`, so what the view shows
 // are the values this shader computed (u_view.pass_index.y = that triangle's key + 1; only the first part
 // of a triangle the near plane cut is recorded). Layout (vec4f): TRACE_HEADER setup slots, 4 per row, then
 // 2 per pixel (renderer/gpu/scanline_trace.py reads it).
-#include <outputs>
+#include <uniforms>
+#include <instance_uniforms>
 #include <scanline_uniforms>
+
+@group(1) @binding(0) var<storage, read> instances: array<Instance>;
+// Per node of the batch: (first vertex, first triangle, key of its first triangle, cull mode), then one
+// entry past the last node (the totals). A uniform block (64 KiB, WebGPU's default binding limit): as a
+// storage array it made lavapipe crash with two batches in a frame; a batch has at most 4,095 nodes
+// (renderer/gpu/scanline_batches.py: MAX_NODES).
+@group(1) @binding(1) var<uniform> nodes: array<vec4u, 4096>;
+var<private> u_model: Model;
+var<private> u_material: Material;
+
+#include <outputs>
 
 override MODEL: u32 = 1u;  // 0 flat, 1 Gouraud, 2 Phong (renderer/gpu/scanline.py: MODEL_CONSTANT)
 override INCREMENTAL: bool = true;  // I += C along the walk, or each value from the constants
@@ -53,9 +72,10 @@ struct Shaded {
 }
 
 @group(2) @binding(0) var<uniform> u_raster: Raster;
-@group(2) @binding(1) var<storage, read> mesh_vertices: array<f32>;
-@group(2) @binding(2) var<storage, read> mesh_indices: array<u32>;
-@group(2) @binding(3) var<storage, read_write> shaded: array<Shaded>;
+// The batch's vertices (float32 bits) and then its indices, in one buffer: eight storage buffers per stage
+// in all, WebGPU's default limit. u_raster.counts.w: the word where the indices start.
+@group(2) @binding(1) var<storage, read> mesh: array<u32>;
+@group(2) @binding(2) var<storage, read_write> shaded: array<Shaded>;
 
 @group(3) @binding(0) var<uniform> u_view: View;
 @group(3) @binding(1) var<storage, read_write> depth_bits: array<atomic<u32>>;
@@ -71,18 +91,41 @@ fn invocation(gid: vec3u, groups: vec3u) -> u32 {
     return gid.x + gid.y * groups.x * 64u;  // 2-D dispatches past 65,535 workgroups
 }
 
+// The batch's node holding vertex (lane 0) or triangle (lane 1) `i`: the last whose first is ≤ i (nodes
+// with nothing in that lane share their first with the next one, so they are passed over).
+fn node_of(i: u32, lane: u32) -> u32 {
+    var lo = 0u;
+    var hi = u_raster.counts.x;  // nodes[hi]: the totals
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if nodes[mid][lane] <= i {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    u_model = instances[lo].model;
+    u_material = instances[lo].material;
+    return lo;
+}
+
+fn mesh_index(j: u32) -> u32 {
+    return mesh[u_raster.counts.w + j];
+}
+
 fn mesh_vec3(i: u32, offset: u32) -> vec3f {
     let k = i * STRIDE + offset;
-    return vec3f(mesh_vertices[k], mesh_vertices[k + 1u], mesh_vertices[k + 2u]);
+    return bitcast<vec3f>(vec3u(mesh[k], mesh[k + 1u], mesh[k + 2u]));
 }
 
 // The vertex stage of the model's hardware pipeline, once per vertex.
 @compute @workgroup_size(64)
 fn cs_vertex(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = invocation(gid, groups);
-    if i >= arrayLength(&shaded) {
+    if i >= u_raster.counts.z {
         return;
     }
+    node_of(i, 0u);
     let p = rel_position(mesh_vec3(i, 0u));
     var out: Shaded;
     out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);
@@ -150,7 +193,7 @@ struct Corner {
 }
 
 fn corner(index: u32) -> Corner {
-    let s = shaded[mesh_indices[index]];
+    let s = shaded[mesh_index(index)];
     return Corner(s.clip, s.colour.xyz, s.position.xyz, s.normal.xyz, s.colour.w);
 }
 
@@ -395,18 +438,18 @@ fn trace_setup(v: array<Vertex, 3>, e: array<Edge, 3>, rows: vec4f, tri: Triangl
 }
 
 // Back-face culling on the projected winding, as the hardware pipeline's cull mode and front face.
-fn culled(a: Vertex, b: Vertex, c: Vertex) -> bool {
+// cull_mode: 0 none, 1 front faces counter-clockwise, 2 clockwise
+fn culled(a: Vertex, b: Vertex, c: Vertex, cull_mode: u32) -> bool {
     // Twice the signed area with y down: negative for a triangle counter-clockwise on screen (y up).
     let area = (b.grid.x - a.grid.x) * (c.grid.y - a.grid.y) - (c.grid.x - a.grid.x) * (b.grid.y - a.grid.y);
-    let mode = u_raster.counts.z;
-    return (mode == 1u && !(area < 0.0)) || (mode == 2u && !(area > 0.0));
+    return (cull_mode == 1u && !(area < 0.0)) || (cull_mode == 2u && !(area > 0.0));
 }
 
-fn raster_part(a: Corner, b: Corner, c: Corner, tri: Triangle) {
+fn raster_part(a: Corner, b: Corner, c: Corner, tri: Triangle, cull_mode: u32) {
     let pa = project(a);
     let pb = project(b);
     let pc = project(c);
-    if !(finite2(pa.grid) && finite2(pb.grid) && finite2(pc.grid)) || culled(pa, pb, pc) {
+    if !(finite2(pa.grid) && finite2(pb.grid) && finite2(pc.grid)) || culled(pa, pb, pc, cull_mode) {
         return;
     }
     raster_triangle(pa, pb, pc, tri);
@@ -419,8 +462,9 @@ fn cs_raster(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups)
         return;
     }
     let corners = array<Corner, 3>(corner(3u * t), corner(3u * t + 1u), corner(3u * t + 2u));
-    let provoking = shaded[mesh_indices[3u * t]];  // flat: its colour is the triangle's
-    let tri = Triangle(u_raster.counts.x + t, provoking.colour.xyz, provoking.normal.xyz);
+    let node = nodes[node_of(t, 1u)];
+    let provoking = shaded[mesh_index(3u * t)];  // flat: its colour is the triangle's
+    let tri = Triangle(node.z + (t - node.y), provoking.colour.xyz, provoking.normal.xyz);
     // Clipped against the near plane (Sutherland–Hodgman, one plane): a triangle or a quad, drawn as a fan.
     var polygon: array<Corner, 4>;
     var n = 0u;
@@ -443,7 +487,7 @@ fn cs_raster(@builtin(global_invocation_id) gid: vec3u, @builtin(num_workgroups)
         if TRACE && tracing {
             trace[12] = vec4f(f32(n), 0.0, 0.0, 0.0);  // corners after clipping: 3, or 4 (two parts)
         }
-        raster_part(polygon[0], polygon[k], polygon[k + 1u], tri);
+        raster_part(polygon[0], polygon[k], polygon[k + 1u], tri, node.w);
     }
 }
 

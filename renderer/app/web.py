@@ -248,12 +248,12 @@ def _scanline_entry() -> dict:
     """What page/scanline.js needs to run the scanline rasterizer: its WGSL (the one loader's), the
     override values per model (renderer/gpu/scanline.py's), the vertex layout each model reads and its
     floats per vertex, and the byte layouts of the Raster and View blocks it fills."""
-    from renderer.gpu.scanline import MODEL_CONSTANT, SHADED_BYTES
-    from renderer.wgsl import load_wgsl
+    from renderer.gpu.scanline import MODEL_CONSTANT, SHADED_BYTES, source
+    from renderer.gpu.scanline_batches import TABLE_BYTES
 
     stride = {layout_name(layout): 9 if layout.flat else 6 for layout in VertexLayout if not layout.textured}
     return {
-        "wgsl": load_wgsl("scanline"),
+        "wgsl": source(),
         "constants": {
             m.value: {
                 **MODELS[m].constants,
@@ -265,7 +265,8 @@ def _scanline_entry() -> dict:
         "layout": {m.value: layout_name(MODELS[m].attributes) for m in ShadingModel},
         "stride": stride,
         "shaded_bytes": SHADED_BYTES,
-        "blocks": {s.name: uniforms.layout(s) for s in uniforms.SCANLINE},
+        "table_bytes": TABLE_BYTES,
+        "blocks": {s.name: uniforms.layout(s) for s in (*uniforms.SCANLINE, uniforms.INSTANCE)},
     }
 
 

@@ -2,34 +2,35 @@
 then presented into the same ``Target`` the hardware path draws into, so every output (PNG, float,
 depth, normal, id) and every caller (render, batch, the demo's window) works unchanged.
 
-A frame: clear the depth-bits and owner buffers; per node a vertex pass (the model's vertex stage);
-then over all nodes, in draw order, the depth pass, the owner pass and the colour pass (one shader, the
-pass a uniform); then one render pass that copies the covered pixels into the target. Node culling,
-uniform blocks and override constants are the hardware path's (``Renderer``'s own methods); the
-triangle key is the triangle's place in the frame's draw order, which settles depth ties the way the
-hardware's strict depth test does (the first drawn wins).
+A frame: clear the depth-bits and owner buffers; the visible nodes grouped into batches by pipeline
+(model and override constants: renderer/gpu/scanline_batches.py); per batch one vertex pass (the model's
+vertex stage) over all its nodes' vertices; then the depth pass, the owner pass and the colour pass (one
+shader, the pass a uniform), each one dispatch per batch; then one render pass that copies the covered
+pixels into the target. A frame whose nodes share a pipeline is 4 dispatches, whatever its node count.
+Node culling and override constants are the hardware path's (``Renderer``'s own methods); the triangle
+key is the triangle's place in the frame's draw order, which settles depth ties the way the hardware's
+strict depth test does (the first drawn wins), so batching changes no pixel.
 
 What it cannot do, each refused in one line: MSAA, textured or vertex-coloured meshes, the conventional
 (non-reversed) depth mapping, pipeline statistics, the wireframe overlay, perspective-correct
 interpolation (the slide interpolates in screen space).
 """
 
-import weakref
 from dataclasses import dataclass
 
 import wgpu
 
 from renderer.errors import ShadeError
-from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.gpu.pipelines import DEPTH_FORMAT, OUTPUT_FORMATS, is_display_format
+from renderer.gpu.scanline_batches import MAX_NODES, SHADED_BYTES, Batch, Batches, Member
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.rasterizer import ScanlineMode
 from renderer.shading import uniforms
-from renderer.shading.variants import MODELS, VertexLayout
+from renderer.shading.variants import MODELS
 from renderer.wgsl import load_wgsl
 
 MODEL_CONSTANT = {ShadingModel.FLAT: 0, ShadingModel.GOURAUD: 1, ShadingModel.PHONG: 2}
-SHADED_BYTES = 64  # struct Shaded: four vec4f per vertex
+__all__ = ["MODEL_CONSTANT", "SHADED_BYTES", "TRACE_HEADER", "Scanline", "source"]
 TRACE_HEADER = 16  # scanline.wgsl's TRACE_HEADER: vec4f slots of a trace before its rows
 WORKGROUP = 64
 MAX_GROUPS_X = 65535  # WebGPU's per-dimension dispatch limit; larger counts go 2-D
@@ -37,24 +38,10 @@ CULL_MODE = {("none", "ccw"): 0, ("none", "cw"): 0, ("back", "ccw"): 1, ("back",
 
 
 @dataclass
-class _Mesh:
-    """A mesh's storage copies: its vertices in the model's layout (the same float32 values the hardware
-    path uploads) and indices. The vertex pass's output is per node (nodes may share a mesh)."""
-
-    vertices: object
-    indices: object
-    vertex_count: int
-    triangle_count: int
-
-
-@dataclass
 class _Draw:
-    raster: object  # the node's compute pipeline (its model, mode and constants)
+    raster: object  # the batch's compute pipeline (its model, mode and constants)
     vertex: object  # the vertex pass of the same constants
-    node_group: object  # group 1: u_model, u_material
-    mesh_group: object  # group 2: u_raster and the mesh's buffers
-    vertex_count: int
-    triangle_count: int
+    batch: Batch  # its nodes' buffers and groups 1 and 2
 
 
 def _dispatch(cp, count: int) -> None:
@@ -83,9 +70,9 @@ class Scanline:
             )
 
         self.frame_layout = layout("scanline frame: camera+lights", [uniform, uniform])
-        self.node_layout = layout("scanline node: model+material", [uniform, uniform])
+        self.node_layout = layout("scanline batch: instances+nodes", [read_only, uniform])
         self.mesh_layout = layout(
-            "scanline mesh: raster+vertices+indices+shaded", [uniform, read_only, read_only, storage]
+            "scanline mesh: raster+vertices&indices+shaded", [uniform, read_only, storage]
         )
         self.buffers_layout = layout(
             "scanline buffers: view+depth+owner+colour+extra+trace", [uniform] + [storage] * 5, both
@@ -98,17 +85,15 @@ class Scanline:
         self.present_layout = device.create_pipeline_layout(
             label="scanline present layout", bind_group_layouts=[empty, empty, empty, self.buffers_layout]
         )
-        self.module = device.create_shader_module(label="scanline.wgsl", code=load_wgsl("scanline"))
+        self.module = device.create_shader_module(label="scanline.wgsl", code=source())
         self._frame_groups: dict[int, object] = {}
         self._pipelines: dict = {}
-        self._meshes: dict[tuple[int, VertexLayout], _Mesh] = {}
-        self._node_groups: dict[tuple[int, int], object] = {}
-        # (id(node), mesh key) → ((u_raster, shaded vertices), group 2, the u_raster bytes written)
-        self._raster_blocks: dict[tuple, tuple[tuple, object, bytes]] = {}
+        self.batches = Batches(device, self.node_layout, self.mesh_layout)
         self._buffers: dict = {}  # (viewport size, outputs) → frame buffers and their groups
         self.created = 0  # compute and present pipelines built
         # The last frame's drawn nodes: (key of the first triangle, triangle count, node, model).
         self.drawn: list[tuple[int, int, object, ShadingModel]] = []
+        self.dispatches = 0  # compute dispatches of the last frame
 
     # --- cached GPU objects ------------------------------------------------------------------------
 
@@ -157,35 +142,6 @@ class Scanline:
 
         return self._pipeline(("present", color_format, outputs), make)
 
-    def _mesh(self, node, layout: VertexLayout) -> _Mesh:
-        key = (id(node.mesh), layout)
-        if key not in self._meshes:
-            vertices, indices = vertex_arrays(node.mesh, layout)
-            usage = wgpu.BufferUsage.STORAGE
-            label = f"{node.name} scanline"
-            self._meshes[key] = _Mesh(
-                self.device.create_buffer_with_data(label=f"{label} vertices", data=vertices, usage=usage),
-                self.device.create_buffer_with_data(label=f"{label} indices", data=indices, usage=usage),
-                len(vertices),
-                len(indices),
-            )
-            weakref.finalize(node.mesh, self._release_mesh, key).atexit = False
-        return self._meshes[key]
-
-    def _release_mesh(self, key) -> None:
-        gpu = self._meshes.pop(key, None)
-        if gpu is not None:
-            for buffer in (gpu.vertices, gpu.indices):
-                buffer.destroy()
-        for k in [k for k in self._raster_blocks if k[1] == key]:
-            self._release_node(k)
-
-    def _release_node(self, key) -> None:
-        entry = self._raster_blocks.pop(key, None)
-        if entry is not None:
-            for buffer in entry[0]:
-                buffer.destroy()
-
     def _frame_group(self, slot):
         """Group 0 over the slot's u_camera and u_lights (the hardware path's own buffers)."""
         if id(slot) not in self._frame_groups:
@@ -198,54 +154,6 @@ class Scanline:
                 ],
             )
         return self._frame_groups[id(slot)]
-
-    def _node_group(self, node):
-        model_buffer, material_buffer, _ = self.renderer._node_resources(node)
-        key = (id(model_buffer), id(material_buffer))
-        if key not in self._node_groups:
-            self._node_groups[key] = self.device.create_bind_group(
-                label=f"{node.name} scanline node group",
-                layout=self.node_layout,
-                entries=[
-                    {"binding": 0, "resource": {"buffer": model_buffer}},
-                    {"binding": 1, "resource": {"buffer": material_buffer}},
-                ],
-            )
-        return self._node_groups[key]
-
-    def _mesh_group(self, node, mesh_key, gpu: _Mesh, counts: tuple[int, int, int]):
-        """Group 2 of a node: its u_raster block (first key, triangle count, cull mode), rewritten only
-        when the values change, its mesh's buffers and its own vertex-pass output."""
-        key = (id(node), mesh_key)
-        block = uniforms.RASTER.zeros()
-        block["counts"] = (*counts, 0)
-        data = block.tobytes()
-        if key not in self._raster_blocks:
-            raster = self.device.create_buffer(
-                label=f"{node.name} u_raster",
-                size=uniforms.RASTER.size,
-                usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST,
-            )
-            shaded = self.device.create_buffer(
-                label=f"{node.name} scanline shaded vertices",
-                size=SHADED_BYTES * gpu.vertex_count,
-                usage=wgpu.BufferUsage.STORAGE,
-            )
-            group = self.device.create_bind_group(
-                label=f"{node.name} scanline mesh group",
-                layout=self.mesh_layout,
-                entries=[
-                    {"binding": b, "resource": {"buffer": buffer}}
-                    for b, buffer in enumerate((raster, gpu.vertices, gpu.indices, shaded))
-                ],
-            )
-            self._raster_blocks[key] = ((raster, shaded), group, b"")
-            weakref.finalize(node, self._release_node, key).atexit = False
-        buffers, group, written = self._raster_blocks[key]
-        if written != data:
-            self.device.queue.write_buffer(buffers[0], 0, data)
-            self._raster_blocks[key] = (buffers, group, data)
-        return group
 
     def _frame_buffers(self, viewport: tuple[int, int, int, int], outputs: bool):
         """(the buffers to clear, the three passes' groups 3) for this viewport: depth bits, owner,
@@ -319,19 +227,20 @@ class Scanline:
         cp = encoder.begin_compute_pass(label="scanline passes")
         cp.set_bind_group(0, self._frame_group(slot))
         cp.set_bind_group(3, groups[0])
-        for draw in draws:
+        for draw in draws:  # one dispatch per batch: every node of the same pipeline
             cp.set_pipeline(draw.vertex)
-            cp.set_bind_group(1, draw.node_group)
-            cp.set_bind_group(2, draw.mesh_group)
-            _dispatch(cp, draw.vertex_count)
-        for pass_group in groups:  # depth, owner, colour: every node's triangles in each
+            cp.set_bind_group(1, draw.batch.node_group)
+            cp.set_bind_group(2, draw.batch.mesh_group)
+            _dispatch(cp, draw.batch.vertex_count)
+        for pass_group in groups:  # depth, owner, colour: every batch's triangles in each
             cp.set_bind_group(3, pass_group)
             for draw in draws:
                 cp.set_pipeline(draw.raster)
-                cp.set_bind_group(1, draw.node_group)
-                cp.set_bind_group(2, draw.mesh_group)
-                _dispatch(cp, draw.triangle_count)
+                cp.set_bind_group(1, draw.batch.node_group)
+                cp.set_bind_group(2, draw.batch.mesh_group)
+                _dispatch(cp, draw.batch.triangle_count)
         cp.end()
+        self.dispatches = len(draws) * (1 + len(groups))  # a vertex pass and three walks per batch
         from renderer.gpu.frame_pass import begin_frame_pass
 
         rp = begin_frame_pass(encoder, target, scene.background, clear, True, viewport)
@@ -387,42 +296,49 @@ class Scanline:
     def _collect(
         self, scene, model, size: tuple[int, int], outputs: bool, stats, slot, trace=False
     ) -> list[_Draw]:
-        """What the hardware path's _collect decides (culled nodes, uniform blocks, constants), as
-        compute dispatches."""
+        """What the hardware path's _collect decides (culled nodes, override constants), as batches: the
+        visible nodes grouped by pipeline, each batch one dispatch per pass."""
         r = self.renderer
         updates = scene.world_matrix_updates
         frame = r._frame_state(scene, size, stats, slot)
         mode = ScanlineMode(scene.scanline_mode)
         incremental = 1.0 if mode is ScanlineMode.INCREMENTAL else 0.0
-        draws, key = [], 0
+        groups: dict[tuple, tuple[object, object, list[Member]]] = {}
+        key = 0
         self.drawn = []
         for index, (node, world) in enumerate(scene.drawables()):
             memo = r._node_memo_for(node, world, index)
             if r.cull and not r._visible(memo, frame.origin, frame.planes):
                 stats.culled += 1
                 continue
-            if not memo.written:
-                r._write_node(node, world, index, stats)
-                memo.written = True
             node_model = ShadingModel(model or node.model or scene.model)
             layout = MODELS[node_model].attributes  # the untextured layout of the model's vertex stage
-            gpu = self._mesh(node, layout)
             cull = CULL_MODE[memo.culling if r.cull and node.mesh.closed else ("none", "ccw")]
             constants = {**frame.constants, **memo.constants} if r.skip_terms else {}
             constants.update(MODELS[node_model].constants)
             constants.update(MODEL=MODEL_CONSTANT[node_model], STRIDE=9 if layout.flat else 6)
-            label = f"{node_model.value}/{mode.value}"
-            vertex = self._compute("cs_vertex", constants, label)
             raster_constants = {**constants, "INCREMENTAL": incremental, "OUTPUTS": float(outputs)}
             if trace:
                 raster_constants["TRACE"] = 1.0
-            raster = self._compute("cs_raster", raster_constants, label)
-            group = self._mesh_group(node, (id(node.mesh), layout), gpu, (key, gpu.triangle_count, cull))
-            node_group = self._node_group(node)
-            draws.append(_Draw(raster, vertex, node_group, group, gpu.vertex_count, gpu.triangle_count))
-            self.drawn.append((key, gpu.triangle_count, node, node_model))
-            key += gpu.triangle_count
+            pipeline_key = tuple(sorted(raster_constants.items()))
+            if pipeline_key not in groups:
+                label = f"{node_model.value}/{mode.value}"
+                vertex = self._compute("cs_vertex", constants, label)
+                groups[pipeline_key] = (vertex, self._compute("cs_raster", raster_constants, label), [])
+            triangles = node.mesh.triangle_count
+            groups[pipeline_key][2].append(Member(node, world, index, layout, key, cull, triangles))
+            self.drawn.append((key, triangles, node, node_model))
+            key += triangles
             stats.draws += 1
-            stats.triangles += node.mesh.triangle_count
+            stats.triangles += triangles
         stats.world_matrices = scene.world_matrix_updates - updates
-        return draws
+        return [
+            _Draw(raster, vertex, self.batches.batch(members[i : i + MAX_NODES], r.camera_relative))
+            for vertex, raster, members in groups.values()
+            for i in range(0, len(members), MAX_NODES)
+        ]
+
+
+def source() -> str:
+    """scanline.wgsl with every include resolved, group 1 its own (no per-node uniform blocks)."""
+    return load_wgsl("scanline", skip=("node_bindings",))

@@ -123,6 +123,13 @@ def speed(size: tuple[int, int], repeats: int, progress=lambda msg: None) -> lis
         ball = Scene(camera=Camera(eye=(0.0, 0.0, 2.6), fov_y=50.0), lights=[PointLight((2.0, 2.0, 3.0))])
         ball.add(Node("ball", build_shape("icosphere", {"subdivisions": subdivisions}, "analytic")))
         cases.append((f"icosphere {subdivisions}", ball))
+    # Sixteen nodes of one mesh and material: one batch, so 4 dispatches a frame (it was 4 per node).
+    grid = Scene(camera=Camera(eye=(0.0, 0.0, 9.0), fov_y=40.0), lights=[PointLight((2.0, 3.0, 6.0))])
+    ball = build_shape("icosphere", {"subdivisions": 2}, "analytic")
+    for i in range(16):
+        position = ((i % 4) * 1.6 - 2.4, (i // 4) * 1.6 - 2.4, 0.0)
+        grid.add(Node(f"ball {i}", ball, translate=position, scale=(0.7, 0.7, 0.7)))
+    cases.append(("16 nodes", grid))
     rows = []
     for name, scene in cases:
         triangles = sum(n.mesh.triangle_count for n, _ in scene.drawables())

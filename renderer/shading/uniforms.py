@@ -192,8 +192,8 @@ DRAW_ARGS = Struct(
 RASTER = Struct(
     "Raster",
     [
-        # x: key of the node's first triangle (its place in the frame's draw order), y: triangle count,
-        # z: back-face culling (0 none, 1 front faces counter-clockwise, 2 clockwise), w: unused
+        # A batch's totals: x nodes, y triangles, z vertices; w: the word of its mesh buffer where the
+        # indices start (per node: scanline.wgsl's nodes)
         Field("counts", "vec4u"),
     ],
 )

@@ -511,7 +511,8 @@
         fail("scanline", "The scanline rasterizer draws untextured meshes only (a node here has a texture or vertex colours): open the page with ?rasterizer=hardware.");
         return;
       }
-      scanline = window.shadeScanline(device, DATA, { cameraBuffer, lightsBuffer, upload });
+      const materialOf = (node) => node.currentMaterial || node.materialBytes;
+      scanline = window.shadeScanline(device, DATA, { cameraBuffer, lightsBuffer, bytes, materialOf });
       const errors = await scanline.errors();
       if (errors.length) {
         fail("wgsl", `scanline.wgsl does not compile here: ${errors.join("; ")}`);
@@ -528,6 +529,7 @@
         const block = new Uint8Array(node.materialBytes);
         if (state.shininess !== null) new DataView(block.buffer).setFloat32(field, state.shininess, true);
         device.queue.writeBuffer(node.materialBuffer, 0, block);
+        node.currentMaterial = block; // the scanline path's Instance blocks read it
       }
     }
 

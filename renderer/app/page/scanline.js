@@ -1,10 +1,12 @@
 // The scanline rasterizer on the page: the frame of renderer/gpu/scanline.py in JavaScript, with the same
-// WGSL (wgsl/scanline.wgsl, embedded in DATA.scanline). Per node a vertex pass (the model's vertex stage),
-// then over all nodes the depth, owner and colour passes of the edge walk (one shader, the pass a uniform),
-// then one render pass that copies the covered pixels into the target, depth-tested. No shading here: the
-// script sets up buffers, bind groups and dispatches, as page.js does for the hardware path.
+// WGSL (wgsl/scanline.wgsl, embedded in DATA.scanline). The nodes are grouped into batches by pipeline
+// (renderer/gpu/scanline_batches.py): per batch one vertex pass (the model's vertex stage) over all its
+// nodes' vertices, then the depth, owner and colour passes of the edge walk (one shader, the pass a
+// uniform), one dispatch per batch each, then one render pass that copies the covered pixels into the
+// target, depth-tested. No shading here: the script sets up buffers, bind groups and dispatches, as
+// page.js does for the hardware path.
 "use strict";
-window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, upload }) => {
+window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, bytes, materialOf }) => {
   const S = DATA.scanline;
   const COMPUTE = GPUShaderStage.COMPUTE;
   const WORKGROUP = 64;
@@ -14,8 +16,8 @@ window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, upload }) =>
   const layout = (label, types, visibility = COMPUTE) =>
     device.createBindGroupLayout({ label, entries: types.map((type, binding) => ({ binding, visibility, buffer: { type } })) });
   const frameLayout = layout("scanline frame: camera+lights", ["uniform", "uniform"]);
-  const nodeLayout = layout("scanline node: model+material", ["uniform", "uniform"]);
-  const meshLayout = layout("scanline mesh: raster+vertices+indices+shaded", ["uniform", "read-only-storage", "read-only-storage", "storage"]);
+  const nodeLayout = layout("scanline batch: instances+nodes", ["read-only-storage", "uniform"]);
+  const meshLayout = layout("scanline mesh: raster+vertices&indices+shaded", ["uniform", "read-only-storage", "storage"]);
   const buffersLayout = layout("scanline buffers: view+depth+owner+colour+extra+trace", ["uniform", "storage", "storage", "storage", "storage", "storage"], COMPUTE | GPUShaderStage.FRAGMENT);
   const emptyLayout = device.createBindGroupLayout({ label: "scanline empty group", entries: [] });
   const empty = device.createBindGroup({ label: "scanline empty group", layout: emptyLayout, entries: [] });
@@ -59,45 +61,74 @@ window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, upload }) =>
     );
   }
 
-  // A node's storage copies of its mesh (the same bytes page.js uploads as vertex buffers), its own
-  // vertex-pass output and u_raster block, per tessellation step and vertex layout.
-  function nodeMesh(node, meshIndex, kind, key) {
-    const entry = cached(`mesh/${node.name}/${meshIndex}/${kind}`, () => {
-      const m = DATA.meshes[meshIndex][kind];
-      const usage = GPUBufferUsage.STORAGE;
-      const vertices = upload(`${node.name} scanline vertices`, m.vertices, usage);
-      const indices = upload(`${node.name} scanline indices`, m.indices, usage);
-      const vertexCount = vertices.size / (4 * S.stride[kind]);
-      const shaded = device.createBuffer({ label: `${node.name} scanline shaded vertices`, size: Math.max(64, S.shaded_bytes * vertexCount), usage });
-      const raster = device.createBuffer({ label: `${node.name} u_raster`, size: S.blocks.Raster.size, usage: GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST });
-      const group = device.createBindGroup({
-        label: `${node.name} scanline mesh group`,
-        layout: meshLayout,
-        entries: [raster, vertices, indices, shaded].map((buffer, binding) => ({ binding, resource: { buffer } })),
+  // A batch's buffers: its nodes' vertices end to end and their indices rebased onto them (the same bytes
+  // page.js uploads as vertex buffers), one vertex-pass output per vertex, their Instance blocks (Model +
+  // Material), the node table (first vertex, first triangle, first key, cull mode; then the totals) and
+  // the totals in u_raster. The mesh buffers are made once per membership; the rest is written per frame.
+  function batchBuffers(items) {
+    const ident = items.map(({ node, meshIndex, kind }) => `${DATA.nodes.indexOf(node)}/${meshIndex}/${kind}`).join(" ");
+    return cached(`batch/${ident}`, () => {
+      const parts = items.map(({ meshIndex, kind }) => DATA.meshes[meshIndex][kind]);
+      const vertexBytes = parts.map((m) => bytes(m.vertices));
+      const indexArrays = parts.map((m) => new Uint32Array(bytes(m.indices).buffer));
+      const firsts = [0];
+      vertexBytes.forEach((v, i) => firsts.push(firsts[i] + v.byteLength / (4 * S.stride[items[i].kind])));
+      // One buffer: the vertex floats' bits, then the indices (scanline.wgsl's `mesh`; u_raster.counts.w).
+      const indexWord = vertexBytes.reduce((n, v) => n + v.byteLength, 0) / 4;
+      const indexCount = indexArrays.reduce((n, a) => n + a.length, 0);
+      const words = new Uint32Array(Math.max(4, indexWord + indexCount));
+      let at = 0;
+      for (const v of vertexBytes) {
+        words.set(new Uint32Array(v.buffer, v.byteOffset, v.byteLength / 4), at);
+        at += v.byteLength / 4;
+      }
+      indexArrays.forEach((a, i) => {
+        words.set(a.map((k) => k + firsts[i]), at);
+        at += a.length;
       });
-      return { raster, group, vertexCount, triangles: m.count / 3, written: "" };
+      const storage = GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_DST;
+      const make = (label, size, usage) => device.createBuffer({ label: `scanline batch ${label}`, size, usage });
+      const meshBuffer = make("mesh", words.byteLength, storage);
+      device.queue.writeBuffer(meshBuffer, 0, words);
+      const vertexCount = firsts[firsts.length - 1];
+      const shaded = make("shaded vertices", Math.max(S.shaded_bytes, S.shaded_bytes * vertexCount), GPUBufferUsage.STORAGE);
+      const instances = make("instances", items.length * S.blocks.Instance.size, storage);
+      const table = make("nodes", S.table_bytes, GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
+      const raster = make("u_raster", S.blocks.Raster.size, GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST);
+      const nodeGroup = device.createBindGroup({
+        label: "scanline batch node group",
+        layout: nodeLayout,
+        entries: [instances, table].map((buffer, binding) => ({ binding, resource: { buffer } })),
+      });
+      const meshGroup = device.createBindGroup({
+        label: "scanline batch mesh group",
+        layout: meshLayout,
+        entries: [raster, meshBuffer, shaded].map((buffer, binding) => ({ binding, resource: { buffer } })),
+      });
+      const triangles = parts.map((m) => m.count / 3);
+      return { instances, table, raster, nodeGroup, meshGroup, firsts, triangles, vertexCount, indexWord, triangleCount: indexCount / 3 };
     });
-    const counts = new Uint32Array(S.blocks.Raster.size / 4);
-    counts.set([key, entry.triangles, CULL[node.cull === "none" ? "none" : `${node.cull}/${node.front}`], 0], S.blocks.Raster.fields.counts.offset / 4);
-    const text = counts.join(",");
-    if (entry.written !== text) {
-      device.queue.writeBuffer(entry.raster, 0, counts);
-      entry.written = text;
-    }
-    return entry;
   }
 
-  function nodeGroup(node) {
-    return cached(`node/${node.name}/${DATA.nodes.indexOf(node)}`, () =>
-      device.createBindGroup({
-        label: `${node.name} scanline node group`,
-        layout: nodeLayout,
-        entries: [
-          { binding: 0, resource: { buffer: node.modelBuffer } },
-          { binding: 1, resource: { buffer: node.materialBuffer } },
-        ],
-      }),
-    );
+  // The batch's blocks for this frame: each node's Instance (its Model block and current Material), the
+  // node table with each node's first key in the frame's draw order, and the totals.
+  function writeBatch(batch, items) {
+    const I = S.blocks.Instance;
+    const blocks = new Uint8Array(items.length * I.size);
+    const table = new Uint32Array(4 * (items.length + 1));
+    let triangle = 0;
+    items.forEach(({ node, key }, i) => {
+      blocks.set(bytes(node.model_block), i * I.size + I.fields.model.offset);
+      blocks.set(materialOf(node), i * I.size + I.fields.material.offset);
+      table.set([batch.firsts[i], triangle, key, CULL[node.cull === "none" ? "none" : `${node.cull}/${node.front}`]], 4 * i);
+      triangle += batch.triangles[i];
+    });
+    table.set([batch.vertexCount, triangle, 0, 0], 4 * items.length);
+    const totals = new Uint32Array(S.blocks.Raster.size / 4);
+    totals.set([items.length, triangle, batch.vertexCount, batch.indexWord], S.blocks.Raster.fields.counts.offset / 4);
+    device.queue.writeBuffer(batch.instances, 0, blocks);
+    device.queue.writeBuffer(batch.table, 0, table);
+    device.queue.writeBuffer(batch.raster, 0, totals);
   }
 
   // Depth bits, owner, colour (and the unused normal/depth and trace) per pixel of a viewport, and the
@@ -135,13 +166,21 @@ window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, upload }) =>
   // One frame of `draws` ({node, model, meshIndex, kind}) into the target's viewport, in draw order
   // (each triangle's key is its place in it: the first drawn wins a depth tie, as the hardware's).
   function encode(encoder, { view, depthView, format, viewport, first, background, draws, mode }) {
+    // Batches: the draws grouped by pipeline (constants), each keeping the draw order's keys.
+    const batches = new Map();
     let key = 0;
-    const items = draws.map(({ node, model, meshIndex, kind }) => {
-      const constants = { ...DATA.frame_constants, ...node.constants, ...S.constants[model] };
-      const mesh = nodeMesh(node, meshIndex, kind, key);
-      key += mesh.triangles;
-      const raster = compute("cs_raster", { ...constants, INCREMENTAL: mode === "incremental" ? 1 : 0, OUTPUTS: 0 });
-      return { vertex: compute("cs_vertex", constants), raster, mesh, group: nodeGroup(node) };
+    for (const draw of draws) {
+      const constants = { ...DATA.frame_constants, ...draw.node.constants, ...S.constants[draw.model] };
+      const rasterConstants = { ...constants, INCREMENTAL: mode === "incremental" ? 1 : 0, OUTPUTS: 0 };
+      const id = JSON.stringify(Object.entries(rasterConstants).sort());
+      if (!batches.has(id)) batches.set(id, { vertex: compute("cs_vertex", constants), raster: compute("cs_raster", rasterConstants), members: [] });
+      batches.get(id).members.push({ ...draw, key });
+      key += DATA.meshes[draw.meshIndex][draw.kind].count / 3;
+    }
+    const items = [...batches.values()].map(({ vertex, raster, members }) => {
+      const batch = batchBuffers(members);
+      writeBatch(batch, members);
+      return { vertex, raster, batch };
     });
     const { depth, owner, groups } = frameBuffers(viewport);
     encoder.clearBuffer(depth);
@@ -151,17 +190,17 @@ window.shadeScanline = (device, DATA, { cameraBuffer, lightsBuffer, upload }) =>
     cp.setBindGroup(3, groups[0]);
     for (const item of items) {
       cp.setPipeline(item.vertex);
-      cp.setBindGroup(1, item.group);
-      cp.setBindGroup(2, item.mesh.group);
-      dispatch(cp, item.mesh.vertexCount);
+      cp.setBindGroup(1, item.batch.nodeGroup);
+      cp.setBindGroup(2, item.batch.meshGroup);
+      dispatch(cp, item.batch.vertexCount);
     }
     for (const group of groups) {
       cp.setBindGroup(3, group); // depth, owner, colour: every node's triangles in each
       for (const item of items) {
         cp.setPipeline(item.raster);
-        cp.setBindGroup(1, item.group);
-        cp.setBindGroup(2, item.mesh.group);
-        dispatch(cp, item.mesh.triangles);
+        cp.setBindGroup(1, item.batch.nodeGroup);
+        cp.setBindGroup(2, item.batch.meshGroup);
+        dispatch(cp, item.batch.triangleCount);
       }
     }
     cp.end();
