@@ -23,23 +23,24 @@ format cannot hold faithfully.
 import copy
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import outputs as kinds
+from renderer.io.request import CREASE_DEGREES, CameraOptions, Request, check_pixel_centres
 from renderer.scene import checks
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
-from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
+from renderer.scene.framing import frame
+from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import Mesh
 from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 from renderer.scene.scene import Scene
 from renderer.scene.textures import Texture
 
-OUTPUTS = ("color", "depth", "normal", "id")
-_ALIASES = {"colour": "color", "normals": "normal", "ids": "id"}
+OUTPUTS = kinds.NAMES  # color, depth, normal, id (renderer/io/outputs.py)
 
 
 def load(
@@ -99,9 +100,9 @@ def _load(source, normals: str, crease: float | None, view, front: str | None = 
         if scene.framing is None:
             raise ShadeError("front: only for a mesh file or trimesh object (a scene file has its camera)")
         scene.front = front
-        scene_file.frame(scene)
+        frame(scene)
     if view is not None:
-        scene_file.frame(scene, view)
+        frame(scene, view)
     return scene
 
 
@@ -110,7 +111,7 @@ def _check_load_options(source, normals, crease, view, front=None) -> None:
 
     checks.choice(normals, "normals", FILE_NORMALS)
     if crease is not None:
-        checks.number(crease, "crease", 0.0, 180.0, positive=True)
+        checks.number(crease, "crease", CREASE_DEGREES.low, CREASE_DEGREES.high, positive=True)
     is_scene = source is None or (isinstance(source, str | os.PathLike) and _suffix(source) == ".toml")
     if is_scene and (normals != "auto" or crease is not None):
         raise ShadeError(
@@ -232,10 +233,16 @@ def render(
     Safe from several threads: calls are serialised on the process's one device (see the module).
     """
     from renderer.gpu.offscreen_render import DEVICE_LOCK, render_array, render_display, render_outputs
-    from renderer.io.scene_file import frame_for_size
 
-    single, names, model, interpolation, msaa, size = check_render_options(
-        scene, size, model, interpolation, outputs, camera, msaa, views
+    single, request = render_request(
+        scene, size, model, interpolation, outputs, camera, msaa, views, rasterizer, scanline_mode
+    )
+    names, model, interpolation, msaa, size = (
+        list(request.outputs),
+        request.model,
+        request.interpolation,
+        request.msaa,
+        request.size,
     )
     checks.choice(dtype, "dtype", ("float32", "uint8"))  # float32: linear; uint8: sRGB, for PIL
     if out is not None:
@@ -247,21 +254,9 @@ def render(
             "dtype='uint8' renders one view: call render(scene, camera=c, dtype='uint8') per view"
         )
     with DEVICE_LOCK:  # from validation to readback: the scene is not changed by another call meanwhile
-        if size is not None and scene.framing is not None and camera is None and size != tuple(scene.size):
-            # A mesh framed for its default size is framed again for this one (on a shallow copy), so a
-            # portrait render is not cropped; the caller's scene is left as it was.
-            scene = replace(scene)
-            frame_for_size(scene, size)
-        if camera is not None:  # a shallow copy: the nodes (and their GPU caches) are shared
-            scene = replace(scene, camera=camera)
-        rasterizer = as_enum(Rasterizer, rasterizer, "rasterizer")
-        scanline_mode = as_enum(ScanlineMode, scanline_mode, "scanline_mode")
-        if rasterizer is not None or scanline_mode is not None:  # on a shallow copy, as the camera
-            scene = replace(
-                scene,
-                rasterizer=rasterizer or scene.rasterizer,
-                scanline_mode=scanline_mode or scene.scanline_mode,
-            )
+        # A mesh framed for its default size is framed again for this one, so a portrait render is not
+        # cropped; camera and rasterizer on a shallow copy: the caller's scene is left as it was.
+        scene = request.prepare(scene)
         scene.validate()
         if views is not None:
             from renderer.gpu import views as multi
@@ -283,10 +278,13 @@ def render(
     return arrays[0] if single else arrays
 
 
-def check_render_options(scene, size, model, interpolation, outputs, camera, msaa, views=None):
-    """The arguments of ``render`` checked and normalised: (single, output names, model, interpolation,
-    msaa, size or None). Every entry point that renders a Scene for the API calls this first; the scene
-    itself is checked by ``Scene.validate`` (each camera of ``views`` as it is drawn)."""
+def render_request(
+    scene, size, model, interpolation, outputs, camera, msaa, views=None, rasterizer=None, scanline_mode=None
+) -> tuple[bool, Request]:
+    """The arguments of ``render`` checked, as (whether one output name was given, the render request:
+    renderer/io/request.py, the rules ``shade render`` and batch jobs obey too). Every entry point that
+    renders a Scene for the API calls this first; the scene itself is checked by ``Scene.validate`` (each
+    camera of ``views`` as it is drawn)."""
     if not isinstance(scene, Scene):
         raise ShadeError(f"render() takes a Scene (shade.load(...) makes one), got {type(scene).__name__}")
     if camera is not None and not isinstance(camera, Camera):
@@ -298,17 +296,20 @@ def check_render_options(scene, size, model, interpolation, outputs, camera, msa
             raise ShadeError("give camera= (one frame) or views= (one frame per camera), not both")
         check_views(views)
     single, names = _output_names(outputs)
-    model = as_enum(ShadingModel, model, "model")
-    interpolation = as_enum(Interpolation, interpolation, "interpolation")
     msaa = checks.integer(msaa, "msaa", 1, 4)
-    if msaa not in (1, 4):
-        raise ShadeError(f"msaa must be 1 or 4, got {msaa!r}")
-    extra = [n for n in names if n != "color"]
-    if extra and msaa != 1:
-        raise ShadeError(f"{', '.join(extra)}: values at pixel centres, rendered with msaa=1 only")
-    if size is not None:
-        size = checks.size(size, "size")
-    return single, names, model, interpolation, msaa, size
+    check_pixel_centres(names, msaa, msaa_option="msaa=1")
+    # The model, interpolation, rasterizer, msaa and size are checked as the Request is made.
+    camera_options = CameraOptions(camera=camera)
+    return single, Request(
+        size, model, interpolation, msaa, camera_options, rasterizer, scanline_mode, outputs=tuple(names)
+    )
+
+
+def check_render_options(scene, size, model, interpolation, outputs, camera, msaa, views=None):
+    """``render_request``'s checks, as the tuple (single, output names, model, interpolation, msaa, size
+    or None)."""
+    single, r = render_request(scene, size, model, interpolation, outputs, camera, msaa, views)
+    return single, list(r.outputs), r.model, r.interpolation, r.msaa, r.size
 
 
 def _output_names(outputs) -> tuple[bool, list[str]]:
@@ -318,12 +319,12 @@ def _output_names(outputs) -> tuple[bool, list[str]]:
         single, names = False, list(outputs)
     else:
         raise ShadeError(f"outputs: expected a name or a list/tuple of names, got {checks.short(outputs)}")
-    bad = [n for n in names if not isinstance(n, str) or _ALIASES.get(n, n) not in OUTPUTS]
+    bad = [n for n in names if kinds.canonical(n) is None]
     if bad or not names:
         raise ShadeError(
             f"outputs: {checks.short(bad[0]) if bad else 'none'} is not one of {', '.join(OUTPUTS)}"
         )
-    return single, [_ALIASES.get(n, n) for n in names]
+    return single, [kinds.canonical(n) for n in names]
 
 
 def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
@@ -411,17 +412,13 @@ def _save_kind(array: np.ndarray, kind) -> str:
         if array.ndim == 2:
             return "id" if np.issubdtype(array.dtype, np.integer) else "depth"
         raise ShadeError(f"save: cannot tell what a {array.dtype} array of shape {array.shape} is")
-    if not isinstance(kind, str) or _ALIASES.get(kind, kind) not in OUTPUTS:
+    if kinds.canonical(kind) is None:
         raise ShadeError(f"save: kind must be one of {', '.join(OUTPUTS)}; got {checks.short(kind)}")
-    return _ALIASES.get(kind, kind)
-
-
-# What each kind of array is: (ndim, channels or None).
-_LAYOUTS = {"color": (3, 4), "depth": (2, None), "normal": (3, 3), "id": (2, None)}
+    return kinds.canonical(kind)
 
 
 def _check_save_shape(array: np.ndarray, kind: str) -> None:
-    ndim, channels = _LAYOUTS[kind]
+    ndim, channels = kinds.KINDS[kind].ndim, kinds.KINDS[kind].channels  # what each kind of array is
     if array.ndim != ndim or (channels is not None and array.shape[2] != channels):
         layout = "(H, W)" if channels is None else f"(H, W, {channels})"
         raise ShadeError(f"save: a {kind} array is {layout}, got shape {array.shape}")

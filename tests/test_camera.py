@@ -9,10 +9,11 @@ import pytest
 
 import renderer as shade
 from renderer.errors import ShadeError
-from renderer.io.scene_file import frame, scene_from_dict
+from renderer.io.scene_file import scene_from_dict
 from renderer.oracle.analytic import Surface, camera_rays, intersect
 from renderer.scene import transforms
 from renderer.scene.camera import view_direction
+from renderer.scene.framing import frame
 from renderer.scene.meshes import build_shape
 
 W, H = 160, 120

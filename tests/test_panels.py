@@ -9,9 +9,9 @@ import pytest
 from conftest import MESHES
 
 import renderer as shade
-from renderer.io.scene_file import frame_for_size
 from renderer.scene import transforms
 from renderer.scene.camera import Camera, fitted, widened
+from renderer.scene.framing import frame_for_size
 
 
 def _extent(scene, camera, size) -> tuple[np.ndarray, np.ndarray]:

@@ -304,8 +304,9 @@ def test_side_by_side_panels_are_fitted_labelled_and_divided(which, default_page
     """As the demo's C mode: each panel's camera is camera.fitted's (the page computes the nodes'
     bounding volumes and the fit itself), each panel has its model's label, a divider between panels,
     and no sliver of a neighbouring sphere at a panel's edge."""
-    from renderer.io.scene_file import frame_for_size, scene_for_mesh
+    from renderer.io.scene_file import scene_for_mesh
     from renderer.scene.camera import fitted
+    from renderer.scene.framing import frame_for_size
 
     if which == "default":
         scene, path = load_default_scene(), default_page

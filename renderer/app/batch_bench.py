@@ -18,7 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-MODELS = ("flat", "gouraud", "phong")
+from renderer.io import request as rules
+
+MODELS = rules.MODELS  # one job per model and view
 
 
 def job_lines(n: int, size: tuple[int, int]) -> list[dict]:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io.request import MODELS
 from renderer.scene.materials import ShadingModel
 from renderer.scene.scene import Scene
 
@@ -152,7 +153,7 @@ def compare_models(
     from renderer.gpu.offscreen_render import render_array, render_display
 
     results = []
-    for model in models or [m.value for m in ShadingModel]:
+    for model in models or list(MODELS):
         page = open_view(context, page_path, f"model={model}&ui=0")
         web8, web = canvas_pixels(page), float_pixels(page, size)
         page.close()

@@ -18,7 +18,6 @@ def load_input(
     will be rendered at, when not its default: a portrait image must not crop the sides). ``confine``: the
     folder every mesh a scene file names must resolve inside (``--confine``)."""
     from renderer.io.paths import confined_root, confinement, show
-    from renderer.io.scene_file import frame_for_size
 
     if path is not None and "\0" in str(path):
         raise ShadeError(f"{show(str(path))}: a path cannot contain a NUL byte")
@@ -27,6 +26,8 @@ def load_input(
     with confinement(confine):
         scene = _load_input(path, normals, crease, confine)
     if size:
+        from renderer.scene.framing import frame_for_size
+
         frame_for_size(scene, size)
     return scene
 
@@ -54,8 +55,6 @@ def _load_input(path: Path | None, normals: str, crease: float | None, confine: 
             )
         return scene
     if path.suffix.lower() in SUFFIXES:
-        if crease is not None and not 0 < crease <= 180:
-            raise ShadeError(f"--crease must be in (0, 180] degrees, got {crease:g}")
         return scene_file.scene_for_mesh(path, normals, crease)
     if not path.exists():
         if not path.suffix and len(path.parts) == 1:  # a shipped scene's name: `shade demo three_colours`
@@ -81,36 +80,15 @@ def _sample(path: Path | None) -> Path | None:
     return samples.find(path)
 
 
+def camera_options(args):
+    """--fov, --view, --eye/--target/--up (a command's parsed options, each checked by its parser) as a
+    request's ``CameraOptions``."""
+    from renderer.io.request import CameraOptions
+
+    return CameraOptions(fov=args.fov, view=args.view, eye=args.eye, target=args.target, up=args.up)
+
+
 def apply_camera_options(scene, args) -> None:
-    """Apply --fov, then --view (framing with that field of view), then --eye/--target/--up; checked
-    before any rendering."""
-    from dataclasses import replace
-
-    from renderer.io.scene_file import fit_depth_range, frame
-
-    cam = scene.camera
-    if args.fov is not None:  # in [0.01, 179]: checked by the parser
-        cam = replace(cam, fov_y=args.fov, projection="perspective", fx=None, fy=None, cx=None, cy=None)
-    scene.camera = cam
-    if args.view is not None:
-        if not scene.drawables():
-            raise ShadeError("--view frames the scene's meshes, and this scene has none")
-        frame(scene, args.view)
-    changes = {k: tuple(getattr(args, k)) for k in ("eye", "target", "up") if getattr(args, k) is not None}
-    if changes:
-        scene.camera = replace(scene.camera, **changes)
-        fit_depth_range(scene)  # the framing's near/far were chosen for its own eye
-    try:
-        scene.camera.validate()
-    except ShadeError as exc:
-        raise ShadeError(f"camera options: {exc}") from None
-
-
-def apply_rasterizer_options(scene, rasterizer: str | None, scanline_mode: str | None) -> None:
-    """Set what --rasterizer/--scanline-mode (or a job's keys) say on the scene; None keeps the scene's."""
-    from renderer.scene.rasterizer import Rasterizer, ScanlineMode
-
-    if rasterizer is not None:
-        scene.rasterizer = Rasterizer(rasterizer)
-    if scanline_mode is not None:
-        scene.scanline_mode = ScanlineMode(scanline_mode)
+    """Apply --fov, then --view (framing with that field of view), then --eye/--target/--up to ``scene``
+    (in place; compare, turntable); checked before any rendering."""
+    camera_options(args).apply(scene)

@@ -24,22 +24,22 @@ from pathlib import Path
 
 from renderer import __version__
 from renderer.errors import ShadeError
+from renderer.io import outputs as output_kinds
+from renderer.io import request as rules
 
-MODELS = ("flat", "gouraud", "phong")
-INTERPOLATIONS = ("perspective", "linear")
-RASTERIZERS = ("hardware", "scanline")
-SCANLINE_MODES = ("incremental", "direct")
-NORMALS = ("auto", "file", "averaged", "area", "angle", "flat")
-# Output kinds a job can ask for, and the end of each one's default file name (after the job's name).
+# Output kinds a job can ask for, and the end of each one's default file name (after the job's name):
+# the display PNG, the linear float32 colour (H, W, 4), then the output table's extra kinds.
 OUTPUTS = {
-    "color": ".png",  # the display PNG
-    "float": ".npy",  # the linear float32 colour (H, W, 4)
-    "depth": ".depth.npy",
-    "normal": ".normal.npy",
-    "id": ".id.npy",
+    "color": ".png",
+    "float": ".npy",
+    **{k.name: f".{k.name}{k.suffixes[0]}" for k in output_kinds.EXTRA},
 }
 # The suffixes each kind may be written as (the float colour is the colour kind's .npy/.exr).
-SUFFIXES = {"color": (".png",), "float": (".npy", ".exr")}
+SUFFIXES = {
+    "color": (".png",),
+    "float": output_kinds.FLOAT_SUFFIXES,
+    **{k.name: k.suffixes for k in output_kinds.EXTRA},
+}
 KEYS = {
     "input",
     "model",
@@ -66,6 +66,13 @@ KEYS = {
     *OUTPUTS,
 }
 FIELDS = ("stem", "model", "view", "az", "el", "w", "h", "index")
+# The keys that name one of a few choices, and their choices (the rules of renderer/io/request.py).
+_CHOICES = {
+    "interpolation": rules.INTERPOLATIONS,
+    "rasterizer": rules.RASTERIZERS,
+    "scanline_mode": rules.SCANLINE_MODES,
+    "normals": rules.NORMALS,
+}
 MAX_JOBS = 1_000_000  # about 3 KiB of memory each while the list is built
 MAX_FIELD_WIDTH = 64  # {index:08d} is fine; {index:99999999} would be a 100 MB name
 MAX_JOB_FILE_BYTES = 64 * 2**20
@@ -101,6 +108,25 @@ class Job:
     depth_scale: float = 1000.0
     outputs: dict[str, str] = field(default_factory=dict)  # kind -> absolute path
     confine: str | None = None  # every file the input names must resolve inside (batch --confine)
+
+    def request(self):
+        """The job as a render request (renderer/io/request.py), its values checked when the job was
+        expanded."""
+        from renderer.io.request import CameraOptions, Request
+
+        camera = CameraOptions(fov=self.fov, view=self.view, eye=self.eye, target=self.target, up=self.up)
+        kinds = tuple(k for k in self.outputs if k in output_kinds.KINDS and k != "color")
+        return Request(
+            size=self.size,
+            model=self.model,
+            interpolation=self.interpolation,
+            msaa=self.msaa,
+            camera=camera,
+            rasterizer=self.rasterizer,
+            scanline_mode=self.scanline_mode,
+            background=self.background,
+            outputs=("color", *kinds),
+        )
 
     @property
     def key(self) -> str:
@@ -190,9 +216,7 @@ def _view(value, origin: str) -> tuple[float, float]:
 
 
 def _choice(value, allowed, origin: str, key: str) -> str:
-    if value not in allowed:
-        raise ShadeError(f"{_where(origin, key)}: {value!r}: choose from {', '.join(allowed)}")
-    return value
+    return rules.check_choice(value, allowed, _where(origin, key))
 
 
 def _listed(value) -> list:
@@ -237,7 +261,7 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
             raise ShadeError(f"{origin}: input: {_show(i)}: not a file name (empty, or a NUL byte)")
     models = [None]
     if "model" in raw:
-        models = [_choice(m, MODELS, origin, "model") for m in _listed(raw["model"])]
+        models = [_choice(m, rules.MODELS, origin, "model") for m in _listed(raw["model"])]
     sizes = [None]
     if "size" in raw:
         v = raw["size"]
@@ -246,31 +270,22 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
     views: list = [None]
     if "views" in raw:
         n = raw["views"]
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 3600:
-            raise ShadeError(f"{origin}: views: expected a count 1..3600, got {n!r}")
+        low, high = rules.VIEWS
+        if isinstance(n, bool) or not isinstance(n, int) or not low <= n <= high:
+            raise ShadeError(f"{origin}: views: expected a count {low}..{high}, got {n!r}")
         views = [(360.0 * k / n, 0.0) for k in range(n)]
     elif "view" in raw:
         v = raw["view"]
         many = isinstance(v, list) and v and isinstance(v[0], list | str)
         views = [_view(x, origin) for x in (v if many else [v])]
     common = {}
-    if "interpolation" in raw:
-        common["interpolation"] = _choice(raw["interpolation"], INTERPOLATIONS, origin, "interpolation")
-    if "rasterizer" in raw:
-        common["rasterizer"] = _choice(raw["rasterizer"], RASTERIZERS, origin, "rasterizer")
-    if "scanline_mode" in raw:
-        common["scanline_mode"] = _choice(raw["scanline_mode"], SCANLINE_MODES, origin, "scanline_mode")
+    for key, allowed in _CHOICES.items():
+        if key in raw:
+            common[key] = _choice(raw[key], allowed, origin, key)
     if "msaa" in raw:
-        if raw["msaa"] not in (1, 4) or isinstance(raw["msaa"], bool):
-            raise ShadeError(f"{origin}: msaa: must be 1 or 4, got {raw['msaa']!r}")
-        common["msaa"] = int(raw["msaa"])
-    if "normals" in raw:
-        common["normals"] = _choice(raw["normals"], NORMALS, origin, "normals")
+        common["msaa"] = rules.check_msaa(raw["msaa"], f"{origin}: msaa")
     if "crease" in raw:
-        c = _number(raw["crease"], origin, "crease")
-        if not 0 < c <= 180:
-            raise ShadeError(f"{origin}: crease: must be in (0, 180] degrees, got {c:g}")
-        common["crease"] = c
+        common["crease"] = rules.check_crease(_number(raw["crease"], origin, "crease"), f"{origin}: crease")
     if "background" in raw:
         b = raw["background"]
         if not isinstance(b, list | tuple) or len(b) != 3:
@@ -292,12 +307,12 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
             if any(abs(x) == float("inf") for x in common[key]):
                 raise ShadeError(f"{origin}: {key}: must be finite")
     if "fov" in raw:
-        common["fov"] = _number(raw["fov"], origin, "fov")
-        if not 0.01 <= common["fov"] <= 179.0:
-            raise ShadeError(f"{origin}: fov: must be in [0.01, 179] degrees, got {common['fov']:g}")
+        common["fov"] = rules.check_fov(_number(raw["fov"], origin, "fov"), f"{origin}: fov")
     if "png_bits" in raw:
-        if raw["png_bits"] not in (8, 16) or isinstance(raw["png_bits"], bool):
-            raise ShadeError(f"{origin}: png_bits: must be 8 or 16, got {raw['png_bits']!r}")
+        if raw["png_bits"] not in rules.PNG_BITS or isinstance(raw["png_bits"], bool):
+            raise ShadeError(
+                f"{origin}: png_bits: must be {rules.one_of(rules.PNG_BITS)}, got {raw['png_bits']!r}"
+            )
         common["png_bits"] = int(raw["png_bits"])
     if "depth_scale" in raw:
         common["depth_scale"] = _number(raw["depth_scale"], origin, "depth_scale")
@@ -314,9 +329,7 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
             raise ShadeError(f"{origin}: {k}: expected a file name (pattern), got {v!r}")
         if k not in kinds:
             kinds.append(k)
-    extra = [k for k in kinds if k in ("depth", "normal", "id")]
-    if extra and common.get("msaa", 1) != 1:
-        raise ShadeError(f"{origin}: {', '.join(extra)}: values at pixel centres, rendered with msaa 1 only")
+    rules.check_pixel_centres(kinds, common.get("msaa", 1), origin)
     name = raw.get("name")
     if name is not None and not isinstance(name, str):
         raise ShadeError(f"{origin}: name: expected a file name pattern, got {_show(name)}")

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from renderer.app.jobs import Job
 from renderer.errors import ShadeError
+from renderer.scene.rasterizer import Rasterizer
 
 STAGES = ("load", "render", "write")  # render includes the readback; write includes encoding
 
@@ -73,28 +74,27 @@ def display_png(color_path, png_bits: int, transparent: bool) -> bool:
 
 def draw_frames(
     scene,
-    size: tuple[int, int],
-    model,
-    interpolation,
-    msaa: int,
+    request,
     *,
     color_path: str | Path | None,
     png_bits: int,
     transparent: bool,
     linear: bool,
-    extras: bool,
     measured: bool,
 ) -> tuple[dict, int]:
     """The frames one render (``shade render`` of one INPUT, or one batch job) needs, each drawn once, and
     the number of non-finite pixels. An opaque 8-bit PNG at ``color_path`` always comes from the 8-bit sRGB
     target (clamped and encoded on the GPU, a quarter of the readback): the same scene gives the same PNG
-    whatever else is asked for. Anything ``measured`` (float, error map), the ``extras`` (depth, normals,
-    ids: drawn in the same frame) and wider or other colour formats come from a float frame drawn beside
-    it. Keys: ``display`` (uint8 RGBA), ``color`` (float32 RGBA) and the extras' names."""
+    whatever else is asked for. Anything ``measured`` (float, error map), the request's extra outputs
+    (depth, normals, ids: drawn in the same frame) and wider or other colour formats come from a float
+    frame drawn beside it. Keys: ``display`` (uint8 RGBA), ``color`` (float32 RGBA) and the extras' names.
+    ``request``: a ``renderer.io.request.Request`` (size None: the scene's)."""
     from renderer.gpu.offscreen import non_finite_pixels
     from renderer.gpu.offscreen_render import render_array, render_display, render_outputs
     from renderer.measure import metrics
 
+    size, msaa, extras = request.size or scene.size, request.msaa, request.extras
+    model, interpolation = request.model, request.interpolation
     display = display_png(color_path, png_bits, transparent)
     frame, bad = {}, 0
     if display:
@@ -122,10 +122,7 @@ def render_job(job: Job, write: bool = True) -> JobResult:
 
 
 def _render_job(job: Job, write: bool) -> JobResult:
-    from types import SimpleNamespace
-
-    from renderer.app.inputs import apply_camera_options, apply_rasterizer_options, load_input
-    from renderer.scene.materials import Interpolation, ShadingModel
+    from renderer.app.inputs import load_input
 
     clock = [time.perf_counter()]
     stages: dict[str, float] = {}
@@ -137,27 +134,16 @@ def _render_job(job: Job, write: bool) -> JobResult:
 
     start = clock[0]
     source = None if job.input is None else Path(job.input)
-    scene = load_input(source, job.normals, job.crease, confine=job.confine, size=job.size)
-    camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
-    apply_camera_options(scene, camera)
-    apply_rasterizer_options(scene, job.rasterizer, job.scanline_mode)
-    if job.background is not None:
-        scene.background = job.background
-    size = job.size or scene.size
-    model = ShadingModel(job.model) if job.model else None
-    interpolation = Interpolation(job.interpolation) if job.interpolation else None
+    request = job.request()
+    scene = request.prepare(load_input(source, job.normals, job.crease, confine=job.confine, size=job.size))
     stage("load")
     frame, bad = draw_frames(
         scene,
-        size,
-        model,
-        interpolation,
-        job.msaa,
+        request,
         color_path=job.outputs.get("color"),
         png_bits=job.png_bits,
         transparent=job.transparent,
         linear=job.linear_png,
-        extras=any(k in job.outputs for k in ("depth", "normal", "id")),
         measured=set(job.outputs) != {"color"},
     )
     stage("render")
@@ -204,12 +190,12 @@ PNG_WORKERS = 2  # threads encoding and writing a group's PNGs (zlib releases th
 def group_key(job: Job) -> tuple | None:
     """Jobs with equal keys load the same scene and draw it the same way (one opaque 8-bit PNG each, no
     MSAA: the display path, many views per submit); None for a job drawn on its own."""
-    if set(job.outputs) != {"color"} or job.msaa != 1:
+    if set(job.outputs) != {"color"} or job.msaa != 1 or job.rasterizer == "scanline":
         return None
     if not display_png(job.outputs["color"], job.png_bits, job.transparent):
         return None
     return (job.input, job.normals, job.crease, job.size, job.model, job.interpolation, job.linear_png,
-            job.background)  # fmt: skip
+            job.background, job.rasterizer, job.scanline_mode)  # fmt: skip
 
 
 def group_jobs(jobs: list[Job], limit: int = GROUP) -> list[list[Job]]:
@@ -241,6 +227,9 @@ def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
     t0 = time.perf_counter()
     try:
         scenes, results = _group_scenes(jobs)
+        if any(s.rasterizer is not Rasterizer.HARDWARE for s in scenes.values()):
+            # A scene file's own `rasterizer = "scanline"`: one view per submit, so job by job.
+            return [run_job(job, write) for job in jobs]
         t1 = time.perf_counter()
         drawn = _draw_group(jobs, scenes)
     except Exception as exc:  # the group's load or its one submit: every job fails with it, one line
@@ -260,42 +249,33 @@ def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
 def _group_scenes(jobs: list[Job]) -> tuple[dict, dict]:
     """(job index → its scene, job index → the JobResult of a job whose camera options failed)."""
     from dataclasses import replace
-    from types import SimpleNamespace
 
-    from renderer.app.inputs import apply_camera_options, load_input
+    from renderer.app.inputs import load_input
 
     first = jobs[0]
     base = load_input(None if first.input is None else Path(first.input), first.normals, first.crease,
                       size=first.size)  # fmt: skip
     scenes, failed = {}, {}
     for job in jobs:
-        scene = replace(base, notes=list(base.notes))
-        camera = SimpleNamespace(view=job.view, eye=job.eye, target=job.target, up=job.up, fov=job.fov)
-        try:
-            apply_camera_options(scene, camera)
+        try:  # each job's own scene (a shallow copy), even when its request changes nothing
+            scenes[job.index] = job.request().prepare(replace(base, notes=list(base.notes)))
         except ShadeError as exc:
             failed[job.index] = _failure(job, exc)
-            continue
-        if job.background is not None:
-            scene.background = job.background
-        scenes[job.index] = scene
     return scenes, failed
 
 
 def _draw_group(jobs: list[Job], scenes: dict) -> dict:
     """job index → (job, its 8-bit frame), every frame of the group in one multi-view submit."""
     from renderer.gpu.views import MAX_BATCH, render_views
-    from renderer.scene.materials import Interpolation, ShadingModel
 
     todo = [job for job in jobs if job.index in scenes]
     if not todo:
         return {}
     first = todo[0]
-    size = first.size or scenes[first.index].size
-    model = ShadingModel(first.model) if first.model else None
-    interpolation = Interpolation(first.interpolation) if first.interpolation else None
+    request = first.request()
+    size = request.size or scenes[first.index].size
     frames = render_views(
-        [scenes[job.index] for job in todo], size, model, interpolation, display=True,
+        [scenes[job.index] for job in todo], size, request.model, request.interpolation, display=True,
         srgb=not first.linear_png, batch=min(len(todo), MAX_BATCH),
     )  # fmt: skip
     return {job.index: (job, frame) for job, frame in zip(todo, frames, strict=True)}

@@ -3,7 +3,8 @@
 
 import wgpu
 
-from renderer.gpu.pipelines import OUTPUT_FORMATS, is_display_format
+from renderer.gpu.pipelines import is_display_format
+from renderer.io import outputs
 
 
 def begin_frame_pass(encoder, target, background, clear: bool, reversed_z: bool, viewport):
@@ -27,9 +28,9 @@ def begin_frame_pass(encoder, target, background, clear: bool, reversed_z: bool,
         "depth_store_op": wgpu.StoreOp.store,
     }
     attachments = [colour]
-    for view, fmt in zip(target.output_views, OUTPUT_FORMATS[: len(target.output_views)], strict=True):
-        clear_value = (-1, 0, 0, 0) if fmt == "r32sint" else (0.0, 0.0, 0.0, 0.0)  # uncovered: −1, 0
-        attachments.append({"view": view, "clear_value": clear_value, "load_op": load, "store_op": "store"})
+    for view, kind in zip(target.output_views, outputs.EXTRA[: len(target.output_views)], strict=True):
+        # Uncovered pixels keep the kind's clear value (an id −1, the others 0).
+        attachments.append({"view": view, "clear_value": kind.clear, "load_op": load, "store_op": "store"})
     rp = encoder.begin_render_pass(
         label="frame pass", color_attachments=attachments, depth_stencil_attachment=depth
     )

@@ -13,8 +13,10 @@ import wgpu
 
 from renderer.errors import ShadeError
 from renderer.gpu.frame import Target
-from renderer.gpu.pipelines import DEPTH_FORMAT, OUTPUT_FORMATS
+from renderer.gpu.pipelines import DEPTH_FORMAT
 from renderer.gpu.readback import Readback
+from renderer.io import outputs as kinds
+from renderer.io.request import check_msaa, check_pixel_centres
 
 DISPLAY_FORMATS = {True: "rgba8unorm-srgb", False: "rgba8unorm"}  # sRGB-encoded, or clamped linear
 
@@ -34,15 +36,15 @@ class Offscreen:
     ):
         if outputs and display:
             raise ShadeError("the depth, normal and id outputs come with a float target, not a display one")
-        if msaa not in (1, 4):
-            raise ShadeError(f"msaa must be 1 or 4, got {msaa}")
-        if outputs and msaa != 1:
-            raise ShadeError("depth, normal and id outputs are values at pixel centres: use msaa 1")
-        if outputs and device.limits["max-color-attachment-bytes-per-sample"] < 40:
+        check_msaa(msaa)
+        if outputs:
+            check_pixel_centres(kinds.EXTRA_NAMES, msaa)
+        need = 16 + sum(k.texel for k in kinds.EXTRA)  # rgba32float colour and the extra targets
+        if outputs and device.limits["max-color-attachment-bytes-per-sample"] < need:
             raise ShadeError(
                 "this device allows only "
                 f"{device.limits['max-color-attachment-bytes-per-sample']} colour bytes per sample; the "
-                "depth, normal and id outputs need 40"
+                f"{', '.join(kinds.EXTRA_NAMES)} outputs need {need}"
             )
         limit = device.limits["max-texture-dimension-2d"]
         w, h = size
@@ -74,16 +76,17 @@ class Offscreen:
         )  # fmt: skip
         self.outputs, self._output_readbacks = [], []
         if outputs:
-            for name, fmt, texel in zip(("depth", "normal", "id"), OUTPUT_FORMATS, (4, 16, 4), strict=True):
+            for kind in kinds.EXTRA:  # the output table's, in @location order
                 self.outputs.append(
                     device.create_texture(
-                        label=f"offscreen {name} output {w}x{h}",
+                        label=f"offscreen {kind.name} output {w}x{h}",
                         size=extent,
-                        format=fmt,
+                        format=kind.gpu_format,
                         usage=usage | wgpu.TextureUsage.COPY_SRC,
                     )
                 )
-                self._output_readbacks.append(Readback(device, size, texel, f"readback {name} {w}x{h}"))
+                label = f"readback {kind.name} {w}x{h}"
+                self._output_readbacks.append(Readback(device, size, kind.texel, label))
         self._copied = False  # the last frame's command buffer already copied the image to the readback
         self.target = Target(
             output_views=tuple(t.create_view() for t in self.outputs),
@@ -157,13 +160,12 @@ class Offscreen:
         ``id`` int32 (H, W), row 0 at the top."""
         if not self.outputs:
             raise ShadeError("this target was made without outputs")
-        depth_rb, normal_rb, id_rb = self._output_readbacks
-        depth_tex, normal_tex, id_tex = self.outputs
-        return {
-            "depth": depth_rb.read(depth_tex, np.float32, channels=1)[..., 0],
-            "normal": normal_rb.read(normal_tex, np.float32)[..., :3].copy(),
-            "id": id_rb.read(id_tex, np.int32, channels=1)[..., 0],
-        }
+        out = {}
+        for kind, readback, texture in zip(kinds.EXTRA, self._output_readbacks, self.outputs, strict=True):
+            texels = readback.read(texture, np.dtype(kind.dtype), channels=kind.read_channels)
+            # (H, W) from one channel, or the kind's channels of a wider texel (normal: xyz of rgba).
+            out[kind.name] = texels[..., 0] if kind.channels is None else texels[..., : kind.channels].copy()
+        return out
 
     def read_display(self) -> np.ndarray:
         """The last frame of a display target as uint8 (H, W, 4), row 0 at the top: RGB as the PNG stores

@@ -7,13 +7,15 @@ from dataclasses import dataclass
 
 import wgpu
 
+from renderer.io import outputs
 from renderer.shading.variants import ShaderVariant, VertexLayout
 from renderer.wgsl import load_wgsl
 
 DEPTH_FORMAT = "depth32float"
-# The extra colour targets of wgsl/outputs.wgsl, in location order 1, 2, 3: view depth, unit world normal
-# (xyz), node index. Pipelines and passes with them are separate variants: a plain frame has none.
-OUTPUT_FORMATS = ("r32float", "rgba32float", "r32sint")
+# The extra colour targets of wgsl/outputs.wgsl, in location order 1, 2, 3 (the output table's: view depth,
+# unit world normal (xyz), node index). Pipelines and passes with them are separate variants: a plain
+# frame has none.
+OUTPUT_FORMATS = tuple(k.gpu_format for k in outputs.EXTRA)
 
 
 def is_display_format(color_format: str) -> bool:

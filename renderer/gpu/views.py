@@ -25,10 +25,11 @@ from renderer.gpu.frame import Target
 from renderer.gpu.offscreen import DISPLAY_FORMATS
 from renderer.gpu.pipelines import DEPTH_FORMAT
 from renderer.gpu.readback import map_for_read, padded_row
+from renderer.io import outputs
 from renderer.scene.scene import Scene
 
 LAYOUTS = ("layers", "separate", "atlas")
-BYTES_PER_PIXEL = {"color": 16, "depth": 4, "normal": 12, "id": 4}  # of each returned array
+BYTES_PER_PIXEL = {k.name: k.array_bytes for k in outputs.KINDS.values()}  # of each returned array
 # Views per submit unless told: enough to spread the fixed cost of a submit and a map (~1 ms) thin,
 # and few enough that two batches in flight stay small (16 display views at 256² are 4 MiB).
 DEFAULT_BATCH = 16

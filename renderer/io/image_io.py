@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.io import writer
+from renderer.io import outputs, request, writer
 
 # How the PNGs are compressed, measured in CPU time on shade's 512² icosphere render (and its 768×384
 # default scene; table in docs/cffi-cold-start.md): Pillow's default, level 6 with adaptive row filters,
@@ -50,7 +50,8 @@ def to_8bit(image: np.ndarray, encode_srgb: bool = True) -> np.ndarray:
     return np.round(rgb * 255.0).astype(np.uint8)
 
 
-# 8-bit formats Pillow writes, by extension: (Pillow format, save options).
+# 8-bit formats Pillow writes, by extension (outputs.IMAGE_SUFFIXES, in that order): (Pillow format, save
+# options).
 PIL_FORMATS = {
     ".png": ("PNG", {"compress_level": PNG_COMPRESS_LEVEL}),
     ".jpg": ("JPEG", {"quality": 95}),
@@ -206,7 +207,7 @@ def check_image_output(path) -> Path:
 
 def check_float_output(path) -> Path:
     suffix = suffix_of(path)
-    if suffix not in (".npy", ".exr"):
+    if suffix not in outputs.FLOAT_SUFFIXES:
         raise ShadeError(
             f"{writer._short(path)}: the float image is written as .npy or .exr, not {suffix[:20]!r}"
         )
@@ -304,13 +305,9 @@ def check_exr_available(path: Path) -> None:
         ) from None
 
 
-# Which file types each output may be written as (by suffix), checked before any rendering.
-OUTPUT_SUFFIXES = {
-    "color": (".png", ".npy", ".exr", *(s for s in PIL_FORMATS if s != ".png")),
-    "depth": (".npy", ".exr", ".png"),
-    "normal": (".npy", ".exr", ".png"),
-    "id": (".npy", ".png"),
-}
+# Which file types each output may be written as (by suffix), checked before any rendering: the output
+# table's (renderer/io/outputs.py).
+OUTPUT_SUFFIXES = {kind.name: kind.suffixes for kind in outputs.KINDS.values()}
 
 
 def check_output(path: Path, kind: str) -> None:
@@ -376,7 +373,7 @@ def save_color(
     ``bits``; RGBA with straight coverage alpha when ``transparent``, the colour recovered from a frame
     drawn over ``background``), ``.npy`` float32, ``.exr`` RGBA float32 (linear, unclamped)."""
     suffix = suffix_of(path)
-    if bits not in (8, 16):
+    if bits not in request.PNG_BITS:
         raise ShadeError(f"{path}: PNG bits must be 8 or 16, got {bits!r}")
     if suffix == ".npy":
         save_npy(path, image)

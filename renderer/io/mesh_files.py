@@ -30,6 +30,7 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.io import file_materials, paths
 from renderer.io.paths import resolve_input, short, show
+from renderer.io.request import NORMALS
 from renderer.scene import normals as normals_module
 from renderer.scene.meshes import AUTO_CREASE, Mesh, validate
 from renderer.scene.textures import srgb_to_linear
@@ -44,7 +45,7 @@ FRONT_RULE = "glTF faces +Z; OBJ/PLY/STL/OFF +Z unless a comment '# front -z' (P
 FRONT_SCAN_BYTES = 4096  # the hint is looked for in the file's first 4 KiB
 _FRONT_PREFIX = {".obj": b"#", ".ply": b"comment"}
 
-FILE_NORMALS = ("auto", "file", *normals_module.METHODS)
+FILE_NORMALS = NORMALS  # renderer/io/request.py states the choices
 DEFAULT_CREASE = AUTO_CREASE  # degrees, for normals computed in "auto" mode (as Mesh.from_arrays)
 
 

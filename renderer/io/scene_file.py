@@ -14,14 +14,17 @@ from pathlib import Path
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.io import request
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
 from renderer.scene import checks, memory
-from renderer.scene.camera import PROJECTIONS, Camera, view_direction
+from renderer.scene.camera import PROJECTIONS, Camera
+from renderer.scene.framing import frame
 from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
 from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
+from renderer.scene.normals import CREASE
 from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import WRAP_MODES
@@ -122,7 +125,7 @@ class _Table:
             raise self.error(unknown[0], "unknown key")
 
 
-MODELS = [m.value for m in ShadingModel]
+MODELS = list(request.MODELS)
 
 
 def _default(cls, name: str):
@@ -195,7 +198,7 @@ def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = 
         scene.size = (size[0], size[1])
     scene.model = ShadingModel(top.string("model", scene.model.value, MODELS))
     scene.background = top.vector("background", scene.background, colour=True)
-    rasterizers, modes = [r.value for r in Rasterizer], [m.value for m in ScanlineMode]
+    rasterizers, modes = list(request.RASTERIZERS), list(request.SCANLINE_MODES)
     scene.rasterizer = Rasterizer(top.string("rasterizer", scene.rasterizer.value, rasterizers))
     scene.scanline_mode = ScanlineMode(top.string("scanline_mode", scene.scanline_mode.value, modes))
     scene.camera = _camera(top.table("camera"), scene.size if top.has("size") else None)
@@ -330,9 +333,9 @@ def _mesh(t: _Table, base: Path, confine: Path | None = None):
     value = t.raw("mesh")
     if isinstance(value, str):
         normals = t.string("normals", "auto", list(FILE_NORMALS))
-        crease = t.number("crease", 180.0, positive=True) if t.has("crease") else None
-        if crease is not None and crease > 180:
-            raise t.error("crease", f"must be in (0, 180] degrees, got {crease:g}")
+        crease = t.number("crease", CREASE.high, positive=True) if t.has("crease") else None
+        if crease is not None and crease not in CREASE:
+            raise t.error("crease", f"must be in {CREASE}, got {crease:g}")
         try:
             return load_mesh_file(resolve_input(value, base, confine), normals, crease)
         except ShadeError as exc:
@@ -349,7 +352,7 @@ def _mesh(t: _Table, base: Path, confine: Path | None = None):
             "shape", f"missing; one of {', '.join(SHAPES)} (or mesh = 'file' with {sorted(SUFFIXES)})"
         )
     normals = m.string("normals", "analytic", list(SHAPE_NORMALS))
-    crease = m.number("crease", 180.0, positive=True) if m.has("crease") else None
+    crease = m.number("crease", CREASE.high, positive=True) if m.has("crease") else None
     params = {}
     for key, kind in SHAPES[shape][1].items():
         if m.has(key):
@@ -449,7 +452,7 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
         translate = t.vector("translate", _default(Node, "translate"))
         placements = _copies(t, translate, placed)
         model = t.string("model", None, MODELS)
-        interpolation = t.string("interpolation", None, [i.value for i in Interpolation])
+        interpolation = t.string("interpolation", None, list(request.INTERPOLATIONS))
         mesh = _mesh(t, base, confine)
         material, overrides = _material(t.table("material"), base)
         if material.texture is not None and isinstance(mesh, Mesh) and mesh.uvs is None:
@@ -524,91 +527,3 @@ def scene_for_mesh_file(mesh_file: MeshFile, front: str | None = None) -> Scene:
     scene.lights = camera_rig()
     scene.validate()
     return scene
-
-
-# The default view from the front of a model facing +Z: azimuth ≈ 19.3°, elevation ≈ 15.9° (the
-# long-standing default), turned about +Y for a model facing elsewhere (Scene.front).
-DEFAULT_DIRECTION = (0.35, 0.3, 1.0)
-_TURNS = {  # (x, y, z) of the +Z default → the same view of a model facing that way
-    "+z": lambda x, y, z: (x, y, z),
-    "-z": lambda x, y, z: (-x, y, -z),
-    "+x": lambda x, y, z: (z, y, -x),
-    "-x": lambda x, y, z: (-z, y, x),
-}
-
-
-def default_view_direction(front: str) -> np.ndarray:
-    """The unit direction from the target to the eye of the default view of a model facing ``front``."""
-    if front not in _TURNS:
-        raise ShadeError(f"front must be one of {', '.join(_TURNS)}, got {show(front)}")
-    d = np.array(_TURNS[front](*DEFAULT_DIRECTION), dtype=np.float64)
-    return d / np.linalg.norm(d)
-
-
-def frame(scene: Scene, view: tuple[float, float] | None = None) -> None:
-    """Point the camera at the scene's bounding sphere so it fills most of the view, at any scale.
-
-    ``view``: (azimuth, elevation) in degrees of the eye seen from the centre (``--view``); None looks
-    at the model's front (``scene.front``; for +Z the long-standing direction (0.35, 0.3, 1.0), azimuth
-    ≈ 19.3°, elevation ≈ 15.9°; the same view turned about +Y for a model facing elsewhere). The camera's
-    projection is kept: a perspective one is moved back until the sphere fits its field of view, an
-    orthographic one gets an ``ortho_height`` that holds the sphere, intrinsics keep their pixels.
-    """
-    centre, radius = scene.bounding_sphere()
-    # Too small to frame: float64 camera maths resolves about 1e-12 of the distance from the origin,
-    # and float32 positions in the shader stop being normal numbers near 1e-38 (so keep far above it).
-    distance = float(np.abs(centre).max())
-    smallest = max(1e-30, 1e-12 * distance)
-    if not radius >= smallest:
-        raise ShadeError(
-            f"the scene is too small to frame: {2 * radius:.3g} across at {distance:.3g} from the origin "
-            f"(at least {2 * smallest:.3g} there); scale it up"
-        )
-    cam = scene.camera
-    # The narrower of the vertical and horizontal fields of view: a portrait image must not crop the sides.
-    w, h = scene.size
-    fov = math.degrees(2.0 * math.atan(math.tan(math.radians(cam.fov_y) / 2.0) * min(1.0, w / h)))
-    if cam.has_intrinsics:  # the narrower of the two fields of view the intrinsics give
-        w, h = cam.intrinsics_size or scene.size
-        fov = math.degrees(2.0 * math.atan(min(w / (2.0 * cam.fx), h / (2.0 * cam.fy))))
-    dist = radius / math.sin(math.radians(fov) / 2.0) * 1.05
-    if view is None:
-        direction, up = default_view_direction(scene.front), np.array([0, 1.0, 0])
-    else:
-        direction, up = view_direction(*view)
-    scene.camera = replace(
-        cam,
-        eye=tuple(centre + direction * dist),
-        target=tuple(centre),
-        up=tuple(up),
-        near=max(dist - radius, dist * 1e-3) * 0.5,
-        far=(dist + radius) * 2.0,
-        ortho_height=2.1 * radius * max(1.0, scene.size[1] / scene.size[0]),
-    )
-    scene.framing = (view, scene.camera)
-
-
-def frame_for_size(scene: Scene, size: tuple[int, int]) -> None:
-    """Render ``scene`` at ``size``: a scene framed to fit its bounds is framed again for that aspect
-    (same view direction), so a portrait or panoramic image holds the whole mesh; others keep their camera."""
-    # Only while the camera is still the one framing made: a camera set since is the caller's.
-    if scene.framing is not None and scene.framing[1] == scene.camera and tuple(size) != tuple(scene.size):
-        scene.size = (int(size[0]), int(size[1]))
-        frame(scene, scene.framing[0])
-
-
-def fit_depth_range(scene: Scene) -> None:
-    """Widen the camera's near and far planes (never narrow them) until the scene's bounding sphere lies
-    between them, seen from the camera's eye: after ``--eye``/``--target`` moved it, the planes the framing
-    chose may cut the mesh away (a silently empty image)."""
-    if not scene.drawables():
-        return
-    centre, radius = scene.bounding_sphere()
-    cam = scene.camera
-    dist = float(np.linalg.norm(np.asarray(cam.eye, dtype=np.float64) - centre))
-    far = max(cam.far, (dist + radius) * 1.05)
-    # Inside the sphere the nearest surface can be arbitrarily close: reversed Z keeps a tiny near precise.
-    nearest = dist - radius if dist > radius else 1e-4 * max(radius, 1e-12)
-    near = min(cam.near, max(nearest * 0.5, far * 1e-7))
-    if (near, far) != (cam.near, cam.far):
-        scene.camera = replace(cam, near=near, far=far)

@@ -11,6 +11,7 @@ Inf·0 make a NaN.
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,6 +22,24 @@ COLOUR_MAX = 1e6
 MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A range a number option obeys, stated once and printed the same by every message: ``[0.01, 179]
+    degrees``; ``low_open``: (low, high]. NaN is inside none."""
+
+    low: float
+    high: float
+    low_open: bool = False
+    unit: str = ""
+
+    def __contains__(self, value: float) -> bool:
+        return (self.low < value if self.low_open else self.low <= value) and value <= self.high
+
+    def __str__(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}]{unit}"
 
 
 def short(value, limit: int = 60) -> str:

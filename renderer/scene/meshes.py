@@ -133,9 +133,11 @@ class Mesh:
         if crease is not None and not (
             isinstance(crease, int | float | np.integer | np.floating)
             and not isinstance(crease, bool)
-            and 0.0 < crease <= 180.0
+            and crease in normals_module.CREASE
         ):
-            raise ShadeError(f"Mesh.from_arrays: crease must be in (0, 180] degrees, got {crease!r:.40}")
+            raise ShadeError(
+                f"Mesh.from_arrays: crease must be in {normals_module.CREASE}, got {crease!r:.40}"
+            )
         method = "area" if normals == "auto" else normals
         if normals == "auto" and crease is None:
             crease = AUTO_CREASE

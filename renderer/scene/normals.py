@@ -18,8 +18,11 @@ crease pass works in chunks of vertices so its memory stays bounded on million-t
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene.checks import Interval
 
 METHODS = ("averaged", "area", "angle", "flat")
+# Vertices split where faces meet at more than this many degrees (a scene file's crease, --crease, the API).
+CREASE = Interval(0.0, 180.0, low_open=True, unit="degrees")
 _FALLBACK = np.array([0.0, 0.0, 1.0])
 
 
@@ -157,11 +160,11 @@ def compute(
     positions: np.ndarray, faces: np.ndarray, method: str, crease_degrees: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(positions, faces, normals) for ``method``, split along creases sharper than ``crease_degrees``."""
-    if crease_degrees is not None and not 0.0 < crease_degrees <= 180.0:
-        raise ShadeError(f"crease must be in (0, 180] degrees, got {crease_degrees:g}")
+    if crease_degrees is not None and crease_degrees not in CREASE:
+        raise ShadeError(f"crease must be in {CREASE}, got {crease_degrees:g}")
     if method == "flat":
         return flat_split(positions, faces)
-    if crease_degrees is None or crease_degrees >= 180.0:
+    if crease_degrees is None or crease_degrees >= CREASE.high:  # no two faces meet at more
         welded, wfaces, _ = weld(positions, faces)
         return welded, wfaces, smooth_normals(welded, wfaces, method)
     return creased_normals(positions, faces, method, crease_degrees)

@@ -112,7 +112,7 @@ class Scene:
     size: tuple[int, int] = (512, 512)
     roots: list[Node] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # what loading changed or skipped, for the user
-    # Set by io.scene_file.frame: (the view it used, None for the default direction; the camera it made), so
+    # Set by scene.framing.frame: (the view it used, None for the default direction; the camera it made), so
     # a render at another aspect can frame it again, not crop it, while that camera is still the scene's.
     framing: tuple | None = None
     # Which way the model faces ("+z", "-z", "+x", "-x"): frame()'s default view looks at that side.

@@ -8,6 +8,10 @@ which spreads float32 depth precision evenly over distance.
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene.checks import Interval
+
+# The vertical field of view of a perspective camera (the scene file's fov_y, --fov, a job's fov).
+FOV_Y = Interval(0.01, 179.0, unit="degrees")
 
 
 def translate(t) -> np.ndarray:
@@ -67,8 +71,8 @@ def look_at(eye, target, up) -> np.ndarray:
 
 def perspective_reversed_z(fov_y_degrees: float, aspect: float, near: float, far: float) -> np.ndarray:
     """``clip_from_view``: view z = −near maps to depth 1, z = −far to depth 0 (depth test ``greater``)."""
-    if not (0.01 <= fov_y_degrees <= 179.0):
-        raise ShadeError(f"camera: fov_y must be in [0.01, 179] degrees, got {fov_y_degrees}")
+    if fov_y_degrees not in FOV_Y:
+        raise ShadeError(f"camera: fov_y must be in {FOV_Y}, got {fov_y_degrees}")
     if not (0.0 < near < far and np.isfinite(far) and far / near < 1e15):
         raise ShadeError(f"camera: need 0 < near < far, far/near < 1e15, got near={near}, far={far}")
     f = 1.0 / np.tan(np.radians(fov_y_degrees) / 2.0)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from renderer.app.cli import common
 from renderer.errors import ShadeError
+from renderer.io import outputs, request
 
 BATCH_HELP = """\
 Render many jobs with one warm renderer per process: in this process (default), on a local Dask
@@ -47,24 +48,25 @@ def add_parser(sub) -> None:
     )
     b.add_argument(
         "--models",
-        type=common.choices(["flat", "gouraud", "phong"]),
+        type=common.choices(request.MODELS),
         metavar="LIST",
-        help="comma-separated, of flat,gouraud,phong: one job per model (default: the scene's models)",
+        help=f"comma-separated, of {','.join(request.MODELS)}: one job per model (default: the scene's "
+        "models)",
     )
     b.add_argument(
         "--views",
-        type=common.count(1, 3600),
+        type=common.count(*request.VIEWS),
         metavar="N",
         help="N views per input from azimuths 360°/N apart at elevation 0, each framed to fit, as "
         "shade render --view AZ,0 (default: the input's own camera)",
     )
     b.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: each scene's)")
     b.add_argument("--msaa", type=common.msaa, metavar="{1,4}", help="samples per pixel (default 1)")
-    b.add_argument("--interpolation", choices=["perspective", "linear"], help="Gouraud colour interpolation")
+    b.add_argument("--interpolation", choices=request.INTERPOLATIONS, help="Gouraud colour interpolation")
     common.add_rasterizer_options(b)
     b.add_argument(
         "--normals",
-        choices=["auto", "file", "averaged", "area", "angle", "flat"],
+        choices=request.NORMALS,
         help="vertex normals of mesh-file inputs (as for render)",
     )
     b.add_argument("--crease", type=common.crease, metavar="DEG", help="crease angle of mesh-file inputs")
@@ -72,13 +74,13 @@ def add_parser(sub) -> None:
     b.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
     b.add_argument(
         "--outputs",
-        type=common.choices(["color", "float", "depth", "normal", "id"]),
+        type=common.choices(["color", "float", *(k.name for k in outputs.EXTRA)]),
         metavar="LIST",
         help="comma-separated, of color (PNG), float (linear float32 .npy), depth, normal, id (.npy; see "
         "shade render --depth-out …) (default: color)",
     )
     b.add_argument("--transparent", action="store_true", help="RGBA PNG, alpha = coverage")
-    b.add_argument("--png-bits", type=int, choices=(8, 16), help="bits per PNG channel (default 8)")
+    b.add_argument("--png-bits", type=int, choices=request.PNG_BITS, help="bits per PNG channel (default 8)")
     b.add_argument("--depth-scale", type=common.positive, metavar="S", help="depth PNG scale (default 1000)")
     b.add_argument(
         "--name",
@@ -245,10 +247,6 @@ def run(args) -> int:
     from renderer.app.batch import run_batch
     from renderer.app.manifest import NAME
 
-    if args.views is not None and not 1 <= args.views <= 3600:
-        raise ShadeError(f"--views must be 1..3600, got {args.views}")
-    if args.crease is not None and not 0 < args.crease <= 180:
-        raise ShadeError(f"--crease must be in (0, 180] degrees, got {args.crease:g}")
     if args.workers is not None:
         from renderer.app.cluster import check_workers
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from renderer.app.cli import common
 from renderer.errors import ShadeError
+from renderer.io import request
 from renderer.measure.variants import VARIANTS
 from renderer.scene.materials import ShadingModel
 
@@ -30,7 +31,7 @@ def add_parser(sub) -> None:
     f.add_argument(
         "--size", type=common.size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
     )
-    f.add_argument("--model", choices=[m.value for m in ShadingModel], default="phong")
+    f.add_argument("--model", choices=request.MODELS, default="phong")
     f.add_argument("--repeats", type=common.count(1), default=30, help="timed frames (default 30)")
     f.add_argument(
         "--profile",
@@ -74,10 +75,10 @@ def add_parser(sub) -> None:
     )
     sp.add_argument(
         "--models",
-        type=common.choices(["flat", "gouraud", "phong"]),
-        default=["flat", "gouraud", "phong"],
+        type=common.choices(request.MODELS),
+        default=list(request.MODELS),
         metavar="LIST",
-        help="comma-separated, of flat,gouraud,phong",
+        help=f"comma-separated, of {','.join(request.MODELS)}",
     )
     sp.add_argument(
         "--readback",

@@ -8,7 +8,7 @@ from pathlib import Path
 # Re-exported (the commands use them as common.<name>); they live in the application layer, which
 # batch jobs share without importing the command line.
 from renderer.app.inputs import apply_camera_options as apply_camera_options
-from renderer.app.inputs import apply_rasterizer_options as apply_rasterizer_options
+from renderer.app.inputs import camera_options as camera_options
 from renderer.app.inputs import load_input as load_input
 from renderer.app.limits import MAX_WORKERS as MAX_WORKERS
 from renderer.errors import ShadeError
@@ -48,21 +48,17 @@ def _floats(text: str) -> tuple[float, ...]:
         return ()
 
 
-def number(low: float, high: float, low_open: bool = False, unit: str = ""):
-    """A finite number in [low, high] (``low_open``: in (low, high]): every numeric option is checked by
-    the parser, so a bad value exits 2 with one line, like any other bad option."""
+def within(interval):
+    """A number in ``interval`` (a ``renderer.scene.checks.Interval``, where the rule is stated): every
+    numeric option is checked by the parser, so a bad value exits 2 with one line, like any other."""
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             value = math.nan
-        inside = (low < value if low_open else low <= value) and value <= high
-        if not inside:
-            left = "(" if low_open else "["
-            raise argparse.ArgumentTypeError(
-                f"expected a number in {left}{low:g}, {high:g}]{unit}, got {text!r}"
-            )
+        if value not in interval:
+            raise argparse.ArgumentTypeError(f"expected a number in {interval}, got {text!r}")
         return value
 
     return parse
@@ -81,8 +77,10 @@ def rect(text: str) -> tuple[int, int, int, int]:
 
 
 def msaa(text: str) -> int:
-    if text not in ("1", "4"):
-        raise argparse.ArgumentTypeError(f"must be 1 or 4, got {text!r}")
+    from renderer.io.request import MSAA, one_of
+
+    if text not in [str(m) for m in MSAA]:
+        raise argparse.ArgumentTypeError(f"must be {one_of(MSAA)}, got {text!r}")
     return int(text)
 
 
@@ -102,9 +100,11 @@ def count(low: int = 1, high: int | None = None):
     return parse
 
 
-# A crease angle (--crease of render, batch and web): degrees in (0, 180].
 def crease(text: str) -> float:
-    return number(0.0, 180.0, low_open=True, unit=" degrees")(text)
+    """A crease angle (--crease of render, batch and web): renderer.io.request.CREASE_DEGREES."""
+    from renderer.io.request import CREASE_DEGREES
+
+    return within(CREASE_DEGREES)(text)
 
 
 def positive(text: str) -> float:
@@ -171,14 +171,18 @@ def numbers(count: int, what: str):
 
 def view(text: str) -> tuple[float, float]:
     """--view AZ,EL: two finite numbers of degrees, the elevation in [-90, 90]."""
+    from renderer.io.request import ELEVATION
+
     azimuth, elevation = numbers(2, "AZIMUTH,ELEVATION")(text)
-    if not -90.0 <= elevation <= 90.0:
-        raise argparse.ArgumentTypeError(f"the elevation must be in [-90, 90] degrees, got {text!r}")
+    if elevation not in ELEVATION:
+        raise argparse.ArgumentTypeError(f"the elevation must be in {ELEVATION}, got {text!r}")
     return azimuth, elevation
 
 
 def add_camera_options(p) -> None:
     """--view, --eye, --target, --up, --fov: the same camera options for render, compare and turntable."""
+    from renderer.io.request import FOV
+
     g = p.add_argument_group("camera (override the scene's)")
     g.add_argument(
         "--view",
@@ -198,7 +202,7 @@ def add_camera_options(p) -> None:
     g.add_argument("--up", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z", help="up direction (world)")
     g.add_argument(
         "--fov",
-        type=number(0.01, 179.0, unit=" degrees"),
+        type=within(FOV),
         metavar="DEG",
         help="vertical field of view in degrees (a perspective camera; replaces intrinsics or orthographic)",
     )
@@ -206,18 +210,18 @@ def add_camera_options(p) -> None:
 
 def add_rasterizer_options(p) -> None:
     """--rasterizer and --scanline-mode (render and batch): which rasterizer draws, docs/scanline.md."""
-    from renderer.scene.rasterizer import Rasterizer, ScanlineMode
+    from renderer.io.request import RASTERIZERS, SCANLINE_MODES
 
     g = p.add_argument_group("rasterizer (docs/scanline.md)")
     g.add_argument(
         "--rasterizer",
-        choices=[r.value for r in Rasterizer],
+        choices=RASTERIZERS,
         help="hardware: the GPU's (the default, or the scene file's `rasterizer`); scanline: the course's "
         "edge walk and spans in a WGSL compute shader, values interpolated in screen space",
     )
     g.add_argument(
         "--scanline-mode",
-        choices=[m.value for m in ScanlineMode],
+        choices=SCANLINE_MODES,
         help="how the scanline rasterizer steps its values: incremental, the slide's I += C (default), or "
         "direct, each row and pixel from the edge constants",
     )

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from renderer.app.cli import common
 from renderer.errors import ShadeError
-from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.io import outputs, request
+from renderer.scene.materials import ShadingModel
 
 RENDER_HELP = """\
 Render scenes offscreen to PNGs (and, from the same frame, float, depth, normal and id images).
@@ -38,15 +39,19 @@ covered, and the colour has half-float precision); .exr writes the same as OpenE
           .npy or .png (16-bit, id + 1)
 """
 
-# Output options: (attribute, kind for image_io.check_output, file name used inside a folder).
+# The files one render writes, from the output table (renderer/io/outputs.py): (attribute, option, the
+# kind of array it holds, the suffixes it may have, its file name inside a folder).
 OUTPUTS = (
-    ("output", "color", "{stem}.png"),
-    ("float_out", "color", "{stem}.npy"),
-    ("depth_out", "depth", "{stem}_depth.npy"),
-    ("normal_out", "normal", "{stem}_normal.npy"),
-    ("id_out", "id", "{stem}_id.npy"),
-    ("error_map", "color", "{stem}_error.png"),
+    ("output", "-o", "color", outputs.IMAGE_SUFFIXES, "{stem}.png"),
+    ("float_out", "--float-out", "color", outputs.FLOAT_SUFFIXES, "{stem}.npy"),
+    *(
+        (f"{k.name}_out", k.cli_option, k.name, k.suffixes, f"{{stem}}_{k.name}{k.suffixes[0]}")
+        for k in outputs.EXTRA
+    ),
+    ("error_map", "--error-map", "color", outputs.IMAGE_SUFFIXES, "{stem}_error.png"),
 )
+# Why each colour file may have only some of the colour's suffixes.
+_ONLY = {"float_out": "{} (the PNG is -o)", "output": "an image: {}", "error_map": "an image: {}"}
 
 
 def add_parser(sub) -> None:
@@ -72,12 +77,12 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--model",
-        choices=[m.value for m in ShadingModel],
+        choices=request.MODELS,
         help="shading model for every node, overriding the scene's (default: the scene's)",
     )
     r.add_argument(
         "--interpolation",
-        choices=[i.value for i in Interpolation],
+        choices=request.INTERPOLATIONS,
         help="Gouraud colour interpolation for every node: perspective-correct or screen-space linear "
         "(default: each node's `interpolation`, else perspective)",
     )
@@ -88,9 +93,9 @@ def add_parser(sub) -> None:
         "--msaa", type=common.msaa, default=1, metavar="{1,4}", help="samples per pixel (default 1)"
     )
     r.add_argument("--float-out", metavar="FILE.npy|.exr", help="also write the linear float32 image (H×W×4)")
-    r.add_argument("--depth-out", metavar="FILE", help="also write the depth map (.npy, .exr, .png)")
-    r.add_argument("--normal-out", metavar="FILE", help="also write the normal map (.npy, .exr, .png)")
-    r.add_argument("--id-out", metavar="FILE", help="also write the node-id map (.npy, .png)")
+    for k in outputs.EXTRA:
+        suffixes = ", ".join(k.suffixes)
+        r.add_argument(k.cli_option, metavar="FILE", help=f"also write the {k.label} ({suffixes})")
     r.add_argument(
         "--depth-scale",
         type=common.positive,
@@ -100,13 +105,13 @@ def add_parser(sub) -> None:
     )
     r.add_argument("--transparent", action="store_true", help="RGBA PNG, alpha = coverage")
     r.add_argument(
-        "--png-bits", type=int, choices=(8, 16), default=8, help="bits per PNG channel (default 8)"
+        "--png-bits", type=int, choices=request.PNG_BITS, default=8, help="bits per PNG channel (default 8)"
     )
     r.add_argument("--background", type=common.rgb, metavar="R,G,B", help="linear background colour")
     r.add_argument("--linear-png", action="store_true", help="write clamped linear values, not sRGB")
     r.add_argument(
         "--normals",
-        choices=["auto", "file", "averaged", "area", "angle", "flat"],
+        choices=request.NORMALS,
         default="auto",
         help="vertex normals of a mesh-file INPUT: auto (default) uses the file's own if valid, else area-"
         "weighted with a 60° crease; file insists on them; the others compute them",
@@ -187,7 +192,7 @@ def output_paths(args) -> list[dict[str, Path]]:
         dup = next(s for s in stems if stems.count(s) > 1)
         raise ShadeError(f"two INPUTs have the file name {dup!r}: their outputs would overwrite each other")
     plans: list[dict[str, Path]] = [{} for _ in inputs]
-    for attr, kind, in_folder in OUTPUTS:
+    for attr, option, kind, allowed, in_folder in OUTPUTS:
         text = getattr(args, attr)
         if text is None:
             continue
@@ -195,7 +200,6 @@ def output_paths(args) -> list[dict[str, Path]]:
         if folder:
             text = str(Path(text) / in_folder)
         elif "{stem}" not in text and len(inputs) > 1:
-            option = "-o" if attr == "output" else f"--{attr.replace('_', '-')}"
             raise ShadeError(
                 f"{option} {text}: with several INPUTs, name a folder or a pattern with {{stem}}"
             )
@@ -204,21 +208,38 @@ def output_paths(args) -> list[dict[str, Path]]:
             if folder:
                 path.parent.mkdir(parents=True, exist_ok=True)
             image_io.check_output(path, kind)
-            if attr == "float_out" and path.suffix.lower() not in (".npy", ".exr"):
-                raise ShadeError(f"{path}: --float-out writes .npy or .exr (the PNG is -o)")
-            if attr in ("output", "error_map") and image_io.suffix_of(path) not in image_io.PIL_FORMATS:
-                option = "-o" if attr == "output" else "--error-map"
-                raise ShadeError(f"{path}: {option} writes an image: {', '.join(image_io.PIL_FORMATS)}")
+            if image_io.suffix_of(path) not in allowed:
+                listed = " or ".join(allowed) if len(allowed) == 2 else ", ".join(allowed)
+                raise ShadeError(f"{path}: {option} writes " + _ONLY[attr].format(listed))
             plan[attr] = path
+    options = {attr: option for attr, option, *_ in OUTPUTS}
     seen: dict[Path, str] = {}
     for plan in plans:
         for attr, path in plan.items():
             key = path.resolve()
-            option = "-o" if attr == "output" else f"--{attr.replace('_', '-')}"
+            option = options[attr]
             if key in seen:
                 raise ShadeError(f"{path}: {seen[key]} and {option} would write this one file")
             seen[key] = option
     return plans
+
+
+def request_of(args) -> request.Request:
+    """The command line as a render request (every value already checked by the parser, but for the
+    outputs' rule: depth, normals and ids are drawn without MSAA)."""
+    asked = [k for k in outputs.EXTRA if getattr(args, f"{k.name}_out") is not None]
+    request.check_pixel_centres([k.cli_option for k in asked], args.msaa, msaa_option="--msaa 1")
+    return request.Request(
+        size=args.size,
+        model=args.model,
+        interpolation=args.interpolation,
+        msaa=args.msaa,
+        camera=common.camera_options(args),
+        rasterizer=args.rasterizer,
+        scanline_mode=args.scanline_mode,
+        background=args.background,
+        outputs=("color", *(k.name for k in asked)),
+    )
 
 
 def run(args) -> int:
@@ -228,116 +249,19 @@ def run(args) -> int:
         return _run(args)
 
 
-def _run(args) -> int:
-    start = time.perf_counter()
-    stages = []
+class _Stages:
+    """Where the time of one ``shade render`` went (``--timings``): named moments since the start."""
 
-    def stage(name: str) -> None:
-        stages.append((name, time.perf_counter()))
+    def __init__(self):
+        self.start = time.perf_counter()
+        self.marks: list[tuple[str, float]] = []
 
-    from renderer.app.render_job import draw_frames
-    from renderer.gpu.offscreen_render import get_renderer
-    from renderer.io import image_io
+    def __call__(self, name: str) -> None:
+        self.marks.append((name, time.perf_counter()))
 
-    stage("imports")
-    extras = [a for a in ("depth_out", "normal_out", "id_out") if getattr(args, a) is not None]
-    if extras and args.msaa != 1:
-        raise ShadeError("--depth-out, --normal-out and --id-out are values at pixel centres: use --msaa 1")
-    plans = output_paths(args)
-    from renderer.io.writer import OutputSet, writes_stdout
-
-    if writes_stdout(*(p for plan in plans for p in plan.values())):
-        args.quiet = True  # the image is the output: no summary line mixed into it
-    inputs = args.inputs or [None]
-    model = ShadingModel(args.model) if args.model else None
-    interpolation = Interpolation(args.interpolation) if args.interpolation else None
-    scenes = []
-    for path in inputs:  # every INPUT loaded and checked before the first frame
-        scene = common.load_input(path, args.normals, args.crease, confine=args.confine, size=args.size)
-        common.apply_camera_options(scene, args)
-        common.apply_rasterizer_options(scene, args.rasterizer, args.scanline_mode)
-        if args.background is not None:
-            scene.background = args.background
-        scenes.append(scene)
-    stage("scenes")
-    get_renderer()
-    stage("adapter + device")
-    since = start
-    for path, scene, plan in zip(inputs, scenes, plans, strict=True):
-        for note in scene.notes:
-            print(f"shade: note: {note}", file=sys.stderr)
-        size = args.size or scene.size
-        if args.error_budget is not None:
-            from renderer.measure.budget import apply_error_budget
-
-            budget, table = args.error_budget, args.accuracy_table
-            for line in apply_error_budget(scene, budget, model, table, args.ppd):
-                if not args.quiet:
-                    print(line)
-        first = len(scenes) == 1 or path is inputs[0]
-        drawn = ("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)"
-        frame, bad = draw_frames(
-            scene,
-            size,
-            model,
-            interpolation,
-            args.msaa,
-            color_path=plan["output"],
-            png_bits=args.png_bits,
-            transparent=args.transparent,
-            linear=args.linear_png,
-            extras=bool(extras),
-            measured=plan.keys() != {"output"},
-        )
-        image = frame.get("color")
-        stage(drawn)
-        if bad:
-            raise ShadeError(
-                f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written"
-            )
-        # Every output of this INPUT is written, or none (a failing --error-map leaves no PNG).
-        with OutputSet() as outputs, outputs.collect():
-            if "display" in frame:
-                image_io.save_png_8bit(plan["output"], frame["display"])
-            else:
-                image_io.save_color(
-                    plan["output"],
-                    image,
-                    bits=args.png_bits,
-                    transparent=args.transparent,
-                    linear=args.linear_png,
-                    background=scene.background,
-                )
-            if "float_out" in plan:
-                image_io.save_color(plan["float_out"], image)
-            for attr, kind in (("depth_out", "depth"), ("normal_out", "normal"), ("id_out", "id")):
-                if attr in plan:
-                    image_io.save_output(plan[attr], kind, frame[kind], depth_scale=args.depth_scale)
-            if "error_map" in plan:
-                from renderer.measure.compare import single_error_map
-
-                rmse = single_error_map(image, scene, size, plan["error_map"], args.msaa)
-                if not args.quiet:
-                    print(
-                        f"{plan['error_map']}: error map, RMSE {rmse:.2e} against Phong on finer "
-                        "tessellations"
-                    )
-        stage(f"encode and write {_stem(path)}")
-        if not args.quiet:
-            nodes = [n for n, _ in scene.drawables()]
-            tris = sum(n.mesh.triangle_count for n in nodes)
-            models = sorted({ShadingModel(model or n.model or scene.model).value for n in nodes})
-            written = ", ".join(str(p) for a, p in plan.items() if a not in ("output", "error_map"))
-            # Each INPUT's own time: the first's includes start-up and loading; later ones their frame.
-            now = time.perf_counter()
-            print(
-                f"{plan['output']}: {size[0]}x{size[1]}, {'/'.join(models)}, {_count(len(nodes), 'node')}, "
-                f"{tris:,} triangles, {now - since:.2f} s" + (f"; also {written}" if written else "")
-            )
-            since = now
-    if args.timings:
-        previous = start
-        for name, t in stages:
+    def print(self) -> None:
+        previous = self.start
+        for name, t in self.marks:
             print(f"  {name:<50} {1e3 * (t - previous):7.1f} ms", file=sys.stderr)
             previous = t
         from renderer.gpu import ffi_cache
@@ -347,4 +271,110 @@ def _run(args) -> int:
         print(f"  adapter {adapter_summary()}", file=sys.stderr)
         print(f"  {ffi_cache.status()}", file=sys.stderr)
         print(f"  peak RSS {peak_rss_mib():.0f} MiB", file=sys.stderr)
+
+
+def _run(args) -> int:
+    stage = _Stages()
+    from renderer.gpu.offscreen_render import get_renderer
+    from renderer.io.writer import writes_stdout
+
+    stage("imports")
+    req = request_of(args)
+    plans = output_paths(args)
+    if writes_stdout(*(p for plan in plans for p in plan.values())):
+        args.quiet = True  # the image is the output: no summary line mixed into it
+    inputs = args.inputs or [None]
+    scenes = []
+    for path in inputs:  # every INPUT loaded and checked before the first frame
+        scene = common.load_input(path, args.normals, args.crease, confine=args.confine, size=args.size)
+        scenes.append(req.prepare(scene))
+    stage("scenes")
+    get_renderer()
+    stage("adapter + device")
+    since = stage.start
+    for path, scene, plan in zip(inputs, scenes, plans, strict=True):
+        first = len(scenes) == 1 or path is inputs[0]
+        _render_one(args, req, path, scene, plan, first, stage)
+        if not args.quiet:
+            # Each INPUT's own time: the first's includes start-up and loading; later ones their frame.
+            now = time.perf_counter()
+            print(_summary(req, scene, plan, now - since))
+            since = now
+    if args.timings:
+        stage.print()
     return 0
+
+
+def _render_one(args, req: request.Request, path, scene, plan: dict, first: bool, stage: _Stages) -> None:
+    """Draw one INPUT's frames and write every output of it, or none."""
+    from renderer.app.render_job import draw_frames
+    from renderer.io.writer import OutputSet
+
+    for note in scene.notes:
+        print(f"shade: note: {note}", file=sys.stderr)
+    size = req.size or scene.size
+    if args.error_budget is not None:
+        from renderer.measure.budget import apply_error_budget
+
+        budget, table = args.error_budget, args.accuracy_table
+        for line in apply_error_budget(scene, budget, req.model, table, args.ppd):
+            if not args.quiet:
+                print(line)
+    drawn = ("first frame" if first else f"frame {_stem(path)}") + " (pipelines, upload, draw, readback)"
+    frame, bad = draw_frames(
+        scene,
+        req,
+        color_path=plan["output"],
+        png_bits=args.png_bits,
+        transparent=args.transparent,
+        linear=args.linear_png,
+        measured=plan.keys() != {"output"},
+    )
+    stage(drawn)
+    if bad:
+        raise ShadeError(f"{_stem(path)}: the rendered image has {bad} non-finite pixels; nothing written")
+    # Every output of this INPUT is written, or none (a failing --error-map leaves no PNG).
+    with OutputSet() as files, files.collect():
+        _write(args, req, scene, size, plan, frame)
+    stage(f"encode and write {_stem(path)}")
+
+
+def _write(args, req: request.Request, scene, size, plan: dict, frame: dict) -> None:
+    from renderer.io import image_io
+
+    image = frame.get("color")
+    if "display" in frame:
+        image_io.save_png_8bit(plan["output"], frame["display"])
+    else:
+        image_io.save_color(
+            plan["output"],
+            image,
+            bits=args.png_bits,
+            transparent=args.transparent,
+            linear=args.linear_png,
+            background=scene.background,
+        )
+    if "float_out" in plan:
+        image_io.save_color(plan["float_out"], image)
+    for k in outputs.EXTRA:
+        if f"{k.name}_out" in plan:
+            image_io.save_output(plan[f"{k.name}_out"], k.name, frame[k.name], depth_scale=args.depth_scale)
+    if "error_map" in plan:
+        from renderer.measure.compare import single_error_map
+
+        rmse = single_error_map(image, scene, size, plan["error_map"], req.msaa)
+        if not args.quiet:
+            print(f"{plan['error_map']}: error map, RMSE {rmse:.2e} against Phong on finer tessellations")
+
+
+def _summary(req: request.Request, scene, plan: dict, seconds: float) -> str:
+    """The line ``shade render`` prints for one INPUT."""
+    size = req.size or scene.size
+    nodes = [n for n, _ in scene.drawables()]
+    tris = sum(n.mesh.triangle_count for n in nodes)
+    models = sorted({ShadingModel(req.model or n.model or scene.model).value for n in nodes})
+    written = ", ".join(str(p) for a, p in plan.items() if a not in ("output", "error_map"))
+    return (
+        f"{plan['output']}: {size[0]}x{size[1]}, {'/'.join(models)}, {_count(len(nodes), 'node')}, "
+        f"{tris:,} triangles, {seconds:.2f} s" + (f"; also {written}" if written else "")
+    )

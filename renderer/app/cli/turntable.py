@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from renderer.app.cli import common
+from renderer.io import request
 from renderer.scene.materials import ShadingModel
 
 
@@ -21,7 +22,7 @@ def add_parser(sub) -> None:
         "--frames", type=common.count(1, 100_000), default=120, help="number of frames (default 120)"
     )
     t.add_argument("--size", type=common.size, metavar="WxH", help="image size (default: the scene's)")
-    t.add_argument("--model", choices=[m.value for m in ShadingModel], help="one model for every node")
+    t.add_argument("--model", choices=request.MODELS, help="one model for every node")
     t.add_argument("--no-overlap", action="store_true", help="encode and write each PNG in the main thread")
     common.add_camera_options(t)
 

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from renderer.app.cli import common
-from renderer.scene.materials import ShadingModel
+from renderer.io import request
 
 WEB_HELP = """\
 Write INPUT (as for render: a scene .toml, a mesh file, or nothing for the built-in scene) as one HTML
@@ -35,12 +35,12 @@ def add_parser(sub) -> None:
     )
     w.add_argument(
         "--model",
-        choices=[*(m.value for m in ShadingModel), "compare"],
+        choices=[*request.MODELS, "compare"],
         help="what the page shows first (default: each node's model; ?model= in the address overrides it)",
     )
     w.add_argument(
         "--normals",
-        choices=["auto", "file", "averaged", "area", "angle", "flat"],
+        choices=request.NORMALS,
         default="auto",
         help="vertex normals of a mesh-file INPUT (as for render)",
     )

@@ -2,6 +2,7 @@
 
 import argparse
 
+from renderer.io import request
 from renderer.scene.materials import Interpolation, ShadingModel
 
 WGSL_HELP = """\
@@ -25,10 +26,10 @@ def add_parser(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     w.add_argument("--dump", action="store_true", help="print the variant's whole WGSL module")
-    w.add_argument("--model", choices=[m.value for m in ShadingModel], help="the shading model (with --dump)")
+    w.add_argument("--model", choices=request.MODELS, help="the shading model (with --dump)")
     w.add_argument(
         "--interpolation",
-        choices=[i.value for i in Interpolation],
+        choices=request.INTERPOLATIONS,
         default=Interpolation.PERSPECTIVE.value,
         help="colour interpolation (default perspective; linear exists for Gouraud only)",
     )
