@@ -366,7 +366,7 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
         if flag in options and not isinstance(options[flag], bool):
             raise ShadeError(f"save: {flag}: expected True or False, got {checks.short(options[flag])}")
     if "background" in options:
-        options["background"] = checks.colour(options["background"], "save: background")
+        options["background"] = checks.color(options["background"], "save: background")
     image_io.save_color(path, array, **options)
 
 

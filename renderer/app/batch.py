@@ -126,8 +126,6 @@ def run_batch(
 ) -> Summary:
     """Run the jobs not already done; ``on_start`` is called once the cluster is up (with what will run),
     ``on_result`` after each job is recorded."""
-    from renderer.io import image_io
-
     t0 = time.perf_counter()
     summary = Summary(total=len(jobs))
     folders = sorted({os.path.dirname(p) for j in jobs for p in j.outputs.values()})
@@ -159,66 +157,82 @@ def run_batch(
             summary.start_seconds = start - t0
 
             def finish(job: Job, result: JobResult) -> None:
-                if result.ok and result.data is not None:  # gathered: written here, atomically
-                    try:
-                        read = set(job.outputs.values()) & set(result.inputs)
-                        if read:
-                            raise ShadeError(f"{min(read)}: an input of this job; not replaced")
-                        for kind, blob in result.data.items():
-                            image_io.write_bytes(job.outputs[kind], blob)
-                    except ShadeError as exc:
-                        result.ok, result.error = False, str(exc)
-                    result.data = None
-                outputs = sorted(job.outputs.values())
-                if result.ok:
-                    summary.done += 1
-                    for k, v in result.stages.items():
-                        summary.stages[k] = summary.stages.get(k, 0.0) + v
-                    manifest.record(
-                        job.key,
-                        digests[job.index],
-                        "done",
-                        outputs=outputs,
-                        seconds=round(result.seconds, 4),
-                        stages={k: round(v, 5) for k, v in result.stages.items()},
-                        worker=result.worker,
-                        inputs=result.inputs,
-                    )
-                else:
-                    summary.failed += 1
-                    summary.failures.append((job, result.error))
-                    manifest.record(
-                        job.key, digests[job.index], "failed", error=result.error, worker=result.worker
-                    )
+                _write_gathered(job, result)
+                _record(job, result, digests[job.index], summary, manifest)
                 bar.update(1)
                 on_result(job, result)
 
-            run = uuid.uuid4().hex[:8]
-            tasks = group_jobs(todo)  # jobs of one scene and size together: one multi-view submit
-
-            def finish_task(i: int, results: list[JobResult]) -> None:
-                for job, result in zip(tasks[i], results, strict=True):
-                    finish(job, result)
-
-            def fail_task(i: int, exc: BaseException) -> None:
-                for job in tasks[i]:
-                    finish(job, JobResult(job.index, False, _task_error(exc), worker="?"))
-
             try:
-                cluster.run_tasks(
-                    where,
-                    functools.partial(_worker_jobs, gather=gather),
-                    tasks,
-                    on_result=finish_task,
-                    on_error=fail_task,
-                    keys=lambda i: f"shade-job-{tasks[i][0].index}-{run}",
-                )
+                _run_tasks(where, todo, gather, finish)
             finally:
                 bar.close()
                 summary.seconds = time.perf_counter() - start
         # The workers are gone now: whatever temporary file is left was abandoned by a killed one.
         summary.temp_removed = _remove_temporaries(todo)
     return summary
+
+
+def _run_tasks(where, todo: list[Job], gather: bool, finish: Callable[[Job, JobResult], None]) -> None:
+    """The jobs as tasks on ``where`` (jobs of one scene and size together: one multi-view submit),
+    ``finish`` called for each job's result, or its task's failure."""
+    run = uuid.uuid4().hex[:8]
+    tasks = group_jobs(todo)
+
+    def finish_task(i: int, results: list[JobResult]) -> None:
+        for job, result in zip(tasks[i], results, strict=True):
+            finish(job, result)
+
+    def fail_task(i: int, exc: BaseException) -> None:
+        for job in tasks[i]:
+            finish(job, JobResult(job.index, False, _task_error(exc), worker="?"))
+
+    cluster.run_tasks(
+        where,
+        functools.partial(_worker_jobs, gather=gather),
+        tasks,
+        on_result=finish_task,
+        on_error=fail_task,
+        keys=lambda i: f"shade-job-{tasks[i][0].index}-{run}",
+    )
+
+
+def _write_gathered(job: Job, result: JobResult) -> None:
+    """A gathered job's files (``result.data``), written here, atomically; a failure fails the job."""
+    from renderer.io import image_io
+
+    if not result.ok or result.data is None:
+        return
+    try:
+        read = set(job.outputs.values()) & set(result.inputs)
+        if read:
+            raise ShadeError(f"{min(read)}: an input of this job; not replaced")
+        for kind, blob in result.data.items():
+            image_io.write_bytes(job.outputs[kind], blob)
+    except ShadeError as exc:
+        result.ok, result.error = False, str(exc)
+    result.data = None
+
+
+def _record(job: Job, result: JobResult, digest: str, summary: Summary, manifest: Manifest) -> None:
+    """One finished job counted in the summary and recorded in the manifest."""
+    if result.ok:
+        summary.done += 1
+        for k, v in result.stages.items():
+            summary.stages[k] = summary.stages.get(k, 0.0) + v
+        manifest.record(
+            job.key,
+            digest,
+            "done",
+            outputs=sorted(job.outputs.values()),
+            seconds=round(result.seconds, 4),
+            stages={k: round(v, 5) for k, v in result.stages.items()},
+            worker=result.worker,
+            inputs=result.inputs,
+        )
+    else:
+        summary.failed += 1
+        summary.failures.append((job, result.error))
+        manifest.record(job.key, digest, "failed", error=result.error, worker=result.worker)
 
 
 def _task_error(exc: BaseException) -> str:

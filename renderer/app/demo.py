@@ -346,7 +346,7 @@ class Demo:
 
             hint = "profile view: drag a line across the image (left button); P leaves"
             plot = np.full((self.plot_height(), w, 4), (250, 250, 250, 235), np.uint8)
-            box = text_box([hint], size=13, colour=(40, 40, 40), background=(0, 0, 0, 0))
+            box = text_box([hint], size=13, color=(40, 40, 40), background=(0, 0, 0, 0))
             plot = _paste(plot, box, (8, 8))
         self.overlay.set("plot", plot, (0, h_img))
 

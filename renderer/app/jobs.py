@@ -253,82 +253,9 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
         raise ShadeError(f"{origin}: {unknown[0]}: unknown key (known: {', '.join(sorted(KEYS))})")
     if "view" in raw and "views" in raw:
         raise ShadeError(f"{origin}: give view or views, not both")
-    inputs = [None] if raw.get("input") is None else _listed(raw["input"])
-    for i in inputs:
-        if i is not None and not isinstance(i, str):
-            raise ShadeError(f"{origin}: input: expected a file name, got {_show(i)}")
-        if i is not None and ("\0" in i or not i):
-            raise ShadeError(f"{origin}: input: {_show(i)}: not a file name (empty, or a NUL byte)")
-    models = [None]
-    if "model" in raw:
-        models = [_choice(m, rules.MODELS, origin, "model") for m in _listed(raw["model"])]
-    sizes = [None]
-    if "size" in raw:
-        v = raw["size"]
-        many = isinstance(v, list) and v and isinstance(v[0], list | str)
-        sizes = [_size(s, origin) for s in (v if many else [v])]
-    views: list = [None]
-    if "views" in raw:
-        n = raw["views"]
-        low, high = rules.VIEWS
-        if isinstance(n, bool) or not isinstance(n, int) or not low <= n <= high:
-            raise ShadeError(f"{origin}: views: expected a count {low}..{high}, got {n!r}")
-        views = [(360.0 * k / n, 0.0) for k in range(n)]
-    elif "view" in raw:
-        v = raw["view"]
-        many = isinstance(v, list) and v and isinstance(v[0], list | str)
-        views = [_view(x, origin) for x in (v if many else [v])]
-    common = {}
-    for key, allowed in _CHOICES.items():
-        if key in raw:
-            common[key] = _choice(raw[key], allowed, origin, key)
-    if "msaa" in raw:
-        common["msaa"] = rules.check_msaa(raw["msaa"], f"{origin}: msaa")
-    if "crease" in raw:
-        common["crease"] = rules.check_crease(_number(raw["crease"], origin, "crease"), f"{origin}: crease")
-    if "background" in raw:
-        b = raw["background"]
-        if not isinstance(b, list | tuple) or len(b) != 3:
-            raise ShadeError(f"{origin}: background: expected [R, G, B], got {b!r}")
-        common["background"] = tuple(_number(x, origin, "background") for x in b)
-        if any(abs(x) == float("inf") for x in common["background"]):
-            raise ShadeError(f"{origin}: background: must be finite")
-    for key in ("linear_png", "transparent"):
-        if key in raw:
-            if not isinstance(raw[key], bool):
-                raise ShadeError(f"{origin}: {key}: expected true or false")
-            common[key] = raw[key]
-    for key in ("eye", "target", "up"):
-        if key in raw:
-            v = raw[key]
-            if not isinstance(v, list | tuple) or len(v) != 3:
-                raise ShadeError(f"{origin}: {key}: expected [x, y, z], got {v!r}")
-            common[key] = tuple(_number(x, origin, key) for x in v)
-            if any(abs(x) == float("inf") for x in common[key]):
-                raise ShadeError(f"{origin}: {key}: must be finite")
-    if "fov" in raw:
-        common["fov"] = rules.check_fov(_number(raw["fov"], origin, "fov"), f"{origin}: fov")
-    if "png_bits" in raw:
-        if raw["png_bits"] not in rules.PNG_BITS or isinstance(raw["png_bits"], bool):
-            raise ShadeError(
-                f"{origin}: png_bits: must be {rules.one_of(rules.PNG_BITS)}, got {raw['png_bits']!r}"
-            )
-        common["png_bits"] = int(raw["png_bits"])
-    if "depth_scale" in raw:
-        common["depth_scale"] = _number(raw["depth_scale"], origin, "depth_scale")
-        if not 0 < common["depth_scale"] < float("inf"):
-            raise ShadeError(f"{origin}: depth_scale: must be a positive number")
-    outputs = raw.get("outputs", ["color"])
-    outputs = _listed(outputs)
-    if not outputs:
-        raise ShadeError(f"{origin}: outputs: empty; choose from {', '.join(OUTPUTS)}")
-    kinds = [_choice(o, tuple(OUTPUTS), origin, "outputs") for o in outputs]
-    explicit = {k: raw[k] for k in OUTPUTS if k in raw}
-    for k, v in explicit.items():
-        if not isinstance(v, str):
-            raise ShadeError(f"{origin}: {k}: expected a file name (pattern), got {v!r}")
-        if k not in kinds:
-            kinds.append(k)
+    inputs, models, sizes, views = _axes(raw, origin)
+    common = _options(raw, origin)
+    kinds, explicit = _kinds(raw, origin)
     rules.check_pixel_centres(kinds, common.get("msaa", 1), origin)
     name = raw.get("name")
     if name is not None and not isinstance(name, str):
@@ -360,6 +287,96 @@ def expand(raw: dict, origin: str, base: Path, budget: int = MAX_JOBS) -> list[d
                         )
                     )
     return jobs
+
+
+def _axes(raw: dict, origin: str) -> tuple[list, list, list, list]:
+    """The lists a table expands over: inputs, models, sizes, views ([None]: the scene's own)."""
+    inputs = [None] if raw.get("input") is None else _listed(raw["input"])
+    for i in inputs:
+        if i is not None and not isinstance(i, str):
+            raise ShadeError(f"{origin}: input: expected a file name, got {_show(i)}")
+        if i is not None and ("\0" in i or not i):
+            raise ShadeError(f"{origin}: input: {_show(i)}: not a file name (empty, or a NUL byte)")
+    models = [None]
+    if "model" in raw:
+        models = [_choice(m, rules.MODELS, origin, "model") for m in _listed(raw["model"])]
+    sizes = [None]
+    if "size" in raw:
+        v = raw["size"]
+        many = isinstance(v, list) and v and isinstance(v[0], list | str)
+        sizes = [_size(s, origin) for s in (v if many else [v])]
+    views: list = [None]
+    if "views" in raw:
+        n = raw["views"]
+        low, high = rules.VIEWS
+        if isinstance(n, bool) or not isinstance(n, int) or not low <= n <= high:
+            raise ShadeError(f"{origin}: views: expected a count {low}..{high}, got {n!r}")
+        views = [(360.0 * k / n, 0.0) for k in range(n)]
+    elif "view" in raw:
+        v = raw["view"]
+        many = isinstance(v, list) and v and isinstance(v[0], list | str)
+        views = [_view(x, origin) for x in (v if many else [v])]
+    return inputs, models, sizes, views
+
+
+def _options(raw: dict, origin: str) -> dict:
+    """The table's options shared by every job it expands to, each checked by its rule."""
+    common = {}
+    for key, allowed in _CHOICES.items():
+        if key in raw:
+            common[key] = _choice(raw[key], allowed, origin, key)
+    if "msaa" in raw:
+        common["msaa"] = rules.check_msaa(raw["msaa"], f"{origin}: msaa")
+    if "crease" in raw:
+        common["crease"] = rules.check_crease(_number(raw["crease"], origin, "crease"), f"{origin}: crease")
+    for key in ("background", "eye", "target", "up"):
+        if key in raw:
+            common[key] = _triple(raw[key], origin, key)
+    for key in ("linear_png", "transparent"):
+        if key in raw:
+            if not isinstance(raw[key], bool):
+                raise ShadeError(f"{origin}: {key}: expected true or false")
+            common[key] = raw[key]
+    if "fov" in raw:
+        common["fov"] = rules.check_fov(_number(raw["fov"], origin, "fov"), f"{origin}: fov")
+    if "png_bits" in raw:
+        if raw["png_bits"] not in rules.PNG_BITS or isinstance(raw["png_bits"], bool):
+            raise ShadeError(
+                f"{origin}: png_bits: must be {rules.one_of(rules.PNG_BITS)}, got {raw['png_bits']!r}"
+            )
+        common["png_bits"] = int(raw["png_bits"])
+    if "depth_scale" in raw:
+        common["depth_scale"] = _number(raw["depth_scale"], origin, "depth_scale")
+        if not 0 < common["depth_scale"] < float("inf"):
+            raise ShadeError(f"{origin}: depth_scale: must be a positive number")
+    return common
+
+
+def _triple(value, origin: str, key: str) -> tuple[float, float, float]:
+    """A background colour [R, G, B] or a point or direction [x, y, z]: three finite numbers."""
+    shape = "[R, G, B]" if key == "background" else "[x, y, z]"
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ShadeError(f"{origin}: {key}: expected {shape}, got {value!r}")
+    out = tuple(_number(x, origin, key) for x in value)
+    if any(abs(x) == float("inf") for x in out):
+        raise ShadeError(f"{origin}: {key}: must be finite")
+    return out
+
+
+def _kinds(raw: dict, origin: str) -> tuple[list[str], dict[str, str]]:
+    """The output kinds a table asks for (``outputs``, and any kind given a file name of its own) and
+    those explicit names."""
+    outputs = _listed(raw.get("outputs", ["color"]))
+    if not outputs:
+        raise ShadeError(f"{origin}: outputs: empty; choose from {', '.join(OUTPUTS)}")
+    kinds = [_choice(o, tuple(OUTPUTS), origin, "outputs") for o in outputs]
+    explicit = {k: raw[k] for k in OUTPUTS if k in raw}
+    for k, v in explicit.items():
+        if not isinstance(v, str):
+            raise ShadeError(f"{origin}: {k}: expected a file name (pattern), got {v!r}")
+        if k not in kinds:
+            kinds.append(k)
+    return kinds, explicit
 
 
 def _fill(pattern: str, values: dict, origin: str) -> str:

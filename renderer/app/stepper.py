@@ -97,10 +97,10 @@ class Stepper:
             f"{s}_M = {s}_M(left) + C_PQ" if self.walk.mode == "incremental" else f"{s}_P + (x_M - x_P)·C_PQ"
         )
         lines.append(f"M: x_M = {m.x + 0.5:g}  {s}_M = {_v(m.value)}   ({how})")
-        if m.colour is None:
+        if m.color is None:
             lines.append("M is hidden: a nearer triangle owns this pixel")
         elif self.walk.model == "phong":
-            lines.append(f"colour at M (lighting of N_M renormalised) = {_v(m.colour)}")
+            lines.append(f"colour at M (lighting of N_M renormalised) = {_v(m.color)}")
         return lines
 
     def lines(self) -> list[str]:
@@ -152,7 +152,7 @@ def _srgb8(linear: np.ndarray) -> np.ndarray:
     return np.round(srgb_encode(np.asarray(linear, np.float64)) * 255).astype(np.uint8)
 
 
-def cell_colours(stepper: Stepper) -> dict[tuple[int, int], tuple[int, int, int]]:
+def cell_colors(stepper: Stepper) -> dict[tuple[int, int], tuple[int, int, int]]:
     """The traced triangle's cells by (x, y): the colour shown where the walk has been (the colour the
     pixel got, or the interpolated value where a nearer triangle hides it), NOT_YET where it has not."""
     out = {}
@@ -162,8 +162,8 @@ def cell_colours(stepper: Stepper) -> dict[tuple[int, int], tuple[int, int, int]
             walked = i < stepper.row_index or (i == stepper.row_index and j <= stepper.pixel_index)
             if not walked:
                 out[(p.x, row.y)] = NOT_YET
-            elif p.colour is not None:
-                out[(p.x, row.y)] = tuple(int(c) for c in _srgb8(p.colour))
+            elif p.color is not None:
+                out[(p.x, row.y)] = tuple(int(c) for c in _srgb8(p.color))
             else:
                 grey = walk.model == "phong"  # a hidden normal is not a colour
                 out[(p.x, row.y)] = (128, 128, 128) if grey else tuple(int(c) for c in _srgb8(p.value) // 2)
@@ -196,15 +196,15 @@ def picture(stepper: Stepper, size: tuple[int, int]) -> tuple[np.ndarray, Layout
 def _cells(draw, stepper: Stepper, lay: Layout) -> None:
     walk = stepper.walk
     frame = _srgb8(walk.image[..., :3])
-    colours = cell_colours(stepper)
+    colors = cell_colors(stepper)
     x0, y0, x1, y1 = lay.crop
     for y in range(y0, y1):
         for x in range(x0, x1):
-            colour = colours.get((x, y))
-            if colour is None:  # the rest of the scene, dimmed
-                colour = tuple(int(c) for c in 0.35 * frame[y, x] + 0.65 * np.array(BACKGROUND))
+            color = colors.get((x, y))
+            if color is None:  # the rest of the scene, dimmed
+                color = tuple(int(c) for c in 0.35 * frame[y, x] + 0.65 * np.array(BACKGROUND))
             left, top, right, bottom = lay.box(x, y)
-            draw.rectangle([left, top, right, bottom], fill=colour, outline=GRID if lay.cell >= 6 else None)
+            draw.rectangle([left, top, right, bottom], fill=color, outline=GRID if lay.cell >= 6 else None)
 
 
 def _figure(draw, stepper: Stepper, lay: Layout) -> None:
@@ -230,10 +230,10 @@ def _figure(draw, stepper: Stepper, lay: Layout) -> None:
         a, b = lay.box(row.first, row.y), lay.box(row.last - 1, row.y)
         draw.rectangle([a[0], a[1], b[2], b[3]], outline=SCANLINE, width=max(2, lay.cell // 10))
     r = max(3, lay.cell // 6)
-    for name, x, colour in (("P", row.x_p, P_EDGE), ("Q", row.x_q, Q_EDGE)):
+    for name, x, color in (("P", row.x_p, P_EDGE), ("Q", row.x_q, Q_EDGE)):
         px, _ = lay.point(x, 0)
-        draw.ellipse([px - r, yr - r, px + r, yr + r], fill=colour, outline=(0, 0, 0))
-        draw.text((px - 4, yr - r - 17), name, fill=colour, font=f, stroke_width=2, stroke_fill=(0, 0, 0))
+        draw.ellipse([px - r, yr - r, px + r, yr + r], fill=color, outline=(0, 0, 0))
+        draw.text((px - 4, yr - r - 17), name, fill=color, font=f, stroke_width=2, stroke_fill=(0, 0, 0))
     m = stepper.pixel
     if m is not None:
         mx, _ = lay.point(m.x + 0.5, 0)

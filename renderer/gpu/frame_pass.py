@@ -13,7 +13,7 @@ def begin_frame_pass(encoder, target, background, clear: bool, reversed_z: bool,
     hardware path and the scanline path's present pass share it, so both leave the same clear values."""
     bg = background
     load = wgpu.LoadOp.clear if clear else wgpu.LoadOp.load
-    colour = {
+    color = {
         "view": target.color_view,
         "resolve_target": target.resolve_view,
         # Float: alpha 0, no coverage. 8-bit: alpha 1, finite (a non-finite fragment writes 0).
@@ -27,7 +27,7 @@ def begin_frame_pass(encoder, target, background, clear: bool, reversed_z: bool,
         "depth_load_op": load,
         "depth_store_op": wgpu.StoreOp.store,
     }
-    attachments = [colour]
+    attachments = [color]
     for view, kind in zip(target.output_views, outputs.EXTRA[: len(target.output_views)], strict=True):
         # Uncovered pixels keep the kind's clear value (an id −1, the others 0).
         attachments.append({"view": view, "clear_value": kind.clear, "load_op": load, "store_op": "store"})

@@ -34,22 +34,8 @@ class Offscreen:
         display: bool = False,
         srgb: bool = True,
     ):
-        if outputs and display:
-            raise ShadeError("the depth, normal and id outputs come with a float target, not a display one")
-        check_msaa(msaa)
-        if outputs:
-            check_pixel_centres(kinds.EXTRA_NAMES, msaa)
-        need = 16 + sum(k.texel for k in kinds.EXTRA)  # rgba32float colour and the extra targets
-        if outputs and device.limits["max-color-attachment-bytes-per-sample"] < need:
-            raise ShadeError(
-                "this device allows only "
-                f"{device.limits['max-color-attachment-bytes-per-sample']} colour bytes per sample; the "
-                f"{', '.join(kinds.EXTRA_NAMES)} outputs need {need}"
-            )
-        limit = device.limits["max-texture-dimension-2d"]
+        _check(device, size, msaa, outputs, display)
         w, h = size
-        if not (1 <= w <= limit and 1 <= h <= limit):
-            raise ShadeError(f"size {w}x{h} is out of range: this device allows 1..{limit} per side")
         self.device, self.size, self.msaa = device, size, msaa
         self._readback = None
         self.readbacks_created = 0  # readback buffers made: one per target, reused every frame
@@ -76,17 +62,7 @@ class Offscreen:
         )  # fmt: skip
         self.outputs, self._output_readbacks = [], []
         if outputs:
-            for kind in kinds.EXTRA:  # the output table's, in @location order
-                self.outputs.append(
-                    device.create_texture(
-                        label=f"offscreen {kind.name} output {w}x{h}",
-                        size=extent,
-                        format=kind.gpu_format,
-                        usage=usage | wgpu.TextureUsage.COPY_SRC,
-                    )
-                )
-                label = f"readback {kind.name} {w}x{h}"
-                self._output_readbacks.append(Readback(device, size, kind.texel, label))
+            self._make_outputs()
         self._copied = False  # the last frame's command buffer already copied the image to the readback
         self.target = Target(
             output_views=tuple(t.create_view() for t in self.outputs),
@@ -97,6 +73,21 @@ class Offscreen:
             sample_count=msaa,
             resolve_view=self.resolve.create_view() if self.resolve else None,
         )
+
+    def _make_outputs(self) -> None:
+        """The extra targets (the output table's, in @location order) and a readback for each."""
+        w, h = self.size
+        for kind in kinds.EXTRA:
+            self.outputs.append(
+                self.device.create_texture(
+                    label=f"offscreen {kind.name} output {w}x{h}",
+                    size=(w, h, 1),
+                    format=kind.gpu_format,
+                    usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC,
+                )
+            )
+            label = f"readback {kind.name} {w}x{h}"
+            self._output_readbacks.append(Readback(self.device, self.size, kind.texel, label))
 
     def destroy(self) -> None:
         for texture in (self.color, self.resolve, self.depth, *self.outputs):
@@ -173,6 +164,26 @@ class Offscreen:
         if not self.display:
             raise ValueError("a float target is read with read()")
         return self._read(4, np.uint8)
+
+
+def _check(device, size: tuple[int, int], msaa: int, outputs: bool, display: bool) -> None:
+    """What a target of these options needs, checked before anything is made (one line each)."""
+    if outputs and display:
+        raise ShadeError("the depth, normal and id outputs come with a float target, not a display one")
+    check_msaa(msaa)
+    if outputs:
+        check_pixel_centres(kinds.EXTRA_NAMES, msaa)
+    need = 16 + sum(k.texel for k in kinds.EXTRA)  # rgba32float colour and the extra targets
+    if outputs and device.limits["max-color-attachment-bytes-per-sample"] < need:
+        raise ShadeError(
+            "this device allows only "
+            f"{device.limits['max-color-attachment-bytes-per-sample']} colour bytes per sample; the "
+            f"{', '.join(kinds.EXTRA_NAMES)} outputs need {need}"
+        )
+    limit = device.limits["max-texture-dimension-2d"]
+    w, h = size
+    if not (1 <= w <= limit and 1 <= h <= limit):
+        raise ShadeError(f"size {w}x{h} is out of range: this device allows 1..{limit} per side")
 
 
 def non_finite_pixels(display: np.ndarray) -> int:

@@ -58,8 +58,8 @@ def target_memory(device, size: tuple[int, int], msaa: int, display: bool = Fals
     host = 8 if display else HOST_BYTES_PER_PIXEL  # the display path reads back bytes, no encoding floats
     parts = {"readback buffer": padded_row(w, texel) * h, "image arrays": host * w * h}
     if device.adapter.info.get("adapter_type") == "CPU":
-        colour = texel * msaa + (texel if msaa > 1 else 0)  # MSAA adds a resolve texture
-        parts["render target"] = (colour + 4 * msaa) * w * h  # + depth32float per sample
+        color = texel * msaa + (texel if msaa > 1 else 0)  # MSAA adds a resolve texture
+        parts["render target"] = (color + 4 * msaa) * w * h  # + depth32float per sample
     return parts
 
 

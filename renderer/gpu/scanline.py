@@ -177,7 +177,7 @@ class Scanline:
         make = self.device.create_buffer
         depth = make(label=f"scanline depth bits {w}x{h}", size=4 * pixels, usage=storage)
         owner = make(label=f"scanline owner {w}x{h}", size=4 * pixels, usage=storage)
-        colour = make(label=f"scanline colour {w}x{h}", size=16 * pixels, usage=storage)
+        color = make(label=f"scanline colour {w}x{h}", size=16 * pixels, usage=storage)
         extra = make(
             label=f"scanline normal+depth {w}x{h}", size=16 * (pixels if outputs else 1), usage=storage
         )
@@ -198,11 +198,11 @@ class Scanline:
                     layout=self.buffers_layout,
                     entries=[
                         {"binding": b, "resource": {"buffer": buf}}
-                        for b, buf in enumerate((view, depth, owner, colour, extra, trace))
+                        for b, buf in enumerate((view, depth, owner, color, extra, trace))
                     ],
                 )
             )
-        return (depth, owner), groups, (depth, owner, colour, extra, trace, *views)
+        return (depth, owner), groups, (depth, owner, color, extra, trace, *views)
 
     # --- the frame ------------------------------------------------------------------------------------
 

@@ -22,7 +22,7 @@ NO_TRIANGLE = 0xFFFFFFFE  # a key no frame reaches: the frame's owners without a
 class Pixel:
     x: int  # column; its centre is x + 0.5
     value: np.ndarray  # I_M (3,) float32, the value the walk reached at this centre
-    colour: np.ndarray | None  # the colour this triangle wrote (float32 linear RGB); None: hidden
+    color: np.ndarray | None  # the colour this triangle wrote (float32 linear RGB); None: hidden
 
 
 @dataclass
@@ -88,8 +88,8 @@ def parse(words: np.ndarray, owners: np.ndarray, size: tuple[int, int], image: n
         for x in range(row.first, row.last):
             rec = _vec(words, pixel_base + 2 * (y * w + x))
             shown = _vec(words, pixel_base + 2 * (y * w + x) + 1)
-            colour = shown[:3].copy() if shown[3] == 1.0 else None
-            row.pixels.append(Pixel(x, rec[:3].copy(), colour))
+            color = shown[:3].copy() if shown[3] == 1.0 else None
+            row.pixels.append(Pixel(x, rec[:3].copy(), color))
         rows.append(row)
     owner = np.where(owners == 0, -1, (~owners).astype(np.int64)).reshape(h, w)
     return Walk(key, size, v[:, :2].copy(), v[:, 2:].copy(), values, edges[0, :3].copy(),

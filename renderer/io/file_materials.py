@@ -49,7 +49,7 @@ def _rgb(v) -> tuple[float, float, float]:
     return tuple(float(x) for x in np.asarray(v, dtype=np.float64)[:3])
 
 
-def _finite_colour(values, what: str, source: str, notes: list[str]):
+def _finite_color(values, what: str, source: str, notes: list[str]):
     """A colour from a file: three finite numbers in [0, 1e6], else None and a note."""
     try:
         v = [float(x) for x in values][:3]
@@ -135,7 +135,7 @@ def obj_material(statements: dict, source: str, textures: dict, notes: list[str]
     out: dict = {}
     for key, field in (("kd", "diffuse"), ("ka", "ambient"), ("ks", "specular"), ("ke", "emissive")):
         if key in statements:
-            c = _finite_colour(statements[key], key.capitalize(), source, notes)
+            c = _finite_color(statements[key], key.capitalize(), source, notes)
             if c is not None:
                 out[field] = c
     if "ns" in statements:
@@ -215,7 +215,7 @@ def gltf_material(doc: dict, geom, source: str, textures: dict, notes: list[str]
     out = metallic_roughness(base[:3], pbr.get("metallicFactor", 1.0), pbr.get("roughnessFactor", 1.0))
     emissive = material.get("emissiveFactor")
     if emissive is not None:
-        c = _finite_colour(emissive, "emissiveFactor", source, notes)
+        c = _finite_color(emissive, "emissiveFactor", source, notes)
         if c is not None:
             out["emissive"] = c
     unused = [k for k in ("emissiveTexture", "normalTexture", "occlusionTexture") if k in material]
@@ -253,11 +253,11 @@ def gltf_material(doc: dict, geom, source: str, textures: dict, notes: list[str]
 # --- trimesh objects made in memory ---------------------------------------------------------------------
 
 
-def _eight_bit(colour, default: float) -> np.ndarray:
+def _eight_bit(color, default: float) -> np.ndarray:
     """A trimesh material colour (uint8 RGBA, or None) as three floats in [0, 1]."""
-    if colour is None:
+    if color is None:
         return np.full(3, default)
-    c = np.asarray(colour, dtype=np.float64).reshape(-1)[:3]
+    c = np.asarray(color, dtype=np.float64).reshape(-1)[:3]
     return c / 255.0 if c.shape == (3,) and np.isfinite(c).all() else np.full(3, default)
 
 
@@ -284,7 +284,7 @@ def trimesh_material(geom, source: str, textures: dict, notes: list[str]) -> dic
         roughness = 1.0 if material.roughnessFactor is None else float(material.roughnessFactor)
         out = metallic_roughness(base, metallic, roughness)
         if material.emissiveFactor is not None:
-            c = _finite_colour(material.emissiveFactor, "emissiveFactor", source, notes)
+            c = _finite_color(material.emissiveFactor, "emissiveFactor", source, notes)
             if c is not None:
                 out["emissive"] = c
         image = material.baseColorTexture

@@ -107,8 +107,8 @@ def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
-    colour_type = {1: 0, 3: 2, 4: 6}[c]  # greyscale, truecolour, truecolour with alpha
-    header = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
+    color_type = {1: 0, 3: 2, 4: 6}[c]  # greyscale, truecolour, truecolour with alpha
+    header = struct.pack(">IIBBBBB", w, h, 8, color_type, 0, 0, 0)
     return b"".join(
         [
             b"\x89PNG\r\n\x1a\n",
@@ -254,14 +254,14 @@ def _png16_bytes(pixels: np.ndarray) -> bytes:
     11.2.5 (IEND)."""
     h, w = pixels.shape[:2]
     channels = 1 if pixels.ndim == 2 else pixels.shape[2]
-    colour_type = {1: 0, 3: 2, 4: 6}[channels]
+    color_type = {1: 0, 3: 2, 4: 6}[channels]
     rows = pixels.astype(">u2").reshape(h, w * channels)
     raw = np.concatenate([np.zeros((h, 1), np.uint8), rows.view(np.uint8)], axis=1).tobytes()
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
-    ihdr = struct.pack(">IIBBBBB", w, h, 16, colour_type, 0, 0, 0)
+    ihdr = struct.pack(">IIBBBBB", w, h, 16, color_type, 0, 0, 0)
     return (
         b"\x89PNG\r\n\x1a\n"
         + chunk(b"IHDR", ihdr)

@@ -114,9 +114,9 @@ def _probe_pillow(path: Path) -> ImageInfo:
     with _open_pillow(path) as im:
         mode, size, fmt = im.mode, im.size, im.format
     if fmt == "PNG":
-        bits, colour = _png_header(path)
-        channels = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}[colour]
-        if (colour == 3 and mode in ("RGBA", "PA")) or "transparency" in _png_info(path):
+        bits, color = _png_header(path)
+        channels = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}[color]
+        if (color == 3 and mode in ("RGBA", "PA")) or "transparency" in _png_info(path):
             channels = 4
         return ImageInfo(size, channels, 16 if bits == 16 else 8, "srgb", "png")
     channels = {"L": 1, "LA": 2, "RGBA": 4, "PA": 4, "I;16": 1, "I": 1, "F": 1}.get(mode, 3)
@@ -131,8 +131,8 @@ def _png_info(path: Path) -> dict:
 def _png_header(path: Path) -> tuple[int, int]:
     with open(path, "rb") as f:
         head = f.read(33)
-    bits, colour = head[24], head[25]
-    return bits, colour
+    bits, color = head[24], head[25]
+    return bits, color
 
 
 def read(path) -> tuple[np.ndarray, ImageInfo]:
@@ -201,10 +201,10 @@ def _read_png16(path: Path) -> np.ndarray:
     data = path.read_bytes()
     chunks = list(_png_chunks(data))
     ihdr = next(body for kind, body in chunks if kind == b"IHDR")
-    w, h, _bits, colour, _, _, interlace = struct.unpack(">IIBBBBB", ihdr)
+    w, h, _bits, color, _, _, interlace = struct.unpack(">IIBBBBB", ihdr)
     if interlace:
         raise ShadeError(f"{path}: interlaced 16-bit PNGs are not read; save it without interlacing")
-    channels = {0: 1, 2: 3, 4: 2, 6: 4}[colour]
+    channels = {0: 1, 2: 3, 4: 2, 6: 4}[color]
     raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
     stride = w * channels * 2
     if len(raw) < h * (stride + 1):

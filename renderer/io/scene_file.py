@@ -31,7 +31,7 @@ from renderer.scene.textures import WRAP_MODES
 
 # The bounds of renderer.scene.checks, the one place they are written: coordinates within ±1e30,
 # colours, intensities and shininess in [0, 1e6], sides up to 16384.
-COORD_MAX, COLOUR_MAX, MAX_SIZE = checks.COORD_MAX, checks.COLOUR_MAX, checks.MAX_SIZE
+COORD_MAX, COLOR_MAX, MAX_SIZE = checks.COORD_MAX, checks.COLOR_MAX, checks.MAX_SIZE
 MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 MiB
 # ``copies`` places a node many times without a table each: at most as many nodes as the largest scene
 # file could write out (a million), and what they take is estimated before any is made.
@@ -84,7 +84,7 @@ class _Table:
             raise self.error(key, f"expected an integer, got {show(value)}")
         return value
 
-    def vector(self, key: str, default, length: int = 3, colour: bool = False) -> tuple[float, ...]:
+    def vector(self, key: str, default, length: int = 3, color: bool = False) -> tuple[float, ...]:
         """``length`` finite numbers; coordinates within ±1e30, colours within [0, 1e6] (so products
         in the float32 shader cannot overflow to Inf, nor Inf·0 make a NaN)."""
         value = self.raw(key, default)
@@ -95,7 +95,7 @@ class _Table:
             )
         if not ok:
             raise self.error(key, f"expected {length} finite numbers, got {show(value)}")
-        lo, hi = (0.0, COLOUR_MAX) if colour else (-COORD_MAX, COORD_MAX)
+        lo, hi = (0.0, COLOR_MAX) if color else (-COORD_MAX, COORD_MAX)
         if not all(lo <= x <= hi for x in value):
             raise self.error(key, f"each value must be in [{lo:g}, {hi:g}], got {show(list(value))}")
         return tuple(float(x) for x in value)
@@ -197,13 +197,13 @@ def scene_from_dict(data: dict, origin: str, base: Path, confine: Path | None = 
             raise top.error("size", str(exc)) from None
         scene.size = (size[0], size[1])
     scene.model = ShadingModel(top.string("model", scene.model.value, MODELS))
-    scene.background = top.vector("background", scene.background, colour=True)
+    scene.background = top.vector("background", scene.background, color=True)
     rasterizers, modes = list(request.RASTERIZERS), list(request.SCANLINE_MODES)
     scene.rasterizer = Rasterizer(top.string("rasterizer", scene.rasterizer.value, rasterizers))
     scene.scanline_mode = ScanlineMode(top.string("scanline_mode", scene.scanline_mode.value, modes))
     scene.camera = _camera(top.table("camera"), scene.size if top.has("size") else None)
     ambient = top.table("ambient")
-    scene.ambient = ambient.vector("color", scene.ambient, colour=True)
+    scene.ambient = ambient.vector("color", scene.ambient, color=True)
     ambient.done()
     scene.lights = [_light(t) for t in top.array_of_tables("lights")]
     _nodes(top.array_of_tables("nodes"), scene, base, confine)
@@ -277,13 +277,13 @@ def _camera(t: _Table, size: tuple[int, int] | None) -> Camera:
 def _light(t: _Table):
     kind = t.string("type", "point", ["point", "directional"])
     cls = PointLight if kind == "point" else DirectionalLight
-    color = t.vector("color", _default(cls, "color"), colour=True)
+    color = t.vector("color", _default(cls, "color"), color=True)
     # "world" by default, so a scene file written before camera-space lights renders as it did.
     extra = {"space": t.string("space", "world", list(SPACES))}
     if t.has("intensity"):
-        extra["intensity"] = t.number("intensity", 1.0, min_value=0.0, max_value=COLOUR_MAX)
-        if max(color) * extra["intensity"] > COLOUR_MAX:
-            raise t.error("intensity", f"color × intensity must stay within {COLOUR_MAX:g}")
+        extra["intensity"] = t.number("intensity", 1.0, min_value=0.0, max_value=COLOR_MAX)
+        if max(color) * extra["intensity"] > COLOR_MAX:
+            raise t.error("intensity", f"color × intensity must stay within {COLOR_MAX:g}")
     if kind == "point":
         attenuation = t.vector("attenuation", _default(PointLight, "attenuation"))
         if min(attenuation) < 0 or sum(attenuation) <= 0:
@@ -308,11 +308,11 @@ def _material(t: _Table, base: Path) -> tuple[Material, dict]:
     explicit = {key for key in (*_MATERIAL_KEYS, "shininess", "texture", "texture_wrap") if t.has(key)}
     d = Material()
     m = Material(
-        emissive=t.vector("emissive", d.emissive, colour=True),
-        ambient=t.vector("ambient", d.ambient, colour=True),
-        diffuse=t.vector("diffuse", d.diffuse, colour=True),
-        specular=t.vector("specular", d.specular, colour=True),
-        shininess=t.number("shininess", d.shininess, min_value=0.0, max_value=COLOUR_MAX),
+        emissive=t.vector("emissive", d.emissive, color=True),
+        ambient=t.vector("ambient", d.ambient, color=True),
+        diffuse=t.vector("diffuse", d.diffuse, color=True),
+        specular=t.vector("specular", d.specular, color=True),
+        shininess=t.number("shininess", d.shininess, min_value=0.0, max_value=COLOR_MAX),
     )
     wrap = t.string("texture_wrap", "repeat", list(WRAP_MODES))
     texture = t.string("texture", None)
@@ -492,14 +492,19 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
             raise t.error("parent", f"no node named {show(parent)}")
         else:
             nodes[parent].add(nodes[name])
-    # A cycle has no root, so walking up from one of its nodes never ends. Each node is walked at most
-    # once (the walk stops at a node already known to reach a root): linear in the number of nodes.
+    _check_no_cycle(parents, tables[0].origin)
+
+
+def _check_no_cycle(parents: dict, origin: str) -> None:
+    """Refuse a parent cycle. A cycle has no root, so walking up from one of its nodes never ends. Each
+    node is walked at most once (the walk stops at a node already known to reach a root): linear in the
+    number of nodes. ``parents``: node name → (its parent's name or None, its table)."""
     reaches_root: set[str] = set()
-    for name in nodes:
+    for name in parents:
         path, on_path, cur = [], set(), name
         while cur is not None and cur not in reaches_root:
             if cur in on_path:
-                raise ShadeError(f"{tables[0].origin}: nodes: parent cycle through {show(cur)}")
+                raise ShadeError(f"{origin}: nodes: parent cycle through {show(cur)}")
             path.append(cur)
             on_path.add(cur)
             cur = parents[cur][0]

@@ -13,10 +13,10 @@ def font(size: int):
 def text_box(
     lines: list[str],
     size: int = 13,
-    colour: tuple[int, int, int] = (255, 255, 255),
+    color: tuple[int, int, int] = (255, 255, 255),
     background: tuple[int, int, int, int] = (0, 0, 0, 170),
     pad: int = 5,
-    colours: list[tuple[int, int, int]] | None = None,
+    colors: list[tuple[int, int, int]] | None = None,
 ) -> np.ndarray:
     """``lines`` of text on a translucent box: (H, W, 4) uint8. ``colours``: one per line (else
     ``colour``)."""
@@ -28,6 +28,6 @@ def text_box(
     image = Image.new("RGBA", (max(widths) + 2 * pad, height), background)
     draw = ImageDraw.Draw(image)
     for i, line in enumerate(lines):
-        fill = (colours[i] if colours else colour) + (255,)
+        fill = (colors[i] if colors else color) + (255,)
         draw.text((pad, pad + i * step), line, fill=fill, font=f)
     return np.asarray(image, dtype=np.uint8).copy()

@@ -10,7 +10,7 @@ import math
 
 from PIL import Image, ImageDraw, ImageFont
 
-COLOURS = {
+COLORS = {
     "flat": (214, 96, 77),
     "gouraud": (67, 147, 195),
     "gouraud-linear": (146, 197, 222),
@@ -93,12 +93,12 @@ def _panel(
         draw.line([to_px(p[time_key], p[error_key]) for p in front], fill=(0, 0, 0), width=2)
     for p in points:
         px, py = to_px(p[time_key], p[error_key])
-        colour = COLOURS.get(p["variant"], (120, 120, 120))
+        color = COLORS.get(p["variant"], (120, 120, 120))
         r = 4 if p["normals"] != "averaged" else 3
         if p["normals"] == "averaged":
-            draw.rectangle([px - r, py - r, px + r, py + r], outline=colour, width=2)
+            draw.rectangle([px - r, py - r, px + r, py + r], outline=color, width=2)
         else:
-            draw.ellipse([px - r, py - r, px + r, py + r], fill=colour)
+            draw.ellipse([px - r, py - r, px + r, py + r], fill=color)
         if p[front_key]:
             draw.ellipse([px - 7, py - 7, px + 7, py + 7], outline=(0, 0, 0))
 
@@ -128,8 +128,8 @@ def pareto_image(
                 _panel(draw, (i * PANEL_W, j * PANEL_H), title, points, time_key, row)
     font = _font(12)
     x, y = 12, plots_h + 6
-    for name, colour in COLOURS.items():
-        draw.ellipse([x, y + 2, x + 9, y + 11], fill=colour)
+    for name, color in COLORS.items():
+        draw.ellipse([x, y + 2, x + 9, y + 11], fill=color)
         draw.text((x + 14, y), name, fill=(0, 0, 0), font=font)
         x += 24 + int(draw.textlength(name, font=font))
     draw.rectangle([x, y + 2, x + 8, y + 10], outline=(90, 90, 90), width=2)

@@ -8,7 +8,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from renderer.io.text import font
-from renderer.measure.plot import COLOURS
+from renderer.measure.plot import COLORS
 from renderer.measure.profile import Profile
 
 MARGIN_L, MARGIN_R, MARGIN_T = 60, 12, 20
@@ -53,20 +53,42 @@ def profile_plot(
     marks = sorted({round(c.distance, 3) for p in profiles.values() for c in p.crossings})
     for m in marks:
         d.line([px(m), y_top + 1, px(m), y_bottom - 1], fill=(200, 200, 200, 255))
-    # The curves, one colour per model; a break where the line leaves the image.
+    _curves(d, profiles, px, py)
+    _jump_strips(d, profiles, px, (x0, x1, y_bottom), small)
+    # Distance axis and legend.
+    ya = h - AXIS_H + 2
+    d.text((x0, ya), "0", fill=(40, 40, 40, 255), font=small)
+    d.text((x1, ya), f"{length:.0f} px", fill=(40, 40, 40, 255), font=small, anchor="ra")
+    lx = x0 + 80
+    for name in profiles:
+        color = (*COLORS.get(name, (0, 0, 0)), 255)
+        d.line([lx, ya + 6, lx + 14, ya + 6], fill=color, width=3)
+        d.text((lx + 18, ya), name, fill=(40, 40, 40, 255), font=small)
+        lx += 30 + int(d.textlength(name, font=small))
+    d.text((lx + 6, ya), f"{len(marks)} edges crossed (grey)", fill=(90, 90, 90, 255), font=small)
+    return np.asarray(image, dtype=np.uint8).copy()
+
+
+def _curves(d, profiles: dict[str, Profile], px, py) -> None:
+    """The curves, one colour per model; a break where the line leaves the image."""
     for name, p in profiles.items():
-        colour = (*COLOURS.get(name, (0, 0, 0)), 255)
+        color = (*COLORS.get(name, (0, 0, 0)), 255)
         run = []
         for dist, lum in zip(p.distance, p.luminance, strict=True):
             if np.isfinite(lum):
                 run.append((px(float(dist)), py(float(lum))))
             else:
                 if len(run) > 1:
-                    d.line(run, fill=colour, width=2)
+                    d.line(run, fill=color, width=2)
                 run = []
         if len(run) > 1:
-            d.line(run, fill=colour, width=2)
-    # The jump strips: one stem per crossing and model, scaled to the largest jump of that kind.
+            d.line(run, fill=color, width=2)
+
+
+def _jump_strips(d, profiles: dict[str, Profile], px, frame: tuple, small) -> None:
+    """The jump strips below the plot (``frame``: its x0, x1 and bottom): one stem per crossing and
+    model, scaled to the largest jump of that kind."""
+    x0, x1, y_bottom = frame
     names = list(profiles)
     for k, (kind, label) in enumerate((("intensity_jump", "C0 jump"), ("gradient_jump", "C1 jump"))):
         sy0 = y_bottom + 3 + k * STRIP_H
@@ -76,23 +98,11 @@ def profile_plot(
         values = [getattr(c, kind) for p in profiles.values() for c in p.crossings]
         vmax = max([v for v in values if math.isfinite(v)] + [0.0])
         for j, name in enumerate(names):
-            colour = (*COLOURS.get(name, (0, 0, 0)), 255)
+            color = (*COLORS.get(name, (0, 0, 0)), 255)
             for c in profiles[name].crossings:
                 v = getattr(c, kind)
                 if not math.isfinite(v) or vmax <= 0:
                     continue
                 x = px(c.distance) + (j - (len(names) - 1) / 2) * 3  # side by side, not on top
-                d.line([x, sy1, x, sy1 - (sy1 - sy0) * v / vmax], fill=colour, width=2)
+                d.line([x, sy1, x, sy1 - (sy1 - sy0) * v / vmax], fill=color, width=2)
         d.text((x1, sy0 - 1), f"max {_fmt(vmax)}", fill=(90, 90, 90, 255), font=small, anchor="ra")
-    # Distance axis and legend.
-    ya = h - AXIS_H + 2
-    d.text((x0, ya), "0", fill=(40, 40, 40, 255), font=small)
-    d.text((x1, ya), f"{length:.0f} px", fill=(40, 40, 40, 255), font=small, anchor="ra")
-    lx = x0 + 80
-    for name in names:
-        colour = (*COLOURS.get(name, (0, 0, 0)), 255)
-        d.line([lx, ya + 6, lx + 14, ya + 6], fill=colour, width=3)
-        d.text((lx + 18, ya), name, fill=(40, 40, 40, 255), font=small)
-        lx += 30 + int(d.textlength(name, font=small))
-    d.text((lx + 6, ya), f"{len(marks)} edges crossed (grey)", fill=(90, 90, 90, 255), font=small)
-    return np.asarray(image, dtype=np.uint8).copy()

@@ -18,7 +18,7 @@ import numpy as np
 from renderer.errors import ShadeError
 
 COORD_MAX = 1e30
-COLOUR_MAX = 1e6
+COLOR_MAX = 1e6
 MAX_SIZE = 16384  # the WebGPU default for max-texture-dimension-2d; the device's own limit is checked too
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
@@ -126,9 +126,9 @@ def vector(
     return tuple(out)
 
 
-def colour(value, what: str) -> tuple[float, float, float]:
+def color(value, what: str) -> tuple[float, float, float]:
     """Three finite numbers in [0, 1e6] (linear RGB; above 1 is an intensity)."""
-    return vector(value, what, 3, 0.0, COLOUR_MAX, item="channel")
+    return vector(value, what, 3, 0.0, COLOR_MAX, item="channel")
 
 
 def choice(value, what: str, choices: Iterable[str]) -> str:

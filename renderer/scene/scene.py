@@ -230,8 +230,8 @@ class Scene:
             raise ShadeError(f"scene has {len(self.lights)} lights; at most {MAX_LIGHTS} are supported")
         for i, light in enumerate(self.lights):
             validation.check_light(light, f"lights[{i}]")
-        checks.colour(self.ambient, "scene.ambient")
-        checks.colour(self.background, "scene.background")
+        checks.color(self.ambient, "scene.ambient")
+        checks.color(self.background, "scene.background")
         checks.size(self.size, "scene.size")
         if self.model is None:
             raise ShadeError("scene.model must be one of flat, gouraud, phong; got None")

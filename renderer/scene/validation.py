@@ -30,8 +30,8 @@ def check_texture(texture, what: str) -> Texture:
 def check_material(material, what: str) -> Material:
     checks.instance(material, what, Material, "a shade.Material")
     for name in ("emissive", "ambient", "diffuse", "specular"):
-        checks.colour(getattr(material, name), f"{what}.{name}")
-    checks.number(material.shininess, f"{what}.shininess", 0.0, checks.COLOUR_MAX)
+        checks.color(getattr(material, name), f"{what}.{name}")
+    checks.number(material.shininess, f"{what}.shininess", 0.0, checks.COLOR_MAX)
     if material.texture is not None:
         check_texture(material.texture, f"{what}.texture")
     return material
@@ -53,7 +53,7 @@ def check_mesh(mesh, what: str) -> Mesh:
         bad = np.flatnonzero(~np.isfinite(array).all(axis=1))
         if len(bad):
             raise ShadeError(f"{what}.{name}: row {bad[0]} is not finite ({len(bad)} such rows)")
-        top = checks.COLOUR_MAX if name == "colors" else FLOAT32_MAX
+        top = checks.COLOR_MAX if name == "colors" else FLOAT32_MAX
         low = 0.0 if name == "colors" else -FLOAT32_MAX
         out = np.flatnonzero(((array < low) | (array > top)).any(axis=1))
         if len(out):
@@ -68,10 +68,10 @@ def check_light(light, what: str) -> None:
     point = checks.vector(getattr(light, where), f"{what}.{where}")
     if where == "direction" and not any(point):
         raise ShadeError(f"{what}.direction: must be non-zero and within ±1e30")
-    color = checks.colour(light.color, f"{what}.color")
-    intensity = checks.number(light.intensity, f"{what}.intensity", 0.0, checks.COLOUR_MAX)
-    if max(color) * intensity > checks.COLOUR_MAX:
-        raise ShadeError(f"{what}.intensity: color × intensity must stay within {checks.COLOUR_MAX:g}")
+    color = checks.color(light.color, f"{what}.color")
+    intensity = checks.number(light.intensity, f"{what}.intensity", 0.0, checks.COLOR_MAX)
+    if max(color) * intensity > checks.COLOR_MAX:
+        raise ShadeError(f"{what}.intensity: color × intensity must stay within {checks.COLOR_MAX:g}")
     checks.choice(light.space, f"{what}.space", SPACES)
     if isinstance(light, PointLight):
         c = checks.vector(light.attenuation, f"{what}.attenuation", 3, 0.0, checks.COORD_MAX)

@@ -199,13 +199,13 @@ class ShaderVariant:
         """What the vertex stage hands the fragment stage, in location order."""
         out = []
         if self.rule.lit is Stage.VERTEX:
-            colours = ["modulated", "added"] if self.textured else ["colour"]
+            colors = ["modulated", "added"] if self.textured else ["colour"]
             if self.linear:
                 # Screen-space interpolation as colour·w and w, both perspective-correct (see _LINEAR_NOTE).
-                out += [Varying(f"{c}_times_w", "vec3f", "perspective") for c in colours]
+                out += [Varying(f"{c}_times_w", "vec3f", "perspective") for c in colors]
                 out.append(Varying("w", "f32", "perspective"))
             else:
-                out += [Varying(c, "vec3f", self.rule.carried) for c in colours]
+                out += [Varying(c, "vec3f", self.rule.carried) for c in colors]
         if self.rule.lit is Stage.FRAGMENT or self.outputs:
             out += [
                 Varying("rel_position", "vec3f", "perspective"),
@@ -297,8 +297,8 @@ def _vertex_body(variant: ShaderVariant) -> list[str]:
     body += ["let p = rel_position(v.position);", "out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);"]
     if variant.rule.lit is Stage.VERTEX:
         body.append("let lit = vertex_lit(v);")
-        colours = {"modulated": "lit.modulated", "added": "lit.added"} if variant.textured else {}
-        for name, value in (colours or {"colour": "lit.total"}).items():
+        colors = {"modulated": "lit.modulated", "added": "lit.added"} if variant.textured else {}
+        for name, value in (colors or {"colour": "lit.total"}).items():
             if variant.linear:
                 body.append(f"out.{name}_times_w = {value} * out.clip.w;")
             else:

@@ -284,6 +284,12 @@ def run(args) -> int:
         on_result=on_result,
         dashboard=not args.no_dashboard,
     )
+    _report(args, s, out_dir, manifest)
+    return 1 if s.failed else 0
+
+
+def _report(args, s, out_dir: Path, manifest: Path) -> None:
+    """The end of a batch: a note on torn manifest lines, the summary line, the --summary JSON."""
     if s.ignored_lines:
         print(
             f"shade: note: {manifest}: {s.ignored_lines} torn or unreadable line(s) ignored (what they "
@@ -316,4 +322,3 @@ def run(args) -> int:
             "failures": [{"job": j.key, "error": e} for j, e in s.failures],
         }
         write_bytes(args.summary, json.dumps(record, indent=1).encode())
-    return 1 if s.failed else 0

@@ -335,79 +335,86 @@ def _counts(text: str) -> list[int]:
 
 
 def run(args) -> int:
-    if args.bench == "accuracy":
-        return run_accuracy(args)
-    if args.bench == "speed":
-        return run_speed(args)
-    if args.bench == "outputs":
-        from renderer.measure.outputs_accuracy import report
+    return _RUNS.get(args.bench, _run_frame)(args)
 
-        for line in report(args.size):
-            print(line)
-        return 0
-    if args.bench == "batch":
-        return run_batch_bench(args)
-    if args.bench == "flip":
-        from renderer.measure.flip_bench import report as flip_report
 
-        print("\n".join(flip_report(args.rounds)))
-        return 0
-    if args.bench == "views":
-        return run_views_bench(args)
-    if args.bench == "skips":
-        from renderer.measure.bench import bench_skips, format_skip_counts, format_skips, skip_counts
+def _run_outputs(args) -> int:
+    from renderer.measure.outputs_accuracy import report
 
-        print("\n".join(format_skip_counts(skip_counts())))
-        rows = bench_skips(progress=common.progress)
+    for line in report(args.size):
+        print(line)
+    return 0
+
+
+def _run_flip(args) -> int:
+    from renderer.measure.flip_bench import report as flip_report
+
+    print("\n".join(flip_report(args.rounds)))
+    return 0
+
+
+def _run_skips(args) -> int:
+    from renderer.measure.bench import bench_skips, format_skip_counts, format_skips, skip_counts
+
+    print("\n".join(format_skip_counts(skip_counts())))
+    rows = bench_skips(progress=common.progress)
+    common.progress("")
+    print("\n".join(format_skips(rows)))
+    return 0
+
+
+def _run_textures(args) -> int:
+    from renderer.measure.bench import bench_textures, format_textures
+
+    rows = bench_textures(args.size, args.repeats, progress=common.progress)
+    common.progress("")
+    print("\n".join(format_textures(rows, args.size, args.repeats)))
+    return 0
+
+
+def _run_scanline(args) -> int:
+    from renderer.measure import scanline_bench as sb
+
+    if not args.no_coverage:
+        rows = sb.coverage(args.size, common.progress)
         common.progress("")
-        print("\n".join(format_skips(rows)))
-        return 0
-    if args.bench == "textures":
-        from renderer.measure.bench import bench_textures, format_textures
+        print("\n".join(sb.format_coverage(rows, args.size)))
+    rows = sb.speed(args.speed_size, args.repeats, common.progress)
+    common.progress("")
+    print("\n".join(sb.format_speed(rows, args.speed_size, args.repeats)))
+    return 0
 
-        rows = bench_textures(args.size, args.repeats, progress=common.progress)
-        common.progress("")
-        print("\n".join(format_textures(rows, args.size, args.repeats)))
-        return 0
-    if args.bench == "scanline":
-        from renderer.measure import scanline_bench as sb
 
-        if not args.no_coverage:
-            rows = sb.coverage(args.size, common.progress)
-            common.progress("")
-            print("\n".join(sb.format_coverage(rows, args.size)))
-        rows = sb.speed(args.speed_size, args.repeats, common.progress)
-        common.progress("")
-        print("\n".join(sb.format_speed(rows, args.speed_size, args.repeats)))
-        return 0
-    if args.bench == "nodes":
-        from renderer.measure import nodes_bench as nb
+def _run_nodes(args) -> int:
+    from renderer.measure import nodes_bench as nb
 
-        rows, peers = nb.run(
-            args.counts,
-            args.offscreen,
-            args.size,
-            args.rounds,
-            args.frames,
-            common.progress,
-            [] if args.no_peers else args.peers,
-        )
-        common.progress("")
-        print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
-        print("\n".join(peers))
-        if args.profile_nodes:
-            print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
-        return 0
-    if args.bench == "highlights":
-        from renderer.measure.seeing import format_highlight_sweep, highlight_sweep
+    peers = [] if args.no_peers else args.peers
+    rows, peers = nb.run(
+        args.counts, args.offscreen, args.size, args.rounds, args.frames, common.progress, peers
+    )
+    common.progress("")
+    print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
+    print("\n".join(peers))
+    if args.profile_nodes:
+        print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
+    return 0
 
-        print("\n".join(format_highlight_sweep(highlight_sweep())))
-        return 0
-    if args.bench == "claims":
-        from renderer.measure import claims
 
-        print("\n".join(claims.format_figures(claims.figures())))
-        return 0
+def _run_highlights(args) -> int:
+    from renderer.measure.seeing import format_highlight_sweep, highlight_sweep
+
+    print("\n".join(format_highlight_sweep(highlight_sweep())))
+    return 0
+
+
+def _run_claims(args) -> int:
+    from renderer.measure import claims
+
+    print("\n".join(claims.format_figures(claims.figures())))
+    return 0
+
+
+def _run_frame(args) -> int:
     from renderer.measure.bench import bench_frame, format_frame
 
     r = bench_frame(
@@ -546,6 +553,19 @@ def run_speed(args) -> int:
         seed=args.seed, cold_runs=args.cold_runs, inline=not args.quick,
     )  # fmt: skip
     common.progress("")
+    _print_speed(args, result)
+    if args.json:
+        from renderer.io.writer import write_file
+
+        write_file(args.json, json.dumps(result, indent=1).encode("utf-8"), "--json")
+    return 0
+
+
+def _print_speed(args, result: dict) -> None:
+    """The speed bench's report: the machine, the sides, the table, the rounds, the turntable race, the
+    cold starts, peak memory, the peers missing."""
+    from renderer.measure import bench_speed
+
     m = result["machine"]
     print(
         f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; {args.rounds} "
@@ -577,11 +597,6 @@ def run_speed(args) -> int:
     print("peak RSS: " + ", ".join(f"{k} {v:.0f} MiB" for k, v in result["peak_rss_mib"].items()))
     for name in result["missing"]:
         print(f"{name} is not installed (pip install -e '.[peers]'): no {name} figures")
-    if args.json:
-        from renderer.io.writer import write_file
-
-        write_file(args.json, json.dumps(result, indent=1).encode("utf-8"), "--json")
-    return 0
 
 
 def _distributed(workers: int | None, scheduler: str | None, sweep):
@@ -661,3 +676,20 @@ def run_accuracy(args) -> int:
         write_file(args.save_table, paths["json"].read_bytes(), "--save-table")
         print(f"saved the table for --error-budget: use --accuracy-table {args.save_table}")
     return 0
+
+
+# Each bench's runner (the frame bench when none is named), defined above.
+_RUNS = {
+    "accuracy": run_accuracy,
+    "speed": run_speed,
+    "outputs": _run_outputs,
+    "batch": run_batch_bench,
+    "flip": _run_flip,
+    "views": run_views_bench,
+    "skips": _run_skips,
+    "textures": _run_textures,
+    "scanline": _run_scanline,
+    "nodes": _run_nodes,
+    "highlights": _run_highlights,
+    "claims": _run_claims,
+}

@@ -31,13 +31,13 @@ def size(text: str) -> tuple[int, int]:
 def rgb(text: str) -> tuple[float, float, float]:
     """A linear colour: three finite numbers in [0, 1e6], the one rule of scene files and the API
     (renderer.scene.checks), whatever else is asked for (--float-out or not)."""
-    from renderer.scene.checks import COLOUR_MAX
+    from renderer.scene.checks import COLOR_MAX
 
     values = _floats(text)
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"expected R,G,B (three finite numbers), got {text!r}")
-    if not all(0.0 <= v <= COLOUR_MAX for v in values):
-        raise argparse.ArgumentTypeError(f"each channel must be in [0, {COLOUR_MAX:g}], got {text!r}")
+    if not all(0.0 <= v <= COLOR_MAX for v in values):
+        raise argparse.ArgumentTypeError(f"each channel must be in [0, {COLOR_MAX:g}], got {text!r}")
     return values
 
 

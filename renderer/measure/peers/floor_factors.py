@@ -63,7 +63,7 @@ class FloorVariant(WgpuFloor):
         if self.fmt != "rgba8unorm-srgb" or self.depth_format != "depth32float" or not self.reversed_z:
             tex = self.wgpu.TextureUsage
             w, h = self.size
-            self.colour = self.device.create_texture(
+            self.color = self.device.create_texture(
                 label="factors colour",
                 size=(w, h, 1),
                 format=self.fmt,
@@ -72,8 +72,8 @@ class FloorVariant(WgpuFloor):
             self.depth = self.device.create_texture(
                 label="factors depth", size=(w, h, 1), format=self.depth_format, usage=tex.RENDER_ATTACHMENT
             )
-            self.colour_view, self.depth_view = self.colour.create_view(), self.depth.create_view()
-            self.objects += [self.colour, self.depth]
+            self.color_view, self.depth_view = self.color.create_view(), self.depth.create_view()
+            self.objects += [self.color, self.depth]
         if not self.reversed_z:  # the conventional mapping GL uses: near 0, far 1
             w, h = self.size
             camera = camera or workload.camera()
@@ -90,7 +90,7 @@ class FloorVariant(WgpuFloor):
             label="factors pass",
             color_attachments=[
                 {
-                    "view": self.colour_view,
+                    "view": self.color_view,
                     "clear_value": (0, 0, 0, 0),
                     "load_op": "clear",
                     "store_op": "store",
@@ -111,7 +111,7 @@ class FloorVariant(WgpuFloor):
         rp.end()
         extent = (w, h, 1) if self.read else (1, 1, 1)
         encoder.copy_texture_to_buffer(
-            {"texture": self.colour},
+            {"texture": self.color},
             {"buffer": self.readback, "bytes_per_row": self.row, "rows_per_image": extent[1]},
             extent,
         )

@@ -91,11 +91,11 @@ class ModernglNodes:
         translations = np.array([n.translate for n in scene.roots], dtype=np.float64)
         self.translations = translations.astype(np.float32)
         self.centres, self.radius = translations + centre, float(radius)
-        self.colours = np.array([n.material.diffuse for n in scene.roots], dtype=np.float32)
+        self.colors = np.array([n.material.diffuse for n in scene.roots], dtype=np.float32)
         # Python floats for the loop's test and the bytes of its two uniforms: what a loop keeps per object.
         self.rows = [
             (tuple(map(float, c)), t.tobytes(), k.tobytes())
-            for c, t, k in zip(self.centres, self.translations, self.colours, strict=True)
+            for c, t, k in zip(self.centres, self.translations, self.colors, strict=True)
         ]
         vertices = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
         vbo, ibo = ctx.buffer(vertices.tobytes()), ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
@@ -105,10 +105,10 @@ class ModernglNodes:
         else:
             layout = [(vbo, "3f 3f", "position", "normal")]
         self.vao = ctx.vertex_array(prog, layout, ibo)
-        colour = ctx.texture((w, h), 4, dtype="f1", internal_format=GL_SRGB8_ALPHA8)
+        color = ctx.texture((w, h), 4, dtype="f1", internal_format=GL_SRGB8_ALPHA8)
         depth = ctx.depth_renderbuffer((w, h))
-        self.fbo = ctx.framebuffer([colour], depth)
-        self.objects = [self.vao, vbo, ibo, self.instances, self.fbo, colour, depth]
+        self.fbo = ctx.framebuffer([color], depth)
+        self.objects = [self.vao, vbo, ibo, self.instances, self.fbo, color, depth]
         m = scene.camera.clip_from_world(w / h, reversed_z=False)
         self.clip_from_world = m.T.astype("f4").tobytes()
         self.planes = frustum_planes(m)
@@ -130,7 +130,7 @@ class ModernglNodes:
         if self.mode == "instanced":
             c = self.centres
             visible = ((c @ self.planes[:, :3].T + self.planes[:, 3]) >= -self.radius).all(axis=1)
-            data = np.concatenate([self.translations[visible], self.colours[visible]], axis=1)
+            data = np.concatenate([self.translations[visible], self.colors[visible]], axis=1)
             self.instances.write(data.tobytes())
             self.vao.render(instances=int(visible.sum()))
         else:
@@ -139,11 +139,11 @@ class ModernglNodes:
 
     def _loop(self) -> None:
         planes, r, vao = self.plane_rows, -self.radius, self.vao
-        offset, colour = self.prog["offset"], self.prog["colour"]
+        offset, color = self.prog["offset"], self.prog["colour"]
         for (x, y, z), o, k in self.rows:
             if all(a * x + b * y + c * z + d >= r for a, b, c, d in planes):
                 offset.write(o)
-                colour.write(k)
+                color.write(k)
                 vao.render()
 
 

@@ -114,12 +114,12 @@ class ModernglSide:
         self.vao = ctx.vertex_array(prog, [(vbo, fmt, *names)], ibo)
         self.display = spec["readback"] == "display"
         if self.display:
-            colour = ctx.texture((w, h), 4, dtype="f1", internal_format=GL_SRGB8_ALPHA8)
+            color = ctx.texture((w, h), 4, dtype="f1", internal_format=GL_SRGB8_ALPHA8)
         else:
-            colour = ctx.renderbuffer((w, h), 4, dtype="f4")
+            color = ctx.renderbuffer((w, h), 4, dtype="f4")
         depth = ctx.depth_renderbuffer((w, h))
-        self.fbo = ctx.framebuffer([colour], depth)
-        self.objects = [self.vao, vbo, ibo, self.fbo, colour, depth]
+        self.fbo = ctx.framebuffer([color], depth)
+        self.objects = [self.vao, vbo, ibo, self.fbo, color, depth]
         self.set_camera(camera or workload.camera())
         ctx.enable(mgl.DEPTH_TEST)
         if b.closed:

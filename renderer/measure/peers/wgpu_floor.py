@@ -113,18 +113,18 @@ class WgpuFloor:
         self.vbo = device.create_buffer_with_data(label="floor vertices", data=b.vertices, usage=usage.VERTEX)
         self.ibo = device.create_buffer_with_data(label="floor indices", data=b.indices, usage=usage.INDEX)
         tex = wgpu.TextureUsage
-        self.colour = device.create_texture(
+        self.color = device.create_texture(
             label="floor colour", size=(w, h, 1), format=fmt, usage=tex.RENDER_ATTACHMENT | tex.COPY_SRC
         )
         self.depth = device.create_texture(
             label="floor depth", size=(w, h, 1), format="depth32float", usage=tex.RENDER_ATTACHMENT
         )
-        self.colour_view, self.depth_view = self.colour.create_view(), self.depth.create_view()
+        self.color_view, self.depth_view = self.color.create_view(), self.depth.create_view()
         self.row = padded_row(w, self.texel)
         self.readback = device.create_buffer(
             label="floor readback", size=self.row * h, usage=usage.MAP_READ | usage.COPY_DST
         )
-        self.objects = [self.vbo, self.ibo, self.colour, self.depth, self.readback]
+        self.objects = [self.vbo, self.ibo, self.color, self.depth, self.readback]
         self.set_camera(camera or workload.camera())
 
     def set_camera(self, camera) -> None:
@@ -145,7 +145,7 @@ class WgpuFloor:
         encoder = self.device.create_command_encoder(label="floor frame")
         rp = encoder.begin_render_pass(
             label="floor pass",
-            color_attachments=[{"view": self.colour_view, "clear_value": (*workload.BACKGROUND, 0.0),
+            color_attachments=[{"view": self.color_view, "clear_value": (*workload.BACKGROUND, 0.0),
                                 "load_op": "clear", "store_op": "store"}],
             depth_stencil_attachment={"view": self.depth_view, "depth_clear_value": 0.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
@@ -157,7 +157,7 @@ class WgpuFloor:
         rp.draw_indexed(self.count)
         rp.end()
         encoder.copy_texture_to_buffer(
-            {"texture": self.colour},
+            {"texture": self.color},
             {"buffer": self.readback, "bytes_per_row": self.row, "rows_per_image": h},
             (w, h, 1),
         )
