@@ -492,7 +492,8 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
             raise t.error("parent", f"no node named {show(parent)}")
         else:
             nodes[parent].add(nodes[name])
-    _check_no_cycle(parents, tables[0].origin)
+    if parents:
+        _check_no_cycle(parents, tables[0].origin)
 
 
 def _check_no_cycle(parents: dict, origin: str) -> None:
