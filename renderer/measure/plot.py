@@ -88,6 +88,12 @@ def _panel(
         font=small,
         anchor="ma",
     )
+    _points(draw, points, to_px, (time_key, error_key, front_key))
+
+
+def _points(draw: ImageDraw.ImageDraw, points: list[dict], to_px, keys: tuple[str, str, str]) -> None:
+    """The Pareto front's line, then every point (averaged normals a square, ringed on the front)."""
+    time_key, error_key, front_key = keys
     front = sorted((p for p in points if p[front_key]), key=lambda p: p[time_key])
     if len(front) > 1:
         draw.line([to_px(p[time_key], p[error_key]) for p in front], fill=(0, 0, 0), width=2)
