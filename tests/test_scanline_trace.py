@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from renderer.app.stepper import NOT_YET, SCANLINE, Stepper, StepView, cell_colours, picture
+from renderer.app.stepper import NOT_YET, SCANLINE, Stepper, StepView, cell_colors, picture
 from renderer.gpu.offscreen_render import render_array
 from renderer.gpu.scanline_trace import ranked, trace, visible
 from renderer.io.scene_file import load_default_scene
@@ -46,11 +46,11 @@ def test_the_traced_pixels_are_the_renderers_pixels(scene, walks, model, mode):
     shown = np.zeros(SIZE[::-1], bool)
     for row in walk.rows:
         for p in row.pixels:
-            if p.colour is not None:
+            if p.color is not None:
                 shown[row.y, p.x] = True
-                np.testing.assert_array_equal(p.colour, drawn[row.y, p.x, :3])  # bound 0: the same float32
+                np.testing.assert_array_equal(p.color, drawn[row.y, p.x, :3])  # bound 0: the same float32
                 if model == "gouraud":
-                    np.testing.assert_array_equal(p.value, p.colour)  # Gouraud writes I_M itself
+                    np.testing.assert_array_equal(p.value, p.color)  # Gouraud writes I_M itself
     # The pixels the walk wrote are the ones the triangle owns in the frame, and there are some.
     assert shown.sum() > 10
     np.testing.assert_array_equal(shown, walk.owner == walk.key)
@@ -94,7 +94,7 @@ def test_the_walk_follows_the_slide_in_float32(walks, model):
 
 def test_flat_has_one_colour_and_no_increments(walks):
     walk = walks["flat", "incremental"]
-    colours = {tuple(p.colour) for row in walk.rows for p in row.pixels if p.colour is not None}
+    colours = {tuple(p.color) for row in walk.rows for p in row.pixels if p.color is not None}
     assert len(colours) == 1
 
 
@@ -145,7 +145,7 @@ def test_the_picture_shows_the_walk_where_it_is(walks):
     s.next_pixel()
     image, lay = picture(s, (800, 450))
     assert image.shape == (450, 800, 4)
-    colours = cell_colours(s)
+    colours = cell_colors(s)
     checked = {"walked": 0, "not yet": 0}
     for (x, y), colour in colours.items():
         corners = [(x + dx, y + dy) for dx in (0.02, 0.98) for dy in (0.02, 0.98)]
