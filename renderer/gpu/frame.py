@@ -20,7 +20,7 @@ from renderer.gpu.instances import InstanceGroups, Pending
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
-from renderer.scene import transforms
+from renderer.scene import transforms, versions
 from renderer.scene.lights import in_world
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.rasterizer import Rasterizer
@@ -116,19 +116,25 @@ def _plain(v):
     return ("object", id(v))
 
 
-def camera_key(camera) -> tuple:
-    """Everything the projection depends on (every field of the camera), as plain values."""
-    return tuple(_plain(v) for v in vars(camera).values())
+def camera_key(camera):
+    """What changes whenever the projection may (any field of the camera): its rev."""
+    return _rev(camera)
 
 
 def lights_key(scene: Scene) -> tuple:
-    """Everything the Lights block and the frame's override constants depend on."""
-    lights = tuple((type(light).__name__, *map(_plain, vars(light).values())) for light in scene.lights)
-    return _plain(scene.ambient), lights
+    """What changes whenever the Lights block or the frame's override constants may."""
+    return _plain(scene.ambient), tuple(map(_rev, scene.lights))
 
 
 def material_key(material) -> tuple:
     return tuple(_plain(v) for v in vars(material).values())
+
+
+def _rev(obj):
+    """What changes whenever ``obj`` does: its rev (renderer/scene/versions.py), or for an object that is
+    not one of the scene's classes (a renderer driven directly, unvalidated) its values."""
+    rev = obj.__dict__.get("_rev") if hasattr(obj, "__dict__") else None
+    return rev if rev is not None else tuple(_plain(v) for v in vars(obj).values())
 
 
 @dataclass
@@ -145,6 +151,20 @@ class _FrameMemo:
 
 
 @dataclass
+class _Collected:
+    """A slot's last collected frame and what it was collected from: reused whole while the scene's clock
+    (renderer/scene/versions.py) has not moved, the arguments are the same and no block was written
+    since (another scene or view sharing a node would rewrite its blocks)."""
+
+    scene: weakref.ref
+    clock: int
+    key: tuple
+    writes: int
+    frame: Frame
+    stats: FrameStats
+
+
+@dataclass
 class _FrameSlot:
     """One view's u_camera and u_lights blocks, their bind group, and what they were last written from."""
 
@@ -152,6 +172,7 @@ class _FrameSlot:
     lights_buffer: object
     frame_group: object
     memo: _FrameMemo | None = None
+    collected: _Collected | None = None
 
 
 @dataclass
@@ -161,7 +182,7 @@ class _NodeMemo:
 
     content: object  # the mesh's Content it was made for
     world: np.ndarray
-    material: tuple
+    material: object  # the material's rev (versions.py): equal revs, equal values
     index: int  # the node's id output (its place in the drawable order)
     centre: np.ndarray  # bounding sphere in world space
     radius: float
@@ -219,6 +240,7 @@ class Renderer:
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
         self._watched: set[int] = set()
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
+        self._writes = 0  # blocks written so far: a slot's collected frame is reused only while unchanged
         # Per-frame CPU work kept while its inputs are unchanged (a warm frame of a static scene computes
         # no matrix, plane, norm or uniform block): measured with cProfile in the README's Speed section.
         # The frame's part is kept per slot (_FrameSlot.memo).
@@ -258,6 +280,8 @@ class Renderer:
 
     def _release(self, oid: int) -> None:
         self._watched.discard(oid)
+        for slot in self._slots:  # a collected frame may hold the released buffers
+            slot.collected = None
         self._node_memo.pop(oid, None)
         entry = self._nodes.pop(oid, None)
         if entry is not None:
@@ -333,6 +357,7 @@ class Renderer:
             return
         self.device.queue.write_buffer(buffer, 0, data)
         self._written[id(buffer)] = data
+        self._writes += 1
         stats.uniform_bytes += len(data)
         stats.uniform_writes += 1
 
@@ -388,7 +413,7 @@ class Renderer:
         """The node's bounding sphere in world space, winding and constants, redone only when its world
         matrix or material changed since the last frame (then its uniform blocks are due again)."""
         memo = self._node_memo.get(id(node))
-        material = material_key(node.material)
+        material = _rev(node.material)
         content = node.mesh.content  # another mesh, or new arrays: another bounding sphere
         if (
             memo is None
@@ -505,6 +530,43 @@ class Renderer:
         return stats
 
     def _collect(
+        self,
+        scene: Scene,
+        target: Target,
+        model: ShadingModel | None,
+        interpolation: Interpolation | None,
+        viewport: tuple[int, int, int, int],
+        wireframe: bool,
+        stats: FrameStats,
+        slot: _FrameSlot,
+    ) -> Frame:
+        """The frame to draw: the slot's last one when nothing it was made from has changed (O(1): one
+        look at the scene's clock, renderer/scene/versions.py), else collected anew."""
+        key = (
+            model, interpolation, viewport, wireframe, target.color_format, target.sample_count,
+            bool(target.output_views), self.camera_relative, self.reversed_z, self.skip_terms, self.cull,
+        )  # fmt: skip
+        last = slot.collected
+        if (
+            last is not None
+            and last.clock == versions.now()
+            and last.writes == self._writes
+            and last.scene() is scene
+            and last.key == key
+        ):
+            for name in ("draws", "culled", "triangles", "textured_draws", "pipeline_keys"):
+                setattr(stats, name, getattr(last.stats, name))
+            return last.frame
+        slot.collected = None  # what it holds (GPU objects, a frame) is not kept while collecting anew
+        frame = self._collect_all(scene, target, model, interpolation, viewport, wireframe, stats, slot)
+        done = FrameStats(
+            draws=stats.draws, culled=stats.culled, triangles=stats.triangles,
+            textured_draws=stats.textured_draws, pipeline_keys=stats.pipeline_keys,
+        )  # fmt: skip
+        slot.collected = _Collected(weakref.ref(scene), versions.now(), key, self._writes, frame, done)
+        return frame
+
+    def _collect_all(
         self,
         scene: Scene,
         target: Target,

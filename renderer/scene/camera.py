@@ -21,6 +21,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.scene import checks, transforms
+from renderer.scene.versions import Tracked, born
 
 PROJECTIONS = ("perspective", "orthographic")
 
@@ -50,7 +51,7 @@ _DEFAULT_PLACEMENT = {"eye": (0.0, 0.0, 4.0), "target": (0.0, 0.0, 0.0), "up": (
 
 
 @dataclass
-class Camera:
+class Camera(Tracked):
     """A camera: ``eye``/``target``/``up`` place it (or :meth:`from_pose` from a calibration), and one of
     ``fov_y`` (degrees, vertical), the OpenCV intrinsics ``fx, fy, cx, cy`` (pixels of an image of
     ``intrinsics_size``; None: of whatever size is rendered) or ``projection="orthographic"`` with
@@ -77,8 +78,11 @@ class Camera:
     camera_from_world: InitVar[object] = None
 
     def __post_init__(self, camera_from_world) -> None:
-        if camera_from_world is None:
-            return
+        if camera_from_world is not None:
+            self._place(camera_from_world)
+        born(self)
+
+    def _place(self, camera_from_world) -> None:
         placed = [k for k in ("eye", "target", "up") if getattr(self, k) != _DEFAULT_PLACEMENT[k]]
         if placed:
             raise ShadeError(

@@ -11,11 +11,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from renderer.scene.versions import Tracked
+
 SPACES = ("world", "camera")
 
 
 @dataclass
-class PointLight:
+class PointLight(Tracked):
     position: tuple[float, float, float]
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Is (times intensity)
     # fatt = min(1, 1 / (c0 + c1·d + c2·d²)), Foley's attenuation.
@@ -25,7 +27,7 @@ class PointLight:
 
 
 @dataclass
-class DirectionalLight:
+class DirectionalLight(Tracked):
     direction: tuple[float, float, float]  # the direction light travels in; L = −normalize(direction)
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Is (times intensity)
     intensity: float = 1.0  # multiplies color

@@ -5,6 +5,7 @@ from enum import StrEnum
 
 from renderer.errors import ShadeError
 from renderer.scene.textures import Texture
+from renderer.scene.versions import Tracked
 
 
 class ShadingModel(StrEnum):
@@ -40,7 +41,9 @@ class Interpolation(StrEnum):
 
 
 @dataclass
-class Material:
+class Material(Tracked):
+    KIND = "material"
+
     emissive: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ke
     ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ka
     diffuse: tuple[float, float, float] = (0.7, 0.3, 0.2)  # kd

@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.scene import memory
+from renderer.scene import memory, versions
 from renderer.scene import normals as normals_module
 from renderer.scene.content import Content
 from renderer.scene.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
@@ -37,8 +37,9 @@ _OPTIONAL = {"uvs", "colors"}
 
 
 def frozen_array(value, what: str, dtype, columns: int, kinds: str) -> np.ndarray:
-    """``value`` as a read-only C-contiguous (n, columns) array of ``dtype`` (a view when it already is
-    one, else a converted copy), or a one-line ShadeError naming ``what``."""
+    """``value`` as a read-only C-contiguous (n, columns) array of ``dtype`` (the array itself when it
+    already is one and owns its data, made read-only: the caller's later edits in place raise instead of
+    leaving a stale upload; else a read-only copy), or a one-line ShadeError naming ``what``."""
     try:
         array = np.asarray(value)
     except Exception:  # ragged lists, objects NumPy cannot hold
@@ -48,10 +49,7 @@ def frozen_array(value, what: str, dtype, columns: int, kinds: str) -> np.ndarra
         kind = "integers" if kinds == "iu" else "numbers"
         raise ShadeError(f"{what}: expected an (n, {columns}) array of {kind}, got {got}")
     array = np.ascontiguousarray(array, dtype=dtype)
-    if array.flags.writeable:
-        array = array.view()
-        array.flags.writeable = False
-    return array
+    return versions.read_only(array)
 
 
 def _array(value, name: str, field: str, rows: int | None = None) -> np.ndarray:
@@ -70,7 +68,8 @@ def _array(value, name: str, field: str, rows: int | None = None) -> np.ndarray:
 @dataclass
 class Mesh:
     """Vertex positions, unit normals and counter-clockwise faces, with optional texture coordinates and
-    vertex colours. The arrays are read-only (views of what is given, converted to float64 / int64): to
+    vertex colours. The arrays are read-only (what is given, converted to float64 / int64 and frozen, or a
+    frozen copy where someone else may write to its data: versions.read_only): to
     change a mesh, assign a new array (``mesh.positions = mesh.positions * 2``), which drops what was
     derived from the old one and has the renderer upload it again. Contents are checked when a scene is
     validated (``shade.render`` does it): finite values, indices within range."""
@@ -93,6 +92,10 @@ class Mesh:
                 self.__dict__.pop(derived, None)
             object.__setattr__(self, "content", Content())
         object.__setattr__(self, name, value)
+        versions.touch(self, "mesh")
+
+    def __post_init__(self) -> None:
+        versions.born(self)
 
     @classmethod
     def from_arrays(

@@ -6,14 +6,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.scene import checks, transforms, validation
+from renderer.scene import checks, transforms, validation, versions
 from renderer.scene.camera import Camera
 from renderer.scene.lights import MAX_LIGHTS, Light
 from renderer.scene.materials import Interpolation, Material, ShadingModel, as_enum
 from renderer.scene.meshes import Mesh
 from renderer.scene.rasterizer import Rasterizer, ScanlineMode
+from renderer.scene.textures import Texture
 
 _TRANSFORM_FIELDS = frozenset({"translate", "rotate", "scale", "matrix", "parent"})
+
+# Scene fields that are lists of scene objects (edits of them are changes: versions.TrackedList), and
+# fields no frame or check depends on (a counter drawables() keeps, the notes shown to the user).
+_LIST_FIELDS = frozenset({"roots", "lights"})
+_UNTRACKED_FIELDS = frozenset({"world_matrix_updates", "notes"})
 
 _TOKENS = itertools.count()
 _IDENTITY = np.eye(4)
@@ -34,12 +40,20 @@ class Node:
     # A local transform given as a matrix (a glTF node's); replaces translate/rotate/scale when set.
     matrix: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        versions.born(self)
+
     def __setattr__(self, name, value):
         # A changed local transform (or parent) invalidates this node's cached world matrix and, through
-        # the version chain, its subtree's; nothing else is recomputed (Scene.drawables).
+        # the version chain, its subtree's; nothing else is recomputed (Scene.drawables). Any change is
+        # also a tick of the scene's clock (renderer/scene/versions.py): what renderers and validation
+        # look at to redo only what changed.
         if name in _TRANSFORM_FIELDS:
             object.__setattr__(self, "_version", getattr(self, "_version", 0) + 1)
+        value = versions.tracked(value, self) if name == "children" else versions.frozen(value)
         object.__setattr__(self, name, value)
+        # A child's parent or children changing reorders what is drawn: a change of structure.
+        versions.touch(self, "structure" if name in ("parent", "children") else "node")
 
     def add(self, child: "Node") -> "Node":
         child.parent = self
@@ -50,6 +64,32 @@ class Node:
         if self.matrix is not None:
             return self.matrix
         return transforms.trs(self.translate, self.rotate, self.scale)
+
+
+def _normalise(obj, name: str, kind, what: str) -> None:
+    """A field given as a string set to its enum member (only when it changes: setting it is a change)."""
+    value = getattr(obj, name)
+    member = as_enum(kind, value, what)
+    if member is not value:
+        setattr(obj, name, member)
+
+
+def _node_stamp(node: Node) -> tuple | None:
+    """What one node's checks depend on, as revs (versions.py): the node's, its material's and texture's
+    and its mesh's; None (check it) when one of them is not a shade object, which the checks refuse."""
+    mesh, material = node.mesh, node.material
+    if not (isinstance(material, Material) and (mesh is None or isinstance(mesh, Mesh))):
+        return None
+    texture = material.texture
+    if texture is not None and not isinstance(texture, Texture):
+        return None
+    rev = getattr  # the objects are shade's own: each carries _rev from its construction
+    return (
+        node._rev,
+        rev(material, "_rev"),
+        None if texture is None else rev(texture, "_rev"),
+        None if mesh is None else (rev(mesh, "_rev"), mesh.content),
+    )
 
 
 def _check_node(node: Node) -> None:
@@ -69,10 +109,8 @@ def _check_node(node: Node) -> None:
         if np.abs(m).max() > checks.COORD_MAX:
             raise ShadeError(f"{what}: matrix: values must be within ±1e30")
     validation.check_material(node.material, f"{what}: material")
-    if node.model is not None:
-        node.model = as_enum(ShadingModel, node.model, f"{what}: model")
-    if node.interpolation is not None:
-        node.interpolation = as_enum(Interpolation, node.interpolation, f"{what}: interpolation")
+    _normalise(node, "model", ShadingModel, f"{what}: model")
+    _normalise(node, "interpolation", Interpolation, f"{what}: interpolation")
     if node.parent is not None and not isinstance(node.parent, Node):
         raise ShadeError(f"{what}: parent: expected a shade.Node or None, got {type(node.parent).__name__}")
 
@@ -122,6 +160,16 @@ class Scene:
     scanline_mode: ScanlineMode = ScanlineMode.INCREMENTAL
     # How many world matrices drawables() has (re)computed; each frame's FrameStats reports its share.
     world_matrix_updates: int = field(default=0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        versions.born(self)
+
+    def __setattr__(self, name, value):
+        if name in _LIST_FIELDS:
+            value = versions.tracked(value, self)
+        object.__setattr__(self, name, versions.frozen(value))
+        if name not in _UNTRACKED_FIELDS:  # what a frame depends on: a tick of the clock (versions.py)
+            versions.touch(self, "structure" if name in _LIST_FIELDS else "frame")
 
     def add(self, node: Node) -> Node:
         self.roots.append(node)
@@ -175,8 +223,8 @@ class Scene:
         while stack:
             node, parent = stack.pop()
             clone = copy.copy(node)
-            object.__setattr__(clone, "children", [])
-            object.__setattr__(clone, "parent", None)
+            clone.children = []
+            clone.parent = None
             clone.__dict__.pop("_world", None)
             if parent is None:
                 twin.add(clone)
@@ -221,7 +269,13 @@ class Scene:
     def validate(self) -> None:
         """Fail now, in one line naming the field, for anything the GPU would get wrong or a later step
         would trip over (every field of every part: renderer/scene/checks.py and validation.py); models
-        given as strings are normalised ("FLAT" → flat). ``shade.render`` calls it before any GPU work."""
+        given as strings are normalised ("FLAT" → flat). ``shade.render`` calls it before any GPU work.
+
+        Checked once until changed: a scene validated when nothing has changed since (the clock of
+        renderer/scene/versions.py has not moved) is not walked again, and each node, material and mesh
+        is checked again only when it, or (for the world matrix) an ancestor, changed."""
+        if self.__dict__.get("_valid") == versions.now():
+            return
         checks.instance(self.camera, "scene.camera", Camera, "a shade.Camera")
         self.camera.validate()
         if not isinstance(self.lights, list | tuple):
@@ -235,19 +289,28 @@ class Scene:
         checks.size(self.size, "scene.size")
         if self.model is None:
             raise ShadeError("scene.model must be one of flat, gouraud, phong; got None")
-        self.model = as_enum(ShadingModel, self.model, "scene.model")
-        self.rasterizer = as_enum(Rasterizer, self.rasterizer, "rasterizer")
-        self.scanline_mode = as_enum(ScanlineMode, self.scanline_mode, "scanline_mode")
+        _normalise(self, "model", ShadingModel, "scene.model")
+        _normalise(self, "rasterizer", Rasterizer, "rasterizer")
+        _normalise(self, "scanline_mode", ScanlineMode, "scanline_mode")
         if not isinstance(self.roots, list):
             raise ShadeError(f"scene.roots: expected a list of nodes, got {type(self.roots).__name__}")
         for node in self._checked_nodes():
-            _check_node(node)
+            stamp = _node_stamp(node)
+            if stamp is None or node.__dict__.get("_valid") != stamp:
+                _check_node(node)
+                node.__dict__["_valid"] = _node_stamp(node)
         for node, world in self.drawables():
+            # The world matrix's token (drawables' cache) and the mesh's arrays: what these checks read.
+            stamp = (node.__dict__["_world"][2], node.mesh.content)
+            if node.__dict__.get("_world_valid") == stamp:
+                continue
             try:
                 transforms.normal_from_model(world)
             except ShadeError as exc:
                 raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
             check_precision(node.name, node.mesh, world)
+            node.__dict__["_world_valid"] = stamp
+        self.__dict__["_valid"] = versions.now()
 
     def _checked_nodes(self) -> list[Node]:
         """Every node, each reached once: a node reached twice (a cycle, or one node under two parents)

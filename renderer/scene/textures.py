@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from renderer.errors import ShadeError
+from renderer.scene import versions
 from renderer.scene.content import Content
 
 WRAP_MODES = ("repeat", "clamp-to-edge", "mirror-repeat")
@@ -122,10 +123,7 @@ def _frozen_texels(value) -> np.ndarray:
             f"texture.texels: an image of at least 1x1 texels, got {array.shape[1]}x{array.shape[0]}"
         )
     array = np.ascontiguousarray(array)
-    if array.flags.writeable:
-        array = array.view()
-        array.flags.writeable = False
-    return array
+    return versions.read_only(array)
 
 
 @dataclass(eq=False)
@@ -146,6 +144,10 @@ class Texture:
                 self.__dict__.pop(derived, None)
             object.__setattr__(self, "content", Content())
         object.__setattr__(self, name, value)
+        versions.touch(self, "texture")
+
+    def __post_init__(self) -> None:
+        versions.born(self)
 
     @property
     def size(self) -> tuple[int, int]:
