@@ -240,8 +240,9 @@ def test_bench_frame_profile_names_where_a_frame_goes():
     r = shade("bench", "frame", "--subdivisions", "1", "--size", "32x32", "--repeats", "5", "--profile")
     assert r.returncode == 0, r.stderr
     assert "cProfile of 5 warm frames" in r.stdout
-    # The renderer's own stages and the readback are in the report, counted once per frame.
-    for name in ("frame.py", "(render)", "(_collect)", "(_encode)", "readback.py"):
+    # The renderer's own stages and the readback are in the report, counted once per frame (collecting
+    # a static frame is one look at the scene's clock: too cheap to be among the costliest).
+    for name in ("frame.py", "(render)", "(_encode)", "readback.py"):
         assert name in r.stdout, name
     assert " 5 " in next(ln for ln in r.stdout.splitlines() if "(render)" in ln)
 

@@ -170,11 +170,13 @@ def test_random_changes_draw_what_a_fresh_renderer_draws(device, steps):
 # --- what a static frame and a small change cost, counted ----------------------------------------------
 
 
-def test_a_static_frame_collects_nothing_and_one_moved_node_writes_one_block(device, monkeypatch):
+@pytest.mark.parametrize("instancing", [True, False])
+def test_a_static_frame_collects_nothing_and_k_changed_nodes_cost_k(device, monkeypatch, instancing):
     scene = Scene(camera=Camera(eye=(0.0, 0.0, 30.0)), lights=[PointLight((0.0, 0.0, 30.0))])
     for i in range(50):
         scene.add(Node(f"n{i}", BALL, translate=(i % 10 * 2.5 - 11, i // 10 * 2.5 - 5, 0.0)))
-    renderer, target = Renderer(device), Offscreen(device, SIZE)
+    renderer, target = Renderer(device, instancing=instancing), Offscreen(device, SIZE)
+    block = (uniforms.INSTANCE if instancing else uniforms.MODEL).size  # one node's bytes
     renderer.render(scene, target.target)
     walked = []
     real = Renderer._node_memo_for
@@ -183,8 +185,28 @@ def test_a_static_frame_collects_nothing_and_one_moved_node_writes_one_block(dev
     assert (static.draws, static.uniform_writes, len(walked)) == (50, 0, 0)  # not one node looked at
     scene.roots[7].translate = (0.5, 0.5, 0.0)
     moved = renderer.render(scene, target.target)
-    assert (moved.uniform_writes, moved.uniform_bytes) == (1, uniforms.MODEL.size)
-    assert moved.draws == 50 and moved.world_matrices == 1
+    assert (moved.uniform_writes, moved.uniform_bytes) == (1, block)
+    assert (moved.draws, moved.world_matrices, len(walked)) == (50, 1, 1)  # that node alone looked at
+    shared = Material(diffuse=(0.1, 0.2, 0.9))
+    for i in (3, 4, 5):
+        scene.roots[i].material = shared
+    renderer.render(scene, target.target)
+    walked.clear()
+    shared.diffuse = (0.9, 0.2, 0.1)
+    recoloured = renderer.render(scene, target.target)
+    assert (recoloured.uniform_writes, len(walked)) == (3, 3)  # the material's three nodes
+    walked.clear()
+    scene.roots[9].translate = (500.0, 0.0, 0.0)  # out of view: culled (on the GPU, in a group)
+    gone = renderer.render(scene, target.target)
+    image = target.read()
+    if instancing:  # the group keeps it and the cull pass drops it: still one block written
+        assert (gone.uniform_writes, len(walked), renderer.gpu_visible()) == (1, 1, 49)
+    else:  # culled on the CPU: the draw list changes, so the frame is collected whole
+        assert (gone.draws, gone.culled) == (49, 1)
+    fresh = Renderer(device, instancing=instancing)
+    again = fresh.render(scene, target.target)
+    assert (again.draws, again.culled, again.draw_calls) == (gone.draws, gone.culled, gone.draw_calls)
+    assert image.tobytes() == target.read().tobytes()
 
 
 # --- validation: once until changed, never weaker -------------------------------------------------------

@@ -14,6 +14,7 @@ import wgpu
 
 from renderer.errors import ShadeError
 from renderer.gpu.bundles import Bundles, record_draws
+from renderer.gpu.changes import Collected, Entry, affected
 from renderer.gpu.cull import Culling
 from renderer.gpu.frame_pass import begin_frame_pass
 from renderer.gpu.instances import InstanceGroups, Pending
@@ -151,20 +152,6 @@ class _FrameMemo:
 
 
 @dataclass
-class _Collected:
-    """A slot's last collected frame and what it was collected from: reused whole while the scene's clock
-    (renderer/scene/versions.py) has not moved, the arguments are the same and no block was written
-    since (another scene or view sharing a node would rewrite its blocks)."""
-
-    scene: weakref.ref
-    clock: int
-    key: tuple
-    writes: int
-    frame: Frame
-    stats: FrameStats
-
-
-@dataclass
 class _FrameSlot:
     """One view's u_camera and u_lights blocks, their bind group, and what they were last written from."""
 
@@ -172,7 +159,7 @@ class _FrameSlot:
     lights_buffer: object
     frame_group: object
     memo: _FrameMemo | None = None
-    collected: _Collected | None = None
+    collected: Collected | None = None
 
 
 @dataclass
@@ -189,6 +176,13 @@ class _NodeMemo:
     culling: tuple[str, str]  # (cull mode, front face) were the mesh closed and culling on
     constants: dict
     written: bool = False  # its uniform blocks written (only once it is drawn: a culled node gets none)
+
+
+# What a reused (or patched) frame reports as its last full collect did: its draws are the same.
+_REUSED_STATS = (
+    "draws", "culled", "triangles", "textured_draws", "pipeline_keys", "draw_calls", "instanced_draws",
+    "instanced_nodes", "gpu_tested",
+)  # fmt: skip
 
 
 def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
@@ -541,30 +535,91 @@ class Renderer:
         slot: _FrameSlot,
     ) -> Frame:
         """The frame to draw: the slot's last one when nothing it was made from has changed (O(1): one
-        look at the scene's clock, renderer/scene/versions.py), else collected anew."""
+        look at the scene's clock, renderer/scene/versions.py); that one with the blocks of the changed
+        drawables written again when the change log names only some and their draws stay (O(k)); else
+        collected anew."""
         key = (
             model, interpolation, viewport, wireframe, target.color_format, target.sample_count,
             bool(target.output_views), self.camera_relative, self.reversed_z, self.skip_terms, self.cull,
+            self.instancing, self.culling is not None,
         )  # fmt: skip
         last = slot.collected
-        if (
-            last is not None
-            and last.clock == versions.now()
-            and last.writes == self._writes
-            and last.scene() is scene
-            and last.key == key
-        ):
-            for name in ("draws", "culled", "triangles", "textured_draws", "pipeline_keys"):
-                setattr(stats, name, getattr(last.stats, name))
-            return last.frame
+        if last is not None and last.writes == self._writes and last.scene() is scene and last.key == key:
+            if last.clock == versions.now():
+                return self._reused(last, stats, slot)
+            changes = versions.changes_since(last.clock)
+            todo = None if changes is None or wireframe else affected(last, changes)
+            if todo is not None and self._patch(last, todo, scene, target, model, interpolation, stats, slot):
+                return self._reused(last, stats, slot)
         slot.collected = None  # what it holds (GPU objects, a frame) is not kept while collecting anew
-        frame = self._collect_all(scene, target, model, interpolation, viewport, wireframe, stats, slot)
-        done = FrameStats(
-            draws=stats.draws, culled=stats.culled, triangles=stats.triangles,
-            textured_draws=stats.textured_draws, pipeline_keys=stats.pipeline_keys,
+        frame, entries = self._collect_all(
+            scene, target, model, interpolation, viewport, wireframe, stats, slot
+        )
+        done = FrameStats(**{name: getattr(stats, name) for name in _REUSED_STATS})
+        collected = Collected(
+            weakref.ref(scene), versions.now(), key, self._writes, frame, done, entries,
+            frozenset(map(id, scene.roots)),
         )  # fmt: skip
-        slot.collected = _Collected(weakref.ref(scene), versions.now(), key, self._writes, frame, done)
+        for i, entry in enumerate(entries):
+            collected.register(i, entry.node())
+        slot.collected = collected
         return frame
+
+    def _reused(self, last: Collected, stats: FrameStats, slot: _FrameSlot) -> Frame:
+        """The slot's collected frame again, its counts in ``stats`` (nothing else made or written)."""
+        last.clock, last.writes = versions.now(), self._writes
+        for name in _REUSED_STATS:
+            setattr(stats, name, getattr(last.stats, name))
+        if slot is self._slots[0]:
+            self._last_cull_groups = last.frame.cull_groups
+        return last.frame
+
+    def _patch(
+        self, last: Collected, todo: set[int], scene, target, model, interpolation, stats, slot
+    ) -> bool:
+        """Write the blocks of the drawables ``todo`` again (a node's own, or its member block of an
+        instanced draw), every draw kept as it is; False when one of them changes its batch (pipeline,
+        mesh, texture) or goes into or out of view on the CPU: then the whole frame is collected. (A
+        group culled on the GPU keeps all its members: the cull pass tests the new block.)"""
+        frame, updates = slot.memo, scene.world_matrix_updates
+        for i in sorted(todo):
+            entry = last.entries[i]
+            node = entry.node()
+            world = scene.world_of(node) if node is not None else None
+            if world is None:
+                return False
+            memo = self._node_memo_for(node, world, i)
+            visible = entry.gpu or not self.cull or self._visible(memo, frame.origin, frame.planes)
+            if visible != (entry.batch is not None):
+                return False
+            if visible:
+                pending = self._pending(node, world, i, memo, scene, target, model, interpolation, frame)
+                if pending.batch_key() != entry.batch:
+                    return False
+                if entry.grouped:
+                    where = (id(slot), entry.batch, entry.position)
+                    if not self.instances.rewrite(*where, pending, self.camera_relative, stats):
+                        return False
+                elif not memo.written:
+                    self._write_node(node, world, i, stats)
+                    memo.written = True
+            last.register(i, node)
+        stats.world_matrices = scene.world_matrix_updates - updates
+        return True
+
+    def _pending(self, node, world, index, memo, scene, target, model, interpolation, frame) -> Pending:
+        """A node's pipeline key and texture: what batches it (gpu/instances.py)."""
+        # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
+        # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
+        texture = self.texture_of(node)
+        shader = variant(
+            model or node.model or scene.model,
+            interpolation or node.interpolation,
+            texture is not None,
+            bool(target.output_views),
+        )
+        key = self._pipeline_key(node, shader, target, memo, frame.constants)
+        return Pending(node, world, index, memo, key, texture)
 
     def _collect_all(
         self,
@@ -576,31 +631,21 @@ class Renderer:
         wireframe: bool,
         stats: FrameStats,
         slot: _FrameSlot,
-    ) -> Frame:
+    ) -> tuple[Frame, list[Entry]]:
         """Decide what to draw and get it onto the GPU: cull, write changed uniforms, fetch or build
-        each draw's pipeline and buffers. Nothing is encoded yet."""
+        each draw's pipeline and buffers. Nothing is encoded yet. Also returns, per drawable, where it
+        is drawn (what a later frame patches)."""
         updates = scene.world_matrix_updates
         frame = self._frame_state(scene, (viewport[2], viewport[3]), stats, slot)
-        planes, frame_constants = frame.planes, frame.constants
         created = self.pipelines.created
-        pending: list[Pending] = []
         if wireframe and target.output_views:
             raise ShadeError("the wireframe overlay cannot be drawn with depth/normal/id outputs")
         # A node's id is its index here, culled or not, so ids do not depend on the view.
-        for index, (node, world) in enumerate(scene.drawables()):
-            memo = self._node_memo_for(node, world, index)
-            # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
-            # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
-            texture = self.texture_of(node)
-            textured = texture is not None
-            shader = variant(
-                model or node.model or scene.model,
-                interpolation or node.interpolation,
-                textured,
-                bool(target.output_views),
-            )
-            key = self._pipeline_key(node, shader, target, memo, frame_constants)
-            pending.append(Pending(node, world, index, memo, key, texture))
+        pending = [
+            self._pending(node, world, index, self._node_memo_for(node, world, index), scene, target,
+                          model, interpolation, frame)
+            for index, (node, world) in enumerate(scene.drawables())
+        ]  # fmt: skip
         # The wireframe overlay reads each node's own u_model: such a frame is drawn node by node.
         grouped = self.instancing and not wireframe
         draws, drawn, keys, culled = self._batch(pending, slot, frame, stats, grouped)
@@ -617,10 +662,28 @@ class Renderer:
         result = Frame(draws, lines, viewport, scene.background, slot.frame_group, None, culled, id(slot))
         if culled:
             write = lambda buffer, block: self._write(buffer, block, stats)  # noqa: E731
-            result.cull_frame_group = self.culling.frame_group(slot, planes, write)
+            result.cull_frame_group = self.culling.frame_group(slot, frame.planes, write)
         if slot is self._slots[0]:
             self._last_cull_groups = culled
-        return result
+        return result, self._placed(pending, grouped)
+
+    def _placed(self, pending: list[Pending], grouped: bool) -> list[Entry]:
+        """Per drawable, where ``_batch`` drew it (the same batching, the same order): its batch key
+        (None: culled on the CPU), its place in the batch, whether the batch is one instanced draw and
+        whether that draw is culled on the GPU (all its members stay in it)."""
+        batches: dict[tuple, list[Pending]] = {}
+        for p in pending:
+            batches.setdefault(p.batch_key(), []).append(p)
+        entries: list[Entry] = [None] * len(pending)
+        for batch_key, batch in batches.items():
+            instanced = grouped and self.instances.fits(len(batch))
+            gpu = instanced and self.culling is not None
+            for position, p in enumerate(batch):
+                shown = gpu or p.visible
+                entries[p.index] = Entry(
+                    weakref.ref(p.node), batch_key if shown else None, position, instanced, gpu
+                )
+        return entries
 
     def _batch(self, pending: list[Pending], slot, frame: _FrameMemo, stats: FrameStats, grouped: bool):
         """The draw calls of the frame's nodes: one instanced draw per batch of nodes sharing a mesh, a

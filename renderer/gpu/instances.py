@@ -149,6 +149,23 @@ class InstanceGroups:
             stats.uniform_bytes += data.nbytes
             stats.uniform_writes += 1
 
+    def rewrite(self, slot: int, key: tuple, position: int, p: Pending, camera_relative: bool, stats) -> bool:
+        """Write one member's block again where its memo changed (a frame where only some nodes changed:
+        frame.py's ``_patch``, which keeps the draws); False when the group is not the one that member
+        was drawn in (collect the frame whole)."""
+        group = self._groups.get((slot, key))
+        if group is None or position >= len(group.nodes) or group.nodes[position] != id(p.node):
+            return False
+        if group.memos[position] is not p.memo:
+            data = np.empty(1, dtype=uniforms.INSTANCE.dtype)
+            sphere = (p.memo.centre, p.memo.radius)
+            data[0] = uniforms.pack_instance(p.world, p.node.material, p.index, sphere, camera_relative)
+            self.device.queue.write_buffer(group.blocks, position * INSTANCE_BYTES, data.tobytes())
+            group.memos[position] = p.memo
+            stats.uniform_bytes += data.nbytes
+            stats.uniform_writes += 1
+        return True
+
     def visible(self, groups: list[Group]) -> int:
         """How many members of these GPU-culled groups their last cull pass kept: read back now, so
         it waits for the frame that wrote them (call it when the count is wanted, not every frame)."""

@@ -209,6 +209,27 @@ class Scene:
             stack.extend((child, world, token) for child in reversed(node.children))
         return out
 
+    def world_of(self, node: Node) -> np.ndarray | None:
+        """``node``'s world matrix as ``drawables()`` gives it, recomputed only if the node changed, when
+        its parent's is current (no ancestor changed since the last ``drawables()``); None when that is
+        not known (the parent never walked, or the tree and the parent links disagree): walk it all."""
+        parent = node.parent
+        if parent is None:
+            world_from_parent, token = _IDENTITY, -1
+        else:
+            cached = parent.__dict__.get("_world")
+            if cached is None or not any(child is node for child in parent.children):
+                return None
+            world_from_parent, token = cached[1], cached[2]
+        key = (token, node._version)
+        cached = node.__dict__.get("_world")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        world = world_from_parent @ node.parent_from_model()
+        object.__setattr__(node, "_world", (key, world, next(_TOKENS)))
+        self.world_matrix_updates += 1
+        return world
+
     def copy(self) -> "Scene":
         """A copy with its own node tree (nodes copied, meshes and materials shared), made without
         recursion so any depth of hierarchy copies."""
