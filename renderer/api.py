@@ -30,7 +30,7 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.io import outputs as kinds
 from renderer.io.request import CREASE_DEGREES, CameraOptions, Request, check_pixel_centres
-from renderer.scene import checks
+from renderer.scene import checks, versions
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.framing import frame
@@ -159,6 +159,7 @@ def _owned(scene: Scene) -> Scene:
     shared no more): meshes and textures are shallow copies, so their read-only arrays, derived values
     and GPU uploads are shared, and assigning a new array changes that copy alone. Objects shared inside
     the scene stay shared (one copy each)."""
+    valid = scene.__dict__.get("_valid") == versions.now()  # validated, and nothing changed since
     twin = scene.copy()  # its own nodes, camera, lights and notes
     copies: dict[int, object] = {}
 
@@ -180,6 +181,8 @@ def _owned(scene: Scene) -> Scene:
     for node in twin.walk():
         object.__setattr__(node, "mesh", own(node.mesh))
         object.__setattr__(node, "material", own(node.material))
+    if valid:  # equal values throughout: valid as its original (Scene.validate need not walk it again)
+        twin.__dict__["_valid"] = versions.now()
     return twin
 
 

@@ -1,6 +1,7 @@
 """The command line as a user meets it: outputs, options, and one-line errors with no traceback."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -215,6 +216,9 @@ def test_bench_nodes_prints_the_table_and_the_profile():
     # draws, calls, culled, writes: each grid is one instanced draw
     assert rows["4"][-4:] == ["4", "1", "0", "0"] and rows["9"][-4:] == ["9", "1", "0", "0"]
     assert "static frame, 9 nodes, cProfile of 10 frames (0 uniform writes in the last)" in r.stdout
+    # A node moved before each frame: one block written per frame (change detection leaves only that).
+    moved = next(ln for ln in r.stdout.splitlines() if ln.startswith("one node moved"))
+    assert re.search(r"uniform \(writes, bytes\) per frame: \(1, \d+\)$", moved), moved
     assert "peers: not run (--no-peers)" in r.stdout
 
 

@@ -252,3 +252,20 @@ def test_a_bad_value_set_after_a_first_render_is_still_refused(spoil, message):
     spoil(node)
     with pytest.raises(ShadeError, match=message):
         shade.render(scene, SIZE)
+
+
+@pytest.mark.parametrize(
+    "spoil, message",
+    [
+        (lambda n: setattr(n, "scale", (1.0, 0.0, 1.0)), r"node 'n13': transform is singular"),
+        (lambda n: setattr(n, "translate", (1e20, 0.0, 0.0)), r"node 'n13': .* beyond the GPU's position"),
+    ],
+)
+def test_many_world_matrices_checked_at_once_name_the_first_bad_node(spoil, message):
+    scene = Scene()
+    for i in range(40):
+        scene.add(Node(f"n{i}", BALL, translate=(float(i), 0.0, 0.0)))
+    spoil(scene.roots[13])  # before any validation: all 40 are checked in one batch
+    spoil(scene.roots[27])
+    with pytest.raises(ShadeError, match=message):
+        scene.validate()

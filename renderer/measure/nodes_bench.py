@@ -213,10 +213,10 @@ def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: in
 
 def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
     """cProfile of ``frames`` static frames of ``n`` visible nodes: Python time per node per frame in
-    shade's own functions (renderer/) and in wgpu-py's, and the costliest functions."""
+    shade's own functions (renderer/, and the three of them that take most) and in wgpu-py's, and the
+    costliest functions; then ``frames`` frames with one node moved before each: Python time per frame
+    and what each wrote (one node's block is what change detection should leave to write)."""
     import cProfile
-    import io
-    import pstats
 
     case = _Case(f"{n}", n, 0, size)
     case.frame()
@@ -226,37 +226,66 @@ def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
     for _ in range(frames):
         stats, _ = case.frame()
     profiler.disable()
+    out = _split(profiler, frames * n)
+    out.update(nodes=n, frames=frames, uniform_writes=stats.uniform_writes)
+    node = case.scene.roots[n // 2]
+    x, y, z = node.translate
+    moved = cProfile.Profile()
+    writes = []
+    for i in range(frames):
+        node.translate = (x + 0.01 * (i % 2 + 1), y, z)
+        moved.enable()
+        stats, _ = case.frame()
+        moved.disable()
+        writes.append((stats.uniform_writes, stats.uniform_bytes))
+    out["moved"] = _split(moved, frames)
+    out["moved_writes"] = writes
+    return out
+
+
+def _split(profiler, per: int) -> dict:
+    """A profile's Python time per ``per`` (µs): all of it but lock waits (the readback waiting for the
+    GPU), shade's own functions (and their three costliest), wgpu-py's; the top 12 by own time."""
+    import io
+    import pstats
+
     p = pstats.Stats(profiler)
     own = wgpu = wait = 0.0
+    shade: list[tuple[float, str]] = []
     for (filename, _, name), (_, _, tottime, _, _) in p.stats.items():
         if "/renderer/" in filename:
             own += tottime
+            shade.append((tottime, f"{filename.rsplit('/', 1)[-1]}:{name}"))
         elif "/wgpu/" in filename:
             wgpu += tottime
         elif "acquire" in name:  # waiting on a lock: the readback waiting for the GPU, not Python work
             wait += tottime
-    out = io.StringIO()
-    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(12)
-    per = 1e6 / (frames * n)
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(12)
+    scale = 1e6 / per
     return {
-        "nodes": n,
-        "frames": frames,
-        "uniform_writes": stats.uniform_writes,
-        "own_us_per_node": own * per,
-        "wgpu_us_per_node": wgpu * per,
-        "total_us_per_node": (p.total_tt - wait) * per,
-        "wait_us_per_node": wait * per,
-        "top": out.getvalue(),
+        "own_us": own * scale,
+        "wgpu_us": wgpu * scale,
+        "total_us": (p.total_tt - wait) * scale,
+        "wait_us": wait * scale,
+        "own_top": [(t * scale, name) for t, name in sorted(shade, reverse=True)[:3]],
+        "top": text.getvalue(),
     }
 
 
 def format_profile(p: dict) -> list[str]:
+    top = ", ".join(f"{name} {us:.1f}" for us, name in p["own_top"])
+    m = p["moved"]
+    writes = sorted(set(p["moved_writes"]))
     return [
         f"static frame, {p['nodes']:,} nodes, cProfile of {p['frames']} frames "
         f"({p['uniform_writes']} uniform writes in the last): Python time per node per frame "
-        f"{p['total_us_per_node']:.1f} µs, of which "
-        f"shade's own functions {p['own_us_per_node']:.1f} µs and wgpu-py's {p['wgpu_us_per_node']:.1f} µs "
-        f"(waits on the GPU, {p['wait_us_per_node']:.1f} µs, left out; under cProfile, which inflates "
+        f"{p['total_us']:.1f} µs, of which shade's own functions {p['own_us']:.1f} µs "
+        f"(the most: {top}) and wgpu-py's {p['wgpu_us']:.1f} µs "
+        f"(waits on the GPU, {p['wait_us']:.1f} µs, left out; under cProfile, which inflates "
         "call-heavy code)",
+        f"one node moved before each of {p['frames']} frames: Python time per frame {m['total_us']:.0f} µs "
+        f"(shade's {m['own_us']:.0f}, wgpu-py's {m['wgpu_us']:.0f}); uniform (writes, bytes) per frame: "
+        f"{', '.join(f'({w}, {b})' for w, b in writes)}",
         p["top"].rstrip(),
     ]

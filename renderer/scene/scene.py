@@ -48,12 +48,16 @@ class Node:
         # the version chain, its subtree's; nothing else is recomputed (Scene.drawables). Any change is
         # also a tick of the scene's clock (renderer/scene/versions.py): what renderers and validation
         # look at to redo only what changed.
+        d = self.__dict__  # a Node has no descriptors: its fields live in its __dict__
         if name in _TRANSFORM_FIELDS:
-            object.__setattr__(self, "_version", getattr(self, "_version", 0) + 1)
-        value = versions.tracked(value, self) if name == "children" else versions.frozen(value)
-        object.__setattr__(self, name, value)
-        # A child's parent or children changing reorders what is drawn: a change of structure.
-        versions.touch(self, "structure" if name in ("parent", "children") else "node")
+            d["_version"] = d.get("_version", 0) + 1
+        if name == "children":
+            value = versions.tracked(value, self)
+        elif isinstance(value, np.ndarray):
+            value = versions.read_only(value)
+        d[name] = value
+        if "_rev" in d:  # constructed: a change. A parent or children changing reorders what is drawn.
+            versions.touch(self, "structure" if name in ("parent", "children") else "node")
 
     def add(self, child: "Node") -> "Node":
         child.parent = self
@@ -138,6 +142,40 @@ def check_precision(name: str, mesh: Mesh, world_from_model: np.ndarray) -> None
             f"position precision (about {distance * PAIR_RESOLUTION:.2g} there); move it nearer the origin "
             "or scale it up"
         )
+
+
+def _check_world(node: Node, world: np.ndarray) -> None:
+    """One drawable's world matrix: invertible (its normals defined) and within the GPU's precision."""
+    try:
+        transforms.normal_from_model(world)
+    except ShadeError as exc:
+        raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
+    check_precision(node.name, node.mesh, world)
+
+
+def _check_worlds(due: list[tuple[Node, np.ndarray, object]]) -> None:
+    """``_check_world`` for many drawables at once: the same tests on stacked matrices (LAPACK per
+    matrix, as one at a time), and each drawable that fails or comes within a hair of a bound checked
+    on its own, in order, so the error is the one a node-by-node check gives."""
+    if len(due) < 8:
+        for node, world, _ in due:
+            _check_world(node, world)
+        return
+    worlds = np.stack([world for _, world, _ in due])
+    linear = worlds[:, :3, :3]
+    det = np.abs(np.linalg.det(linear))
+    spheres = [node.mesh.bounding_sphere for node, _, _ in due]
+    centres = np.stack([c for c, _ in spheres])
+    radii = np.array([r for _, r in spheres])
+    where = np.einsum("nij,nj->ni", linear, centres) + worlds[:, :3, 3]
+    distance = np.abs(where).max(axis=1)
+    size = 2.0 * radii * np.linalg.norm(linear, ord=2, axis=(1, 2))
+    hair = 1.0 + 1e-6
+    suspect = ~(np.isfinite(det) & (det >= 1e-300 * hair))
+    suspect |= ~(size >= distance * PAIR_RESOLUTION * PRECISION_MARGIN * hair)
+    for i in np.flatnonzero(suspect):
+        node, world, _ = due[i]
+        _check_world(node, world)
 
 
 @dataclass(eq=False)
@@ -320,16 +358,14 @@ class Scene:
             if stamp is None or node.__dict__.get("_valid") != stamp:
                 _check_node(node)
                 node.__dict__["_valid"] = _node_stamp(node)
+        # The world matrix's token (drawables' cache) and the mesh's arrays: what the world checks read.
+        due = []
         for node, world in self.drawables():
-            # The world matrix's token (drawables' cache) and the mesh's arrays: what these checks read.
             stamp = (node.__dict__["_world"][2], node.mesh.content)
-            if node.__dict__.get("_world_valid") == stamp:
-                continue
-            try:
-                transforms.normal_from_model(world)
-            except ShadeError as exc:
-                raise ShadeError(f"node {node.name[:80]!r}: {exc}") from None
-            check_precision(node.name, node.mesh, world)
+            if node.__dict__.get("_world_valid") != stamp:
+                due.append((node, world, stamp))
+        _check_worlds(due)
+        for node, _, stamp in due:
             node.__dict__["_world_valid"] = stamp
         self.__dict__["_valid"] = versions.now()
 
