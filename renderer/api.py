@@ -182,7 +182,7 @@ def _owned(scene: Scene) -> Scene:
         object.__setattr__(node, "mesh", own(node.mesh))
         object.__setattr__(node, "material", own(node.material))
     if valid:  # equal values throughout: valid as its original (Scene.validate need not walk it again)
-        twin.__dict__["_valid"] = versions.now()
+        twin.mark_valid()
     return twin
 
 

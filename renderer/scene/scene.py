@@ -369,6 +369,14 @@ class Scene:
             node.__dict__["_world_valid"] = stamp
         self.__dict__["_valid"] = versions.now()
 
+    def mark_valid(self) -> None:
+        """Record this scene as ``validate`` would after passing, without checking: for a faithful copy
+        of a scene that has just passed (renderer/api.py's owned copy of a cached load), whose nodes are
+        new objects with equal values."""
+        for node in self.walk():
+            node.__dict__["_valid"] = _node_stamp(node)
+        self.__dict__["_valid"] = versions.now()
+
     def _checked_nodes(self) -> list[Node]:
         """Every node, each reached once: a node reached twice (a cycle, or one node under two parents)
         is refused, since walking it would never end or draw it twice."""
