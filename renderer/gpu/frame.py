@@ -134,7 +134,7 @@ def material_key(material) -> tuple:
 def _rev(obj):
     """What changes whenever ``obj`` does: its rev (renderer/scene/versions.py), or for an object that is
     not one of the scene's classes (a renderer driven directly, unvalidated) its values."""
-    rev = obj.__dict__.get("_rev") if hasattr(obj, "__dict__") else None
+    rev = getattr(obj, "_rev", None)
     return rev if rev is not None else tuple(_plain(v) for v in vars(obj).values())
 
 

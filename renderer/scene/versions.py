@@ -43,18 +43,17 @@ def now() -> int:
 def born(obj) -> None:
     """Stamp a newly made object (not logged: nothing can have cached it yet)."""
     CLOCK.now += 1
-    obj.__dict__["_rev"] = CLOCK.now
+    object.__setattr__(obj, "_rev", CLOCK.now)
 
 
 def touch(obj, kind: str) -> None:
     """Record that ``obj`` changed (``kind``: "node", "material", "mesh", "texture", "frame" for what every
     node depends on: the scene, camera and lights, or "structure": which nodes there are, in what order)."""
-    d = obj.__dict__
-    if "_rev" not in d:  # still being constructed
+    if getattr(obj, "_rev", None) is None:  # still being constructed
         return
     clock = CLOCK
     clock.now += 1
-    d["_rev"] = clock.now
+    object.__setattr__(obj, "_rev", clock.now)
     if len(clock.log) >= LOG_LIMIT:
         clock.base = clock.log[-1][0]
         clock.log.clear()
@@ -156,8 +155,10 @@ def tracked(value, owner):
 
 class Tracked:
     """A dataclass base whose every attribute set after construction is a change of ``KIND`` (and whose
-    arrays are stored frozen): materials ("material"), the camera and lights ("frame")."""
+    arrays are stored frozen): materials ("material"), the camera and lights ("frame"). The rev lives in
+    a slot, not in ``vars()``: ``Camera(**vars(camera))`` still works."""
 
+    __slots__ = ("__weakref__", "_rev")
     KIND = "frame"
 
     def __post_init__(self) -> None:
