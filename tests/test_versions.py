@@ -225,9 +225,16 @@ def test_a_shared_mesh_is_scanned_once_and_a_static_scene_is_not_walked_again(mo
     assert (len(scans), len(nodes)) == (1, 200)
     scene.validate()
     assert (len(scans), len(nodes)) == (1, 200)  # nothing changed: not walked
+    walks = []
+    real_walk = Scene._checked_nodes
+    monkeypatch.setattr(Scene, "_checked_nodes", lambda self: walks.append(1) or real_walk(self))
     scene.roots[3].material.shininess = 2.0
+    scene.roots[5].translate = (5.0, 1.0, 0.0)
     scene.validate()
-    assert (len(scans), len(nodes)) == (1, 201)  # only the changed node's checks again
+    assert (len(scans), len(nodes), len(walks)) == (1, 202, 0)  # those two nodes again, no walk
+    scene.roots.append(Node("more", mesh))
+    scene.validate()
+    assert len(walks) == 1  # a change of structure: the whole scene walked (its stamps skip the rest)
 
 
 @pytest.mark.parametrize(

@@ -6,9 +6,7 @@ camera, a light, the scene's fields, which nodes there are) asks for the whole f
 import weakref
 from dataclasses import dataclass, field
 
-# How far up a node's parents are followed to learn whether it belongs to the scene (a cycle or a tree
-# deeper than this is treated as belonging: the whole frame is collected, which is never wrong).
-_MAX_DEPTH = 10_000
+from renderer.scene.scene import belongs
 
 
 @dataclass
@@ -77,15 +75,6 @@ def affected(last: Collected, changes: list) -> set[int] | None:
             if obj.children or obj.mesh is None:  # a subtree moved, or it is no longer drawn
                 return None
             out.add(i)
-        elif _in_scene(obj, last.roots):  # in the scene, not drawn: it may be now, or its subtree moved
+        elif belongs(obj, last.roots):  # in the scene, not drawn: it may be now, or its subtree moved
             return None
     return out
-
-
-def _in_scene(node, roots: frozenset[int]) -> bool:
-    for _ in range(_MAX_DEPTH):
-        parent = getattr(node, "parent", None)
-        if parent is None:
-            return id(node) in roots
-        node = parent
-    return True

@@ -124,6 +124,17 @@ def _check_node(node: Node) -> None:
 DISPLAY_PNG: list = []
 
 
+def belongs(node, roots: frozenset[int], depth: int = 10_000) -> bool:
+    """Whether ``node`` hangs under one of ``roots`` (their id()s), following its parents (a cycle or a
+    deeper tree counts as belonging: the caller then does the work for the whole scene, never wrong)."""
+    for _ in range(depth):
+        parent = getattr(node, "parent", None)
+        if parent is None:
+            return id(node) in roots
+        node = parent
+    return True
+
+
 # A world position travels to the GPU as a float32 high + low pair, good to about 2^-48 of its magnitude;
 # a mesh must be at least 1e4 times that large (a tenth of a pixel at 16384 pixels across) to keep its
 # shape. Beyond that an image would be silently wrong, so it is refused.
@@ -333,8 +344,86 @@ class Scene:
         Checked once until changed: a scene validated when nothing has changed since (the clock of
         renderer/scene/versions.py has not moved) is not walked again, and each node, material and mesh
         is checked again only when it, or (for the world matrix) an ancestor, changed."""
-        if self.__dict__.get("_valid") == versions.now():
+        valid = self.__dict__.get("_valid")
+        if valid == versions.now():
             return
+        if valid is not None and self._validate_changes(valid):
+            self.__dict__["_valid"] = versions.now()
+            return
+        self._check_fields()
+        parts: dict[int, Node] = {}  # id(mesh, material, texture) → the first node using it
+        for node in self._checked_nodes():
+            stamp = _node_stamp(node)
+            if stamp is None or node.__dict__.get("_valid") != stamp:
+                _check_node(node)
+                node.__dict__["_valid"] = _node_stamp(node)
+            for part in (node.mesh, node.material, node.material.texture):
+                if part is not None:
+                    parts.setdefault(id(part), node)
+        # The world matrix's token (drawables' cache) and the mesh's arrays: what the world checks read.
+        due = []
+        for node, world in self.drawables():
+            stamp = (node.__dict__["_world"][2], node.mesh.content)
+            if node.__dict__.get("_world_valid") != stamp:
+                due.append((node, world, stamp))
+        _check_worlds(due)
+        for node, _, stamp in due:
+            node.__dict__["_world_valid"] = stamp
+        # Whose roots these are: a copy (copy.copy shares this dict's values) must not use them.
+        self.__dict__["_parts"] = (id(self), frozenset(map(id, self.roots)), parts)
+        self.__dict__["_valid"] = versions.now()
+
+    def _validate_changes(self, since: int) -> bool:
+        """``validate`` of only what changed since the clock read ``since``, when the change log names
+        only some nodes, materials and textures of this scene (and fields of the scene, its camera or
+        lights, which are few): True when they pass. False to walk everything: any other change, or a
+        check failing (the walk then raises the error node-by-node order gives)."""
+        changes, parts = versions.changes_since(since), self.__dict__.get("_parts")
+        if changes is None or parts is None or parts[0] != id(self):
+            return False
+        _, roots, users = parts
+        nodes: dict[int, Node] = {}
+        fields = False
+        for obj, kind in changes:
+            if obj is None:  # gone: if it was part of this scene, removing it changed the structure
+                continue
+            if kind == "structure":
+                return False
+            if kind == "frame":
+                fields = True
+            elif kind == "node" and belongs(obj, roots):
+                if obj.children:  # a subtree's world matrices: walk it all
+                    return False
+                nodes[id(obj)] = obj
+            elif kind in ("material", "texture") and id(obj) in users:
+                node = users[id(obj)]
+                material = node.material
+                if material is not obj and getattr(material, "texture", None) is not obj:
+                    return False
+                nodes[id(node)] = node  # its checks read the material's (and texture's) values
+            elif kind == "mesh" and id(obj) in users:  # every node using it: walk it all
+                return False
+        try:
+            if fields:
+                self._check_fields()
+            for node in nodes.values():
+                _check_node(node)
+                node.__dict__["_valid"] = _node_stamp(node)
+                for part in (node.mesh, node.material, node.material.texture):  # what it uses now
+                    if part is not None:
+                        users.setdefault(id(part), node)
+                world = self.world_of(node) if node.mesh is not None else None
+                if node.mesh is not None and world is None:
+                    return False
+                if world is not None:
+                    _check_world(node, world)
+                    node.__dict__["_world_valid"] = (node.__dict__["_world"][2], node.mesh.content)
+        except ShadeError:
+            return False
+        return True
+
+    def _check_fields(self) -> None:
+        """The scene's own fields, its camera and lights (validate's part that is not per node)."""
         checks.instance(self.camera, "scene.camera", Camera, "a shade.Camera")
         self.camera.validate()
         if not isinstance(self.lights, list | tuple):
@@ -353,21 +442,6 @@ class Scene:
         _normalise(self, "scanline_mode", ScanlineMode, "scanline_mode")
         if not isinstance(self.roots, list):
             raise ShadeError(f"scene.roots: expected a list of nodes, got {type(self.roots).__name__}")
-        for node in self._checked_nodes():
-            stamp = _node_stamp(node)
-            if stamp is None or node.__dict__.get("_valid") != stamp:
-                _check_node(node)
-                node.__dict__["_valid"] = _node_stamp(node)
-        # The world matrix's token (drawables' cache) and the mesh's arrays: what the world checks read.
-        due = []
-        for node, world in self.drawables():
-            stamp = (node.__dict__["_world"][2], node.mesh.content)
-            if node.__dict__.get("_world_valid") != stamp:
-                due.append((node, world, stamp))
-        _check_worlds(due)
-        for node, _, stamp in due:
-            node.__dict__["_world_valid"] = stamp
-        self.__dict__["_valid"] = versions.now()
 
     def mark_valid(self) -> None:
         """Record this scene as ``validate`` would after passing, without checking: for a faithful copy
