@@ -37,9 +37,10 @@ MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 Mi
 # file could write out (a million), and what they take is estimated before any is made.
 MAX_COPIES = 1_000_000
 # Bytes one copied node takes in this process (its Node, Material, transform tuples and the name; the
-# mesh is shared): tracemalloc over 100,000 copies measured a peak of 1.1 KiB each, rounded up for
-# the renderer's per-node uniforms and draw records made at the first frame.
-NODE_BYTES = 4096
+# mesh is shared): tracemalloc over 100,000 copies measured a peak of 1.1 KiB each at load, but loading
+# and rendering 100,000 copies grew the process by 873 MiB (about 9 KiB a copy: the load cache's own
+# copy, the renderer's memos, change records and instance blocks), so the estimate is 10 KiB.
+NODE_BYTES = 10 * 1024
 
 
 class _Table:
