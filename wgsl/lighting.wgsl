@@ -42,10 +42,20 @@ fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
 // Phong frame at 1,280 triangles, 512² (`shade bench speed`'s workload, the two alternated).
 override FINITE_INPUTS: bool = false;
 
+// Set per node where the renderer has bounded every V and L its fragments meet to lengths between 1e-11
+// and 1e11, from the node's bounding sphere, the eye, the near plane and the lights
+// (renderer/shading/specialize.py, reach_constants): |v|² is then a normal float, so v/|v| needs neither
+// the division by the largest component nor the zero test. It rounds differently from the prescaled
+// path in the last bits (docs/floor-vs-moderngl.md: the measured difference against the float64 oracle).
+override BOUNDED_REACH: bool = false;
+
 // A unit vector along v, or fallback where v is zero (or, without FINITE_INPUTS, not finite).
 fn unit(v: vec3f, fallback: vec3f) -> vec3f {
     if !FINITE_INPUTS {
         return safe_normalize(v, fallback);
+    }
+    if BOUNDED_REACH {
+        return v * inverseSqrt(dot(v, v));
     }
     let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
     return select(fallback, normalize(v / m), m > 0.0);

@@ -149,6 +149,7 @@ class _FrameMemo:
     origin: np.ndarray
     planes: np.ndarray
     constants: dict
+    reach: specialize.Reach | None  # what bounds V and L (with skip_terms)
 
 
 @dataclass
@@ -176,6 +177,8 @@ class _NodeMemo:
     culling: tuple[str, str]  # (cull mode, front face) were the mesh closed and culling on
     constants: dict
     written: bool = False  # its uniform blocks written (only once it is drawn: a culled node gets none)
+    reach: specialize.Reach | None = None  # the frame's reach that reach_constants were worked out for
+    reach_constants: dict | None = None
 
 
 # What a reused (or patched) frame reports as its last full collect did: its draws are the same.
@@ -382,6 +385,7 @@ class Renderer:
             origin=self._origin(scene),
             planes=frustum_planes(clip_from_rel),
             constants=specialize.frame_constants(scene) if self.skip_terms else {},
+            reach=specialize.frame_reach(scene) if self.skip_terms else None,
         )
         return slot.memo
 
@@ -444,9 +448,14 @@ class Renderer:
         return WHITE if mesh.colors is not None else None
 
     def _pipeline_key(
-        self, node, shader: ShaderVariant, target, memo: _NodeMemo, frame_constants
+        self, node, shader: ShaderVariant, target, memo: _NodeMemo, frame: _FrameMemo
     ) -> PipelineKey:
-        constants = {**frame_constants, **memo.constants} if self.skip_terms else {}
+        constants = {}
+        if self.skip_terms:
+            if memo.reach is not frame.reach:  # the camera or the lights moved, or the node did
+                memo.reach = frame.reach
+                memo.reach_constants = specialize.reach_constants(frame.reach, memo.centre, memo.radius)
+            constants = {**frame.constants, **memo.constants, **memo.reach_constants}
         cull, front = memo.culling if self.cull and node.mesh.closed else ("none", "ccw")
         return PipelineKey(
             shader, target.color_format, target.sample_count, self.reversed_z,
@@ -618,7 +627,7 @@ class Renderer:
             texture is not None,
             bool(target.output_views),
         )
-        key = self._pipeline_key(node, shader, target, memo, frame.constants)
+        key = self._pipeline_key(node, shader, target, memo, frame)
         return Pending(node, world, index, memo, key, texture)
 
     def _collect_all(

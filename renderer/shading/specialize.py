@@ -2,11 +2,16 @@
 ``wgsl/lighting.wgsl``, worked out from the scene graph (no GPU). A term is switched off only where it is
 exactly zero (or its factor exactly one), so a specialised pipeline draws the same image. The values a
 shader variant always sets (FINITE_INPUTS, FINITE_ALPHA) are declared with it: renderer/shading/variants.py.
+One value is not a term left out: BOUNDED_REACH (reach_constants) picks the shorter unit-vector code where
+the renderer has bounded the lengths it meets, which rounds differently in the last bits.
 """
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from renderer.scene.lights import DirectionalLight, PointLight
+from renderer.scene.lights import DirectionalLight, PointLight, in_world
 from renderer.scene.materials import Material
 from renderer.scene.scene import Scene
 
@@ -27,6 +32,54 @@ def node_constants(material: Material) -> dict[str, float]:
         "HAS_EMISSIVE": float(any(c != 0.0 for c in material.emissive)),
         "HAS_SPECULAR": float(any(c != 0.0 for c in material.specular)),
     }
+
+
+# Between these lengths |v|² of a float32 vector is a normal float (1e-30 … 1e30, far inside 1.2e-38 …
+# 3.4e38), so v · inverseSqrt(|v|²) is exact to float32 rounding; the margin of 1e4 on each side takes up
+# how far float32 positions and their interpolation may be from the float64 bounds worked out here.
+SHORTEST, LONGEST = 1e-11, 1e11
+
+
+@dataclass(frozen=True)
+class Reach:
+    """What bounds the lengths of a frame's V = E − P and L: the eye, the near plane (every drawn
+    fragment lies at least that far in front of the eye), each point light's world position and each
+    directional light's direction length."""
+
+    eye: tuple[float, float, float]
+    near: float
+    points: tuple[tuple[float, float, float], ...]
+    directions: tuple[float, ...]
+
+
+def frame_reach(scene: Scene) -> Reach:
+    lights = in_world(scene.lights, scene.camera)
+    return Reach(
+        eye=tuple(float(x) for x in scene.camera.eye),
+        near=float(scene.camera.near),
+        points=tuple(
+            tuple(float(x) for x in light.position) for light in lights if isinstance(light, PointLight)
+        ),
+        directions=tuple(
+            math.hypot(*light.direction) for light in lights if isinstance(light, DirectionalLight)
+        ),
+    )
+
+
+def reach_constants(reach: Reach, centre, radius: float) -> dict[str, float]:
+    """BOUNDED_REACH of a node whose vertices lie in the world-space sphere (``centre``, ``radius``): 1
+    where every V and L of its fragments (points of that sphere, in front of the near plane) is between
+    SHORTEST and LONGEST long. A light inside the sphere, an eye on the surface or a far-flung scene keep
+    the prescaled path."""
+    c = tuple(float(x) for x in centre)
+    to_eye = math.dist(c, reach.eye)
+    shortest = max(to_eye - radius, reach.near)
+    longest = to_eye + radius
+    for point in reach.points:
+        to_light = math.dist(c, point)
+        shortest, longest = min(shortest, to_light - radius), max(longest, to_light + radius)
+    lengths = (shortest, longest, *reach.directions)
+    return {"BOUNDED_REACH": float(all(SHORTEST <= x <= LONGEST for x in lengths))}
 
 
 def culling(closed: bool, world_from_model: np.ndarray) -> tuple[str, str]:

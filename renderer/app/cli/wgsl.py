@@ -79,5 +79,5 @@ def header(variant, display: bool) -> str:
             f"// vertex buffer {slot} ({buffer['step_mode']}, stride {buffer['array_stride']}): {attributes}"
         )
     lines.append(f"// override constants the variant fixes{' on a display target' * display}: {constants}")
-    lines.append("// (the scene's own: specialize.frame_constants and node_constants)")
+    lines.append("// (the scene's own: specialize.frame_constants, node_constants and reach_constants)")
     return "\n".join(lines) + "\n\n"
