@@ -237,3 +237,29 @@ def test_bench_skips_counts_are_the_frame_stats():
     )
     flat = rows["flat buffers of 81,920 triangles: vertices (mesh's, naive 3 per triangle)"]
     assert flat == "82,000 (40,962, 245,760)"
+
+
+def test_white_lights_and_positive_shininess_skip_a_factor_of_one_and_a_test_changing_no_bit(
+    device, target, monkeypatch
+):
+    from renderer.shading import specialize
+
+    scene = Scene(camera=Camera(eye=(0.0, 0.0, 3.2)), lights=[PointLight((3.0, 3.0, 3.0))])
+    scene.add(Node("ball", build_shape("icosphere", {"subdivisions": 3}), material=Material(shininess=32.0)))
+    stats, special = _frame(Renderer(device), scene, target, model=ShadingModel.PHONG)
+    c = dict(stats.pipeline_keys[0].constants)
+    assert c["WHITE_LIGHTS"] == 1 and c["POSITIVE_SHININESS"] == 1
+    frame, node = specialize.frame_constants, specialize.node_constants
+    monkeypatch.setattr(specialize, "frame_constants", lambda s: {**frame(s), "WHITE_LIGHTS": 0.0})
+    monkeypatch.setattr(specialize, "node_constants", lambda m: {**node(m), "POSITIVE_SHININESS": 0.0})
+    stats, full = _frame(Renderer(device), scene, target, model=ShadingModel.PHONG)
+    c = dict(stats.pipeline_keys[0].constants)
+    assert c["WHITE_LIGHTS"] == 0 and c["POSITIVE_SHININESS"] == 0
+    np.testing.assert_array_equal(special, full)
+    # Where they do not hold, they stay off: a coloured or dimmed light, n = 0.
+    monkeypatch.undo()
+    scene.lights = [PointLight((3.0, 3.0, 3.0), intensity=0.5)]
+    assert specialize.frame_constants(scene)["WHITE_LIGHTS"] == 0
+    scene.lights = [PointLight((3.0, 3.0, 3.0), color=(1.0, 0.9, 1.0))]
+    assert specialize.frame_constants(scene)["WHITE_LIGHTS"] == 0
+    assert specialize.node_constants(Material(shininess=0.0))["POSITIVE_SHININESS"] == 0

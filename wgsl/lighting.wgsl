@@ -80,6 +80,8 @@ override HAS_ATTENUATION: bool = true;  // false: every point light has (c0, c1,
 override HAS_POINT_LIGHTS: bool = true;
 override HAS_DIRECTIONAL_LIGHTS: bool = true;
 override LIGHT_COUNT: u32 = 0u;  // > 0: a fixed loop bound the compiler can unroll; 0: read u_lights
+override WHITE_LIGHTS: bool = false;  // true: every light's Is is exactly (1, 1, 1): fatt·Is = fatt
+override POSITIVE_SHININESS: bool = false;  // true: n > 0 for this node, so no 0⁰ case
 
 struct Lit {
     modulated: vec3f,  // Ia·ka + Σ fatt·Is·kd·max(N·L, 0)
@@ -142,12 +144,17 @@ fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
         var specular_part = vec3f(0.0);
         if HAS_SPECULAR && n_dot_l > 0.0 {
             let h = unit_short(l + v, n);  // L = −V: H undefined, take N
-            // 0⁰ is defined as 1 (pow(0, 0) is 0 on lavapipe at run time).
-            let specular = select(pow(max(dot(n, h), 0.0), shininess), 1.0, shininess == 0.0);
+            var specular = pow(max(dot(n, h), 0.0), shininess);
+            if !POSITIVE_SHININESS {
+                specular = select(specular, 1.0, shininess == 0.0);  // 0⁰ is 1 (pow(0, 0) is 0 on lavapipe)
+            }
             specular_part = u_material.specular.rgb * specular;
             reflected += specular_part;
         }
-        let intensity = fatt * light.color.rgb;
+        var intensity = vec3f(fatt);
+        if !WHITE_LIGHTS {
+            intensity *= light.color.rgb;
+        }
         colour += intensity * reflected;
         modulated += intensity * diffuse;
         added += intensity * specular_part;

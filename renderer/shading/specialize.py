@@ -24,6 +24,10 @@ def frame_constants(scene: Scene) -> dict[str, float]:
         "HAS_ATTENUATION": float(any(tuple(light.attenuation) != (1.0, 0.0, 0.0) for light in points)),
         # A fixed light count lets the compiler unroll the loop; 0 lights would mean "read u_lights".
         "LIGHT_COUNT": float(len(scene.lights)) if scene.lights else 0.0,
+        # Is as the shader gets it (intensity folded into color): multiplying by exactly 1 changes no bit.
+        "WHITE_LIGHTS": float(
+            all(tuple(light.color) == (1.0, 1.0, 1.0) for light in in_world(scene.lights, scene.camera))
+        ),
     }
 
 
@@ -31,6 +35,8 @@ def node_constants(material: Material) -> dict[str, float]:
     return {
         "HAS_EMISSIVE": float(any(c != 0.0 for c in material.emissive)),
         "HAS_SPECULAR": float(any(c != 0.0 for c in material.specular)),
+        # n > 0: the 0⁰ = 1 test always picks pow's value.
+        "POSITIVE_SHININESS": float(material.shininess > 0.0),
     }
 
 
