@@ -5,7 +5,7 @@ gate), back faces culled (the mesh is closed, as shade culls), depth-tested, int
 read back as 8-bit RGBA each frame (shade's display readback). Two ways, the spec's ``mode``:
 
 - ``loop``: per object, a frustum test of its bounding sphere in Python (the planes and the test of
-  shade's ``frame_planes``/``_visible``), then one uniform write (its translation and colour) and one
+  shade's ``frustum_planes``/``_visible``), then one uniform write (its translation and colour) and one
   draw: the plain per-object loop a Python renderer writes;
 - ``instanced``: the same test on every sphere at once (NumPy), the visible ones' translation and colour
   written to a per-instance vertex buffer, one instanced draw.
