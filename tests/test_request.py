@@ -149,7 +149,10 @@ def test_prepare_changes_nothing_it_is_not_asked_to_and_never_the_callers_scene(
     assert Request().prepare(scene) is scene  # nothing asked: the scene itself (its GPU caches kept)
     eye = (0.0, 1.0, 6.0)
     prepared = Request(camera=CameraOptions(fov=30.0, eye=eye), background=(0.1, 0.2, 0.3)).prepare(scene)
-    assert prepared is not scene and prepared.roots is scene.roots
+    # A shallow copy: the very nodes (and so their GPU caches) are shared; the list holding them is the
+    # copy's own (a scene's roots are a TrackedList tied to that scene, renderer/scene/versions.py).
+    assert prepared is not scene and len(prepared.roots) == len(scene.roots)
+    assert all(a is b for a, b in zip(prepared.roots, scene.roots, strict=True))
     assert (
         prepared.camera.fov_y == 30.0
         and prepared.camera.eye == eye
