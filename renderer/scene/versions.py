@@ -11,8 +11,9 @@ walking the scene (at most ``LOG_LIMIT`` entries are kept; an older reader is to
 What counts as a change: an attribute set, and an edit of a tracked list (``scene.roots``,
 ``node.children``, ``scene.lights``: ``TrackedList``). In-place edits of arrays are refused instead:
 mesh and texture arrays are read-only (meshes.py, textures.py), and an array given for a small field
-(a translate, a matrix, a colour, a camera vector) is stored as a read-only copy (``frozen``), so editing
-the caller's array later changes nothing, and editing the stored one raises NumPy's read-only error.
+(a translate, a matrix, a colour, a camera vector) goes through ``frozen``: made read-only itself when it
+owns its data (the caller's array: a later edit of it raises NumPy's read-only error instead of leaving a
+stale image), else stored as a read-only copy (a view's base is someone else's to write).
 """
 
 import bisect
