@@ -129,12 +129,12 @@ class Batches:
         table[-1] = (vertex, triangle, 0, 0)
         raster = uniforms.RASTER.zeros()
         raster["counts"] = (len(members), triangle, vertex, batch.index_word)
-        data = blocks.tobytes() + table.tobytes() + raster.tobytes()
+        parts = (blocks.tobytes(), table.tobytes(), raster.tobytes())
+        data = b"".join(parts)
         if data != batch.written:
             queue = self.device.queue
-            queue.write_buffer(batch.instances, 0, blocks.tobytes())
-            queue.write_buffer(batch.table, 0, table.tobytes())
-            queue.write_buffer(batch.raster, 0, raster.tobytes())
+            for buffer, part in zip((batch.instances, batch.table, batch.raster), parts, strict=True):
+                queue.write_buffer(buffer, 0, part)
             batch.written = data
 
     def _watch(self, owner) -> None:
