@@ -17,11 +17,13 @@ class FakeSide:
         self.specs.append(spec)
         self.round = -1
 
-    def time(self, frames):
+    def times(self, frames):
+        """Wall ms per frame, and CPU ms: a tenth of the wall time, unmoved by a busy round (the CPU a
+        side itself spends does not grow when other jobs take the cores)."""
         self.round += 1
         self.log.append(self.name)
         slow = 3.0 if self.round in self.busy else 1.0
-        return [self.ms * slow] * frames
+        return [self.ms * slow] * frames, [self.ms / 10] * frames
 
     def image(self):
         return np.zeros((4, 4, 4), np.uint8)
@@ -45,6 +47,9 @@ def test_rounds_are_shuffled_and_ratios_taken_round_by_round():
     m = r["sides"]["moderngl"]
     assert m["round_ratios"] == [0.5] * 8 and m["ratio"] == 0.5
     assert r["sides"]["shade"]["round_ms"][2] == 6.0
+    # CPU time is timed and paired apart from the wall time, with the same rounds.
+    assert r["sides"]["shade"]["cpu_round_ms"] == [0.2] * 8 and r["sides"]["shade"]["cpu_median_ms"] == 0.2
+    assert m["cpu_round_ratios"] == [0.5] * 8 and m["cpu_ratio"] == 0.5
     assert m["same_picture"] == 1.0
     orders = [tuple(log[i : i + 2]) for i in range(0, len(log), 2)]
     assert len(orders) == 8 and len(set(orders)) == 2  # both orders occur: shuffled, not fixed
@@ -78,3 +83,31 @@ def test_the_workload_is_the_scene_shade_draws():
     np.testing.assert_array_equal(b.indices, mesh.faces)
     assert scene.camera.eye == workload.EYE and scene.lights[0].position == workload.LIGHT_POSITION
     assert not workload.buffers({**bench_speed.FIXED, "model": "flat", "readback": "float"}).closed
+
+
+def test_cpu_ratios_are_paired_round_by_round_and_their_median_reported():
+    """A side whose CPU time drifts from round to round: each round's ratio pairs shade's round with the
+    peer's same round, and the figure is their median (not the ratio of the two sides' medians)."""
+
+    class Drifting:
+        def __init__(self, cpu):
+            self.cpu, self.round = cpu, -1
+
+        def setup(self, spec):
+            pass
+
+        def times(self, frames):
+            self.round += 1
+            return [1.0] * frames, [self.cpu[self.round]] * frames
+
+        def image(self):
+            return np.zeros((4, 4, 4), np.uint8)
+
+    spec = {**bench_speed.FIXED, "model": "phong", "readback": "display"}
+    sides = {"shade": Drifting([1.0, 4.0, 9.0]), "wgpu floor": Drifting([2.0, 2.0, 10.0])}
+    r = bench_speed.measure(spec, sides, rounds=3, frames=2, rng=np.random.default_rng(0))
+    floor = r["sides"]["wgpu floor"]
+    assert floor["cpu_round_ratios"] == [0.5, 2.0, 0.9] and floor["cpu_ratio"] == 0.9
+    assert r["sides"]["shade"]["cpu_median_ms"] == 4.0 and floor["cpu_median_ms"] == 2.0  # 4/2 ≠ 0.9
+    line = bench_speed.table({"sides": {"shade": 0, "wgpu floor": 0}, "warm": [r]})[1]
+    assert line.split()[-4:] == ["4.00", "1.00", "1.00", "0.90"]  # shade cpu ms; the floor: ms, ratios

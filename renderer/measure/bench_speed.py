@@ -13,14 +13,13 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.measure import workload
-from renderer.measure.serve import WARMUP, peak_rss_mib
+from renderer.measure.serve import WARMUP, peak_rss_mib, timed_frames
 from renderer.scene.camera import Camera
 from renderer.scene.lights import PointLight
 from renderer.scene.materials import Material, ShadingModel
@@ -90,13 +89,13 @@ class ShadeSide:
         self.renderer.render(self.scene, self.target.target, model=self.model)
         return self.target.read_display() if self.display else self.target.read()
 
-    def time(self, frames: int) -> list[float]:
-        times = []
-        for _ in range(frames):
-            t = time.perf_counter()
-            self.last = self.frame()
-            times.append(1e3 * (time.perf_counter() - t))
-        return times
+    def times(self, frames: int) -> tuple[list[float], list[float]]:
+        """Wall and CPU ms of each of ``frames`` frames (CPU: this process, lavapipe's threads with it;
+        the peers sit idle in their own processes meanwhile)."""
+        state: dict = {}
+        wall, cpu = timed_frames(self.frame, frames, state)
+        self.last = state["last"]
+        return wall, cpu
 
     def image(self) -> np.ndarray:
         return self.last
@@ -146,6 +145,10 @@ class PeerProcess:
     def time(self, frames: int) -> list[float]:
         return self.ask(op="time", frames=frames)["times_ms"]
 
+    def times(self, frames: int) -> tuple[list[float], list[float]]:
+        reply = self.ask(op="time", frames=frames)
+        return reply["times_ms"], reply["cpu_ms"]
+
     def image(self) -> np.ndarray:
         path = os.path.join(self.tmp, "last.npy")
         self.ask(op="image", out=path)
@@ -191,26 +194,31 @@ def picture_check(ours: np.ndarray, theirs: np.ndarray) -> float:
 
 def measure(spec: dict, sides: dict, rounds: int, frames: int, rng) -> dict:
     """Each side set up, then ``rounds`` rounds of ``frames`` frames, sides in a new random order each
-    round; per side the median of each round, and of all its frames."""
+    round; per side the median of each round and of all its frames, in wall time and in CPU time (each
+    side's own process, every thread); against shade, the ratio of each round and their median."""
     active = {name: side for name, side in sides.items() if name == "shade" or supports(name, spec)}
     for side in active.values():
         side.setup(spec)
-    per_round: dict[str, list[float]] = {name: [] for name in active}
-    every: dict[str, list[float]] = {name: [] for name in active}
+    clocks = ("wall", "cpu")
+    per_round = {clock: {name: [] for name in active} for clock in clocks}
+    every = {clock: {name: [] for name in active} for clock in clocks}
     for _ in range(rounds):
         for name in rng.permutation(list(active)):
-            t = active[name].time(frames)
-            per_round[name].append(float(np.median(t)))
-            every[name] += t
+            for clock, t in zip(clocks, active[name].times(frames), strict=True):
+                per_round[clock][name].append(float(np.median(t)))
+                every[clock][name] += t
     out = {"spec": spec, "sides": {}}
     for name in active:
-        entry = {"median_ms": float(np.median(every[name])), "round_ms": per_round[name]}
-        if name != "shade":
-            ratios = np.array(per_round["shade"]) / np.array(per_round[name])
-            entry["round_ratios"] = [float(r) for r in ratios]
-            entry["ratio"] = float(np.median(ratios))  # shade / this side, round by round
-            if spec["mesh"] != "triangle" and tuple(spec["size"]) == (512, 512):
-                entry["same_picture"] = picture_check(active["shade"].image(), active[name].image())
+        entry = {}
+        for clock, prefix in zip(clocks, ("", "cpu_"), strict=True):
+            entry[f"{prefix}median_ms"] = float(np.median(every[clock][name]))
+            entry[f"{prefix}round_ms"] = per_round[clock][name]
+            if name != "shade":
+                ratios = np.array(per_round[clock]["shade"]) / np.array(per_round[clock][name])
+                entry[f"{prefix}round_ratios"] = [float(r) for r in ratios]
+                entry[f"{prefix}ratio"] = float(np.median(ratios))  # shade / this side, round by round
+        if name != "shade" and spec["mesh"] != "triangle" and tuple(spec["size"]) == (512, 512):
+            entry["same_picture"] = picture_check(active["shade"].image(), active[name].image())
         out["sides"][name] = entry
     return out
 
@@ -315,29 +323,36 @@ def run(
 
 
 def table(result: dict) -> list[str]:
-    """One row per workload: shade's median and, per peer, its median and shade's ratio to it (the
-    median of the round-by-round ratios; < 1: shade is faster)."""
+    """One row per workload: shade's median wall and CPU ms and, per peer, its median wall ms and shade's
+    ratios to it in wall and CPU time (each the median of the round-by-round ratios; < 1: shade is
+    faster)."""
     peers = [name for name in result["sides"] if name != "shade"]
-    head = f"{'workload':<40} {'shade ms':>9}"
-    head += "".join(f" {name + ' ms':>13} {'ratio':>6}" for name in peers)
+    head = f"{'workload':<40} {'shade ms':>9} {'cpu ms':>7}"
+    head += "".join(f" {name + ' ms':>13} {'ratio':>6} {'cpu':>5}" for name in peers)
     lines = [head]
     for r in result["warm"]:
-        line = f"{workload.label(r['spec']):<40} {r['sides']['shade']['median_ms']:>9.2f}"
+        shade = r["sides"]["shade"]
+        line = f"{workload.label(r['spec']):<40} {shade['median_ms']:>9.2f} {shade['cpu_median_ms']:>7.2f}"
         for name in peers:
             e = r["sides"].get(name)
-            line += f" {e['median_ms']:>13.2f} {e['ratio']:>6.2f}" if e else f" {'—':>13} {'':>6}"
+            if e:
+                line += f" {e['median_ms']:>13.2f} {e['ratio']:>6.2f} {e['cpu_ratio']:>5.2f}"
+            else:
+                line += f" {'—':>13} {'':>6} {'':>5}"
         lines.append(line)
     return lines
 
 
 def round_lines(result: dict) -> list[str]:
-    """The ratios round by round (shade / peer), so the spread behind each median is visible."""
+    """The ratios round by round (shade / peer), wall then CPU, so the spread behind each median shows."""
     lines = []
     for r in result["warm"]:
         for name, e in r["sides"].items():
             if name == "shade":
                 continue
-            rounds = " ".join(f"{x:.2f}" for x in e["round_ratios"])
+            wall = " ".join(f"{x:.2f}" for x in e["round_ratios"])
+            cpu = " ".join(f"{x:.2f}" for x in e["cpu_round_ratios"])
             same = f"  same picture {100 * e['same_picture']:.1f} %" if "same_picture" in e else ""
-            lines.append(f"{workload.label(r['spec']):<40} shade/{name:<10} {rounds}{same}")
+            lines.append(f"{workload.label(r['spec']):<40} shade/{name:<10} wall {wall}{same}")
+            lines.append(f"{'':<40} {'':<16} cpu  {cpu}")
     return lines

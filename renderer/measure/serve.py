@@ -3,7 +3,9 @@ one JSON reply per line on stdout, so the benchmark can interleave shade and eve
 (round by round, in shuffled order) on one machine. Requests:
 
 - ``{"op": "setup", "spec": {...}}``: build the workload (see workload.py) and draw a few untimed frames;
-- ``{"op": "time", "frames": N}``: draw N frames, reply their wall times in ms;
+- ``{"op": "time", "frames": N}``: draw N frames, reply their wall times and this process's CPU times
+  in ms (``time.process_time``: every thread of the process, so a side's GPU driver threads — lavapipe's,
+  llvmpipe's — count with it; less moved by other jobs on a shared machine than the wall time);
 - ``{"op": "image", "out": FILE}``: save the last frame as .npy, row 0 at the top (for the check that
   every side draws the same picture);
 - ``{"op": "turntable", "spec": {...}, "frames": N, "out": DIR}``: N frames orbiting the camera, written
@@ -41,6 +43,18 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def timed_frames(frame, frames: int, state: dict) -> tuple[list[float], list[float]]:
+    """``frames`` calls of ``frame`` (the last result kept in ``state``): each one's wall time and this
+    process's CPU time (all its threads), in ms."""
+    wall, cpu = [], []
+    for _ in range(frames):
+        t, c = time.perf_counter(), time.process_time()
+        state["last"] = frame()
+        cpu.append(1e3 * (time.process_time() - c))
+        wall.append(1e3 * (time.perf_counter() - t))
+    return wall, cpu
+
+
 def handle(side, msg: dict, state: dict) -> dict:
     op = msg["op"]
     if op == "info":
@@ -51,12 +65,8 @@ def handle(side, msg: dict, state: dict) -> dict:
             state["last"] = side.frame()
         return {"ok": True}
     if op == "time":
-        times = []
-        for _ in range(int(msg["frames"])):
-            t = time.perf_counter()
-            state["last"] = side.frame()
-            times.append(1e3 * (time.perf_counter() - t))
-        return {"times_ms": times}
+        times, cpu = timed_frames(side.frame, int(msg["frames"]), state)
+        return {"times_ms": times, "cpu_ms": cpu}
     if op == "image":
         np.save(msg["out"], np.ascontiguousarray(state["last"]))
         return {"ok": True}

@@ -52,12 +52,13 @@ def add_parser(sub) -> None:
         "alternating runs, with the stages of shade's start) and peak memory. --peers runs the same "
         "workloads (same mesh, culling, light, readback format) through moderngl, a raw wgpu-py loop (the"
         " floor of this stack) and pygfx, each in its own process, interleaved with shade round by round "
-        "in shuffled order, and prints shade's ratio to each (the median of the round-by-round ratios), "
+        "in shuffled order, and prints shade's ratio to each (the median of the round-by-round ratios, in "
+        "wall time and in process CPU time), "
         "the ratios of every round, and the turntable against moderngl's loop writing the same PNGs.",
     )
     sp.add_argument("--peers", action="store_true", help="also measure the peers (pip install -e '.[peers]')")
     sp.add_argument(
-        "--rounds", type=common.count(1), default=7, help="interleaved rounds per workload (default 7)"
+        "--rounds", type=common.count(1), default=11, help="interleaved rounds per workload (default 11)"
     )
     sp.add_argument(
         "--frames", type=common.count(1), default=3, help="timed frames per side per round (default 3)"
@@ -571,14 +572,17 @@ def _print_speed(args, result: dict) -> None:
         f"{m['adapter']}, wgpu {m['wgpu']}, Python {m['python']}, {m['cpu_count']} CPUs; {args.rounds} "
         f"rounds x {args.frames} frames per side, interleaved in shuffled order (seed {args.seed}); medians; "
         "render + readback (display: 8-bit sRGB; float: rgba32float); ratio = shade / peer, median of the "
-        "rounds'"
+        "rounds' ratios in wall time; cpu = the same in process CPU time (each side's own process, its "
+        "driver threads included: steadier than wall time on a loaded machine)"
     )
     for name, info in result["sides"].items():
         print(f"  {name}: {info}")
     for line in bench_speed.table(result):
         print(line)
     if args.peers:
-        print("ratios round by round (shade / peer) and the share of pixels equal within 2 levels:")
+        print(
+            "ratios round by round (shade / peer), wall and cpu; the share of pixels equal within 2 levels:"
+        )
         for line in bench_speed.round_lines(result):
             print("  " + line)
     race = result["turntable"]

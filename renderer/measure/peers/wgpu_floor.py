@@ -1,10 +1,10 @@
 """The raw wgpu-py floor of ``shade bench speed --peers``: the workload of workload.py drawn by the shortest
 loop wgpu-py allows — one pipeline per model with the WGSL equivalent of the moderngl peer's GLSL, one
 uniform buffer written once, and per frame one command encoder holding the render pass and the copy into
-a reused MAP_READ buffer, one submit, ``map_sync``, one copy out of the mapped memory, ``unmap``. Same
-targets as shade (rgba32float for ``readback: float``, rgba8unorm-srgb for ``display``, depth32float,
-reversed Z), back faces culled on closed meshes. What shade cannot go below on this stack; not imported by
-shade itself.
+a reused MAP_READ buffer, one submit, ``map_sync`` (``READ_NOSYNC``, as shade maps), one copy out of the
+mapped memory, ``unmap``. Same targets as shade (rgba32float for ``readback: float``, rgba8unorm-srgb for
+``display``, depth32float, reversed Z), back faces culled on closed meshes. What shade cannot go below on
+this stack; not imported by shade itself.
 
     python -m renderer.measure.peers.wgpu_floor
 """
@@ -57,8 +57,9 @@ class WgpuFloor:
         import wgpu
 
         from renderer.gpu.device import get_device
+        from renderer.gpu.readback import map_for_read
 
-        self.wgpu = wgpu
+        self.wgpu, self.map_for_read = wgpu, map_for_read
         self.device = get_device()
         self.module = self.device.create_shader_module(label="floor.wgsl", code=WGSL)
         self.uniforms = self.device.create_buffer(
@@ -162,7 +163,9 @@ class WgpuFloor:
             (w, h, 1),
         )
         self.device.queue.submit([encoder.finish()])
-        self.readback.map_sync(wgpu.MapMode.READ)
+        # As shade maps its readback (renderer/gpu/readback.py): "READ_NOSYNC", without the empty submit
+        # plain READ adds, which shade does not pay either.
+        self.map_for_read(self.readback)
         try:
             data = np.frombuffer(self.readback.read_mapped(copy=False), np.uint8).reshape(h, self.row)
             return data[:, : w * self.texel].copy().view(self.dtype).reshape(h, w, 4)
