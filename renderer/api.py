@@ -416,7 +416,7 @@ def _save_kind(array: np.ndarray, kind) -> str:
             return "id" if np.issubdtype(array.dtype, np.integer) else "depth"
         raise ShadeError(f"save: cannot tell what a {array.dtype} array of shape {array.shape} is")
     if kinds.canonical(kind) is None:
-        raise ShadeError(f"save: kind must be one of {', '.join(OUTPUTS)}; got {checks.short(kind)}")
+        raise ShadeError(f"save: kind: {checks.not_one_of(kind, OUTPUTS)}")
     return kinds.canonical(kind)
 
 

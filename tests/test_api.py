@@ -60,7 +60,7 @@ def test_trimesh_objects_and_strings_for_enums():
         assert ids[v, u] == index
         centres[names[index]] = u
     assert centres["ball"] < 48 < centres["box"]
-    with pytest.raises(shade.ShadeError, match="model must be one of flat, gouraud, phong; got 'toon'"):
+    with pytest.raises(shade.ShadeError, match="model: must be one of flat, gouraud, phong; got 'toon'"):
         shade.render(scene, (8, 8), model="toon")
     with pytest.raises(shade.ShadeError, match="'depthh' is not one of color, depth, normal, id"):
         shade.render(scene, (8, 8), outputs=("color", "depthh"))
@@ -211,7 +211,7 @@ def test_models_as_strings_in_any_case_and_bad_ones_named():
     flat = shade.render(scene, (32, 24))
     np.testing.assert_array_equal(flat, shade.render(shade.load(None), (32, 24), model="flat"))
     next(iter(scene.walk())).model = "bogus"
-    with pytest.raises(shade.ShadeError, match="model must be one of flat, gouraud, phong; got 'bogus'"):
+    with pytest.raises(shade.ShadeError, match="model: must be one of flat, gouraud, phong; got 'bogus'"):
         shade.render(scene, (8, 8))
 
 

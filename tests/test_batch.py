@@ -186,7 +186,10 @@ def test_shorthand_expands_inputs_models_views(tmp_path):
         ('[[jobs]]\nname = "x-{colour}"\n', "unknown field {colour}"),
         ("[[jobs]]\nsize = [0, 10]\n", "jobs[0]: size"),
         ("[[jobs]]\nview = [0, 95]\n", "jobs[0]: view"),
-        ('[[jobs]]\noutputs = ["colour"]\n', "'colour': choose from color, float"),
+        (
+            '[[jobs]]\noutputs = ["colour"]\n',
+            "outputs: must be one of color, float, depth, normal, id; got 'colour'",
+        ),
         ("[[jobs]\n", "TOML syntax error"),
         ("", "no jobs"),
     ],

@@ -81,7 +81,7 @@ def test_linear_png_is_not_srgb(tmp_path):
     [
         (["render", "nope.obj"], "nope.obj: no such file"),
         (["render", "nope.toml"], "nope.toml: no such file"),
-        (["render", "--model", "toon"], "argument --model: invalid choice: 'toon'"),
+        (["render", "--model", "toon"], "argument --model: must be one of flat, gouraud, phong; got 'toon'"),
         (["render", "--size", "0x0"], "size 0x0 is out of range"),
         (["render", "--size", "100000x100000"], "each side must be 1..16384"),
         (["render", "--size", "big"], "size must look like 512x512"),
@@ -90,7 +90,7 @@ def test_linear_png_is_not_srgb(tmp_path):
         (["render", "--frobnicate"], "unrecognized arguments: --frobnicate"),
         (["render", "-o", "/nonexistent-dir/x.png"], "does not exist"),
         (["render", "README.md"], "not a scene (.toml) or mesh file"),
-        (["paint"], "invalid choice: 'paint'"),
+        (["paint"], "argument COMMAND: must be one of render, compare, diff, demo, turntable, web, batch, "),
         (["render", "--error-budget", "-1"], "--error-budget: expected a finite number > 0, got '-1'"),
         (["bench", "frame", "--repeats", "0"], "--repeats: must be at least 1, got 0"),
         (["bench", "speed", "--cold-runs", "x"], "--cold-runs: expected an integer, got 'x'"),

@@ -227,7 +227,10 @@ def test_gltf_with_external_buffer(tmp_path):
     [
         (["--normals", "file"], "stores no vertex normals"),
         (["--crease", "0"], "argument --crease: expected a number in (0, 180] degrees"),
-        (["--normals", "smooth"], "invalid choice: 'smooth'"),
+        (
+            ["--normals", "smooth"],
+            "argument --normals: must be one of auto, file, averaged, area, angle, flat; got 'smooth'",
+        ),
     ],
 )
 def test_normal_options_are_checked(tmp_path, args, message):

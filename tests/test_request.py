@@ -107,8 +107,8 @@ def test_the_command_line_and_a_job_refuse_the_same_values(cli, job, rule, capsy
     "options, message",
     [
         ({"msaa": 2}, "msaa: must be 1 or 4, got 2"),
-        ({"model": "toon"}, "model must be one of flat, gouraud, phong; got 'toon'"),
-        ({"rasterizer": "ray"}, "rasterizer must be one of hardware, scanline; got 'ray'"),
+        ({"model": "toon"}, "model: must be one of flat, gouraud, phong; got 'toon'"),
+        ({"rasterizer": "ray"}, "rasterizer: must be one of hardware, scanline; got 'ray'"),
     ],
 )
 def test_the_api_refuses_them_too(options, message):

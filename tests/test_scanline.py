@@ -235,14 +235,14 @@ def test_cli_render_scene_file_and_batch_select_the_rasterizer(tmp_path):
 @pytest.mark.parametrize(
     ("args", "code", "message"),
     [
-        (("--rasterizer", "scanlines"), 2, "invalid choice"),
+        (("--rasterizer", "scanlines"), 2, "must be one of hardware, scanline; got 'scanlines'"),
         (("--rasterizer", "scanline", "--msaa", "4"), 1, "msaa 1"),
         (
             ("--rasterizer", "scanline", "--interpolation", "perspective", "--model", "gouraud"),
             1,
             "screen space",
         ),
-        (("--scanline-mode", "sideways"), 2, "invalid choice"),
+        (("--scanline-mode", "sideways"), 2, "must be one of incremental, direct; got 'sideways'"),
     ],
 )
 def test_cli_refusals_are_one_line(tmp_path, args, code, message):

@@ -127,7 +127,7 @@ def test_the_command_writes_a_page_and_bad_input_is_one_line(tmp_path):
     for args, message in (
         (["missing.toml"], "no such file"),
         (["-o", tmp_path / "nowhere" / "p.html"], "does not exist"),
-        (["--model", "toon"], "invalid choice"),
+        (["--model", "toon"], "must be one of flat, gouraud, phong, compare; got 'toon'"),
     ):
         r = shade("web", *args, cwd=tmp_path)
         assert r.returncode != 0 and message in r.stderr and "Traceback" not in r.stderr

@@ -26,6 +26,7 @@ from renderer import __version__
 from renderer.errors import ShadeError
 from renderer.io import outputs as output_kinds
 from renderer.io import request as rules
+from renderer.scene import checks
 
 # Output kinds a job can ask for, and the end of each one's default file name (after the job's name):
 # the display PNG, the linear float32 colour (H, W, 4), then the output table's extra kinds.
@@ -216,7 +217,7 @@ def _view(value, origin: str) -> tuple[float, float]:
 
 
 def _choice(value, allowed, origin: str, key: str) -> str:
-    return rules.check_choice(value, allowed, _where(origin, key))
+    return checks.choice(value, _where(origin, key), allowed)
 
 
 def _listed(value) -> list:
@@ -368,7 +369,7 @@ def _kinds(raw: dict, origin: str) -> tuple[list[str], dict[str, str]]:
     those explicit names."""
     outputs = _listed(raw.get("outputs", ["color"]))
     if not outputs:
-        raise ShadeError(f"{origin}: outputs: empty; choose from {', '.join(OUTPUTS)}")
+        raise ShadeError(f"{origin}: outputs: {checks.not_one_of(outputs, OUTPUTS)}")
     kinds = [_choice(o, tuple(OUTPUTS), origin, "outputs") for o in outputs]
     explicit = {k: raw[k] for k in OUTPUTS if k in raw}
     for k, v in explicit.items():

@@ -31,6 +31,7 @@ from renderer.errors import ShadeError
 from renderer.io import file_materials, paths
 from renderer.io.paths import resolve_input, short, show
 from renderer.io.request import NORMALS
+from renderer.scene import checks
 from renderer.scene import normals as normals_module
 from renderer.scene.meshes import AUTO_CREASE, Mesh, validate
 from renderer.scene.textures import srgb_to_linear
@@ -112,7 +113,7 @@ def load_mesh_file(
     scene file names, not the user's INPUT); trimesh gets the bytes, never a path to open."""
     path = Path(path)
     if normals not in FILE_NORMALS:
-        raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
+        raise ShadeError(f"normals: {checks.not_one_of(normals, FILE_NORMALS)}")
     resolve_input(path, Path.cwd(), check=False)  # a NUL byte or a link loop: say so, not "no such file"
     if path.suffix.lower() not in SUFFIXES:
         if not os.path.lexists(path):
@@ -298,7 +299,7 @@ def from_trimesh(loaded, path: Path, normals: str = "auto", crease: float | None
     chosen as for a file (``path`` only names it in messages). Its geometry, texture coordinates, vertex
     colours, and its materials and textures as trimesh holds them (``file_materials.trimesh_material``)."""
     if normals not in FILE_NORMALS:
-        raise ShadeError(f"normals must be one of {', '.join(FILE_NORMALS)}, got {normals!r}")
+        raise ShadeError(f"normals: {checks.not_one_of(normals, FILE_NORMALS)}")
     path = Path(path)
     out = MeshFile(path, [])
     return _from_loaded(

@@ -43,13 +43,6 @@ def one_of(allowed) -> str:
     return " or ".join(str(a) for a in allowed)
 
 
-def check_choice(value, allowed, what: str) -> str:
-    """``value`` if it is one of ``allowed``, else a one-line ShadeError naming ``what``."""
-    if not isinstance(value, str) or value not in allowed:
-        raise ShadeError(f"{what}: {checks.short(value)}: choose from {', '.join(allowed)}")
-    return value
-
-
 def check_msaa(value, what: str = "msaa") -> int:
     if isinstance(value, bool) or value not in MSAA:
         raise ShadeError(f"{what}: must be {one_of(MSAA)}, got {checks.short(value)}")

@@ -108,7 +108,7 @@ class _Table:
         if not isinstance(value, str):
             raise self.error(key, f"expected a string, got {show(value)}")
         if choices is not None and value not in choices:
-            raise self.error(key, f"must be one of {', '.join(choices)}; got {show(value)}")
+            raise self.error(key, checks.not_one_of(value, choices, show))
         return value
 
     def table(self, key: str) -> "_Table":

@@ -131,10 +131,18 @@ def color(value, what: str) -> tuple[float, float, float]:
     return vector(value, what, 3, 0.0, COLOR_MAX, item="channel")
 
 
+def not_one_of(value, choices: Iterable, show=short) -> str:
+    """The one wording of a value outside a fixed set, whichever door it came in by (an option, a job
+    or scene file's key, a parameter; the caller, or argparse, puts ``what: `` before it):
+    ``must be one of flat, gouraud, phong; got 'toon'``."""
+    return f"must be one of {', '.join(str(c) for c in choices)}; got {show(value)}"
+
+
 def choice(value, what: str, choices: Iterable[str]) -> str:
-    choices = list(choices)
+    """``value`` if it is one of ``choices`` (strings), else a one-line ShadeError naming ``what``."""
+    choices = tuple(choices)
     if not isinstance(value, str) or value not in choices:
-        raise ShadeError(f"{what}: must be one of {', '.join(choices)}; got {short(value)}")
+        raise ShadeError(f"{what}: {not_one_of(value, choices)}")
     return value
 
 

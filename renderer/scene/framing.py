@@ -10,7 +10,7 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.scene.camera import view_direction
-from renderer.scene.checks import short
+from renderer.scene.checks import not_one_of
 from renderer.scene.scene import Scene
 
 # The default view from the front of a model facing +Z: azimuth ≈ 19.3°, elevation ≈ 15.9° (the
@@ -27,7 +27,7 @@ _TURNS = {  # (x, y, z) of the +Z default → the same view of a model facing th
 def default_view_direction(front: str) -> np.ndarray:
     """The unit direction from the target to the eye of the default view of a model facing ``front``."""
     if front not in _TURNS:
-        raise ShadeError(f"front must be one of {', '.join(_TURNS)}, got {short(front)}")
+        raise ShadeError(f"front: {not_one_of(front, _TURNS)}")
     d = np.array(_TURNS[front](*DEFAULT_DIRECTION), dtype=np.float64)
     return d / np.linalg.norm(d)
 

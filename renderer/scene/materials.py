@@ -4,6 +4,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from renderer.errors import ShadeError
+from renderer.scene import checks
 from renderer.scene.textures import Texture
 from renderer.scene.versions import Tracked
 
@@ -61,4 +62,4 @@ def as_enum(kind, value, what: str):
     try:
         return kind(str(value).lower())
     except ValueError:
-        raise ShadeError(f"{what} must be one of {', '.join(m.value for m in kind)}; got {value!r}") from None
+        raise ShadeError(f"{what}: {checks.not_one_of(value, (m.value for m in kind))}") from None

@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from renderer.errors import ShadeError
-from renderer.scene import memory, versions
+from renderer.scene import checks, memory, versions
 from renderer.scene import normals as normals_module
 from renderer.scene.content import Content
 from renderer.scene.normals import area_weighted_normals, averaged_normals, face_normals, unique_rows
@@ -387,7 +387,7 @@ def build_shape(shape: str, params: dict, normals: str = "analytic", crease: flo
     _check_shape_size(shape, params, normals)
     p, f, n = fn(**params)
     if normals not in SHAPE_NORMALS:
-        raise ShadeError(f"mesh normals must be one of {', '.join(SHAPE_NORMALS)}, got {normals!r}")
+        raise ShadeError(f"mesh normals: {checks.not_one_of(normals, SHAPE_NORMALS)}")
     # The plane has texture coordinates: u = (x + 1) / 2, t = (z + 1) / 2 (seen from +Y with −Z up, the
     # image is upright and unmirrored); the other shapes have none (their seams would need split vertices).
     uvs = np.stack([(p[:, 0] + 1.0) / 2.0, (p[:, 2] + 1.0) / 2.0], axis=1) if shape == "plane" else None

@@ -436,7 +436,7 @@ class Scene:
         checks.color(self.background, "scene.background")
         checks.size(self.size, "scene.size")
         if self.model is None:
-            raise ShadeError("scene.model must be one of flat, gouraud, phong; got None")
+            raise ShadeError(f"scene.model: {checks.not_one_of(None, (m.value for m in ShadingModel))}")
         _normalise(self, "model", ShadingModel, "scene.model")
         _normalise(self, "rasterizer", Rasterizer, "rasterizer")
         _normalise(self, "scanline_mode", ScanlineMode, "scanline_mode")

@@ -12,11 +12,18 @@ from renderer.app.inputs import camera_options as camera_options
 from renderer.app.inputs import load_input as load_input
 from renderer.app.limits import MAX_WORKERS as MAX_WORKERS
 from renderer.errors import ShadeError
+from renderer.scene.checks import not_one_of
 
 
 class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, not argparse's usage block
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _check_value(self, action, value):
+        # argparse's own check of ``choices=`` (options and command names), in the wording every other
+        # door uses for a value outside a set (renderer.scene.checks.not_one_of)
+        if action.choices is not None and value not in action.choices:
+            raise argparse.ArgumentError(action, not_one_of(value, action.choices))
 
 
 def size(text: str) -> tuple[int, int]:
@@ -142,7 +149,7 @@ def choices(allowed: list[str]):
         items = [t.strip() for t in text.split(",") if t.strip()]
         bad = [t for t in items if t not in allowed]
         if bad or not items:
-            raise argparse.ArgumentTypeError(f"{bad[0] if bad else text!r}: choose from {','.join(allowed)}")
+            raise argparse.ArgumentTypeError(not_one_of(bad[0] if bad else text, allowed))
         return items
 
     return parse
