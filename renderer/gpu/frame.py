@@ -21,6 +21,7 @@ from renderer.gpu.instances import InstanceGroups, Pending
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
+from renderer.gpu.watched import Watched
 from renderer.scene import transforms, versions
 from renderer.scene.lights import in_world
 from renderer.scene.materials import Interpolation, ShadingModel
@@ -235,7 +236,7 @@ class Renderer:
         self._meshes: dict[tuple[int, VertexLayout], GpuMesh] = {}  # (id(content), layout) → its buffers
         self._edges: dict[int, tuple[object, int]] = {}  # id(content) → (line-list index buffer, count)
         self._nodes: dict[int, tuple[object, object, object]] = {}  # id(node) → (u_model, u_material, group)
-        self._watched: set[int] = set()
+        self._watched = Watched(self._release)  # GPU objects go with their node or mesh (gpu/watched.py)
         self._written: dict[int, bytes] = {}  # id(buffer) → the bytes it holds
         self._writes = 0  # blocks written so far: a slot's collected frame is reused only while unchanged
         # Per-frame CPU work kept while its inputs are unchanged (a warm frame of a static scene computes
@@ -266,17 +267,9 @@ class Renderer:
     # --- cached GPU objects ------------------------------------------------------------------------
 
     # GPU objects are cached by the id() of their node or mesh, and released when that object is
-    # garbage-collected (weakref.finalize), so an id is never reused for a stale entry and long runs
-    # (the demo, the test suite, compare's refined copies) do not keep every mesh ever drawn.
-
-    def _watch(self, obj) -> None:
-        if id(obj) not in self._watched:
-            self._watched.add(id(obj))
-            # Not at interpreter exit: the device may be gone by then, and the process frees everything.
-            weakref.finalize(obj, self._release, id(obj)).atexit = False
+    # garbage-collected (renderer/gpu/watched.py), so an id is never reused for a stale entry.
 
     def _release(self, oid: int) -> None:
-        self._watched.discard(oid)
         for slot in self._slots:  # a collected frame may hold the released buffers
             slot.collected = None
         self._node_memo.pop(oid, None)
@@ -298,7 +291,7 @@ class Renderer:
         key = (id(node.mesh.content), layout)
         if key not in self._meshes:
             self._meshes[key] = upload(self.device, node.mesh, layout, label=node.name)
-            self._watch(node.mesh.content)
+            self._watched.add(node.mesh.content)
             if stats is not None:
                 stats.meshes_uploaded += 1
         return self._meshes[key]
@@ -314,14 +307,14 @@ class Renderer:
                 label=f"{node.name} edges", data=edges, usage=wgpu.BufferUsage.INDEX
             )
             self._edges[key] = (buf, edges.size)
-            self._watch(node.mesh.content)
+            self._watched.add(node.mesh.content)
         return self._edges[key]
 
     def forget(self, node: Node) -> None:
         """Release a node's uniform buffers and its mesh's buffers now (when replacing its mesh)."""
-        self._release(id(node))
+        self._watched.release(id(node))
         if node.mesh is not None:
-            self._release(id(node.mesh.content))
+            self._watched.release(id(node.mesh.content))
 
     def _node_resources(self, node: Node, stats: FrameStats | None = None):
         if id(node) not in self._nodes:
@@ -341,7 +334,7 @@ class Renderer:
                 ],
             )
             self._nodes[id(node)] = (mb, mat, group)
-            self._watch(node)
+            self._watched.add(node)
             if stats is not None:
                 stats.nodes_created += 1
         return self._nodes[id(node)]

@@ -11,13 +11,13 @@ triangle's key and its cull mode (wgsl/scanline.wgsl: ``nodes``) and the u_raste
 buffer is made once per membership; the blocks and the table are rewritten when their bytes change.
 """
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import wgpu
 
 from renderer.gpu.mesh_buffers import vertex_arrays
+from renderer.gpu.watched import Watched
 from renderer.shading import uniforms
 
 SHADED_BYTES = 64  # struct Shaded: four vec4f per vertex
@@ -62,7 +62,7 @@ class Batches:
         self.device, self.node_layout, self.mesh_layout = device, node_layout, mesh_layout
         self._batches: dict[tuple, Batch] = {}
         self._arrays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._watched: set[int] = set()  # nodes and meshes with a finalizer that drops their batches
+        self._watched = Watched(self._forget)  # batches and arrays go with their node or mesh
 
     def batch(self, members: list[Member], camera_relative: bool) -> Batch:
         """The batch of ``members`` (in draw order), its blocks and table up to date."""
@@ -78,7 +78,7 @@ class Batches:
         key = (id(member.node.mesh), member.layout)
         if key not in self._arrays:
             self._arrays[key] = vertex_arrays(member.node.mesh, member.layout)
-            self._watch(member.node.mesh)
+            self._watched.add(member.node.mesh)
         return self._arrays[key]
 
     def _make(self, ident: tuple, members: list[Member]) -> Batch:
@@ -107,7 +107,7 @@ class Batches:
         node_group = self._group(f"{name} scanline node group", self.node_layout, (instances, table))
         mesh_group = self._group(f"{name} scanline mesh group", self.mesh_layout, (raster, mesh, shaded))
         for m in members:
-            self._watch(m.node)
+            self._watched.add(m.node)
         return Batch(ident, buffers, instances, table, raster, node_group, mesh_group, vertex_count,
                      int(len(indices) // 3), int(vertices.size))  # fmt: skip
 
@@ -137,14 +137,7 @@ class Batches:
                 queue.write_buffer(buffer, 0, part)
             batch.written = data
 
-    def _watch(self, owner) -> None:
-        """Drop the batches and arrays of a node or mesh when it goes (ids are reused)."""
-        if id(owner) not in self._watched:
-            self._watched.add(id(owner))
-            weakref.finalize(owner, self._forget, id(owner)).atexit = False
-
     def _forget(self, owner_id: int) -> None:
-        self._watched.discard(owner_id)
         for key in [k for k in self._arrays if k[0] == owner_id]:
             del self._arrays[key]
         for ident in [i for i in self._batches if any(owner_id in member[:2] for member in i)]:

@@ -5,11 +5,10 @@ One upload per set of texels and wrap modes (the truck's body and wheels share o
 loaded texture), released when those texels are garbage-collected, like the renderer's other caches.
 """
 
-import weakref
-
 import wgpu
 
 from renderer.errors import ShadeError
+from renderer.gpu.watched import Watched
 from renderer.scene.textures import Texture
 
 
@@ -19,6 +18,7 @@ class GpuTextures:
         # By the texels' Content and the wrap modes (the sampler's): copies of a loaded texture share one
         # upload; new texels or another wrap mode are uploaded again.
         self._entries: dict[tuple, tuple[object, object]] = {}  # (id(content), wrap) → (texture, group)
+        self._watched = Watched(self._release)
         self.bytes_uploaded = 0
 
     @property
@@ -29,13 +29,12 @@ class GpuTextures:
         key = (id(texture.content), tuple(texture.wrap))
         if key not in self._entries:
             self._entries[key] = self._upload(texture)
-            weakref.finalize(texture.content, self._release, key).atexit = False
+            self._watched.add(texture.content)
         return self._entries[key][1]
 
-    def _release(self, key: tuple) -> None:
-        entry = self._entries.pop(key, None)
-        if entry is not None:
-            entry[0].destroy()
+    def _release(self, content_id: int) -> None:
+        for key in [k for k in self._entries if k[0] == content_id]:
+            self._entries.pop(key)[0].destroy()
 
     def _upload(self, texture: Texture):
         w, h = texture.size
