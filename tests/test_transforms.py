@@ -83,3 +83,30 @@ def test_camera_relative_projection_equals_absolute():
     a = _apply(cam.clip_from_world(1.5), p)
     b = _apply(cam.clip_from_rel(1.5), p - np.asarray(cam.eye))
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+
+
+def test_cross3_is_np_cross_bit_for_bit():
+    # look_at's cross products: the same float64 operations as np.cross, so every matrix (and image) stays.
+    rng = np.random.default_rng(3)
+    for scale in (1e-300, 1e-8, 1.0, 1e8, 1e300):
+        a, b = rng.standard_normal((500, 3)) * scale, rng.standard_normal((500, 3))
+        for x, y in zip(a, b, strict=True):
+            assert transforms.cross3(x, y).tobytes() == np.cross(x, y).tobytes()
+    z = np.array([0.0, -0.0, 1.0])
+    assert transforms.cross3(z, -z).tobytes() == np.cross(z, -z).tobytes()  # signs of zeros too
+
+
+def test_a_cameras_view_is_worked_out_again_after_any_change():
+    camera = Camera(eye=(1.0, 2.0, 5.0))
+    first = camera.view_from_world()
+    assert first.tobytes() == transforms.look_at(camera.eye, camera.target, camera.up).tobytes()
+    first[0, 0] = 99.0  # the caller's own copy: the kept one is untouched
+    assert camera.view_from_world()[0, 0] != 99.0
+    for name, value in (("eye", (-3.0, 1.0, 2.0)), ("target", (0.5, 0.0, 0.0)), ("up", (1.0, 1.0, 0.0))):
+        setattr(camera, name, value)
+        expected = transforms.look_at(camera.eye, camera.target, camera.up)
+        assert camera.view_from_world().tobytes() == expected.tobytes()
+        assert -camera.forward() @ (np.asarray(camera.target) - camera.eye) < 0  # looks at the target
+    camera.eye = camera.target  # the check works it out anew, never from what was kept
+    with pytest.raises(ShadeError, match="same point"):
+        camera.validate()

@@ -217,3 +217,17 @@ def test_large_views_go_fewer_per_submit(scene, monkeypatch):
     assert [key[1] for key in multi._targets] == [1]  # the targets made hold one view
     for frame, s in zip(frames, scenes, strict=True):
         assert frame.tobytes() == render_array(s, SIZE).tobytes()
+
+
+def test_each_views_draws_are_recorded_once_and_replayed(scene):
+    # A bundle per frame slot is kept: a second pass over 12 views per submit records nothing new (with
+    # eight kept, each view's bundle was gone before its slot came round again).
+    from renderer.gpu.offscreen_render import get_renderer
+
+    scenes = _scenes(scene, 24)
+    bundles = get_renderer().bundles
+    first = list(multi.render_views(scenes, SIZE, display=True, batch=12))
+    recorded = bundles.recorded
+    again = list(multi.render_views(scenes, SIZE, display=True, batch=12))
+    assert bundles.recorded == recorded
+    assert [f.tobytes() for f in again] == [f.tobytes() for f in first]

@@ -40,7 +40,7 @@ def record_draws(encoder, draws) -> None:
             encoder.draw_indexed(draw.count, draw.instances)
 
 
-KEPT = 8  # bundles kept, most recently used last
+KEPT = 8  # bundles kept beyond one per frame slot (``keep_for``), most recently used last
 
 
 class Bundles:
@@ -52,6 +52,13 @@ class Bundles:
         # object cannot take an id a kept signature holds.
         self._held: OrderedDict[tuple, tuple[object, list]] = OrderedDict()
         self.recorded = 0  # bundles recorded so far (tests count re-recordings)
+        self.kept = KEPT
+
+    def keep_for(self, slots: int) -> None:
+        """Keep a bundle per frame slot and KEPT more: a multi-view batch draws 16 slots in turn
+        (gpu/views.py), and with 8 kept each view's bundle was evicted before its slot came round again, so
+        every view recorded its draws anew."""
+        self.kept = max(self.kept, slots + KEPT)
 
     def bundle(self, slot_key, target, frame_group, draws):
         """The bundle of ``draws`` for this slot and target, recorded now only if they changed."""
@@ -70,7 +77,7 @@ class Bundles:
         record_draws(encoder, draws)
         bundle = encoder.finish(label=f"frame bundle {len(draws)} draws")
         self._held[key] = (bundle, list(draws))
-        while len(self._held) > KEPT:
+        while len(self._held) > self.kept:
             self._held.popitem(last=False)
         self.recorded += 1
         return bundle

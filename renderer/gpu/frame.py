@@ -262,6 +262,8 @@ class Renderer:
                 ],
             )
             self._slots.append(_FrameSlot(camera, lights, group))
+            if self.bundles is not None:
+                self.bundles.keep_for(len(self._slots))
         return self._slots[index]
 
     # --- cached GPU objects ------------------------------------------------------------------------

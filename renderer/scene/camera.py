@@ -15,6 +15,7 @@ rendering work the same for every camera.
 """
 
 import math
+import weakref
 from dataclasses import InitVar, dataclass
 
 import numpy as np
@@ -48,6 +49,11 @@ def _check_projection(projection: str) -> None:
 
 
 _DEFAULT_PLACEMENT = {"eye": (0.0, 0.0, 4.0), "target": (0.0, 0.0, 0.0), "up": (0.0, 1.0, 0.0)}
+# Each camera's view_from_world by id, with its rev (renderer/scene/versions.py: any field set moves it;
+# arrays are stored read-only) and a weak reference (an id is reused once its camera is gone). Bounded:
+# a sweep of many cameras clears it now and then.
+_VIEWS: dict[int, tuple] = {}
+_VIEWS_KEPT = 1024
 
 
 @dataclass
@@ -128,11 +134,23 @@ class Camera(Tracked):
                 raise ShadeError("camera: intrinsics need all four of fx, fy, cx, cy")
             if self.projection == "orthographic":
                 raise ShadeError("camera: fx, fy, cx, cy describe a perspective camera, not orthographic")
-        self.view_from_world()
+        self._remember(transforms.look_at(self.eye, self.target, self.up))  # worked out anew: checked
         self.clip_from_view(1.0, size=self.intrinsics_size or (1, 1))
 
     def view_from_world(self) -> np.ndarray:
-        return transforms.look_at(self.eye, self.target, self.up)
+        """``look_at(eye, target, up)`` (a new array each call). Worked out once per camera and state:
+        a frame asks for it three times (the check, the projection, the forward direction), at 0.1 ms
+        each on a loaded machine, which was a tenth of a multi-view frame's Python."""
+        entry = _VIEWS.get(id(self))
+        if entry is not None and entry[0]() is self and entry[1] == self._rev:
+            return entry[2].copy()
+        return self._remember(transforms.look_at(self.eye, self.target, self.up)).copy()
+
+    def _remember(self, view_from_world: np.ndarray) -> np.ndarray:
+        if len(_VIEWS) >= _VIEWS_KEPT:
+            _VIEWS.clear()
+        _VIEWS[id(self)] = (weakref.ref(self), self._rev, view_from_world)
+        return view_from_world
 
     def forward(self) -> np.ndarray:
         """The unit viewing direction in world space (view −Z)."""

@@ -44,6 +44,15 @@ def trs(t, r_degrees, s) -> np.ndarray:
     return translate(t) @ rotate_xyz(r_degrees) @ scale(s)
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same float64 operations in the same order (a1·b2 − a2·b1, …, each
+    product rounded, then the difference: bit for bit np.cross's), without its generic axis handling,
+    which cost 20 µs a call here (a camera's ``look_at`` made two, every view)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def look_at(eye, target, up) -> np.ndarray:
     """``view_from_world`` for a camera at ``eye`` looking at ``target``; view space looks along −Z."""
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
@@ -57,12 +66,12 @@ def look_at(eye, target, up) -> np.ndarray:
     if not dist > 0.0:
         raise ShadeError("camera: eye and target are the same point")
     forward /= dist
-    right = np.cross(forward, up)
+    right = cross3(forward, up)
     rn = np.linalg.norm(right)
     if not rn > 1e-12 * max(1.0, np.linalg.norm(up)):
         raise ShadeError("camera: up is parallel to the viewing direction (or zero)")
     right /= rn
-    true_up = np.cross(right, forward)
+    true_up = cross3(right, forward)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = right, true_up, -forward
     m[:3, 3] = -m[:3, :3] @ eye
