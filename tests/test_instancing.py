@@ -216,3 +216,40 @@ def test_many_instance_blocks_packed_at_once_are_the_bytes_of_one_by_one():
     worlds[5] = np.diag([1.0, 0.0, 1.0, 1.0])
     with pytest.raises(ShadeError, match="transform is singular"):
         uniforms.pack_instances(worlds, materials, range(40), centres, radii)
+
+
+def test_framestats_gives_the_cull_pass_count_a_frame_later_without_waiting():
+    """A frame reports what the cull pass kept in the frame before (read back without waiting: the
+    previous frame's readback has finished it); the count follows the camera, one frame behind, and
+    equals the CPU's float64 test of the same nodes. Frames drawn without any readback in between wait
+    for no count (each reports an earlier frame's, or none yet) and keep at most DEPTH buffers in flight."""
+    from renderer.gpu import later_count
+
+    rng = np.random.default_rng(11)
+    scene = shade.Scene(camera=shade.Camera(eye=(0.0, 0.0, 10.0), near=1.0, far=25.0))
+    mesh = build_shape("icosphere", {"subdivisions": 1})
+    for i, (x, y, z) in enumerate(rng.uniform((-14, -11, -22), (14, 11, 12), (120, 3))):
+        scene.add(shade.Node(f"n{i}", mesh, translate=(x, y, z), scale=(0.5, 0.5, 0.5)))
+    renderer = Renderer(get_renderer().device)
+
+    def cpu_visible() -> int:
+        memos = [renderer._node_memo[id(node)] for node, _ in scene.drawables()]
+        frame = renderer._slots[0].memo
+        return sum(renderer._visible(m, frame.origin, frame.planes) for m in memos)
+
+    first, _ = _display(renderer, scene)
+    assert first.gpu_tested == 120 and first.gpu_visible_before is None
+    counts = [cpu_visible()]
+    for eye in [(4.0, 0.0, 10.0), (-6.0, 3.0, 6.0), (0.0, 0.0, 10.0)]:
+        scene.camera = shade.Camera(eye=eye, near=1.0, far=25.0)
+        stats, _ = _display(renderer, scene)
+        assert (stats.gpu_visible_before, stats.gpu_visible_lag) == (counts[-1], 1)
+        counts.append(cpu_visible())
+    assert len(set(counts)) >= 3  # the camera moves change the count: the one reported is that frame's
+    assert renderer.gpu_visible() == counts[-1]
+    # Without a readback between frames: each count reported is the one of the frame it names.
+    target = new_target(renderer.device, SIZE, 1, display=True, srgb=True)
+    for _ in range(8):
+        stats = renderer.render(scene, target.target)
+        assert stats.gpu_visible_before in (None, counts[-1]) and stats.gpu_visible_lag >= 1
+    assert len(renderer._later._flights) <= later_count.DEPTH

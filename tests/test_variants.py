@@ -23,6 +23,7 @@ from renderer.shading.variants import (
 )
 
 VARIANTS = all_variants()
+MATERIAL_FIELDS = ("emissive", "ambient", "diffuse", "specular")  # wgsl Material, in order
 FORMATS = {"float32x2": "vec2f", "float32x3": "vec3f"}
 
 
@@ -130,15 +131,22 @@ def test_an_instanced_module_is_the_per_node_module_reading_its_blocks_from_stor
         "    u_model = instances[instance].model;",
         "    u_material = instances[instance].material;",
     ]
-    assert fs.splitlines()[1:3] == [
-        "    u_model = instances[in.instance].model;",
-        "    u_material = instances[in.instance].material;",
+    # The fragment stage reads no storage: what it reads of the instance (Phong's material, the id output)
+    # comes as flat varyings, after the per-node module's own.
+    carried = []
+    if MODELS[v.model].lit is Stage.FRAGMENT:
+        carried += [(f"material_{name}", "vec4f", f"u_material.{name}") for name in MATERIAL_FIELDS]
+    if v.outputs:
+        carried.append(("node_id", "f32", "u_model.translation_low.w"))
+    assert v.instance_carried() == carried
+    assert vs.splitlines()[5 : 5 + len(carried)] == [f"    out.{n} = {field};" for n, _, field in carried]
+    assert fs.splitlines()[1 : 1 + len(carried)] == [f"    {field} = in.{n};" for n, _, field in carried]
+    assert "instances[" not in fs and "instance_nodes" not in fs
+    first = len(per_node.varyings())
+    assert _struct(v.source(), "Varyings")[first + 1 :] == [
+        (f"@location({first + i}) @interpolate(flat)", name, type_)
+        for i, (name, type_, _) in enumerate(carried)
     ]
-    assert _struct(v.source(), "Varyings")[-1] == (
-        f"@location({len(per_node.varyings())}) @interpolate(flat)",
-        "instance",
-        "u32",
-    )
 
 
 def test_the_models_rules_come_from_the_declaration():

@@ -18,6 +18,7 @@ from renderer.gpu.changes import Collected, Entry, affected
 from renderer.gpu.cull import Culling
 from renderer.gpu.frame_pass import begin_frame_pass
 from renderer.gpu.instances import InstanceGroups, Pending
+from renderer.gpu.later_count import LaterCounts
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
@@ -64,6 +65,10 @@ class FrameStats:
     # Of the nodes counted in ``draws``, those the cull pass tests on the GPU (gpu/cull.py): how many it
     # kept is ``Renderer.gpu_visible()``, read on request.
     gpu_tested: int = 0
+    # How many the cull pass kept in an earlier frame of ``render`` (``gpu_visible_lag`` frames before this
+    # one; 1: the previous frame), read back without waiting (gpu/later_count.py); None until one is back.
+    gpu_visible_before: int | None = None
+    gpu_visible_lag: int = 0
     triangles: int = 0
     uniform_bytes: int = 0  # written this frame
     uniform_writes: int = 0
@@ -224,6 +229,7 @@ class Renderer:
         self.culling = Culling(device) if gpu_cull and cull else None
         self.instances = InstanceGroups(device, self.pipelines.instance_layout, self.culling)
         self._last_cull_groups: list = []  # the GPU-culled groups of the last frame (gpu_visible)
+        self._later = LaterCounts(device) if self.culling is not None else None  # FrameStats' count
         self.bundles = Bundles(device) if bundles else None
         self.textures = GpuTextures(device, self.pipelines.texture_layout)
         # One camera + lights block per view of a multi-view submit (render_views); a single frame uses
@@ -491,6 +497,11 @@ class Renderer:
                 raise ShadeError("the scanline rasterizer has no pipeline statistics or wireframe overlay")
             self.scanline.render(scene, target, model, interpolation, viewport, clear, stats, self._slots[0])
             return self._held(stats)
+        if self._later is not None:
+            earlier = self._later.collect()
+            if earlier is not None:
+                stats.gpu_visible_before = earlier[1]
+                stats.gpu_visible_lag = self._later.frame + 1 - earlier[0]
         frame = self._collect(scene, target, model, interpolation, viewport, wireframe, stats, self._slots[0])
         self._encode(frame, target, clear, statistics)
         return self._held(stats)
@@ -779,6 +790,10 @@ class Renderer:
             statistics.resolve(encoder)
         if not own:
             return
+        if self._later is not None:
+            self._later.record(encoder, frame.cull_groups)
         if target.after_pass is not None:
             target.after_pass(encoder)
         self.device.queue.submit([encoder.finish()])
+        if self._later is not None:
+            self._later.submitted()

@@ -34,6 +34,7 @@ from functools import cache, cached_property
 
 from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
+from renderer.shading import uniforms
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,8 @@ class ShaderVariant:
     textured: bool = False  # texture coordinates and tint in, bind group 2 sampled
     outputs: bool = False  # depth, normal and id beside the colour (wgsl/outputs.wgsl)
     # One draw for many nodes: u_model and u_material read per instance from storage buffers (group 1:
-    # wgsl/instance_bindings.wgsl) instead of one node's uniform blocks; the rest of the module is the same.
+    # wgsl/instance_bindings.wgsl) by the vertex stage instead of one node's uniform blocks, and what the
+    # fragment stage reads of them handed on as flat varyings; the rest of the module is the same.
     instanced: bool = False
 
     def __post_init__(self):
@@ -214,8 +216,22 @@ class ShaderVariant:
         if self.textured:
             out += [Varying("uv", "vec2f", "perspective"), Varying("tint", "vec3f", "perspective")]
         if self.instanced:
-            out.append(Varying("instance", "u32", "flat"))  # whose blocks the fragment stage reads
+            out += [Varying(name, type_, "flat") for name, type_, _ in self.instance_carried()]
         return out
+
+    def instance_carried(self) -> list[tuple[str, str, str]]:
+        """An instanced variant's per-instance values its fragment stage reads, as (varying, WGSL type,
+        the field of u_model / u_material it fills): the material where the equation runs per fragment,
+        the id where the outputs are drawn. The vertex stage loads them from the instance's block and
+        hands them on flat (a copy: the same bits), so no fragment reads storage."""
+        carried = []
+        if self.rule.lit is Stage.FRAGMENT:
+            carried += [
+                (f"material_{f.name}", f.type, f"u_material.{f.name}") for f in uniforms.MATERIAL.fields
+            ]
+        if self.outputs:
+            carried.append(("node_id", "f32", "u_model.translation_low.w"))  # outputs.wgsl's id
+        return carried
 
     def wgsl(self) -> str:
         """The module's source before includes are resolved (``source()`` resolves them)."""
@@ -284,8 +300,11 @@ def _varyings_struct(variant: ShaderVariant) -> str:
     return "\n".join([*lines, "}"]) + "\n"
 
 
-# The instanced entry points first load the instance's blocks into the module's u_model and u_material
-# (private variables there: wgsl/instance_bindings.wgsl), so the model and lighting text is unchanged.
+# The instanced vertex stage first loads the instance's blocks into the module's u_model and u_material
+# (private variables there: wgsl/instance_bindings.wgsl), so the model and lighting text is unchanged; the
+# fragment stage fills the fields it reads from flat varyings (instance_carried). Measured with callgrind
+# (docs/many-nodes.md): a storage load whose index is not uniform is a loop over the SIMD lanes on
+# llvmpipe, so loading the blocks per fragment made the fragment function 1.44x the varyings' version.
 _LOAD = ["u_model = instances[{0}].model;", "u_material = instances[{0}].material;"]
 
 
@@ -293,7 +312,7 @@ def _vertex_body(variant: ShaderVariant) -> list[str]:
     body = []
     if variant.instanced:
         body += ["let instance = instance_nodes[instance_index];", *(s.format("instance") for s in _LOAD)]
-        body.append("out.instance = instance;")
+        body += [f"out.{name} = {field};" for name, _, field in variant.instance_carried()]
     body += ["let p = rel_position(v.position);", "out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);"]
     if variant.rule.lit is Stage.VERTEX:
         body.append("let lit = vertex_lit(v);")
@@ -317,7 +336,11 @@ def _carried(variant: ShaderVariant, name: str) -> str:
 
 
 def _fragment_body(variant: ShaderVariant) -> list[str]:
-    body = [s.format("in.instance") for s in _LOAD] if variant.instanced else []
+    body = (
+        [f"{field} = in.{name};" for name, _, field in variant.instance_carried()]
+        if variant.instanced
+        else []
+    )
     if variant.rule.lit is Stage.FRAGMENT:
         body.append("let lit = fragment_lit(in.rel_position, in.normal);")
         modulated, added, total = "lit.modulated", "lit.added", "lit.total"
