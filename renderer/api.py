@@ -20,7 +20,6 @@ names the parameter, never another exception and never a quietly wrong image. ``
 format cannot hold faithfully.
 """
 
-import copy
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -34,7 +33,7 @@ from renderer.scene import checks, versions
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.framing import frame
-from renderer.scene.materials import Interpolation, Material, ShadingModel
+from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import Mesh
 from renderer.scene.rasterizer import Rasterizer, ScanlineMode
 from renderer.scene.scene import Scene
@@ -156,34 +155,38 @@ def _load_path(source, normals: str, crease: float | None) -> Scene:
 
 def _owned(scene: Scene) -> Scene:
     """The scene with every node, material, mesh and texture object its own (what the file cache holds is
-    shared no more): meshes and textures are shallow copies, so their read-only arrays, derived values
-    and GPU uploads are shared, and assigning a new array changes that copy alone. Objects shared inside
-    the scene stay shared (one copy each)."""
+    shared no more). The loaders build a new scene, nodes and materials on every call; meshes and
+    textures may be the file cache's (renderer/io/mesh_files.py, file_materials.py), so those are
+    replaced by shallow copies: their read-only arrays, derived values and GPU uploads are shared, and
+    assigning a new array changes that copy alone. Objects shared inside the scene stay shared (one copy
+    each). Done in place: copying 100,000 nodes that nobody else holds would only cost time."""
     valid = scene.__dict__.get("_valid") == versions.now()  # validated, and nothing changed since
-    twin = scene.copy()  # its own nodes, camera, lights and notes
     copies: dict[int, object] = {}
 
     def own(obj):
         if obj is None:
             return None
         if id(obj) not in copies:
-            clone = copy.copy(obj)
+            clone = versions.clone(obj)  # copy.copy's values with a rev of its own, made without setattr
             copies[id(obj)] = clone
             if isinstance(clone, Mesh) and clone.shape is not None:
                 shape, params, normals, crease = clone.shape
                 object.__setattr__(clone, "shape", (shape, dict(params), normals, crease))
-            if isinstance(clone, Material):
-                object.__setattr__(clone, "texture", own(clone.texture))
             if isinstance(clone, Texture):
                 object.__setattr__(clone, "notes", list(clone.notes))
         return copies[id(obj)]
 
-    for node in twin.walk():
+    owned: set[int] = set()  # materials whose texture is already the owned copy
+    for node in scene.walk():
         object.__setattr__(node, "mesh", own(node.mesh))
-        object.__setattr__(node, "material", own(node.material))
-    if valid:  # equal values throughout: valid as its original (Scene.validate need not walk it again)
-        twin.mark_valid()
-    return twin
+        material = node.material
+        if material.texture is not None and id(material) not in owned:
+            object.__setattr__(material, "texture", own(material.texture))
+            owned.add(id(material))
+    scene.__dict__.pop("_parts", None)  # validate's record of which objects the nodes use: not these
+    if valid:  # the same values throughout: valid as before (Scene.validate need not walk it again)
+        scene.mark_valid()
+    return scene
 
 
 def render(

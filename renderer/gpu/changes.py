@@ -39,17 +39,28 @@ class Collected:
     entries: list[Entry]
     roots: frozenset[int]  # id() of the scene's roots when it was collected
     index: dict[int, int] = field(default_factory=dict)  # id(node) → its drawable index
-    users: dict[int, set[int]] = field(default_factory=dict)  # id(material, mesh, texture) → indices
+    # id(material, mesh, texture) → the index of its one drawable, or a set of indices where it has more
+    # (most materials have one user: 100,000 copies keep 100,000 ints, not 100,000 sets).
+    users: dict[int, int | set[int]] = field(default_factory=dict)
     patchable: bool = True  # False: a node drawn twice (an unvalidated scene); collect it whole
 
     def register(self, index: int, node) -> None:
         """Note what the drawable ``index`` is made from, so a change of it finds the drawable."""
         if self.index.setdefault(id(node), index) != index:
             self.patchable = False
-        material = node.material
+        material, users = node.material, self.users
         for part in (node.mesh, material, getattr(material, "texture", None)):
             if part is not None:
-                self.users.setdefault(id(part), set()).add(index)
+                known = users.setdefault(id(part), index)
+                if type(known) is set:
+                    known.add(index)
+                elif known != index:
+                    users[id(part)] = {known, index}
+
+    def users_of(self, obj) -> set[int] | tuple:
+        """The drawable indices using ``obj`` (a material, mesh or texture): () where none."""
+        known = self.users.get(id(obj), ())
+        return (known,) if type(known) is int else known
 
 
 def affected(last: Collected, changes: list) -> set[int] | None:
@@ -64,7 +75,7 @@ def affected(last: Collected, changes: list) -> set[int] | None:
         if kind in ("frame", "structure"):
             return None
         if kind == "material":  # its drawables' blocks (and maybe their pipelines: checked there)
-            out.update(last.users.get(id(obj), ()))
+            out.update(last.users_of(obj))
             continue
         if kind != "node":  # a mesh's arrays or a texture's texels: new buffers for what uses them
             if id(obj) in last.users:

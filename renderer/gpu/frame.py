@@ -5,6 +5,7 @@ not drawn, closed meshes are back-face culled, and GPU objects are cached per me
 """
 
 import dataclasses
+import functools
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -156,6 +157,7 @@ class _FrameMemo:
     planes: np.ndarray
     constants: dict
     reach: specialize.Reach | None  # what bounds V and L (with skip_terms)
+    keys: dict = dataclasses.field(default_factory=dict)  # _pipeline_key's keys made for this frame state
 
 
 @dataclass
@@ -199,6 +201,20 @@ def frustum_planes(clip_from_rel: np.ndarray) -> np.ndarray:
     r = clip_from_rel
     planes = np.stack([r[3] + r[0], r[3] - r[0], r[3] + r[1], r[3] - r[1], r[2], r[3] - r[2]])
     return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
+
+# variant() of the same choices, looked up once per distinct choice instead of once per node.
+_variant = functools.lru_cache(maxsize=256)(variant)
+
+
+def _batches(pending: list[Pending]) -> dict[tuple, list[Pending]]:
+    """The drawables grouped by ``Pending.batch_key`` (pipeline key, mesh contents, texture), in order
+    of each group's first member. Grouped by the identities instead of hashing each key's fields:
+    ``Renderer._pipeline_key`` hands out one key object per value, so equal identities are equal keys."""
+    by_identity: dict[tuple, list[Pending]] = {}
+    for p in pending:
+        by_identity.setdefault((id(p.key), id(p.node.mesh.content), id(p.texture)), []).append(p)
+    return {batch[0].batch_key(): batch for batch in by_identity.values()}
 
 
 class Renderer:
@@ -249,6 +265,9 @@ class Renderer:
         # no matrix, plane, norm or uniform block): measured with cProfile in the README's Speed section.
         # The frame's part is kept per slot (_FrameSlot.memo).
         self._node_memo: dict[int, _NodeMemo] = {}
+        self._constant_sets: dict[tuple, dict] = {}  # _interned
+        self._keys: dict[PipelineKey, PipelineKey] = {}  # _pipeline_key's keys, one object per value
+        self._material_constants: dict[tuple, dict] = {}  # _constants_of
         self._scanline = None
 
     def _frame_slot(self, index: int) -> "_FrameSlot":
@@ -430,10 +449,75 @@ class Renderer:
                 centre=transforms.transform_points(world, centre[None])[0],
                 radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
-                constants=specialize.node_constants(node.material) if self.skip_terms else {},
+                constants=self._constants_of(node.material),
             )
             self._node_memo[id(node)] = memo
         return memo
+
+    def _node_memos(self, drawables: list, frame: _FrameMemo) -> list[_NodeMemo]:
+        """``_node_memo_for`` of every drawable, the ones due made together (a first frame of 100,000
+        copies): their spheres, stretches and windings from stacked matrices, which NumPy works out with
+        the same LAPACK and BLAS call per matrix as one at a time (the same bits: tested), and their
+        reach constants for this frame (``specialize.reach_flags``)."""
+        memos, due = self._node_memo, []
+        out: list = [None] * len(drawables)
+        for index, (node, world) in enumerate(drawables):
+            memo = memos.get(id(node))
+            if (
+                memo is None
+                or memo.world is not world
+                or memo.material != _rev(node.material)
+                or memo.index != index
+                or memo.content is not node.mesh.content
+            ):
+                due.append(index)
+            else:
+                out[index] = memo
+        if len(due) < 64:
+            for index in due:
+                out[index] = self._node_memo_for(*drawables[index], index)
+            return out
+        worlds = np.stack([drawables[i][1] for i in due])
+        linear = worlds[:, :3, :3]
+        spheres = [drawables[i][0].mesh.bounding_sphere for i in due]
+        centres = np.stack([c for c, _ in spheres])[:, None, :]
+        where = np.matmul(centres, linear.transpose(0, 2, 1))[:, 0] + worlds[:, :3, 3]
+        radii = np.array([r for _, r in spheres]) * np.linalg.norm(linear, ord=2, axis=(1, 2))
+        upright = (np.linalg.det(linear) > 0).tolist()  # a mirror (det < 0) flips the winding
+        flags = specialize.reach_flags(frame.reach, where, radii) if frame.reach is not None else None
+        radii = radii.tolist()
+        for k, index in enumerate(due):
+            node, world = drawables[index]
+            memo = _NodeMemo(
+                content=node.mesh.content, world=world, material=_rev(node.material), index=index,
+                centre=where[k], radius=radii[k], culling=("back", "ccw" if upright[k] else "cw"),
+                constants=self._constants_of(node.material),
+            )  # fmt: skip
+            if flags is not None:
+                memo.reach = frame.reach
+                memo.reach_constants = self._interned({"BOUNDED_REACH": flags[k]})
+            memos[id(node)] = out[index] = memo
+        return out
+
+    def _constants_of(self, material) -> dict:
+        """``specialize.node_constants`` of the material, interned; looked up by the values they are made
+        of where those are hashable (tuples, as the loaders give), so copies in one material cost one."""
+        if not self.skip_terms:
+            return self._interned({})
+        try:
+            values = (material.emissive, material.specular, material.shininess)
+            return self._material_constants[values]
+        except TypeError:  # a list or an array given for a colour: worked out each time
+            return self._interned(specialize.node_constants(material))
+        except KeyError:
+            if len(self._material_constants) >= 4096:  # a long run of ever new colours: start again
+                self._material_constants.clear()
+            constants = self._material_constants[values] = self._interned(specialize.node_constants(material))
+            return constants
+
+    def _interned(self, constants: dict) -> dict:
+        """One shared dict per set of constant values (100,000 nodes hold a handful, not 100,000)."""
+        return self._constant_sets.setdefault(tuple(constants.items()), constants)
 
     def _visible(self, memo: _NodeMemo, origin: np.ndarray, planes: np.ndarray) -> bool:
         c = memo.centre - origin
@@ -452,16 +536,26 @@ class Renderer:
         self, node, shader: ShaderVariant, target, memo: _NodeMemo, frame: _FrameMemo
     ) -> PipelineKey:
         constants = {}
-        if self.skip_terms:
-            if memo.reach is not frame.reach:  # the camera or the lights moved, or the node did
-                memo.reach = frame.reach
-                memo.reach_constants = specialize.reach_constants(frame.reach, memo.centre, memo.radius)
-            constants = {**frame.constants, **memo.constants, **memo.reach_constants}
+        if self.skip_terms and memo.reach is not frame.reach:  # the camera or the lights moved, or the node
+            memo.reach = frame.reach
+            memo.reach_constants = self._interned(
+                specialize.reach_constants(frame.reach, memo.centre, memo.radius)
+            )
         cull, front = memo.culling if self.cull and node.mesh.closed else ("none", "ccw")
-        return PipelineKey(
-            shader, target.color_format, target.sample_count, self.reversed_z,
-            tuple(sorted(constants.items())), cull, front,
-        )  # fmt: skip
+        # The same key object for the same choices: the constants' dicts are interned (their ids stand
+        # for their values while the renderer keeps them), and the table lives with the frame's memo.
+        choice = (shader, target.color_format, target.sample_count, id(memo.constants),
+                  id(memo.reach_constants), cull, front)  # fmt: skip
+        key = frame.keys.get(choice)
+        if key is None:
+            if self.skip_terms:
+                constants = {**frame.constants, **memo.constants, **memo.reach_constants}
+            key = PipelineKey(
+                shader, target.color_format, target.sample_count, self.reversed_z,
+                tuple(sorted(constants.items())), cull, front,
+            )  # fmt: skip
+            key = frame.keys[choice] = self._keys.setdefault(key, key)  # one object per value
+        return key
 
     @property
     def scanline(self):
@@ -627,12 +721,12 @@ class Renderer:
         # variant() applies each model's rules (an interpolation a model lacks falls back) and takes
         # strings wherever the enums work (model="flat"; ValueError naming an unknown value).
         texture = self.texture_of(node)
-        shader = variant(
-            model or node.model or scene.model,
-            interpolation or node.interpolation,
-            texture is not None,
-            bool(target.output_views),
-        )
+        choice = (model or node.model or scene.model, interpolation or node.interpolation,
+                  texture is not None, bool(target.output_views))  # fmt: skip
+        try:
+            shader = _variant(*choice)
+        except TypeError:  # an unhashable value: variant() names what is wrong with it
+            shader = variant(*choice)
         key = self._pipeline_key(node, shader, target, memo, frame)
         return Pending(node, world, index, memo, key, texture)
 
@@ -656,14 +750,16 @@ class Renderer:
         if wireframe and target.output_views:
             raise ShadeError("the wireframe overlay cannot be drawn with depth/normal/id outputs")
         # A node's id is its index here, culled or not, so ids do not depend on the view.
+        drawables = scene.drawables()
+        memos = self._node_memos(drawables, frame)
         pending = [
-            self._pending(node, world, index, self._node_memo_for(node, world, index), scene, target,
-                          model, interpolation, frame)
-            for index, (node, world) in enumerate(scene.drawables())
-        ]  # fmt: skip
+            self._pending(node, world, index, memos[index], scene, target, model, interpolation, frame)
+            for index, (node, world) in enumerate(drawables)
+        ]
         # The wireframe overlay reads each node's own u_model: such a frame is drawn node by node.
         grouped = self.instancing and not wireframe
-        draws, drawn, keys, culled = self._batch(pending, slot, frame, stats, grouped)
+        batches = _batches(pending)
+        draws, drawn, keys, culled = self._batch(batches, slot, frame, stats, grouped)
         lines = []
         if wireframe:
             pipeline = self.pipelines.wireframe(target.color_format, target.sample_count)
@@ -680,15 +776,12 @@ class Renderer:
             result.cull_frame_group = self.culling.frame_group(slot, frame.planes, write)
         if slot is self._slots[0]:
             self._last_cull_groups = culled
-        return result, self._placed(pending, grouped)
+        return result, self._placed(pending, batches, grouped)
 
-    def _placed(self, pending: list[Pending], grouped: bool) -> list[Entry]:
+    def _placed(self, pending: list[Pending], batches: dict, grouped: bool) -> list[Entry]:
         """Per drawable, where ``_batch`` drew it (the same batching, the same order): its batch key
         (None: culled on the CPU), its place in the batch, whether the batch is one instanced draw and
         whether that draw is culled on the GPU (all its members stay in it)."""
-        batches: dict[tuple, list[Pending]] = {}
-        for p in pending:
-            batches.setdefault(p.batch_key(), []).append(p)
         entries: list[Entry] = [None] * len(pending)
         for batch_key, batch in batches.items():
             instanced = grouped and self.instances.fits(len(batch))
@@ -700,15 +793,12 @@ class Renderer:
                 )
         return entries
 
-    def _batch(self, pending: list[Pending], slot, frame: _FrameMemo, stats: FrameStats, grouped: bool):
+    def _batch(self, batches: dict, slot, frame: _FrameMemo, stats: FrameStats, grouped: bool):
         """The draw calls of the frame's nodes: one instanced draw per batch of nodes sharing a mesh, a
         pipeline key and a texture (where the group fits the storage-buffer limit), one draw per visible
         node otherwise; in the order of each batch's first node (see docs/many-nodes.md for the one case
         where that order shows: nodes of different batches at exactly equal depth). Also returns the
         groups the cull pass tests on the GPU (every node of theirs is given to it, in view or not)."""
-        batches: dict[tuple, list[Pending]] = {}
-        for p in pending:
-            batches.setdefault(p.batch_key(), []).append(p)
         draws, drawn, keys, culled = [], [], [], []
         for batch_key, batch in batches.items():
             gpu = grouped and self.instances.fits(len(batch)) and self.culling is not None
@@ -717,9 +807,10 @@ class Renderer:
                     p.visible = not self.cull or self._visible(p.memo, frame.origin, frame.planes)
                 stats.culled += sum(not p.visible for p in batch)
             shown = batch if gpu else [p for p in batch if p.visible]
+            # A batch shares one mesh's contents (so its triangle count) and one texture.
             stats.draws += len(shown)
-            stats.triangles += sum(p.node.mesh.triangle_count for p in shown)
-            stats.textured_draws += sum(p.texture is not None for p in shown)
+            stats.triangles += len(shown) * batch[0].node.mesh.triangle_count
+            stats.textured_draws += len(shown) if batch[0].texture is not None else 0
             if grouped and self.instances.fits(len(batch)):
                 if shown:
                     draw, key, group = self._instanced_draw(batch_key, batch, id(slot), stats, gpu)

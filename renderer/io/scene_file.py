@@ -7,7 +7,6 @@ The key names are documented in the README ("Scene file"). Errors name the key p
 import dataclasses
 import math
 import tomllib
-from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from renderer.io import request
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
-from renderer.scene import checks, memory
+from renderer.scene import checks, memory, versions
 from renderer.scene.camera import PROJECTIONS, Camera
 from renderer.scene.framing import frame
 from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
@@ -26,7 +25,7 @@ from renderer.scene.materials import Interpolation, Material, ShadingModel
 from renderer.scene.meshes import SHAPE_NORMALS, SHAPES, Mesh, build_shape
 from renderer.scene.normals import CREASE
 from renderer.scene.rasterizer import Rasterizer, ScanlineMode
-from renderer.scene.scene import Node, Scene
+from renderer.scene.scene import Node, Scene, check_copies
 from renderer.scene.textures import WRAP_MODES
 
 # The bounds of renderer.scene.checks, the one place they are written: coordinates within ±1e30,
@@ -427,10 +426,13 @@ def _copy_nodes(node: Node, placements: list | None) -> list[Node]:
     each with a material of its own (so changing one copy's colour changes only that copy)."""
     if placements is None:
         return [node]
-    return [
-        replace(node, name=f"{node.name}[{i}]", translate=moved, material=replace(node.material), children=[])
+    made = [
+        node.duplicate(f"{node.name}[{i}]", moved, versions.clone(node.material))
         for i, moved in enumerate(placements)
     ]
+    if node.mesh is not None:  # a mesh file's copies are changed by attaching it: checked by validate
+        check_copies(made)
+    return made
 
 
 def _attach(scene: Scene, node: Node, mesh, overrides: dict, t: _Table, notes: bool) -> None:
@@ -484,15 +486,17 @@ def _nodes(tables: list[_Table], scene: Scene, base: Path, confine: Path | None 
         if placements is not None:
             copied.add(name)
             placed += len(made)
+    roots = []
     for name, (parent, t) in parents.items():
         if parent is None:
-            scene.add(nodes[name])
+            roots.append(nodes[name])
         elif parent in copied and parent not in nodes:
             raise t.error("parent", f"node {show(parent)} has copies; a copied node cannot be a parent")
         elif parent not in nodes:
             raise t.error("parent", f"no node named {show(parent)}")
         else:
             nodes[parent].add(nodes[name])
+    scene.roots.extend(roots)  # one change of the scene's structure, not one per node
     if parents:
         _check_no_cycle(parents, tables[0].origin)
 
@@ -502,7 +506,10 @@ def _check_no_cycle(parents: dict, origin: str) -> None:
     node is walked at most once (the walk stops at a node already known to reach a root): linear in the
     number of nodes. ``parents``: node name → (its parent's name or None, its table)."""
     reaches_root: set[str] = set()
-    for name in parents:
+    for name, (parent, _) in parents.items():
+        if parent is None:  # a root (every copy of a node without a parent): nothing to walk
+            reaches_root.add(name)
+            continue
         path, on_path, cur = [], set(), name
         while cur is not None and cur not in reaches_root:
             if cur in on_path:

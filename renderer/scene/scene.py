@@ -22,6 +22,9 @@ _LIST_FIELDS = frozenset({"roots", "lights"})
 _UNTRACKED_FIELDS = frozenset({"world_matrix_updates", "notes"})
 
 _TOKENS = itertools.count()
+# What a node keeps about itself that a copy must not inherit: its world matrix (drawables) and the stamps
+# of the checks it passed (validate).
+_NODE_CACHES = ("_world", "_valid", "_world_valid")
 _IDENTITY = np.eye(4)
 
 
@@ -63,6 +66,20 @@ class Node:
         child.parent = self
         self.children.append(child)
         return child
+
+    def duplicate(self, name: str, translate: tuple[float, float, float], material: Material) -> "Node":
+        """This node at ``translate`` as ``name``, with ``material`` and no children or parent: what
+        ``dataclasses.replace`` gives, made without a ``__setattr__`` per field (the values are this node's,
+        already frozen; ``translate`` a tuple of floats). A fresh rev; no cached world matrix or checks."""
+        twin = object.__new__(Node)
+        d = twin.__dict__
+        d.update(self.__dict__)
+        for cached in _NODE_CACHES:
+            d.pop(cached, None)
+        d["name"], d["translate"], d["material"], d["parent"] = name, translate, material, None
+        d["children"] = versions.TrackedList((), twin)
+        versions.born(twin)
+        return twin
 
     def parent_from_model(self) -> np.ndarray:
         if self.matrix is not None:
@@ -117,6 +134,19 @@ def _check_node(node: Node) -> None:
     _normalise(node, "interpolation", Interpolation, f"{what}: interpolation")
     if node.parent is not None and not isinstance(node.parent, Node):
         raise ShadeError(f"{what}: parent: expected a shade.Node or None, got {type(node.parent).__name__}")
+
+
+def check_copies(copies: list["Node"]) -> None:
+    """``copies`` of one node made by ``Node.duplicate`` (differing only in name and translate, each a
+    tuple of finite floats within ±1e30, as the caller made sure): the first checked as ``validate``
+    checks a node, the rest recorded as passing the same checks (the stamp validate compares), so a
+    scene of 100,000 copies is not checked field by field 100,000 times. Their world matrices are
+    checked by ``validate`` as any node's."""
+    if not copies:
+        return
+    _check_node(copies[0])
+    for node in copies:
+        node.__dict__["_valid"] = _node_stamp(node)
 
 
 # How a Scene shows itself in Jupyter (``Scene._repr_png_``): the public API registers the function that
@@ -241,6 +271,7 @@ class Scene:
         recomputed only where the node or one of its ancestors changed: the cache key is the parent's
         token (a number that changes whenever the parent's world matrix is recomputed) and the node's
         own version, so the check is O(1) per node however deep the tree."""
+        self._root_worlds()
         out, stack = [], [(root, _IDENTITY, -1) for root in reversed(self.roots)]
         while stack:
             node, world_from_parent, parent_token = stack.pop()
@@ -257,6 +288,36 @@ class Scene:
                 out.append((node, world))
             stack.extend((child, world, token) for child in reversed(node.children))
         return out
+
+    def _root_worlds(self) -> None:
+        """The world matrices ``drawables`` would compute for roots whose cache is stale, made together
+        where there are many (a first look at 100,000 copies): the local matrices of roots that only
+        translate filled in at once, the others' from ``parent_from_model``, and every product with the
+        identity in one stacked matmul (the same bits as one at a time: an exact product; tested)."""
+        due = []
+        for root in self.roots:
+            if not isinstance(root, Node):  # validate refuses it; drawables meets it as before
+                return
+            cached = root.__dict__.get("_world")
+            if cached is None or cached[0] != (-1, root._version):
+                due.append(root)
+        if len(due) < 64:
+            return
+        try:
+            local = np.tile(_IDENTITY, (len(due), 1, 1))
+            plain = [
+                r.matrix is None and r.rotate == (0.0, 0.0, 0.0) and r.scale == (1.0, 1.0, 1.0) for r in due
+            ]
+            rows = [i for i, p in enumerate(plain) if p]
+            local[rows, :3, 3] = np.array([due[i].translate for i in rows], dtype=np.float64).reshape(-1, 3)
+            for i in (i for i, p in enumerate(plain) if not p):
+                local[i] = due[i].parent_from_model()
+            worlds = np.matmul(_IDENTITY, local)
+        except (TypeError, ValueError):  # a malformed field (an unvalidated scene): drawables reports it
+            return
+        for root, world in zip(due, worlds, strict=True):
+            object.__setattr__(root, "_world", ((-1, root._version), world, next(_TOKENS)))
+        self.world_matrix_updates += len(due)
 
     def world_of(self, node: Node) -> np.ndarray | None:
         """``node``'s world matrix as ``drawables()`` gives it, recomputed only if the node changed, when
@@ -288,19 +349,18 @@ class Scene:
         twin.camera = copy.deepcopy(self.camera)
         twin.lights = copy.deepcopy(self.lights)
         twin.notes = list(self.notes)
-        twin.roots = []
+        roots: list[Node] = []
         stack = [(root, None) for root in reversed(self.roots)]
         while stack:
             node, parent = stack.pop()
-            clone = copy.copy(node)
-            clone.children = []
-            clone.parent = None
-            clone.__dict__.pop("_world", None)
+            clone = node.duplicate(node.name, node.translate, node.material)
             if parent is None:
-                twin.add(clone)
-            else:
-                parent.add(clone)
+                roots.append(clone)
+            else:  # new objects: linked directly (nothing can have seen them to be told of a change)
+                clone.__dict__["parent"] = parent
+                list.append(parent.children, clone)
             stack.extend((child, clone) for child in reversed(node.children))
+        twin.roots = roots
         return twin
 
     def attach_file(self, node: Node, mesh_file, overrides: dict | None = None) -> None:

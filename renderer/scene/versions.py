@@ -47,6 +47,17 @@ def born(obj) -> None:
     object.__setattr__(obj, "_rev", CLOCK.now)
 
 
+def clone(obj):
+    """A new object of ``obj``'s class holding the same field values (its ``__dict__``, shared, not copied),
+    stamped as newly made: what ``dataclasses.replace(obj)`` gives for an object whose values are already
+    frozen and checked (a copied node's material, an owned copy of a loaded scene's), without running
+    ``__init__`` and a ``__setattr__`` per field (the cost of copying 100,000 of them)."""
+    twin = object.__new__(type(obj))
+    twin.__dict__.update(obj.__dict__)
+    born(twin)
+    return twin
+
+
 def touch(obj, kind: str) -> None:
     """Record that ``obj`` changed (``kind``: "node", "material", "mesh", "texture", "frame" for what every
     node depends on: the scene, camera and lights, or "structure": which nodes there are, in what order)."""

@@ -88,6 +88,31 @@ def reach_constants(reach: Reach, centre, radius: float) -> dict[str, float]:
     return {"BOUNDED_REACH": float(all(SHORTEST <= x <= LONGEST for x in lengths))}
 
 
+def reach_flags(reach: Reach, centres: np.ndarray, radii: np.ndarray) -> list[float]:
+    """``reach_constants``' BOUNDED_REACH for many spheres at once: the lengths from stacked arrays, and
+    each sphere whose lengths come within rounding (1e-13 of the distances involved) of SHORTEST or
+    LONGEST worked out by ``reach_constants`` itself, so every value is the one it gives."""
+    c, r = np.asarray(centres, dtype=np.float64), np.asarray(radii, dtype=np.float64)
+    to_eye = np.linalg.norm(c - np.asarray(reach.eye), axis=1)
+    shortest, longest = np.maximum(to_eye - r, reach.near), to_eye + r
+    scale = to_eye + r
+    for point in reach.points:
+        to_light = np.linalg.norm(c - np.asarray(point), axis=1)
+        shortest, longest = np.minimum(shortest, to_light - r), np.maximum(longest, to_light + r)
+        scale = np.maximum(scale, to_light + r)
+    margin = 1e-13 * scale + 1e-300
+    near = np.zeros(len(c), dtype=bool)
+    inside = np.ones(len(c), dtype=bool)
+    for x in (shortest, longest):
+        near |= (np.abs(x - SHORTEST) <= margin) | (np.abs(x - LONGEST) <= margin)
+        inside &= (x >= SHORTEST) & (x <= LONGEST)
+    fixed = all(SHORTEST <= x <= LONGEST for x in reach.directions)
+    flags = np.where(inside & fixed, 1.0, 0.0).tolist()
+    for i in np.flatnonzero(near):
+        flags[i] = reach_constants(reach, c[i], float(r[i]))["BOUNDED_REACH"]
+    return flags
+
+
 def culling(closed: bool, world_from_model: np.ndarray) -> tuple[str, str]:
     """(cull mode, front face): back faces are skipped only on closed meshes, where no back face can be
     seen from outside; a mirroring transform flips the winding."""
