@@ -4,12 +4,11 @@ import csv
 import itertools
 import json
 import math
-import subprocess
-import sys
 from importlib import resources
 
 import numpy as np
 import pytest
+from conftest import shade
 from PIL import Image
 
 from renderer.measure import accuracy, metrics
@@ -138,39 +137,18 @@ def test_metrics_and_pareto_on_synthetic_data():
 
 def test_quick_sweep_writes_table_csv_json_and_plot(tmp_path):
     out = tmp_path / "acc"
-    cmd = [
-        sys.executable,
-        "-m",
-        "renderer",
-        "bench",
-        "accuracy",
-        "--quick",
-        "--surfaces",
-        "sphere,torus",
-        "--max-triangles",
-        "1280",
-        "-o",
-        str(out),
-        "--save-table",
-        str(tmp_path / "mine.json"),
-    ]
     packaged = resources.files("renderer.io.data").joinpath("accuracy.json").read_bytes()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    r = shade("bench", "accuracy", "--quick", "--surfaces", "sphere,torus", "--max-triangles", "1280",
+              "-o", out, "--save-table", tmp_path / "mine.json")  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert resources.files("renderer.io.data").joinpath("accuracy.json").read_bytes() == packaged
     assert (tmp_path / "mine.json").read_bytes() == (out / "accuracy.json").read_bytes()
     # --error-budget reads the user's table when told to: this 256x256 sweep, not the packaged 512x512 one.
-    picked = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", "--error-budget", "0.05", "--accuracy-table",
-         str(tmp_path / "mine.json"), "-o", str(tmp_path / "b.png")],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    picked = shade("render", "--error-budget", "0.05", "--accuracy-table", tmp_path / "mine.json",
+                   "-o", tmp_path / "b.png")  # fmt: skip
     assert picked.returncode == 0 and "on the sphere benchmark (256x256" in picked.stdout, picked.stderr
-    picked = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", "--error-budget", "flip:0.2", "--accuracy-table",
-         str(tmp_path / "mine.json"), "-o", str(tmp_path / "f.png")],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    picked = shade("render", "--error-budget", "flip:0.2", "--accuracy-table", tmp_path / "mine.json",
+                   "-o", tmp_path / "f.png")  # fmt: skip
     assert picked.returncode == 0 and "mean FLIP (67.0 ppd)" in picked.stdout, picked.stderr
     assert "reaching each mean FLIP" in r.stdout and "Indistinguishable" in r.stdout
     assert "variant" in r.stdout and "Convergence order" in r.stdout and "Cheapest configuration" in r.stdout
@@ -203,12 +181,7 @@ def test_plot_draws_the_flip_front_in_its_own_row():
 
 def test_bad_sweep_options_are_one_line(tmp_path):
     for args in (["--surfaces", "cone"], ["--models", "toon"], ["--max-triangles", "1"]):
-        r = subprocess.run(
-            [sys.executable, "-m", "renderer", "bench", "accuracy", *args, "-o", str(tmp_path)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        r = shade("bench", "accuracy", *args, "-o", tmp_path)
         assert r.returncode != 0 and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
@@ -231,31 +204,10 @@ def test_error_budget_picks_the_cheapest_measured_configuration(tmp_path):
 
 
 def test_error_budget_from_the_command_line(tmp_path):
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "renderer",
-            "render",
-            "--error-budget",
-            "1e-3",
-            "--size",
-            "96x48",
-            "-o",
-            str(tmp_path / "b.png"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = shade("render", "--error-budget", "1e-3", "--size", "96x48", "-o", tmp_path / "b.png")
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("RMSE") == 3 and (tmp_path / "b.png").exists()
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", "--error-budget", "1e-9", "-o", str(tmp_path / "c.png")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = shade("render", "--error-budget", "1e-9", "-o", tmp_path / "c.png")
     assert r.returncode == 1 and "no measured configuration reaches RMSE 1e-09" in r.stderr
     assert not (tmp_path / "c.png").exists()
 
@@ -298,12 +250,7 @@ def test_flip_budget_picks_the_cheapest_configuration_a_viewer_cannot_tell_apart
     ],
 )
 def test_flip_budget_errors_are_one_line(tmp_path, args, message):
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", *args, "--size", "64x32", "-o", str(tmp_path / "x.png")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = shade("render", *args, "--size", "64x32", "-o", tmp_path / "x.png")
     assert r.returncode in (1, 2) and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, (
         r.stderr
     )

@@ -9,6 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 from conftest import MESHES, ROOT
+from conftest import shade as shade_cli  # shade is the package here
 from PIL import Image
 
 import renderer as shade
@@ -210,10 +211,9 @@ def test_version_and_timings_name_the_adapter(tmp_path):
     from renderer.gpu.device import get_device
 
     device = get_device().adapter.info["device"]
-    r = subprocess.run([sys.executable, "-m", "renderer", "--version"], capture_output=True, text=True)
+    r = shade_cli("--version")
     assert r.returncode == 0 and r.stdout.splitlines()[1].startswith(f"adapter: {device} (Vulkan")
-    cli = [sys.executable, "-m", "renderer", "render", "--size", "16x16", "-o", str(tmp_path / "a.png")]
-    r = subprocess.run([*cli, "--timings"], capture_output=True, text=True)
+    r = shade_cli("render", "--size", "16x16", "-o", tmp_path / "a.png", "--timings")
     assert r.returncode == 0 and f"  adapter {device} (Vulkan" in r.stderr
 
 

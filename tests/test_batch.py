@@ -7,14 +7,13 @@ import json
 import logging
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import psutil
 import pytest
+from conftest import shade
 
 from renderer.app.cli import main
 from renderer.errors import ShadeError
@@ -296,11 +295,9 @@ def test_cluster_outputs_are_bit_identical_to_shade_render(cluster, tmp_path, ca
     for job, extra in ((png_only, []), (with_float, ["--float-out", tmp_path / "cold.npy"])):
         cold = tmp_path / f"cold-{job.index}.png"
         view = f"{job.view[0]:g},{job.view[1]:g}"
-        subprocess.run(
-            [sys.executable, "-m", "renderer", "render", job.input, "--model", job.model, "--size", "48x40",
-             "--view", view, "-o", cold, *extra, "-q"],
-            check=True,
-        )  # fmt: skip
+        r = shade("render", job.input, "--model", job.model, "--size", "48x40", "--view", view, "-o", cold,
+                  *extra, "-q")  # fmt: skip
+        assert r.returncode == 0, r.stderr
         assert cold.read_bytes() == Path(job.outputs["color"]).read_bytes(), job
 
 

@@ -8,20 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MESHES, ROOT
+from conftest import MESHES, ROOT, shade
 from PIL import Image
 
 from renderer.io.image_io import to_8bit
-
-
-def shade(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
 
 
 def test_render_without_arguments_writes_the_default_scene(tmp_path):

@@ -10,7 +10,7 @@ import textwrap
 import time
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shade
 from PIL import Image
 
 from renderer.app.cli import main
@@ -126,11 +126,7 @@ def test_a_signal_during_the_write_keeps_the_old_file(tmp_path, sig, rc):
 
 
 def test_render_to_stdout_is_the_image_alone(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", "--size", "16x12", "-o", "/dev/stdout"],
-        capture_output=True,
-        timeout=120,
-    )
+    r = shade("render", "--size", "16x12", "-o", "/dev/stdout", text=False)
     assert r.returncode == 0, r.stderr
     from io import BytesIO
 

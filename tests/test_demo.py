@@ -4,12 +4,11 @@ resizing and minimising do not crash, and without a display it says so in one li
 import os
 import shutil
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shade
 from PIL import Image
 
 from renderer.app.demo import Demo, parse_script
@@ -52,13 +51,7 @@ def demo(display, script, *args, env_extra=None, size=SIZE):
     # faulthandler: a demo process has (rarely, under heavy load) died of SIGSEGV; if it happens again the
     # failing test's stderr shows the Python stack it died in.
     env = {**os.environ, "DISPLAY": display, "PYTHONFAULTHANDLER": "1", **(env_extra or {})}
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", "demo", "--size", size, *args, "--script", script],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
+    return shade("demo", "--size", size, *args, "--script", script, env=env)
 
 
 def _img(path):
@@ -69,12 +62,7 @@ def test_window_matches_the_offscreen_render(display, tmp_path):
     shot, ref = tmp_path / "window.png", tmp_path / "offscreen.png"
     r = demo(display, f"key:3, screenshot:{shot}, quit")
     assert r.returncode == 0, r.stderr
-    r2 = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", "--model", "phong", "--size", SIZE, "-o", str(ref)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r2 = shade("render", "--model", "phong", "--size", SIZE, "-o", ref)
     assert r2.returncode == 0, r2.stderr
     a, b = _img(shot), _img(ref)
     assert a.shape == b.shape == (180, 320, 3)
@@ -124,13 +112,7 @@ def test_tessellation_keys_rebuild_builtin_shapes(display, tmp_path):
 
 def test_without_a_display_it_says_so_in_one_line():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "demo", "--script", "quit"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env,
-    )
+    r = shade("demo", "--script", "quit", env=env)
     assert r.returncode == 1
     assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "no display" in r.stderr
     assert "shade render" in r.stderr
@@ -207,13 +189,7 @@ def test_window_sizes_are_checked_before_the_native_layers(display):
                             ("resize:16384x16384", "larger than the window limit 8192x8192")]:  # fmt: skip
         with pytest.raises(ShadeError, match=message):
             parse_script(script)
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "demo", "--size", "16384x16384", "--script", "quit"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, "DISPLAY": display},
-    )
+    r = shade("demo", "--size", "16384x16384", "--script", "quit", env={**os.environ, "DISPLAY": display})
     assert r.returncode == 1 and r.stderr.strip().splitlines() == [
         "shade: error: window size 16384x16384: each side must be at most 8192"
     ], r.stderr

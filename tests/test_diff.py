@@ -1,11 +1,9 @@
 """``shade diff``: FLIP of any two image files (PNG 8/16-bit, EXR, .npy), the maps it writes, the exit code
 of its threshold, and one-line errors for hostile input."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from conftest import shade
 from PIL import Image
 
 from renderer.app.cli import main
@@ -146,12 +144,7 @@ def test_a_pair_too_large_is_refused_from_the_headers(tmp_path, monkeypatch, cap
 
 
 def test_bad_options_exit_two_without_a_traceback(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "diff", "a.png", "b.png", "--fail-above", "2"],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
+    r = shade("diff", "a.png", "b.png", "--fail-above", "2", cwd=tmp_path)
     assert r.returncode == 2 and "expected a FLIP value in [0, 1]" in r.stderr
     assert "Traceback" not in r.stderr
 
@@ -189,12 +182,6 @@ def test_a_fifo_device_or_folder_is_named_and_never_opened(tmp_path, make, kind)
     Image.new("RGB", (4, 4)).save(tmp_path / "r.png")
     make(tmp_path)
     for pair in (("r.png", "t.png"), ("t.png", "r.png")):
-        r = subprocess.run(
-            [sys.executable, "-m", "renderer", "diff", *pair],
-            cwd=tmp_path,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        r = shade("diff", *pair, cwd=tmp_path)
         assert r.returncode == 1 and r.stderr.count("\n") == 1, r.stderr
         assert f"t.png: is {kind}" in r.stderr and "Traceback" not in r.stderr

@@ -17,21 +17,13 @@ import tracemalloc
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shade
 from hostile.corpus import CASES, gltf, obj_with_mtl, png, scene
 
 from renderer.app.cli import main
 from renderer.errors import ShadeError
 
 TIMEOUT = 120
-
-
-def shade(*args, cwd: Path, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", *map(str, args)],
-        cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env,
-    )  # fmt: skip
 
 
 def run_cli(capsys, *args) -> tuple[int, str, str]:

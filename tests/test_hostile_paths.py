@@ -10,22 +10,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, python, shade
 from hostile.corpus import CASES, obj_with_mtl
 
 TIMEOUT = 60  # seconds; every case ends in about one
-
-
-def shade(*args, cwd: Path, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
 
 
 def _build(case, tmp_path: Path) -> tuple[Path, Path]:
@@ -72,14 +60,7 @@ def test_a_signal_that_trimesh_swallows_still_ends_the_render(tmp_path):
         "sys.exit(main(['render', 'quad.obj', '-o', 'out.png', '--size', '16x16']))\n"
     )
     for name, status in (("TERM", 143), ("INT", 130)):
-        r = subprocess.run(
-            [sys.executable, "-c", script % name],
-            cwd=tmp_path,
-            capture_output=True,
-            text=True,
-            timeout=TIMEOUT,
-            env=dict(os.environ, PYTHONPATH=str(ROOT)),
-        )
+        r = python("-c", script % name, cwd=tmp_path, timeout=TIMEOUT)
         assert r.returncode == status, (name, r.returncode, r.stderr)
         assert not (tmp_path / "out.png").exists()
         assert "Traceback" not in r.stderr
@@ -150,11 +131,7 @@ def test_a_signal_during_the_device_request_or_a_readback_waits_for_it_then_ends
     """wgpu-py resolves the device request and a buffer mapping in Python callbacks that wgpu-native calls;
     an exception raised there is "ignored" by cffi (a SIGTERM then ended `shade render` with exit 1 and an
     AssertionError from wgpu-py instead of 143). The signal is held until the call is done, then raised."""
-    r = subprocess.run(
-        [sys.executable, "-c", SIGNAL_IN_NATIVE_CALLBACKS],
-        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT,
-        env=dict(os.environ, PYTHONPATH=str(ROOT)),
-    )  # fmt: skip
+    r = python("-c", SIGNAL_IN_NATIVE_CALLBACKS, cwd=tmp_path, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr
     assert "Exception ignored" not in r.stderr, r.stderr
     lines = r.stdout.splitlines()
@@ -191,11 +168,7 @@ print("trimesh usable:", trimesh.creation.box().faces.shape)
 def test_a_signal_during_trimeshs_import_waits_for_it_then_ends_the_command(tmp_path):
     """trimesh's import catches BaseException around optional imports: a SIGTERM arriving during it was lost
     or broke the import (a TypeError traceback, exit 1). Held, it is raised once the import is done."""
-    r = subprocess.run(
-        [sys.executable, "-c", SIGNAL_DURING_TRIMESH_IMPORT],
-        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT,
-        env=dict(os.environ, PYTHONPATH=str(ROOT)),
-    )  # fmt: skip
+    r = python("-c", SIGNAL_DURING_TRIMESH_IMPORT, cwd=tmp_path, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines() == ["terminated after the import", "trimesh usable: (12, 3)"], r.stdout
 

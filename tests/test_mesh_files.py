@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import MESHES, ROOT
+from conftest import MESHES, ROOT, shade
 
 from renderer.errors import ShadeError
 from renderer.gpu.offscreen_render import get_renderer, render_array
@@ -168,12 +168,7 @@ def _truncate(src, dst, keep):
 def test_broken_files_are_one_line_errors_and_write_nothing(tmp_path, make, message):
     path = make(tmp_path)
     out = tmp_path / "out.png"
-    r = subprocess.run(
-        [sys.executable, "-m", "renderer", "render", str(path), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = shade("render", path, "-o", out)
     assert r.returncode == 1, r.stdout
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in r.stderr, r.stderr

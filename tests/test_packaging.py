@@ -1,12 +1,11 @@
 """The package as a stranger gets it: self-contained, one version, strings wherever enums work."""
 
 import subprocess
-import sys
 from importlib.metadata import metadata, version
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shade
 
 import renderer
 from renderer.gpu.offscreen_render import render_array
@@ -33,7 +32,7 @@ def test_nothing_refers_to_a_folder_beside_the_clone():
 
 def test_one_version_everywhere():
     assert version("shade-wgpu") == renderer.__version__
-    out = subprocess.run([sys.executable, "-m", "renderer", "--version"], capture_output=True, text=True)
+    out = shade("--version")
     assert out.returncode == 0
     assert out.stdout.startswith(f"shade {renderer.__version__} (wgpu-py {version('wgpu')}")
 

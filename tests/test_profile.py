@@ -3,6 +3,7 @@ crossings are where the segments meet, and the jumps are those of a known piecew
 
 import numpy as np
 import pytest
+from conftest import shade
 
 from renderer.measure import profile
 from renderer.measure.seeing import ScreenEdges, luminance, measure_edge
@@ -104,15 +105,6 @@ def test_widened_camera_shows_the_full_width_in_a_narrow_panel():
     assert widened(ortho, 3.0, 1.0).ortho_height == pytest.approx(6.0)
 
 
-def _shade(*args):
-    import subprocess
-    import sys
-
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", *args], capture_output=True, text=True, timeout=300
-    )
-
-
 def test_compare_profile_draws_the_plot_and_prints_each_edge(tmp_path):
     from PIL import Image
 
@@ -121,8 +113,8 @@ def test_compare_profile_draws_the_plot_and_prints_each_edge(tmp_path):
     from renderer.scene.materials import ShadingModel
 
     plain, with_profile = tmp_path / "plain.png", tmp_path / "profile.png"
-    assert _shade("compare", "--size", "160x80", "-o", str(plain)).returncode == 0
-    r = _shade("compare", "--size", "160x80", "--profile", "8,36,152,22", "-o", str(with_profile))
+    assert shade("compare", "--size", "160x80", "-o", str(plain)).returncode == 0
+    r = shade("compare", "--size", "160x80", "--profile", "8,36,152,22", "-o", str(with_profile))
     assert r.returncode == 0, r.stderr
     assert Image.open(with_profile).size[1] == Image.open(plain).size[1] + 220  # the plot under the sheet
     scene = load_default_scene()
@@ -132,11 +124,11 @@ def test_compare_profile_draws_the_plot_and_prints_each_edge(tmp_path):
         assert f"{len(p.distance)} samples" in header and f"{len(p.crossings)} edges crossed" in header
         assert len(p.crossings) > 5
     assert r.stdout.count("  edge at ") == 3 * len(p.crossings)
-    bad = _shade("compare", "--size", "160x80", "--profile", "8,36,400,22", "-o", str(tmp_path / "x.png"))
+    bad = shade("compare", "--size", "160x80", "--profile", "8,36,400,22", "-o", str(tmp_path / "x.png"))
     assert bad.returncode == 1 and bad.stderr.strip() == (
         "shade: error: --profile 8,36,400,22 lies outside the 160x80 panel"
     )
-    assert _shade("compare", "--profile", "1,2,3", "-o", str(tmp_path / "x.png")).returncode == 2
+    assert shade("compare", "--profile", "1,2,3", "-o", str(tmp_path / "x.png")).returncode == 2
 
 
 def test_default_scene_has_one_material_and_three_colours_is_a_named_scene(tmp_path):
@@ -148,7 +140,7 @@ def test_default_scene_has_one_material_and_three_colours_is_a_named_scene(tmp_p
     coloured = [n for n in load_packaged_scene("three_colours").walk() if n.model is not None]
     assert len({n.material.diffuse for n in coloured}) == 3
     out = tmp_path / "three.png"
-    r = _shade("render", "three_colours", "--size", "96x48", "-o", str(out))
+    r = shade("render", "three_colours", "--size", "96x48", "-o", str(out))
     assert r.returncode == 0 and out.exists(), r.stderr
-    missing = _shade("render", "no_such_scene", "-o", str(tmp_path / "n.png"))
+    missing = shade("render", "no_such_scene", "-o", str(tmp_path / "n.png"))
     assert missing.returncode == 1 and "nor a built-in scene (default, three_colours)" in missing.stderr

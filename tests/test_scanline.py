@@ -5,13 +5,11 @@ bound, Phong equal to the screen-space float64 image and measurably not the pers
 Small images; each render is made once per module.
 """
 
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shade
 from PIL import Image
 
 from renderer.app.cli import batch, build_parser
@@ -195,23 +193,13 @@ def test_what_the_scanline_path_cannot_do_is_one_line_each():
         render_array(_scanline(textured, "direct"), (32, 16))
 
 
-def _shade(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "renderer", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-
-
 def test_cli_render_scene_file_and_batch_select_the_rasterizer(tmp_path):
     """``--rasterizer scanline`` (CLI), ``rasterizer = "scanline"`` (scene file) and a batch job's key all
     reach the scanline path: the flat PNG is byte-identical to the hardware's, the Gouraud one is not
     (perspective-correct by default on the hardware, screen-space on the scanline path)."""
     common = ("--size", "48x24", "-q")
-    hw = _shade("render", *common, "--model", "flat", "-o", tmp_path / "hw.png")
-    sc = _shade("render", *common, "--model", "flat", "--rasterizer", "scanline", "-o", tmp_path / "sc.png")
+    hw = shade("render", *common, "--model", "flat", "-o", tmp_path / "hw.png")
+    sc = shade("render", *common, "--model", "flat", "--rasterizer", "scanline", "-o", tmp_path / "sc.png")
     assert hw.returncode == 0 and sc.returncode == 0, hw.stderr + sc.stderr
     assert (tmp_path / "hw.png").read_bytes() == (tmp_path / "sc.png").read_bytes()
     source = ROOT / "tests" / "scenes" / "torus_cube.toml"
@@ -246,7 +234,7 @@ def test_cli_render_scene_file_and_batch_select_the_rasterizer(tmp_path):
     ],
 )
 def test_cli_refusals_are_one_line(tmp_path, args, code, message):
-    r = _shade("render", "--size", "16x8", "-o", tmp_path / "x.png", *args)
+    r = shade("render", "--size", "16x8", "-o", tmp_path / "x.png", *args)
     assert r.returncode == code and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "x.png").exists()
 

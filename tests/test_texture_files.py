@@ -5,13 +5,11 @@ overrides, and hostile input (missing/corrupt/huge images, NaN texture coordinat
 import base64
 import json
 import struct
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MESHES, ROOT
+from conftest import MESHES, ROOT, shade
 from PIL import Image
 
 from renderer.errors import ShadeError
@@ -245,11 +243,6 @@ def test_texture_on_a_shape_without_coordinates_is_an_error(tmp_path):
         load_scene_file(tmp_path / "s.toml")
 
 
-def _shade(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "renderer", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
-
-
 def _huge_png_header(path: Path, w: int = 16384, h: int = 16384) -> Path:
     """A PNG that declares 16k×16k (its data is one empty IDAT): the size must be refused unread."""
     import zlib
@@ -279,7 +272,7 @@ def test_bad_scene_textures_are_one_line_errors(tmp_path, make, message):
     (tmp_path / "s.toml").write_text(
         '[[nodes]]\nmesh = { shape = "plane" }\n[nodes.material]\ntexture = "t.png"\n'
     )
-    r = _shade("render", "s.toml", "-o", "out.png", cwd=tmp_path)
+    r = shade("render", "s.toml", "-o", "out.png", cwd=tmp_path)
     assert r.returncode == 1
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.startswith("shade: error: ") and "nodes[0].material.texture" in r.stderr, r.stderr
@@ -295,7 +288,7 @@ def test_bad_scene_textures_are_one_line_errors(tmp_path, make, message):
 def test_a_mesh_files_unreadable_texture_is_a_note_and_untextured(tmp_path, map_kd, note):
     (tmp_path / "bad.png").write_bytes(b"GIF89a broken")
     _obj_quad(tmp_path, map_kd=map_kd)
-    r = _shade("render", "quad.obj", "-o", "out.png", "--size", "32x32", cwd=tmp_path)
+    r = shade("render", "quad.obj", "-o", "out.png", "--size", "32x32", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "shade: note: " in r.stderr and note in r.stderr, r.stderr
     assert (tmp_path / "out.png").exists()

@@ -10,12 +10,10 @@ import dataclasses
 import itertools
 import json
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from conftest import MESHES, ROOT
+from conftest import MESHES, ROOT, shade
 from PIL import Image
 
 from renderer.app import browser
@@ -30,11 +28,6 @@ from renderer.shading import specialize, uniforms
 from renderer.shading.variants import VertexLayout, all_variants, variant
 
 SIZE = (192, 96)
-
-
-def shade(*args, cwd=None):
-    command = [sys.executable, "-m", "renderer", *map(str, args)]
-    return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=120)
 
 
 def _data_of(page: str) -> dict:
