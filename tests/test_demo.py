@@ -195,14 +195,35 @@ def test_window_sizes_are_checked_before_the_native_layers(display):
     ], r.stderr
 
 
+# A floor of 255x255 squares (130,050 triangles): one + makes 510x510 (520,200), the next would make
+# 1020x1020 (2,080,800), over the demo's budget. Two steps reach the bound, which the default scene (three
+# icospheres and a floor) reached only at its tenth, after building and drawing 1.5 million triangles.
+FLOOR_NEAR_THE_BUDGET = """
+[camera]
+eye = [0.0, 3.0, 3.0]
+[[lights]]
+type = "point"
+position = [0.0, 2.0, 1.0]
+[[nodes]]
+mesh = { shape = "plane", segments = 255 }
+"""
+
+
 def test_tiny_panels_and_endless_tessellation_stay_quiet_and_bounded(display, tmp_path):
-    shot = tmp_path / "tiny.png"
-    plus = ", ".join(["key:+"] * 12)
+    """Panels under 3 px draw without a warning; + pressed past the triangle budget is refused each time
+    and the scene stays as it was (each refusal counts the same next step)."""
+    scene, shot = tmp_path / "floor.toml", tmp_path / "tiny.png"
+    scene.write_text(FLOOR_NEAR_THE_BUDGET)
+    plus = ", ".join(["key:+"] * 4)
     r = demo(display, f"resize:2x40, key:c, wait:1, resize:1x1, wait:1, resize:320x180, {plus}, "
-                      f"screenshot:{shot}, quit")  # fmt: skip
+                      f"screenshot:{shot}, quit", str(scene))  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "Warning" not in r.stderr, r.stderr  # no divide-by-zero for panels under 3 px
-    assert "would exceed the demo's budget of 2,000,000" in r.stdout
+    refusals = [line for line in r.stdout.splitlines() if "would exceed the demo's budget" in line]
+    refused = (
+        "tessellation: 2,080,800 triangles would exceed the demo's budget of 2,000,000; press - for coarser"
+    )
+    assert refusals == [refused] * 3, r.stdout
     assert Image.open(shot).size == (320, 180)
 
 
