@@ -29,7 +29,7 @@ import numpy as np
 from renderer.errors import ShadeError
 from renderer.io import outputs as kinds
 from renderer.io.request import CREASE_DEGREES, CameraOptions, Request, check_pixel_centres
-from renderer.scene import checks, versions
+from renderer.scene import bulk, checks, versions
 from renderer.scene import scene as scene_module
 from renderer.scene.camera import Camera
 from renderer.scene.framing import frame
@@ -68,7 +68,9 @@ def load(
     """
 
     _check_load_options(source, normals, crease, view, front)
-    with np.errstate(all="ignore"):  # what a file holds is checked, and refused in a ShadeError
+    # What a file holds is checked, and refused in a ShadeError; many nodes are made without the
+    # collector's repeated walks over them (renderer/scene/bulk.py).
+    with np.errstate(all="ignore"), bulk.paused_collector():
         return _owned(_load(source, normals, crease, view, front))
 
 

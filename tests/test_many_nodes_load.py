@@ -134,3 +134,22 @@ def test_copies_checked_once_are_still_refused_when_made_bad(tmp_path):
 def test_copies_of_a_singular_node_name_the_first_copy(tmp_path):
     with pytest.raises(ShadeError, match=r"node 's\[0\]': transform is singular"):
         _copies(tmp_path, "scale = [1.0, 0.0, 1.0]\n")
+
+
+def test_the_load_bench_draws_the_same_nodes_from_both_sources(tmp_path):
+    from renderer.measure import load_bench
+
+    assert load_bench.grid(100_000) == (400, 250) and load_bench.grid(10_000) == (100, 100)
+    path = tmp_path / "grid.toml"
+    path.write_text(load_bench.scene_text(12), encoding="utf-8")
+    copies, api = load_scene_file(path), load_bench.api_scene(12)
+    assert [(n.name, n.translate) for n in copies.roots] == [(n.name, n.translate) for n in api.roots]
+    assert copies.roots[5].translate == (-3.75 + 1 * 2.5, -2.5 + 1 * 2.5, 0.0)  # 4 x 3, x fastest
+    for a, b in ((copies.camera, api.camera), (copies.lights[0], api.lights[0])):
+        assert {k: v for k, v in vars(a).items()} == {k: v for k, v in vars(b).items()}
+    row = {"count": 12, "source": "api", "load_s": 1, "load_cpu": 1, "first_s": 1, "first_cpu": 1,
+           "warm_s": 1, "warm_cpu": 1, "rss_load": 2**20, "rss": 12 * 2**10, "gc_total": 0, "gc_longest": 0,
+           "estimate": 2**21, "same_image": False}  # fmt: skip
+    assert "| 12 | api | 1.00 (1.00) | 1.00 (1.00) | 1.00 (1.00) | 1 MiB | 0 MiB | 1.0 KiB | 2 MiB |" in (
+        "\n".join(load_bench.format_rows([row], (8, 8)))
+    )

@@ -24,7 +24,7 @@ from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
 from renderer.gpu.textures import GpuTextures
 from renderer.gpu.watched import Watched
-from renderer.scene import transforms, versions
+from renderer.scene import bulk, transforms, versions
 from renderer.scene.lights import in_world
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.rasterizer import Rasterizer
@@ -661,9 +661,10 @@ class Renderer:
             if todo is not None and self._patch(last, todo, scene, target, model, interpolation, stats, slot):
                 return self._reused(last, stats, slot)
         slot.collected = None  # what it holds (GPU objects, a frame) is not kept while collecting anew
-        frame, entries = self._collect_all(
-            scene, target, model, interpolation, viewport, wireframe, stats, slot
-        )
+        with bulk.paused_collector():  # a first frame of many nodes makes a few objects for each
+            frame, entries = self._collect_all(
+                scene, target, model, interpolation, viewport, wireframe, stats, slot
+            )
         done = FrameStats(**{name: getattr(stats, name) for name in _REUSED_STATS})
         collected = Collected(
             weakref.ref(scene), versions.now(), key, self._writes, frame, done, entries,

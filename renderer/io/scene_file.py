@@ -17,7 +17,7 @@ from renderer.io import request
 from renderer.io.mesh_files import FILE_NORMALS, SUFFIXES, MeshFile, load_mesh_file
 from renderer.io.paths import confined_root, confinement, read_text_input, resolve_input, show
 from renderer.io.textures import load_texture
-from renderer.scene import checks, memory, versions
+from renderer.scene import bulk, checks, memory, versions
 from renderer.scene.camera import PROJECTIONS, Camera
 from renderer.scene.framing import frame
 from renderer.scene.lights import SPACES, DirectionalLight, PointLight, camera_rig
@@ -35,11 +35,13 @@ MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 Mi
 # ``copies`` places a node many times without a table each: at most as many nodes as the largest scene
 # file could write out (a million), and what they take is estimated before any is made.
 MAX_COPIES = 1_000_000
-# Bytes one copied node takes in this process (its Node, Material, transform tuples and the name; the
-# mesh is shared): tracemalloc over 100,000 copies measured a peak of 1.1 KiB each at load, but loading
-# and rendering 100,000 copies grew the process by 873 MiB (about 9 KiB a copy: the load cache's own
-# copy, the renderer's memos, change records and instance blocks), so the estimate is 10 KiB.
-NODE_BYTES = 10 * 1024
+# Bytes one copied node takes in this process, loaded and drawn (its Node, Material, transform tuples,
+# name, world matrix, check stamps, the renderer's memo and change records, its instance block; the mesh
+# is shared). Measured with `shade bench nodes --load 10000,100000` (a fresh process per row, loaded
+# machine): 100,000 copies grew the process by 197 MiB loaded and 440-544 MiB after four frames (4.5-5.6
+# KiB a copy, ~100 MiB of which does not grow with the count: 10,000 copies grew it by 148 MiB), so
+# about 4.5 KiB a copy more; the estimate is 6 KiB (it was 10 KiB when loading kept a second copy).
+NODE_BYTES = 6 * 1024
 
 
 class _Table:
@@ -159,10 +161,11 @@ def load_scene_file(path: Path, confine: Path | None = None) -> Scene:
         raise ShadeError(f"{path}: TOML syntax error: {str(exc)[:200]}") from None
     except RecursionError:  # tomllib recurses once per nesting level
         raise ShadeError(f"{path}: TOML nested too deeply (hundreds of levels of arrays or tables)") from None
-    if confine is None:
-        return scene_from_dict(data, origin=str(path), base=path.parent)
-    with confinement(confined_root(confine)):  # checked on each open file too, not only on its name
-        return scene_from_dict(data, origin=str(path), base=path.parent, confine=confine)
+    with bulk.paused_collector():  # its copies may be 100,000 nodes (renderer/scene/bulk.py)
+        if confine is None:
+            return scene_from_dict(data, origin=str(path), base=path.parent)
+        with confinement(confined_root(confine)):  # checked on each open file too, not only on its name
+            return scene_from_dict(data, origin=str(path), base=path.parent, confine=confine)
 
 
 def load_default_scene() -> Scene:

@@ -155,6 +155,14 @@ def add_parser(sub) -> None:
         help="which peers beside shade (default moderngl,pygfx; pygfx's 10,000 meshes take minutes)",
     )
     nd.add_argument(
+        "--load",
+        type=_counts,
+        metavar="LIST",
+        help="instead of the frame table: load time, first frame, warm frame and memory (RSS beside the "
+        "scene file's estimate) of each count from a copies scene file and from the Python API, each in a "
+        "fresh process (e.g. 10000,100000)",
+    )
+    nd.add_argument(
         "--profile-nodes",
         type=common.count(0, 100000),
         default=300,
@@ -388,6 +396,14 @@ def _run_scanline(args) -> int:
 
 def _run_nodes(args) -> int:
     from renderer.measure import nodes_bench as nb
+
+    if args.load:
+        from renderer.measure import load_bench
+
+        rows = load_bench.run(args.load, args.size, common.progress)
+        common.progress("")
+        print("\n".join(load_bench.format_rows(rows, args.size)))
+        return 0
 
     peers = [] if args.no_peers else args.peers
     rows, peers = nb.run(
