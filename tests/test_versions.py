@@ -96,20 +96,34 @@ def test_a_texture_change_moves_the_clock():
 def test_arrays_cannot_change_behind_the_renderers_back():
     node = Node("n", BALL)
     translate = np.array([1.0, 2.0, 3.0])
-    node.translate = translate
+    node.translate = translate  # small: the node keeps a read-only copy, the caller's array is untouched
+    translate[0] = 5.0
+    assert translate.flags.writeable and tuple(node.translate) == (1.0, 2.0, 3.0)
     with pytest.raises(ValueError, match="read-only"):
-        translate[0] = 5.0  # the array given is the node's now: editing it in place is refused
-    matrix = np.eye(4)[:, :]  # a view: its base could still be written, so the node keeps a copy
+        node.translate[0] = 5.0  # the node's own array: editing it in place is refused
+    matrix = np.eye(4)  # 16 values: copied too
     node.matrix = matrix
-    matrix.base[0, 3] = 7.0
+    matrix[0, 3] = 7.0
+    assert node.matrix[0, 3] == 0.0 and not node.matrix.flags.writeable
+    view = np.eye(8)[:4, :4]  # a view of a larger array: its base could still be written, so a copy
+    node.matrix = view
+    view.base[0, 3] = 7.0
     assert node.matrix[0, 3] == 0.0
-    positions = np.array(BALL.positions)
+    frozen = node.matrix
+    node.matrix = frozen  # read-only already, and nobody can write its base: shared, not copied again
+    assert node.matrix is frozen
+    positions = np.array(BALL.positions)  # mesh-sized (> versions.SMALL values): frozen in place, not copied
+    assert positions.size > versions.SMALL
     mesh = build_shape("icosphere", {"subdivisions": 1})
     mesh.positions = positions
+    assert mesh.positions is positions
     with pytest.raises(ValueError, match="read-only"):
         positions[0, 0] = np.nan
     camera = Camera()
-    camera.eye = np.array([0.0, 0.0, 5.0])
+    eye = np.array([0.0, 0.0, 5.0])
+    camera.eye = eye
+    eye[2] = 1.0
+    assert camera.eye[2] == 5.0
     with pytest.raises(ValueError, match="read-only"):
         camera.eye[2] = 1.0
 

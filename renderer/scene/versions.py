@@ -10,10 +10,12 @@ walking the scene (at most ``LOG_LIMIT`` entries are kept; an older reader is to
 
 What counts as a change: an attribute set, and an edit of a tracked list (``scene.roots``,
 ``node.children``, ``scene.lights``: ``TrackedList``). In-place edits of arrays are refused instead:
-mesh and texture arrays are read-only (meshes.py, textures.py), and an array given for a small field
-(a translate, a matrix, a colour, a camera vector) goes through ``frozen``: made read-only itself when it
-owns its data (the caller's array: a later edit of it raises NumPy's read-only error instead of leaving a
-stale image), else stored as a read-only copy (a view's base is someone else's to write).
+mesh and texture arrays are read-only (meshes.py, textures.py), and an array given for a field goes
+through ``read_only``: a small one (a translate, a matrix, a colour, a camera vector: at most ``SMALL``
+values) is stored as a read-only copy, so the caller's own array is left as it was; a mesh-sized one is
+made read-only itself when it owns its data (a copy would double it; a later edit of the caller's array
+raises NumPy's read-only error instead of leaving a stale image), else copied (a view's base is someone
+else's to write).
 """
 
 import bisect
@@ -22,6 +24,7 @@ import weakref
 import numpy as np
 
 LOG_LIMIT = 4096
+SMALL = 64  # values: an array this size or smaller given for a field is copied, never frozen in place
 
 
 class _Clock:
@@ -83,10 +86,11 @@ def changes_since(value: int) -> list | None:
 
 
 def read_only(array: np.ndarray) -> np.ndarray:
-    """``array`` made read-only for good: the array itself when it owns its data (then nobody can write to
-    it any more: an edit in place raises NumPy's read-only error), else a read-only copy (a view's base,
-    which someone else may hold and write to, is not ours to freeze). Already read-only arrays whose
-    whole chain of bases is read-only are kept as they are (shared, not copied)."""
+    """``array`` made read-only for good: a read-only copy when it is small (``SMALL`` values or fewer:
+    copying costs nothing and the caller's array stays writable) or a view (its base, which someone else
+    may hold and write to, is not ours to freeze); a larger array owning its data is frozen itself (nobody
+    can write to it any more: an edit in place raises NumPy's read-only error). Already read-only arrays
+    whose whole chain of bases is read-only are kept as they are (shared, not copied)."""
     base = array
     while isinstance(base, np.ndarray) and not base.flags.writeable:
         base = base.base
@@ -94,7 +98,7 @@ def read_only(array: np.ndarray) -> np.ndarray:
         return array
     if not isinstance(base, np.ndarray) and not array.flags.writeable and _frozen_buffer(base):
         return array
-    if array.base is None:  # its own data: freeze it in place
+    if array.base is None and array.size > SMALL:  # mesh-sized and its own data: freeze it in place
         array.flags.writeable = False
         return array
     array = np.array(array)
