@@ -39,10 +39,12 @@ def test_api_views_equal_one_render_per_camera(scene):
 
 
 @pytest.mark.parametrize("display", [False, True], ids=["float", "8-bit"])
-def test_batches_and_ring_wrap_give_each_view_its_own_frame(scene, display):
-    # 8 views, 3 per submit, 2 submits in flight: three batches, the last one short, buffer 0 reused.
+@pytest.mark.parametrize("ahead", [True, False], ids=["submit-ahead", "map-first"])
+def test_batches_and_ring_wrap_give_each_view_its_own_frame(scene, display, ahead):
+    # 8 views, 3 per submit, 2 submits in flight: three batches, the last one short, buffer 0 reused;
+    # either schedule (the default submits batch i+1 before mapping i; map-first maps i, then submits).
     scenes = _scenes(scene, 8)
-    frames = list(multi.render_views(scenes, SIZE, display=display, batch=3, ring=2))
+    frames = list(multi.render_views(scenes, SIZE, display=display, batch=3, ring=2, submit_ahead=ahead))
     for frame, s in zip(frames, scenes, strict=True):
         alone = render_display(s, SIZE, check=False) if display else render_array(s, SIZE)
         assert frame.dtype == alone.dtype and frame.tobytes() == alone.tobytes()

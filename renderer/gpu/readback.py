@@ -63,6 +63,14 @@ class Readback:
 def map_for_read(buffer) -> None:
     """Wait for the copy into ``buffer`` and map it, "READ_NOSYNC" (read_copied's comment says why). wgpu-py
     resolves the mapping in a Python callback that wgpu-native calls: a SIGINT/SIGTERM's exception raised
-    there would be swallowed by cffi, so the signal waits until the mapping is done."""
+    there would be swallowed by cffi, so the signal waits until the mapping is done.
+
+    One non-blocking poll of our own after the request: wgpu-py 0.32's poll thread is woken *before* the
+    map is requested, so its one non-blocking poll can miss it and it then blocks in
+    ``wgpuDevicePoll(wait=True)``, which waits for the *latest* submission. Mapping batch i after batch
+    i+1 was submitted then waited for i+1 too, although i was long done (measured: 100-140 ms instead of
+    0.2, about one time in two; gpu/views.py's submit-ahead schedule maps exactly so)."""
     with holding_signals():
-        buffer.map_sync("READ_NOSYNC")
+        promise = buffer.map_async("READ_NOSYNC")
+        buffer._device._poll(False)  # resolves the map now if its copy is done (the callback runs here)
+        promise.sync_wait()

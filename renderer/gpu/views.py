@@ -194,22 +194,24 @@ def stream(
     model=None,
     interpolation=None,
     timeline: Timeline | None = None,
-    submit_ahead: bool = False,
+    submit_ahead: bool = True,
     out: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
     """Each scene's frame (a (H, W, 4) array, in order), ``targets.batch`` views per submit. Every scene
     must be of ``targets.size``; with ``out`` (N, H, W, 4), frame k is copied into ``out[k]`` and yielded
     from there (the scenes must then be at most N).
 
-    Batch i+1 is always encoded before batch i is mapped, so Python's encoding overlaps the rasterizer.
-    By default it is submitted right after batch i is mapped (before i is copied out): wgpu-py 0.32 maps
-    through ``wgpuDevicePoll(wait=True)``, which waits for *every* submission, so mapping batch i after
-    submitting i+1 waits for both and leaves the rasterizer idle while the next batch is encoded (the
-    timeline of ``shade bench views`` shows it). ``submit_ahead=True`` submits i+1 before mapping i and
-    keeps up to ``len(targets.buffers)`` batches in flight, to measure exactly that."""
+    Batch i+1 is always encoded while batch i is being drawn. By default (``submit_ahead``) it is
+    submitted before batch i is mapped, so up to ``len(targets.buffers)`` batches are in flight. On
+    lavapipe a submit returns only once the batch before it has been drawn (an empty submit too), so
+    this keeps one batch in the rasterizer and hands it the next the moment it is done, from inside the
+    driver; batch i, already drawn, then maps at once (readback.map_for_read says why that needed a
+    poll of our own). ``submit_ahead=False`` maps batch i first, then submits i+1, then copies i out:
+    the rasterizer idles from the end of batch i until Python has woken to the map and submitted
+    (docs/views.md has the timelines and the paired figures that chose the default)."""
     ring = len(targets.buffers)
     if not submit_ahead and ring < 2:
-        raise ShadeError("encoding ahead needs two readback buffers (ring=2)")
+        raise ShadeError("mapping first needs two readback buffers (ring=2)")
     pending: deque = deque()  # submitted and not yet read: (slot, views, timeline row, first index)
     first = 0
     for k, chunk in enumerate(batches(scenes, targets.batch)):
@@ -312,7 +314,7 @@ def render_views(
     batch: int = DEFAULT_BATCH,
     ring: int = DEFAULT_RING,
     timeline: Timeline | None = None,
-    submit_ahead: bool = False,
+    submit_ahead: bool = True,
     out: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
     """Each scene drawn at ``size`` as ``render_array`` (float32) or, with ``display``, as

@@ -32,7 +32,7 @@ PAIRS = (
     ("png: shade 1 view/submit, 1 PNG thread", "png: moderngl"),
     ("render 8-bit: shade views", "render 8-bit: moderngl"),
     ("render 8-bit: shade views", "render 8-bit: shade 1 view/call"),
-    ("render 8-bit: shade views", "render 8-bit: shade views, submit ahead"),
+    ("render 8-bit: shade views", "render 8-bit: shade views, map first"),
     ("arrays: shade.render(views=)", "render 8-bit: moderngl"),
     ("arrays: shade.render(views=)", "arrays: shade.render per view"),
 )
@@ -103,8 +103,8 @@ def shade_sides(spec: dict, views: int, tmp: str, shade_turntable, api_render) -
         "render 8-bit: shade views": lambda: _timed(
             lambda: list(render_views(scenes, size, phong, display=True))
         ),
-        "render 8-bit: shade views, submit ahead": lambda: _timed(
-            lambda: list(render_views(scenes, size, phong, display=True, submit_ahead=True))
+        "render 8-bit: shade views, map first": lambda: _timed(
+            lambda: list(render_views(scenes, size, phong, display=True, submit_ahead=False))
         ),
         "render 8-bit: shade 1 view/call": lambda: _timed(
             lambda: [render_display(s, size, phong, check=False) for s in scenes]
@@ -199,7 +199,7 @@ def _same_png(tmp: str) -> float:
 
 
 def timeline(
-    size=(256, 256), views: int = 64, subdivisions: int = 5, batch=None, ring=None, submit_ahead=False
+    size=(256, 256), views: int = 64, subdivisions: int = 5, batch=None, ring=None, submit_ahead=True
 ) -> dict:
     """One multi-view run of ``views`` 8-bit frames with its per-batch clock (ms from the start)."""
     from renderer.gpu import views as multi
@@ -290,9 +290,9 @@ def format_views(result: dict) -> list[str]:
 
 def format_timeline(t: dict) -> list[str]:
     schedule = (
-        "batch i+1 submitted before batch i is mapped"
+        "batch i+1 submitted before batch i is mapped (the default)"
         if t["submit_ahead"]
-        else "batch i+1 encoded before batch i is mapped, submitted right after"
+        else "map first: batch i+1 encoded before batch i is mapped, submitted right after"
     )
     lines = [
         f"timeline: {t['views']} views, {t['batch']} per submit, {t['ring']} readback buffers, {schedule}: "

@@ -453,8 +453,8 @@ def run_views_bench(args) -> int:
         options = (args.size, args.views, args.rounds, args.subdivisions, args.seed)
         figures["rounds"] = bv.run(*options, turntable, shade.render, common.progress)
         lines += [*bv.format_views(figures["rounds"]), ""]
-    # Both schedules, to show whether submitting ahead overlaps on this stack (docs/views.md).
-    for key, ahead in (("timeline", False), ("timeline_submit_ahead", True)):
+    # Both schedules: where each waits, and whether the next batch was encoded meanwhile (docs/views.md).
+    for key, ahead in (("timeline", True), ("timeline_map_first", False)):
         common.progress(key)
         figures[key] = bv.timeline(args.size, args.views, args.subdivisions, args.batch, args.ring, ahead)
         lines += [*bv.format_timeline(figures[key]), ""]
