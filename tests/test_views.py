@@ -233,3 +233,24 @@ def test_each_views_draws_are_recorded_once_and_replayed(scene):
     again = list(multi.render_views(scenes, SIZE, display=True, batch=12))
     assert bundles.recorded == recorded
     assert [f.tobytes() for f in again] == [f.tobytes() for f in first]
+
+
+def test_an_iterators_views_equal_the_lists(scene):
+    # 37 views from a generator (its length unknown: three batches, the last short); each view as the
+    # list's and as one render() each.
+    cameras = _cameras(scene, 37)
+    stack = shade.render(scene, SIZE, views=(c for c in cameras))
+    assert stack.shape == (37, SIZE[1], SIZE[0], 4) and stack.dtype == np.float32
+    assert stack.tobytes() == shade.render(scene, SIZE, views=cameras).tobytes()
+    for i in (0, 16, 31, 32, 36):
+        assert stack[i].tobytes() == shade.render(scene, SIZE, camera=cameras[i]).tobytes()
+
+
+def test_an_iterator_growing_past_memory_is_refused_as_it_grows(scene, monkeypatch):
+    # 16 MiB, of which 85 % usable: the views taken so far and their final stack (twice 64 KiB a float
+    # view of 64²) fit up to 112 views; at 113 the next batch is refused.
+    monkeypatch.setenv("SHADE_MEMORY_LIMIT", str(16 << 20))
+    views = (scene.camera for _ in range(10_000))
+    with pytest.raises(shade.ShadeError, match=r"129 views of 64x64 needs about 15 MiB") as info:
+        shade.render(scene, (64, 64), views=views)
+    assert "\n" not in str(info.value)

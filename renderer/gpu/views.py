@@ -378,10 +378,12 @@ def render_stacked(scene: Scene, size, views, names, model, interpolation, msaa:
     many = scene.rasterizer == "hardware"  # the scanline path draws one view per submit
     if names == ["color"] and msaa == 1 and many and known is not None:
         stack = np.empty((known, h, w, 4), np.float32)  # each batch copied out straight into it
-        for _ in render_views(scenes, size, model, interpolation, out=stack):
-            pass
+        deque(render_views(scenes, size, model, interpolation, out=stack), maxlen=0)
         return (stack,)
     if names == ["color"] and msaa == 1 and many:
+        # An iterator: each batch taken into its own array, then stacked (two copies of a view, where a
+        # list has one). Growing one stack in place instead (ndarray.resize) cost more here: realloc
+        # copied, and the new half is zeroed (0.84 against 0.34 ms of CPU a 256² float view).
         frames = ({"color": f} for f in render_views(scenes, size, model, interpolation))
     elif names == ["color"]:
         frames = ({"color": render_array(s, size, model, interpolation, msaa)} for s in scenes)
