@@ -209,6 +209,15 @@ def test_png_pool_keeps_a_bounded_number_of_frames_waiting():
                 most[0] = max(most[0], live[0])
             pool.submit(slow, i)
     assert live[0] == 0 and most[0] <= 2 * 2 + 1  # the pool's bound, plus the one being handed over
+    # Large frames wait fewer at a time: two of 40 MiB are over PENDING_BYTES, so one waits at most.
+    most[0] = 0
+    with PngWriter(workers=4) as pool:
+        for i in range(12):
+            with lock:
+                live[0] += 1
+                most[0] = max(most[0], live[0])
+            pool.submit(slow, i, held=40 << 20)
+    assert live[0] == 0 and most[0] <= 1 + 1
 
 
 def test_large_views_go_fewer_per_submit(scene, monkeypatch):

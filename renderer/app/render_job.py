@@ -184,7 +184,6 @@ def run_job(job: Job, write: bool = True) -> JobResult:
 # --- jobs of one scene and size, many views per submit ------------------------------------------------
 
 GROUP = 16  # jobs per task: one multi-view submit, and tasks still small enough to spread over workers
-PNG_WORKERS = 2  # threads encoding and writing a group's PNGs (zlib releases the GIL)
 
 
 def group_key(job: Job) -> tuple | None:
@@ -222,7 +221,7 @@ def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
     set written by a small pool. The same files and failures as ``run_job`` job by job."""
     if len(jobs) == 1 or group_key(jobs[0]) is None:
         return [run_job(job, write) for job in jobs]
-    from renderer.io.image_io import PngWriter
+    from renderer.io.image_io import PNG_WORKERS, PngWriter
 
     t0 = time.perf_counter()
     try:

@@ -13,12 +13,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from renderer.errors import ShadeError
-from renderer.io.image_io import PngWriter
+from renderer.io.image_io import PNG_WORKERS, PngWriter
 from renderer.scene.orbit import orbit
 from renderer.scene.scene import Scene
-
-# PNG threads: on this 2-core machine two keep encoding off the critical path (docs/views.md).
-PNG_WORKERS = 2
 
 
 def turntable(

@@ -20,10 +20,6 @@ from renderer.errors import ShadeError
 from renderer.scene import checks
 from renderer.scene.scene import Scene
 
-# PNG threads: on the project's 2-core machine two keep the encoding off the critical path
-# (docs/views.md), as shade turntable uses.
-PNG_WORKERS = 2
-
 
 def check_out(out, views, names: list[str], dtype: str) -> None:
     """What ``out=`` may be combined with, refused in one line before any work."""
@@ -164,7 +160,7 @@ def render_files(
     from renderer.gpu.offscreen_render import render_display
     from renderer.gpu.views import render_views
     from renderer.io import writer
-    from renderer.io.image_io import PngWriter
+    from renderer.io.image_io import PNG_WORKERS, PngWriter
 
     pairs = _paired(scene, views, out)
     written: list[Path] = []

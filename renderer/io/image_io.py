@@ -143,12 +143,23 @@ def save_png_8bit(path: Path, pixels: np.ndarray) -> None:
     writer.write_file(path, pil_writer(Image.fromarray(np.ascontiguousarray(pixels[..., :3]), "RGB"), path))
 
 
+# Threads writing a run of PNGs (turntable, ``render(views=, out=)``, grouped batch jobs). Each file waits
+# for two fsyncs (its own, then its folder's: writer.py), which is I/O wait, not CPU, and overlaps across
+# threads: 64 PNGs of 256² through the writer alone, 1 / 2 / 4 / 8 threads: 49 / 123 / 180 / 174 files
+# a second (load 10, docs/views.md). Four, where two was the figure before that measurement.
+PNG_WORKERS = 4
+# At most this many bytes of frames wait for the pool (and at most two frames per thread): 8 frames of
+# 256² are 2 MiB, while 4K frames (33 MiB each) wait two at a time.
+PENDING_BYTES = 64 << 20
+
+
 class PngWriter:
-    """Writes 8-bit frames as PNGs on a small pool of worker threads (zlib releases the GIL, so encoding
-    runs beside the next frames' rendering), each frame its own all-or-nothing output set through the one
-    writer (writer.py). At most two frames per worker wait, so memory stays flat however many frames go
-    through; ``overlap=False`` writes in the caller's thread. Use as a context manager: leaving it waits
-    for every frame (and raises the first failure)."""
+    """Writes 8-bit frames as PNGs on a small pool of worker threads (zlib releases the GIL, and the
+    fsyncs wait on the disk, so both run beside the next frames' rendering), each frame its own
+    all-or-nothing output set through the one writer (writer.py). At most two frames per worker, and
+    about ``PENDING_BYTES``, wait, so memory stays flat however many frames go through; ``overlap=False``
+    writes in the caller's thread. Use as a context manager: leaving it waits for every frame (and raises
+    the first failure)."""
 
     def __init__(self, overlap: bool = True, workers: int = 1):
         from concurrent.futures import ThreadPoolExecutor
@@ -157,21 +168,29 @@ class PngWriter:
             ThreadPoolExecutor(max_workers=workers, thread_name_prefix="shade-png") if overlap else None
         )
         self.limit = 2 * workers
-        self.pending: deque = deque()
+        self.pending: deque = deque()  # (future, bytes of the frame it holds)
+        self.pending_bytes = 0
 
     def write(self, path: Path, pixels: np.ndarray) -> None:
-        self.submit(save_png_8bit, path, pixels)
+        self.submit(save_png_8bit, path, pixels, held=pixels.nbytes)
 
-    def submit(self, fn, *args):
+    def submit(self, fn, *args, held: int = 0):
         """``fn(*args)`` on the pool (in this thread without overlap), after waiting for the oldest
-        pending call when the pool is full; returns its future (or, without overlap, its value)."""
+        pending calls while more than the limit of frames or bytes (``held``: the bytes this call keeps
+        alive until it runs) wait; returns its future (or, without overlap, its value)."""
         if self.pool is None:
             return fn(*args)
         future = self.pool.submit(fn, *args)
-        self.pending.append(future)
-        while len(self.pending) > self.limit:
-            self.pending.popleft().result()
+        self.pending.append((future, held))
+        self.pending_bytes += held
+        while len(self.pending) > self.limit or (len(self.pending) > 1 and self._over_bytes()):
+            done, nbytes = self.pending.popleft()
+            self.pending_bytes -= nbytes
+            done.result()
         return future
+
+    def _over_bytes(self) -> bool:
+        return self.pending_bytes > PENDING_BYTES
 
     def __enter__(self) -> "PngWriter":
         return self
@@ -184,7 +203,7 @@ class PngWriter:
                 self.pool.shutdown(cancel_futures=True)
             return
         try:
-            for f in self.pending:
+            for f, _ in self.pending:
                 f.result()
         finally:
             if self.pool is not None:

@@ -21,13 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
+from renderer.io.image_io import PNG_WORKERS
 from renderer.measure import workload
 from renderer.measure.bench_speed import PEERS, PeerProcess, workload_scene
 from renderer.scene.materials import ShadingModel
 from renderer.scene.orbit import orbit
 
+# The lean moderngl loop of issue 27's goal writes its PNGs on one thread; the same loop on shade's pool
+# shows how much of shade's lead is the pool (the fsyncs overlapping) rather than the rendering.
+PEER_POOL = f"png: moderngl, {PNG_WORKERS} PNG threads"
 PAIRS = (
     ("png: shade", "png: moderngl"),
+    ("png: shade", PEER_POOL),
     ("png: shade.render(out=)", "png: moderngl"),
     ("png: shade 1 view/submit, 1 PNG thread", "png: moderngl"),
     ("render 8-bit: shade views", "render 8-bit: moderngl"),
@@ -147,6 +152,11 @@ def run(
             os.makedirs(out)
             sides["png: moderngl"] = lambda: _peer_timed(
                 peer, op="turntable", spec=spec, frames=views, out=out
+            )
+            pool_out = os.path.join(tmp, "moderngl-pool")
+            os.makedirs(pool_out)
+            sides[PEER_POOL] = lambda: _peer_timed(
+                peer, op="turntable", spec=spec, frames=views, out=pool_out, workers=PNG_WORKERS
             )
             sides["render 8-bit: moderngl"] = lambda: _peer_timed(peer, op="views", spec=spec, frames=views)
         for name, fn in sides.items():  # warm: pipelines, targets, the peer's context

@@ -76,7 +76,8 @@ def handle(side, msg: dict, state: dict) -> dict:
         return {"seconds": time.perf_counter() - t}
     if op == "turntable":
         t = time.perf_counter()
-        side.turntable(msg["spec"], int(msg["frames"]), msg["out"])
+        threads = {"workers": int(msg["workers"])} if "workers" in msg else {}  # moderngl's PNG pool
+        side.turntable(msg["spec"], int(msg["frames"]), msg["out"], **threads)
         return {"seconds": time.perf_counter() - t}
     if op == "quit":
         return {"peak_rss_mib": peak_rss_mib()}

@@ -160,9 +160,10 @@ class ModernglSide:
             self.set_camera(orbit(start, 360.0 * i / frames, 0.0))
             self.frame()
 
-    def turntable(self, spec: dict, frames: int, out: str) -> None:
+    def turntable(self, spec: dict, frames: int, out: str, workers: int = 1) -> None:
         """The loop ``shade turntable`` runs, in moderngl: orbit, draw, read 8-bit sRGB, write the PNG with
-        the same writer (and the same overlap of encoding with the next frame) as shade."""
+        the same writer as shade (the same bytes: encode_png; each file and its folder fsynced, renamed
+        into place), on ``workers`` threads: one, the lean loop of issue 27's goal, by default."""
         from pathlib import Path
 
         from renderer.io.image_io import PngWriter
@@ -170,7 +171,7 @@ class ModernglSide:
 
         self.setup(spec)
         start = workload.camera()
-        with PngWriter() as writer:
+        with PngWriter(workers=workers) as writer:
             for i in range(frames):
                 self.set_camera(orbit(start, 360.0 * i / frames, 0.0))
                 writer.write(Path(out) / f"frame_{i:04d}.png", self.frame()[..., :3])
