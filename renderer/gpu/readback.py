@@ -74,3 +74,21 @@ def map_for_read(buffer) -> None:
         promise = buffer.map_async("READ_NOSYNC")
         buffer._device._poll(False)  # resolves the map now if its copy is done (the callback runs here)
         promise.sync_wait()
+
+
+def submit_indexed(queue, command_buffers: list) -> int:
+    """``queue.submit(command_buffers)``, returning wgpu-native's index of the submission
+    (``wgpuQueueSubmitForIndex``: wgpu-py 0.32's submit is that call without the index)."""
+    from wgpu.backends.wgpu_native._api import ffi, libf
+
+    handles = ffi.new("WGPUCommandBuffer[]", [cb._internal for cb in command_buffers])
+    return int(libf.wgpuQueueSubmitForIndex(queue._internal, len(command_buffers), handles))
+
+
+def wait_for_submission(device, index: int) -> None:
+    """Block until submission ``index`` is done, and not for any later one: ``wgpuDevicePoll`` with the
+    index (wgpu-py's own wait is for every submission). cffi lets go of the GIL meanwhile."""
+    from wgpu.backends.wgpu_native._api import ffi, libf
+
+    with holding_signals():
+        libf.wgpuDevicePoll(device._internal, True, ffi.new("WGPUSubmissionIndex *", index))

@@ -24,7 +24,7 @@ from renderer.errors import ShadeError
 from renderer.gpu.frame import Target
 from renderer.gpu.offscreen import DISPLAY_FORMATS
 from renderer.gpu.pipelines import DEPTH_FORMAT
-from renderer.gpu.readback import map_for_read, padded_row
+from renderer.gpu.readback import map_for_read, padded_row, submit_indexed, wait_for_submission
 from renderer.io import outputs
 from renderer.scene.scene import Scene
 
@@ -212,24 +212,24 @@ def stream(
     ring = len(targets.buffers)
     if not submit_ahead and ring < 2:
         raise ShadeError("mapping first needs two readback buffers (ring=2)")
-    pending: deque = deque()  # submitted and not yet read: (slot, views, timeline row, first index)
+    pending: deque = deque()  # submitted, not yet read: (slot, views, timeline row, first view, submission)
     first = 0
     for k, chunk in enumerate(batches(scenes, targets.batch)):
         slot = k % ring
         if submit_ahead and len(pending) == ring:  # the oldest batch holds the buffer this one needs
-            yield from _read(targets, *pending.popleft(), out)
+            yield from _read(targets, *pending.popleft(), out=out)
         command, row = _encode(renderer, targets, chunk, slot, model, interpolation, timeline)
         mapped = None
         if not submit_ahead and pending:
             mapped = pending.popleft()
-            _stamp(mapped[2], targets.map, mapped[0])
-        _stamp(row, renderer.device.queue.submit, [command])
-        pending.append((slot, len(chunk), row, first))
+            _stamp(mapped[2], _map, targets, mapped)
+        index = _stamp(row, submit_indexed, renderer.device.queue, [command])
+        pending.append((slot, len(chunk), row, first, index))
         first += len(chunk)
         if mapped is not None:  # copied out while the rasterizer works on the batch just submitted
             yield from _take(targets, mapped, out)
     while pending:
-        yield from _read(targets, *pending.popleft(), out)
+        yield from _read(targets, *pending.popleft(), out=out)
 
 
 def _encode(renderer, targets: ViewTargets, chunk, slot: int, model, interpolation, timeline):
@@ -246,23 +246,32 @@ def _encode(renderer, targets: ViewTargets, chunk, slot: int, model, interpolati
     return command, row
 
 
-def _stamp(row, fn, *args) -> None:
+def _stamp(row, fn, *args):
     """``fn(*args)``, with its start and end appended to the timeline ``row`` (if any)."""
     if row is not None:
         row.append(time.perf_counter())
-    fn(*args)
+    value = fn(*args)
     if row is not None:
         row.append(time.perf_counter())
+    return value
+
+
+def _map(targets: ViewTargets, batch) -> None:
+    """Wait for this batch's own submission, then map its buffer: a wait for every submission (wgpu-py's)
+    would also wait for the batch submitted after it."""
+    slot, _count, _row, _first, index = batch
+    wait_for_submission(targets.device, index)
+    targets.map(slot)
 
 
 def _take(targets: ViewTargets, batch, out) -> np.ndarray:
-    slot, count, _row, first = batch
+    slot, count, _row, first, _index = batch
     return targets.take(slot, count, None if out is None else out[first : first + count])
 
 
-def _read(targets: ViewTargets, slot: int, count: int, row, first: int, out) -> Iterator[np.ndarray]:
-    _stamp(row, targets.map, slot)
-    yield from _take(targets, (slot, count, row, first), out)
+def _read(targets: ViewTargets, *batch, out) -> Iterator[np.ndarray]:
+    _stamp(batch[2], _map, targets, batch)
+    yield from _take(targets, batch, out)
 
 
 def views_memory(device, size: tuple[int, int], batch: int, display: bool, ring: int) -> dict[str, int]:

@@ -316,8 +316,12 @@ def format_timeline(t: dict) -> list[str]:
     rows = t["rows"]
     # Batch i+1 was encoded while batch i was being drawn when its encoding ended before i's map returned.
     encoded_ahead = sum(1 for a, b in itertools.pairwise(rows) if b[2] <= a[6])
+    # Handed to the driver before the previous batch's map returned: lavapipe then starts it the moment
+    # the previous one is done (its submit returns then), instead of when Python has woken to the map.
+    handed = sum(1 for a, b in itertools.pairwise(rows) if b[3] < a[6])
     lines += [
         f"batches encoded while the previous one was still being drawn: {encoded_ahead} of {len(rows) - 1}",
+        f"batches submitted before the previous one's map returned: {handed} of {len(rows) - 1}",
         f"median ms a batch: encode {np.median([r[2] - r[1] for r in rows]):.1f}, submit "
         f"{np.median([r[4] - r[3] for r in rows]):.1f}, map {np.median([r[6] - r[5] for r in rows]):.1f} "
         "(a long submit or map is a wait for the rasterizer)",
