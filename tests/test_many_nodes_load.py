@@ -74,6 +74,7 @@ def test_memos_made_together_equal_those_made_one_at_a_time():
         got = memos[index]
         assert got.centre.tobytes() == one.centre.tobytes(), node.name
         assert (got.radius, got.culling, got.constants) == (one.radius, one.culling, one.constants), node.name
+        assert got.vertex_constants == one.vertex_constants, node.name
         assert got.reach is frame.reach
         assert got.reach_constants == specialize.reach_constants(frame.reach, one.centre, one.radius)
     assert {m.culling for m in memos} == {("back", "ccw"), ("back", "cw")}  # mirrors among them

@@ -13,7 +13,7 @@ fn vertex_lit(v: VertexIn) -> Lit {
 // The normal output: the unit vertex normals interpolated and renormalised (the normal the vertices
 // were lit with, between them).
 fn vertex_normal(v: VertexIn) -> vec3f {
-    return safe_normalize(world_normal(v.normal), vec3f(0.0));
+    return unit_vertex_normal(v.normal);
 }
 
 fn fragment_normal(p: vec3f, n: vec3f) -> vec3f {

@@ -49,6 +49,12 @@ override FINITE_INPUTS: bool = false;
 // path in the last bits (docs/floor-vs-moderngl.md: the measured difference against the float64 oracle).
 override BOUNDED_REACH: bool = false;
 
+// safe_normalize() of a v known to be finite: the same value, without the exponent-bit tests.
+fn finite_normalize(v: vec3f, fallback: vec3f) -> vec3f {
+    let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+    return select(fallback, normalize(v / m), m > 0.0);
+}
+
 // A unit vector along v, or fallback where v is zero (or, without FINITE_INPUTS, not finite).
 fn unit(v: vec3f, fallback: vec3f) -> vec3f {
     if !FINITE_INPUTS {
@@ -57,8 +63,21 @@ fn unit(v: vec3f, fallback: vec3f) -> vec3f {
     if BOUNDED_REACH {
         return v * inverseSqrt(dot(v, v));
     }
-    let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
-    return select(fallback, normalize(v / m), m > 0.0);
+    return finite_normalize(v, fallback);
+}
+
+// Set per node where every world-space vertex normal is finite: its mesh's float32 normals are, and
+// the normal matrix is too small to overflow them (renderer/shading/specialize.py, vertex_constants).
+override FINITE_NORMALS: bool = false;
+
+// A vertex's unit world-space normal, zero where it is undefined (zero, NaN): it then adds nothing to
+// the interpolation of the normals.
+fn unit_vertex_normal(normal: vec3f) -> vec3f {
+    let n = world_normal(normal);
+    if FINITE_NORMALS {
+        return finite_normalize(n, vec3f(0.0));
+    }
+    return safe_normalize(n, vec3f(0.0));
 }
 
 // The same for |v| ≤ 2: |v|² cannot overflow, and below 1e-30 (|v| < 1e-15) the direction is noise.

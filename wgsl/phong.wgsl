@@ -6,7 +6,7 @@
 // undefined (zero, NaN) vertex normal becomes zero, so it adds nothing to the interpolation; where all
 // three are undefined the fragment's normal faces the viewer.
 fn vertex_normal(v: VertexIn) -> vec3f {
-    return safe_normalize(world_normal(v.normal), vec3f(0.0));
+    return unit_vertex_normal(v.normal);
 }
 
 fn fragment_lit(p: vec3f, n: vec3f) -> Lit {

@@ -184,6 +184,7 @@ class _NodeMemo:
     radius: float
     culling: tuple[str, str]  # (cull mode, front face) were the mesh closed and culling on
     constants: dict
+    vertex_constants: dict  # for the SMOOTH layouts (specialize.vertex_constants)
     written: bool = False  # its uniform blocks written (only once it is drawn: a culled node gets none)
     reach: specialize.Reach | None = None  # the frame's reach that reach_constants were worked out for
     reach_constants: dict | None = None
@@ -450,6 +451,9 @@ class Renderer:
                 radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
                 constants=self._constants_of(node.material),
+                vertex_constants=self._interned(
+                    specialize.vertex_constants(world, node.mesh) if self.skip_terms else {}
+                ),
             )
             self._node_memo[id(node)] = memo
         return memo
@@ -485,13 +489,16 @@ class Renderer:
         radii = np.array([r for _, r in spheres]) * np.linalg.norm(linear, ord=2, axis=(1, 2))
         upright = (np.linalg.det(linear) > 0).tolist()  # a mirror (det < 0) flips the winding
         flags = specialize.reach_flags(frame.reach, where, radii) if frame.reach is not None else None
+        vertex = [{}] * len(due)
+        if self.skip_terms:
+            vertex = specialize.vertex_flags(linear, [drawables[i][0].mesh.float32_facts for i in due])
         radii = radii.tolist()
         for k, index in enumerate(due):
             node, world = drawables[index]
             memo = _NodeMemo(
                 content=node.mesh.content, world=world, material=_rev(node.material), index=index,
                 centre=where[k], radius=radii[k], culling=("back", "ccw" if upright[k] else "cw"),
-                constants=self._constants_of(node.material),
+                constants=self._constants_of(node.material), vertex_constants=self._interned(vertex[k]),
             )  # fmt: skip
             if flags is not None:
                 memo.reach = frame.reach
@@ -545,11 +552,13 @@ class Renderer:
         # The same key object for the same choices: the constants' dicts are interned (their ids stand
         # for their values while the renderer keeps them), and the table lives with the frame's memo.
         choice = (shader, target.color_format, target.sample_count, id(memo.constants),
-                  id(memo.reach_constants), cull, front)  # fmt: skip
+                  id(memo.reach_constants), id(memo.vertex_constants), cull, front)  # fmt: skip
         key = frame.keys.get(choice)
         if key is None:
             if self.skip_terms:
                 constants = {**frame.constants, **memo.constants, **memo.reach_constants}
+                if not shader.vertex_layout.flat:  # flat's centroids and face normals are not checked
+                    constants.update(memo.vertex_constants)
             key = PipelineKey(
                 shader, target.color_format, target.sample_count, self.reversed_z,
                 tuple(sorted(constants.items())), cull, front,

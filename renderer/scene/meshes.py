@@ -6,6 +6,7 @@ Computing is done with NumPy scatter-adds (``np.bincount``); trimesh's fallback 
 without scipy (minutes at 300k triangles).
 """
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -88,7 +89,7 @@ class Mesh:
         if name in _ARRAY_FIELDS:
             if not (value is None and name in _OPTIONAL):
                 value = frozen_array(value, f"mesh.{name}", *_ARRAY_FIELDS[name])
-            for derived in ("closed", "bounding_sphere", "_checked"):
+            for derived in ("closed", "bounding_sphere", "float32_facts", "_checked"):
                 self.__dict__.pop(derived, None)
             object.__setattr__(self, "content", Content())
         object.__setattr__(self, name, value)
@@ -173,10 +174,34 @@ class Mesh:
         return bool((forward[1:] != forward[:-1]).all() and np.array_equal(forward, backward))
 
     @cached_property
+    def float32_facts(self) -> "Float32Facts":
+        """What the GPU's float32 copies of the positions and normals are like (the vertex stage's
+        specialisations rest on it: renderer/shading/specialize.py, vertex_constants)."""
+        p, n = self.positions.astype(np.float32), self.normals.astype(np.float32)
+        plain = all(_zero_or_normal(a) for a in (p, n))
+        largest = float(np.abs(n).max()) if np.isfinite(n).all() and n.size else math.inf
+        return Float32Facts(plain, largest)
+
+    @cached_property
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """Model-space centre (of the box) and radius of a sphere holding every vertex."""
         centre = (self.positions.min(axis=0) + self.positions.max(axis=0)) / 2.0
         return centre, float(np.linalg.norm(self.positions - centre, axis=1).max())
+
+
+@dataclass(frozen=True)
+class Float32Facts:
+    """``plain``: every float32 position and normal component is +0 or a normal number (none is −0 or
+    subnormal); ``largest_normal``: the largest |component| of the float32 normals, inf where one is not
+    finite."""
+
+    plain: bool
+    largest_normal: float
+
+
+def _zero_or_normal(a: np.ndarray) -> bool:
+    tiny = np.finfo(np.float32).tiny  # the smallest normal float32
+    return not (((a == 0) & np.signbit(a)) | ((a != 0) & (np.abs(a) < tiny))).any()
 
 
 def validate(positions: np.ndarray, faces: np.ndarray, source: str) -> None:

@@ -3,7 +3,8 @@
 exactly zero (or its factor exactly one), so a specialised pipeline draws the same image. The values a
 shader variant always sets (FINITE_INPUTS, FINITE_ALPHA) are declared with it: renderer/shading/variants.py.
 One value is not a term left out: BOUNDED_REACH (reach_constants) picks the shorter unit-vector code where
-the renderer has bounded the lengths it meets, which rounds differently in the last bits.
+the renderer has bounded the lengths it meets, which rounds differently in the last bits. The vertex
+stage's (vertex_constants) skip a product by the identity and a finiteness test that cannot fail.
 """
 
 import math
@@ -13,6 +14,7 @@ import numpy as np
 
 from renderer.scene.lights import DirectionalLight, PointLight, in_world
 from renderer.scene.materials import Material
+from renderer.scene.meshes import Mesh
 from renderer.scene.scene import Scene
 
 
@@ -111,6 +113,84 @@ def reach_flags(reach: Reach, centres: np.ndarray, radii: np.ndarray) -> list[fl
     for i in np.flatnonzero(near):
         flags[i] = reach_constants(reach, c[i], float(r[i]))["BOUNDED_REACH"]
     return flags
+
+
+# |N·n| of float32 normals stays below the float32 range where 3·max|Nᵢⱼ|·max|nⱼ| does (with a factor 2
+# for the rounding of the partial sums and of N's float32 copy).
+_NORMAL_ROOM = float(np.finfo(np.float32).max) / 6.0
+_IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+_OFF = {"IDENTITY_LINEAR": 0.0, "FINITE_NORMALS": 0.0}
+
+
+def vertex_constants(world_from_model: np.ndarray, mesh: Mesh) -> dict[str, float]:
+    """The vertex stage's constants for a node drawn from its mesh's positions and normals (the SMOOTH
+    layouts; flat's centroids and face normals are not checked, so flat pipelines leave them off), both
+    exact (the image is the same with them off):
+
+    - IDENTITY_LINEAR where the linear part is exactly the identity (then so is its inverse transpose, the
+      normal matrix) and the mesh's float32 coordinates are +0 or normal numbers: wgsl/bindings.wgsl says
+      why the product is then the vector bit for bit;
+    - FINITE_NORMALS where no world normal can overflow: the normal matrix is cofactor / det, each
+      |cofactor| at most the sum of its two products' sizes, taken only where det is far above the rounding
+      of its own terms (then it is known to 1e-9).
+
+    Plain floats, not NumPy: this runs for every node whose matrix changed, 10,000 nodes a frame at most
+    (docs/many-nodes.md)."""
+    rows = np.asarray(world_from_model, dtype=np.float64)[:3, :3].tolist()
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    minors = (
+        (e * i, f * h), (d * i, f * g), (d * h, e * g),
+        (b * i, c * h), (a * i, c * g), (a * h, b * g),
+        (b * f, c * e), (a * f, c * d), (a * e, b * d),
+    )  # fmt: skip
+    det = (
+        a * (minors[0][0] - minors[0][1])
+        - b * (minors[1][0] - minors[1][1])
+        + c * (minors[2][0] - minors[2][1])
+    )
+    terms = (
+        abs(a) * sum(map(abs, minors[0]))
+        + abs(b) * sum(map(abs, minors[1]))
+        + abs(c) * sum(map(abs, minors[2]))
+    )
+    if not (math.isfinite(terms) and abs(det) > 1e-6 * terms):
+        return dict(_OFF)
+    largest = max(abs(p) + abs(q) for p, q in minors) / abs(det) * (1.0 + 1e-6)
+    facts = mesh.float32_facts
+    return {
+        "IDENTITY_LINEAR": float(facts.plain and rows == _IDENTITY),
+        "FINITE_NORMALS": float(largest * facts.largest_normal < _NORMAL_ROOM),
+    }
+
+
+def vertex_flags(linear: np.ndarray, facts: list) -> list[dict[str, float]]:
+    """``vertex_constants`` of many nodes at once: their stacked (n, 3, 3) linear parts and each one's
+    ``mesh.float32_facts``, by the same float64 operations in the same order, elementwise (so the same
+    values: tests/test_vertex_constants.py)."""
+    m = np.asarray(linear, dtype=np.float64)
+    (a, b, c), (d, e, f), (g, h, i) = (tuple(m[:, r, k] for k in range(3)) for r in range(3))
+    minors = (
+        (e * i, f * h), (d * i, f * g), (d * h, e * g),
+        (b * i, c * h), (a * i, c * g), (a * h, b * g),
+        (b * f, c * e), (a * f, c * d), (a * e, b * d),
+    )  # fmt: skip
+    det = (
+        a * (minors[0][0] - minors[0][1])
+        - b * (minors[1][0] - minors[1][1])
+        + c * (minors[2][0] - minors[2][1])
+    )
+    sizes = [np.abs(p) + np.abs(q) for p, q in minors]
+    terms = np.abs(a) * sizes[0] + np.abs(b) * sizes[1] + np.abs(c) * sizes[2]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ok = np.isfinite(terms) & (np.abs(det) > 1e-6 * terms)
+        largest = np.max(sizes, axis=0) / np.abs(det) * (1.0 + 1e-6)
+        room = largest * np.array([x.largest_normal for x in facts]) < _NORMAL_ROOM
+    identity = ok & (m == np.eye(3)).all(axis=(1, 2)) & np.array([x.plain for x in facts], dtype=bool)
+    finite = ok & room
+    return [
+        {"IDENTITY_LINEAR": float(x), "FINITE_NORMALS": float(y)}
+        for x, y in zip(identity.tolist(), finite.tolist(), strict=True)
+    ]
 
 
 def culling(closed: bool, world_from_model: np.ndarray) -> tuple[str, str]:

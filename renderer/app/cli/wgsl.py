@@ -79,5 +79,7 @@ def header(variant, display: bool) -> str:
             f"// vertex buffer {slot} ({buffer['step_mode']}, stride {buffer['array_stride']}): {attributes}"
         )
     lines.append(f"// override constants the variant fixes{' on a display target' * display}: {constants}")
-    lines.append("// (the scene's own: specialize.frame_constants, node_constants and reach_constants)")
+    lines.append(
+        "// (per scene: specialize.frame_constants, node_constants, reach_constants, vertex_constants)"
+    )
     return "\n".join(lines) + "\n\n"
