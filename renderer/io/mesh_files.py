@@ -29,6 +29,8 @@ import numpy as np
 
 from renderer.errors import ShadeError
 from renderer.io import file_materials, paths
+from renderer.io.gltf_instancing import EXTENSION, instance_matrices
+from renderer.io.gltf_instancing import check_file as check_instancing
 from renderer.io.paths import resolve_input, short, show
 from renderer.io.request import NORMALS
 from renderer.scene import checks
@@ -243,6 +245,14 @@ def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFi
         _check_stl(path, data)
     out = MeshFile(path, [])
     unread: list[ShadeError] = []
+    ctx = {
+        "kind": "gltf" if suffix in (".glb", ".gltf") else suffix[1:],
+        "used": [],
+        "doc": file_materials.gltf_json(data) if suffix in (".glb", ".gltf") else {},
+        "textures": {},
+        "data": data,  # a GLB's binary chunk holds what EXT_mesh_gpu_instancing reads
+    }
+    check_instancing(ctx, path)
     try:
         with guarded():  # trimesh catches BaseException: a signal inside it still ends the command
             loaded = trimesh.load(
@@ -258,12 +268,6 @@ def _load(path: Path, data: bytes, normals: str, crease: float | None) -> MeshFi
         ours = [str(e) for e in unread if str(e) == str(exc)]  # a file it names, as read_input said
         raise ShadeError(f"{short(path)}: cannot read mesh ({ours[0] if ours else _cause(exc)})") from None
     _refuse_outside(path, unread)
-    ctx = {
-        "kind": "gltf" if suffix in (".glb", ".gltf") else suffix[1:],
-        "used": [],
-        "doc": file_materials.gltf_json(data) if suffix in (".glb", ".gltf") else {},
-        "textures": {},
-    }
     ctx["mtl"] = file_materials.parse_mtl_files(path, data, out.notes) if suffix == ".obj" else {}
     _from_loaded(loaded, path, normals, crease, out, ctx)
     if ctx["kind"] == "gltf":  # an OBJ's MTL and textures are read (and noted) by file_materials too
@@ -407,11 +411,40 @@ def _from_scene(scene, path: Path, normals: str, crease, out: MeshFile, ctx: dic
                 f"{short(path)}: node {show(str(child))}: transform matrix is not finite: "
                 f"{show(matrix.tolist())}"
             )
-        if offset is not None:
-            matrix = matrix @ _translation(offset)
         index[child] = len(out.nodes)
         material = materials.get(geometry_name) if geometry_name is not None else None
-        out.nodes.append(FileNode(str(child), index.get(parent), matrix, mesh, material))
+        node = FileNode(str(child), index.get(parent), matrix, mesh, material)
+        _add_node(out, node, offset, _instancing(data, mesh, ctx, path, str(child), out.notes), ctx, path)
+
+
+def _add_node(out: MeshFile, node: FileNode, offset, instancing: dict | None, ctx: dict, path: Path) -> None:
+    """``node`` with its mesh's recentring ``offset`` in its transform; or, where it has instances
+    (EXT_mesh_gpu_instancing), drawing nothing itself, with each instance a child sharing its mesh."""
+    if instancing is None:
+        if offset is not None:
+            node.matrix = node.matrix @ _translation(offset)
+        out.nodes.append(node)
+        return
+    mesh, material = node.mesh, node.material
+    node.mesh, node.material = None, None
+    out.nodes.append(node)
+    where, room = len(out.nodes) - 1, MAX_FILE_NODES - len(out.nodes)
+    for i, m in enumerate(instance_matrices(instancing, ctx, path, node.name, room)):
+        m = m if offset is None else m @ _translation(offset)
+        out.nodes.append(FileNode(f"{node.name}[{i}]", where, m, mesh, material))
+
+
+def _instancing(data: dict, mesh, ctx: dict, path: Path, node: str, notes: list[str]) -> dict | None:
+    """The node's EXT_mesh_gpu_instancing (renderer/io/gltf_instancing.py) when it has one and a mesh to
+    instance; a trimesh object in memory carries the extension but not the file's buffers: noted."""
+    extensions = (data.get("metadata") or {}).get("gltf_extensions") if isinstance(data, dict) else None
+    ext = extensions.get(EXTENSION) if isinstance(extensions, dict) else None
+    if ext is None or mesh is None:
+        return None
+    if ctx["kind"] != "gltf":
+        notes.append(f"{short(path)}: node {show(node)}: {EXTENSION} ignored (load the glTF file itself)")
+        return None
+    return ext
 
 
 def _translation(offset: np.ndarray) -> np.ndarray:

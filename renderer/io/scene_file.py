@@ -35,13 +35,7 @@ MAX_SCENE_BYTES = 256 * 2**20  # a scene file of a million nodes is about 100 Mi
 # ``copies`` places a node many times without a table each: at most as many nodes as the largest scene
 # file could write out (a million), and what they take is estimated before any is made.
 MAX_COPIES = 1_000_000
-# Bytes one copied node takes in this process, loaded and drawn (its Node, Material, transform tuples,
-# name, world matrix, check stamps, the renderer's memo and change records, its instance block; the mesh
-# is shared). Measured with `shade bench nodes --load 10000,100000` (a fresh process per row, loaded
-# machine): 100,000 copies grew the process by 197 MiB loaded and 440-544 MiB after four frames (4.5-5.6
-# KiB a copy, ~100 MiB of which does not grow with the count: 10,000 copies grew it by 148 MiB), so
-# about 4.5 KiB a copy more; the estimate is 6 KiB (it was 10 KiB when loading kept a second copy).
-NODE_BYTES = 6 * 1024
+NODE_BYTES = memory.NODE_BYTES  # what one copied node takes (renderer/scene/memory.py)
 
 
 class _Table:

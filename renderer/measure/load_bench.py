@@ -22,8 +22,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from renderer.errors import ShadeError
+
 SPACING = 2.5  # sphere centres apart (radius 1), as in nodes_bench
 SOURCES = ("copies", "api")
+CHILD = "renderer.app.load_bench_child"  # the process of one row: child() with the API's load and render
 
 
 def grid(count: int) -> tuple[int, int]:
@@ -48,22 +51,24 @@ def scene_text(count: int) -> str:
 
 
 def api_scene(count: int):
-    """The nodes of ``scene_text(count)``'s copies grid built one ``Node`` at a time through the API, with
-    the same camera and light, translates worked out as the copies' are (the node's own plus the offset)."""
-    import renderer as shade
+    """The nodes of ``scene_text(count)``'s copies grid built one ``Node`` at a time (the Python API's
+    classes), with the same camera and light, translates worked out as the copies' are (the node's own
+    plus the offset)."""
+    from renderer.scene.camera import Camera
     from renderer.scene.lights import PointLight
+    from renderer.scene.materials import Material
     from renderer.scene.meshes import build_shape
+    from renderer.scene.scene import Node, Scene
 
     nx, ny = grid(count)
     ex, ey = (nx - 1) * SPACING / 2, (ny - 1) * SPACING / 2
     distance = (max(ex, ey) + 1.5) / math.tan(math.radians(20)) + 1.0
-    camera = shade.Camera(eye=(0.0, 0.0, distance), target=(0.0, 0.0, 0.0), near=1.0, far=distance + 10)
-    scene = shade.Scene(camera=camera, lights=[PointLight(position=(ex, ey, distance))])
+    camera = Camera(eye=(0.0, 0.0, distance), target=(0.0, 0.0, 0.0), near=1.0, far=distance + 10)
+    scene = Scene(camera=camera, lights=[PointLight(position=(ex, ey, distance))])
     mesh = build_shape("icosphere", {"subdivisions": 1})
     for i in range(count):
         translate = (-ex + (i % nx) * SPACING, -ey + (i // nx) * SPACING, 0.0 + 0 * SPACING)
-        material = shade.Material(diffuse=(0.7, 0.3, 0.2))
-        scene.add(shade.Node(f"s[{i}]", mesh, translate=translate, material=material))
+        scene.add(Node(f"s[{i}]", mesh, translate=translate, material=Material(diffuse=(0.7, 0.3, 0.2))))
     return scene
 
 
@@ -96,22 +101,22 @@ def _timed(fn):
     return value, time.perf_counter() - wall, time.process_time() - cpu
 
 
-def child(count: int, source: str, size: tuple[int, int], out: Path) -> dict:
-    """One measurement (run in its own process by ``run``); the image goes to ``out`` (.npy)."""
+def child(count: int, source: str, size: tuple[int, int], out: Path, load, render) -> dict:
+    """One measurement, in a process of its own (``run`` starts renderer/app/load_bench_child.py, which
+    passes the API's ``load`` and ``render``); the image goes to ``out`` (.npy)."""
     import numpy as np
 
-    import renderer as shade
-    from renderer.io.scene_file import NODE_BYTES
+    from renderer.scene.memory import NODE_BYTES
 
     path = out.with_suffix(".toml")
     path.write_text(scene_text(count), encoding="utf-8")
-    shade.render(shade.load(None), size=(16, 16))  # the device and its first pipelines
+    render(load(None), size=(16, 16))  # the device and its first pipelines
     base, pauses = _rss(), _Pauses()
-    loader = (lambda: shade.load(path)) if source == "copies" else (lambda: api_scene(count))
+    loader = (lambda: load(path)) if source == "copies" else (lambda: api_scene(count))
     scene, load_s, load_cpu = _timed(loader)
     loaded = _rss()
-    image, first_s, first_cpu = _timed(lambda: shade.render(scene, size=size, dtype="uint8"))
-    warm = [_timed(lambda: shade.render(scene, size=size, dtype="uint8"))[1:] for _ in range(3)]
+    image, first_s, first_cpu = _timed(lambda: render(scene, size=size, dtype="uint8"))
+    warm = [_timed(lambda: render(scene, size=size, dtype="uint8"))[1:] for _ in range(3)]
     np.save(out, image)
     return {
         "count": count, "source": source, "load_s": load_s, "load_cpu": load_cpu, "first_s": first_s,
@@ -135,7 +140,7 @@ def run(counts: list[int], size: tuple[int, int], progress) -> list[dict]:
                 command = [
                     sys.executable,
                     "-m",
-                    __name__,
+                    CHILD,
                     str(count),
                     source,
                     f"{size[0]}x{size[1]}",
@@ -143,7 +148,7 @@ def run(counts: list[int], size: tuple[int, int], progress) -> list[dict]:
                 ]
                 done = subprocess.run(command, capture_output=True, text=True, env={**os.environ})
                 if done.returncode != 0:
-                    raise RuntimeError(f"load bench child failed: {done.stderr.strip()[-400:]}")
+                    raise ShadeError(f"load bench child failed: {done.stderr.strip()[-400:]}")
                 rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
             images = [np.load(Path(tmp) / f"{source}-{count}.npy") for source in SOURCES]
             rows[-1]["same_image"] = rows[-2]["same_image"] = bool(np.array_equal(*images))
@@ -171,9 +176,3 @@ def format_rows(rows: list[dict], size: tuple[int, int]) -> list[str]:
         )
     lines += ["", f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}"]
     return lines
-
-
-if __name__ == "__main__":
-    _count, _source, _size, _out = sys.argv[1:5]
-    _w, _h = (int(v) for v in _size.split("x"))
-    print(json.dumps(child(int(_count), _source, (_w, _h), Path(_out))))
