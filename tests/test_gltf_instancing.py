@@ -160,8 +160,11 @@ def test_instances_share_the_mesh_and_are_one_instanced_draw(tmp_path):
     renderer = Renderer(get_device())
     target = new_target(renderer.device, (64, 64), 1, display=True, srgb=True).read_in_frame()
     stats = renderer.render(scene, target.target)
-    # Four in one instanced draw; instance 3 is mirrored (scale -1): another winding, a draw of its own.
-    assert (stats.draws, stats.draw_calls, stats.instanced_draws, stats.instanced_nodes) == (5, 2, 1, 4)
+    # The three turned and scaled ones in one instanced draw; instance 3 is mirrored (scale -1: another
+    # winding) and instance 0 neither turns nor scales (the vertex stage's IDENTITY_LINEAR): their
+    # pipelines differ, so each has a draw of its own.
+    assert (stats.draws, stats.instanced_draws, stats.instanced_nodes) == (5, 1, 3)
+    assert stats.draw_calls == 3
 
 
 def _set(path: str, value):
