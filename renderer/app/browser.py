@@ -72,9 +72,12 @@ def chromium():
             context.close()
 
 
-def open_view(context, page_path: Path, query: str, timeout_s: float = 60.0):
-    """The page opened with ``query`` and its first frame on screen (or a one-line error)."""
+def open_view(context, page_path: Path, query: str, timeout_s: float = 60.0, init_script: str | None = None):
+    """The page opened with ``query`` and its first frame on screen (or a one-line error);
+    ``init_script``: JavaScript run before the page's own (a test's stand-in for another browser)."""
     page = context.new_page()
+    if init_script is not None:
+        page.add_init_script(init_script)
     messages: list[str] = []
     page.on("console", lambda m: messages.append(m.text) if m.type == "error" else None)
     page.goto(f"{page_path.resolve().as_uri()}?{query}")

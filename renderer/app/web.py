@@ -7,8 +7,10 @@ the byte layout of the Camera and Lights blocks its script fills as the view cha
 constants of ``renderer/shading/specialize.py``, and every shader variant a node can be drawn with
 (``renderer/shading/variants.py``: its WGSL module, entry points, vertex layout and fixed constants) with
 the table of which variant each model, interpolation and texturing draws — the models' rules are data
-here, not code. The script (``page/page.js``) only sets up WebGPU, buffers, uniforms and input; no
-shading is written in JavaScript.
+here, not code — and, where nodes share a mesh, the native renderer's instanced groups with their
+Instance blocks and wgsl/cull.wgsl (``web_instances.py``). The script (``page/page.js``, with
+``page/instancing.js`` and ``page/scanline.js``) only sets up WebGPU, buffers, uniforms, dispatches and
+input; no shading is written in JavaScript.
 """
 
 import base64
@@ -20,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from renderer.app import web_instances
 from renderer.errors import ShadeError
 from renderer.gpu.frame import Renderer
 from renderer.gpu.mesh_buffers import vertex_arrays
@@ -63,7 +66,7 @@ def _variant_entry(shader: ShaderVariant) -> dict:
 def _variants() -> tuple[dict, dict]:
     """(every variant the page draws with — no depth/normal/id outputs there — by name; the name drawn
     for each model, interpolation and kind, the models' rules applied by ``variant()``)."""
-    # The page draws node by node (its instanced path is not written yet): no instanced variants.
+    # The instanced variants come with the page's instanced draws (web_instances.py), where it has any.
     entries = {v.name: _variant_entry(v) for v in all_variants() if not (v.outputs or v.instanced)}
     table = {
         m.value: {
@@ -184,6 +187,24 @@ def _light_entry(light) -> dict:
     return entry
 
 
+def _node_entry(scene: Scene, node, world, index: int, levels: list[int], textures: list[Texture]) -> dict:
+    """A node as the page draws it: its pipeline's choices, its packed blocks, its mesh per step."""
+    cull, front = specialize.culling(node.mesh.closed, world)
+    return {
+        "name": node.name,
+        "model": ShadingModel(node.model or scene.model).value,
+        "interpolation": Interpolation(node.interpolation or Interpolation.PERSPECTIVE).value,
+        "cull": cull,
+        "front": front,
+        "constants": specialize.node_constants(node.material),
+        "model_block": _b64(uniforms.pack_model(world, index)),
+        "material_block": _b64(uniforms.pack_material(node.material)),
+        "shininess": float(node.material.shininess),
+        "meshes": levels,
+        "texture": next((i for i, t in enumerate(textures) if t is Renderer.texture_of(node)), None),
+    }
+
+
 def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None = None) -> dict:
     """Everything the page's script reads, as JSON-ready data."""
     scene.validate()
@@ -197,27 +218,13 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         texture = Renderer.texture_of(node)
         if texture is not None and all(t is not texture for t in textures):
             textures.append(texture)
-    nodes = []
-    for index, ((node, world), levels) in enumerate(zip(drawables, table, strict=True)):
-        cull, front = specialize.culling(node.mesh.closed, world)
-        nodes.append(
-            {
-                "name": node.name,
-                "model": ShadingModel(node.model or scene.model).value,
-                "interpolation": Interpolation(node.interpolation or Interpolation.PERSPECTIVE).value,
-                "cull": cull,
-                "front": front,
-                "constants": specialize.node_constants(node.material),
-                "model_block": _b64(uniforms.pack_model(world, index)),
-                "material_block": _b64(uniforms.pack_material(node.material)),
-                "shininess": float(node.material.shininess),
-                "meshes": levels,
-                "texture": next((i for i, t in enumerate(textures) if t is Renderer.texture_of(node)), None),
-            }
-        )
+    nodes = [
+        _node_entry(scene, node, world, index, levels, textures)
+        for index, ((node, world), levels) in enumerate(zip(drawables, table, strict=True))
+    ]
     lights = [_light_entry(light) for light in scene.lights]
     variants, variant_of = _variants()
-    return {
+    data = {
         "title": title,
         "size": list(size),
         "model": model,
@@ -242,6 +249,10 @@ def page_data(scene: Scene, size: tuple[int, int], title: str, model: str | None
         "scanline_mode": str(scene.scanline_mode),
         "scanline": _scanline_entry(),
     }
+    grouped = web_instances.instancing(drawables, nodes, unique, len(steps), _variant_entry)
+    if grouped is not None:  # absent where nothing is grouped: such a page's data is as before
+        data["instancing"] = grouped
+    return data
 
 
 def _scanline_entry() -> dict:
@@ -287,9 +298,10 @@ def build_page(scene: Scene, size: tuple[int, int], title: str, model: str | Non
     values = {"TITLE": _html_escape(title), "STYLE": _resource("page.css"), "DATA": data}
     values["SCRIPT"] = _resource("page.js")
     values["SCANLINE"] = _resource("scanline.js")
+    values["INSTANCING"] = _resource("instancing.js")
     values["PANELS"] = panel_labels()
     # One pass, so a placeholder-like string inside the data is never substituted.
-    placeholder = r"\{\{(TITLE|STYLE|DATA|SCRIPT|SCANLINE|PANELS)\}\}"
+    placeholder = r"\{\{(TITLE|STYLE|DATA|SCRIPT|SCANLINE|INSTANCING|PANELS)\}\}"
     return re.sub(placeholder, lambda m: values[m.group(1)], _resource("page.html"))
 
 

@@ -18,7 +18,7 @@ from renderer.gpu.bundles import Bundles, record_draws
 from renderer.gpu.changes import Collected, Entry, affected
 from renderer.gpu.cull import Culling
 from renderer.gpu.frame_pass import begin_frame_pass
-from renderer.gpu.instances import InstanceGroups, Pending
+from renderer.gpu.instances import InstanceGroups, Pending, batched, world_sphere
 from renderer.gpu.later_count import LaterCounts
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
@@ -212,9 +212,7 @@ def _batches(pending: list[Pending]) -> dict[tuple, list[Pending]]:
     """The drawables grouped by ``Pending.batch_key`` (pipeline key, mesh contents, texture), in order
     of each group's first member. Grouped by the identities instead of hashing each key's fields:
     ``Renderer._pipeline_key`` hands out one key object per value, so equal identities are equal keys."""
-    by_identity: dict[tuple, list[Pending]] = {}
-    for p in pending:
-        by_identity.setdefault((id(p.key), id(p.node.mesh.content), id(p.texture)), []).append(p)
+    by_identity = batched(pending, lambda p: (id(p.key), id(p.node.mesh.content), id(p.texture)))
     return {batch[0].batch_key(): batch for batch in by_identity.values()}
 
 
@@ -441,14 +439,14 @@ class Renderer:
             or memo.index != index
             or memo.content is not content
         ):
-            centre, radius = node.mesh.bounding_sphere
+            centre, radius = world_sphere(node.mesh.bounding_sphere, world)
             memo = _NodeMemo(
                 content=content,
                 world=world,
                 material=material,
                 index=index,
-                centre=transforms.transform_points(world, centre[None])[0],
-                radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
+                centre=centre,
+                radius=radius,
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
                 constants=self._constants_of(node.material),
                 vertex_constants=self._interned(

@@ -13,16 +13,41 @@ Groups are kept per frame slot (one per view of a multi-view submit): queue writ
 submit, so two views sharing one group's buffers would both draw the last view's members.
 """
 
+from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import wgpu
 
+from renderer.scene import transforms
 from renderer.shading import uniforms
 
 INSTANCE_BYTES = uniforms.INSTANCE.size
 # Groups smaller than this are drawn node by node: one node gains nothing from an instance buffer.
 MIN_INSTANCES = 2
+
+
+T = TypeVar("T")
+
+
+def batched(items: Iterable[T], key: Callable[[T], Hashable]) -> dict[Hashable, list[T]]:
+    """The items grouped by ``key``, in the order of each batch's first item, each batch in item order:
+    the frame's draw order (frame.py's ``_batches``, keyed by the identities of interned keys) and the
+    web page's (renderer/app/web_instances.py, keyed by the page's values)."""
+    batches: dict[Hashable, list[T]] = {}
+    for item in items:
+        batches.setdefault(key(item), []).append(item)
+    return batches
+
+
+def world_sphere(sphere: tuple[np.ndarray, float], world: np.ndarray) -> tuple[np.ndarray, float]:
+    """A mesh's bounding sphere (model-space centre, radius) placed by ``world``: the centre transformed,
+    the radius times the largest stretch (the cull test's sphere, natively and on the web page; frame.py's
+    ``_node_memos`` computes the same bits for many nodes at once from stacked matrices)."""
+    centre, radius = sphere
+    stretch = float(np.linalg.norm(world[:3, :3], ord=2))
+    return transforms.transform_points(world, np.asarray(centre)[None])[0], radius * stretch
 
 
 @dataclass
@@ -96,11 +121,13 @@ class InstanceGroups:
         n = len(nodes)
         label = f"{name} ×{n}"
         usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
-        blocks = self.device.create_buffer(label=f"{label} instances", size=n * INSTANCE_BYTES, usage=usage)
-        # COPY_SRC: tests read back what the cull pass compacted.
-        members = self.device.create_buffer(
-            label=f"{label} members", size=n * 4, usage=usage | wgpu.BufferUsage.COPY_SRC
+        # COPY_SRC: tests read back the blocks written (the web page's must be the same bytes) and what
+        # the cull pass compacted.
+        readable = usage | wgpu.BufferUsage.COPY_SRC
+        blocks = self.device.create_buffer(
+            label=f"{label} instances", size=n * INSTANCE_BYTES, usage=readable
         )
+        members = self.device.create_buffer(label=f"{label} members", size=n * 4, usage=readable)
         bind_group = self.device.create_bind_group(
             label=f"{label} instance bind group",
             layout=self.layout,

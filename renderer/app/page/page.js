@@ -5,8 +5,10 @@
 //
 // Query parameters: ?model=flat|gouraud|phong|compare (or scene), ?ui=0 (only the canvas, at the scene's
 // size, top-left, no margins), ?rasterizer=scanline (the course's scanline algorithm in WebGPU compute,
-// page/scanline.js; default: the scene's, else the browser's rasterizer) and ?scanline_mode=direct. <body data-ready> is set once the first frame is on screen; <body
-// data-error> says why nothing can be drawn.
+// page/scanline.js; default: the scene's, else the browser's rasterizer) and ?scanline_mode=direct,
+// ?instancing=0 (every node drawn alone, as Renderer(instancing=False); default: nodes that share a mesh
+// and a pipeline drawn instanced and culled on the GPU, page/instancing.js). <body data-ready> is set
+// once the first frame is on screen; <body data-error> says why nothing can be drawn.
 "use strict";
 (() => {
   const DATA = JSON.parse(document.getElementById("shade-data").textContent);
@@ -330,6 +332,7 @@
     step: DATA.steps.indexOf(0),
     rasterizer: params.get("rasterizer") || DATA.rasterizer,
     scanlineMode: params.get("scanline_mode") || DATA.scanline_mode,
+    instancing: Boolean(DATA.instancing) && params.get("instancing") !== "0",
   };
 
   // --- WebGPU ------------------------------------------------------------------------------------
@@ -418,9 +421,24 @@
       ],
     });
 
+    // Instanced draws (page/instancing.js): their own group 1, the instanced variants' modules.
+    const instancing = state.instancing && state.rasterizer !== "scanline" ? window.shadeInstancing(device, DATA, { cameraBuffer, bytes }) : null;
+    const variants = instancing ? { ...DATA.variants, ...DATA.instancing.variants } : DATA.variants;
+    const instancedLayouts = instancing && {
+      plain: device.createPipelineLayout({ label: "shade instanced pipeline layout", bindGroupLayouts: [frameLayout, instancing.layout] }),
+      textured: device.createPipelineLayout({ label: "shade instanced textured pipeline layout", bindGroupLayouts: [frameLayout, instancing.layout, textureLayout] }),
+    };
+    if (instancing) {
+      const errors = await instancing.errors();
+      if (errors.length) {
+        fail("wgsl", `cull.wgsl does not compile here: ${errors.join("; ")}`);
+        return;
+      }
+    }
+
     // One module per shader variant (renderer/shading/variants.py), all compiled before the first frame.
     const modules = {};
-    for (const [name, variant] of Object.entries(DATA.variants)) {
+    for (const [name, variant] of Object.entries(variants)) {
       modules[name] = device.createShaderModule({ label: `${name}.wgsl`, code: variant.wgsl });
       const info = await modules[name].getCompilationInfo();
       const errors = info.messages.filter((m) => m.type === "error");
@@ -472,9 +490,11 @@
     const variantOf = (node, model) => DATA.variant_of[model][node.interpolation][node.texture !== null ? "textured" : "plain"];
 
     const pipelines = new Map();
-    function pipeline(node, model, targetFormat) {
-      const name = variantOf(node, model);
-      const variant = DATA.variants[name];
+    // `instanced`: the variant's instanced twin, for a group whose first node is `node`.
+    function pipeline(node, model, targetFormat, instanced = false) {
+      const plain = variantOf(node, model);
+      const name = instanced ? DATA.instancing.instanced_of[plain] : plain;
+      const variant = variants[name];
       const fixed = variant.constants[targetFormat === "rgba32float" ? "float" : "display"];
       const constants = { ...DATA.frame_constants, ...node.constants, ...fixed };
       const textured = node.texture !== null;
@@ -487,7 +507,7 @@
           key,
           device.createRenderPipeline({
             label: `${name}/${targetFormat}/cull-${node.cull}`,
-            layout: textured ? texturedLayout : pipelineLayout,
+            layout: instanced ? instancedLayouts[textured ? "textured" : "plain"] : textured ? texturedLayout : pipelineLayout,
             // The same override values go to both stages, as the native renderer does.
             vertex: {
               module,
@@ -557,6 +577,13 @@
           device.queue.submit([encoder.finish()]);
           return;
         }
+        // The native draw order (each batch at its first node); the instanced groups culled on the GPU first.
+        const list = instancing ? instancing.drawList(model || "scene") : nodes.map((node, index) => ({ node: index }));
+        const layoutOf = (node) => DATA.variants[variantOf(node, model || node.model)].layout;
+        if (instancing) {
+          const indexCount = (group) => DATA.meshes[nodes[group.members[0]].meshes[state.step]][layoutOf(nodes[group.members[0]])].count;
+          instancing.cull(encoder, list, clipFromRel(cam, [vw, height]), state.step, state.shininess, indexCount);
+        }
         const pass = encoder.beginRenderPass({
           label: "frame pass",
           // Alpha 0 where nothing is drawn, as the native target: alpha = coverage (the canvas is opaque).
@@ -566,15 +593,18 @@
         pass.setViewport(vx, 0, vw, height, 0, 1);
         pass.setScissorRect(vx, 0, vw, height);
         pass.setBindGroup(0, frameGroup);
-        for (const node of nodes) {
+        for (const item of list) {
+          const group = item.group;
+          const node = nodes[group ? group.members[0] : item.node];
           const nodeModel = model || node.model;
-          const mesh = gpuMesh(node.meshes[state.step], DATA.variants[variantOf(node, nodeModel)].layout);
-          pass.setPipeline(pipeline(node, nodeModel, targetFormat));
-          pass.setBindGroup(1, node.group);
+          const mesh = gpuMesh(node.meshes[state.step], layoutOf(node));
+          pass.setPipeline(pipeline(node, nodeModel, targetFormat, Boolean(group)));
+          pass.setBindGroup(1, group ? group.gpu.bindGroup : node.group);
           if (node.texture !== null) pass.setBindGroup(2, textureGroups[node.texture]);
           pass.setVertexBuffer(0, mesh.vertices);
           pass.setIndexBuffer(mesh.indices, "uint32");
-          pass.drawIndexed(mesh.count);
+          if (group) pass.drawIndexedIndirect(group.gpu.args, 0);
+          else pass.drawIndexed(mesh.count);
         }
         pass.end();
         device.queue.submit([encoder.finish()]);
@@ -627,6 +657,7 @@
       );
       statusLine.textContent = `${width}×${height} · ${nodes.length} node${nodes.length === 1 ? "" : "s"} · WebGPU on ${adapterName}`;
       if (scanline) statusLine.textContent += ` · scanline rasterizer (compute, ${state.scanlineMode})`;
+      else if (instancing) statusLine.textContent += ` · ${instancedLine()}`;
       if (DATA.notes.length) statusLine.textContent += ` · note: ${DATA.notes.join("; ")}`;
     }
 
@@ -638,6 +669,16 @@
     shininess.value = Math.log2(Math.max(1, firstShininess));
     animate.disabled = DATA.light_orbit === null;
     if (animate.disabled) animate.parentElement.title = "the scene has no point light to move";
+
+    // What the status line says of the instanced draws of the model shown (side by side: the scene's).
+    function instancedLine() {
+      const list = instancing.drawList(MODELS.includes(state.model) ? state.model : "scene");
+      const drawn = list.filter((item) => item.group);
+      const members = drawn.reduce((n, item) => n + item.group.members.length, 0);
+      let line = `${drawn.length} instanced draw${drawn.length === 1 ? "" : "s"} of ${members} nodes, culled on the GPU`;
+      for (const f of instancing.fallbacks) line += ` · ${f.nodes} nodes drawn one by one: ${f.reason}`;
+      return line;
+    }
 
     function setModel(model) {
       state.model = model;
@@ -766,7 +807,7 @@
     }
 
     // For tests and for reproducing a view from the console.
-    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, orbit, zoom, pan, fitted, boundingVolumes, MODEL_OFFSETS, data: DATA };
+    window.shade = { state, setModel, setStep, redraw, readFloat, cameraBlock, lightsBlock, clipFromRel, orbit, zoom, pan, fitted, boundingVolumes, MODEL_OFFSETS, data: DATA, instancing };
 
     showState();
     writeMaterials();
