@@ -20,8 +20,6 @@ window.shadeInstancing = (device, DATA, { cameraBuffer, bytes }) => {
       return `the browser allows ${limits.maxStorageBuffersPerShaderStage} storage buffers per shader stage (the cull pass binds ${STORAGE_IN_CULL})`;
     if (limits.maxStorageBuffersInVertexStage !== undefined && limits.maxStorageBuffersInVertexStage < STORAGE_IN_VERTEX)
       return `the browser allows ${limits.maxStorageBuffersInVertexStage} storage buffers in the vertex stage (an instanced draw reads ${STORAGE_IN_VERTEX})`;
-    if (limits.maxStorageBuffersInFragmentStage !== undefined && limits.maxStorageBuffersInFragmentStage < 1)
-      return "the browser allows no storage buffers in the fragment stage (an instanced draw reads its blocks there)";
     const binding = Math.min(limits.maxStorageBufferBindingSize, limits.maxBufferSize);
     if (size > binding)
       return `its ${count.toLocaleString("en")} Instance blocks are ${size.toLocaleString("en")} bytes, over the browser's largest storage binding (${binding.toLocaleString("en")} bytes)`;
@@ -30,11 +28,11 @@ window.shadeInstancing = (device, DATA, { cameraBuffer, bytes }) => {
     return null;
   }
 
-  const read = GPUShaderStage.VERTEX | GPUShaderStage.FRAGMENT;
   const COMPUTE = GPUShaderStage.COMPUTE;
   const entries = (types, visibility) => types.map((type, binding) => ({ binding, visibility, buffer: { type } }));
-  // Group 1 of an instanced draw: the blocks and the member list (renderer/gpu/pipelines.py).
-  const layout = device.createBindGroupLayout({ label: "instances: blocks+members", entries: entries(["read-only-storage", "read-only-storage"], read) });
+  // Group 1 of an instanced draw: the blocks and the member list, read by the vertex stage only (the
+  // fragment stage gets what it needs of them as flat varyings: renderer/shading/variants.py).
+  const layout = device.createBindGroupLayout({ label: "instances: blocks+members", entries: entries(["read-only-storage", "read-only-storage"], GPUShaderStage.VERTEX) });
   const frameLayout = device.createBindGroupLayout({ label: "cull: camera+frustum", entries: entries(["uniform", "uniform"], COMPUTE) });
   const groupLayout = device.createBindGroupLayout({ label: "cull: instances+members+args", entries: entries(["read-only-storage", "storage", "storage"], COMPUTE) });
   const module = device.createShaderModule({ label: "cull.wgsl", code: I.cull_wgsl });
