@@ -94,14 +94,18 @@ def vector(
 ) -> tuple[float, ...]:
     """``n`` finite numbers (a tuple, list or 1-D array; not a string) each within [lo, hi]."""
     # The common case (every field the loaders set), checked without a conversion: a render of a
-    # many-node scene checks a few of these per node. A NaN fails the comparison.
-    if (
-        type(value) is tuple
-        and len(value) == n
-        and all(type(x) is float for x in value)
-        and all(lo <= x <= hi for x in value)
-    ):
-        return value
+    # many-node scene checks a few of these per node (three floats unrolled: generators cost more than
+    # the test at 100,000 nodes). A NaN fails the comparison.
+    if type(value) is tuple and len(value) == n:
+        if n == 3:
+            a, b, c = value
+            if (
+                type(a) is float and type(b) is float and type(c) is float
+                and lo <= a <= hi and lo <= b <= hi and lo <= c <= hi
+            ):  # fmt: skip
+                return value
+        elif all(type(x) is float for x in value) and all(lo <= x <= hi for x in value):
+            return value
     if isinstance(value, np.ndarray):
         items = list(value) if value.ndim == 1 and value.dtype.kind in "iuf" else None
     elif isinstance(value, list | tuple):
