@@ -5,9 +5,10 @@ the per-round ratios.
 
 Rows: the views written as PNGs (shade's turntable and ``shade.render(views=, out=)`` — many views per
 submit, PNGs encoded by a small pool — against moderngl rendering, reading back 8-bit and encoding each
-PNG in a worker thread with the same PNG writer); rendering alone with 8-bit readback, no files; the
-views as float arrays through
-``shade.render(views=...)`` against one ``shade.render`` call per view. Then the timeline of one
+PNG in a worker thread with the same PNG writer, and the same moderngl loop on shade's pool); rendering
+alone with 8-bit readback, no files; the views as float arrays through ``shade.render(views=...)``
+against one ``shade.render`` call per view; the CPU of each side by thread
+(main, lavapipe's queue thread, llvmpipe's rasterizers, the PNG pool). Then the timeline of one
 multi-view run (when each batch was encoded, submitted and mapped: whether they overlap), optionally the
 three target layouts, and optionally a long turntable's memory.
 """
@@ -54,11 +55,54 @@ def cameras(views: int) -> list:
     return [orbit(start, 360.0 * i / views, 0.0) for i in range(views)]
 
 
-def _timed(fn) -> tuple[float, float]:
-    """(wall, CPU) seconds of ``fn()`` in this process, every thread counted (the rasterizer's too)."""
-    t, c = time.perf_counter(), time.process_time()
+def _timed(fn) -> tuple[float, float, dict]:
+    """(wall, CPU, CPU by thread role) seconds of ``fn()`` in this process, every thread counted (the
+    rasterizer's too)."""
+    pid = os.getpid()
+    t, c, threads = time.perf_counter(), time.process_time(), thread_cpu(pid)
     fn()
-    return time.perf_counter() - t, time.process_time() - c
+    wall, used = time.perf_counter() - t, time.process_time() - c
+    return wall, used, by_role(threads, thread_cpu(pid), used)
+
+
+ROLES = ("main", "driver", "rasterizer", "ended", "other")
+
+
+def thread_cpu(pid: int) -> dict[int, tuple[str, float]]:
+    """Each live thread's role and CPU seconds so far: ``main``; ``rasterizer``, llvmpipe's threads
+    (named llvmpipe-N); in this process ``driver``, the threads Python did not start (lavapipe's queue
+    thread, which runs the vertex stage and bins), and ``other``, Python's (wgpu-py's poll thread); in a
+    peer every other thread is ``other``."""
+    import threading
+
+    python = {t.native_id for t in threading.enumerate()} if pid == os.getpid() else None
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                text = f.read()
+        except OSError:  # the thread ended meanwhile
+            continue
+        comm, fields = text[text.index("(") + 1 : text.rindex(")")], text.rsplit(")", 1)[1].split()
+        if int(tid) == pid:
+            role = "main"
+        elif comm.startswith("llvmpipe"):
+            role = "rasterizer"
+        else:
+            role = "other" if python is None or int(tid) in python else "driver"
+        out[int(tid)] = (role, (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"))
+    return out
+
+
+def by_role(before: dict, after: dict, total: float) -> dict[str, float]:
+    """CPU seconds by role between two ``thread_cpu`` snapshots; ``ended``: what the process used beyond
+    its threads alive at both (a pool started and shut down in between: the PNG writers)."""
+    out = dict.fromkeys(ROLES, 0.0)
+    for tid, (role, seconds) in after.items():
+        if tid in before:
+            out[role] += seconds - before[tid][1]
+    out["ended"] = max(0.0, total - sum(out.values()))
+    return out
 
 
 def _cpu_of(pid: int) -> float:
@@ -68,11 +112,13 @@ def _cpu_of(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _peer_timed(peer, **msg) -> tuple[float, float]:
-    """(the peer's own wall clock, its CPU) seconds for one request."""
-    c = _cpu_of(peer.proc.pid)
+def _peer_timed(peer, **msg) -> tuple[float, float, dict]:
+    """(the peer's own wall clock, its CPU, its CPU by thread role) seconds for one request."""
+    pid = peer.proc.pid
+    c, threads = _cpu_of(pid), thread_cpu(pid)
     seconds = peer.ask(**msg)["seconds"]
-    return seconds, _cpu_of(peer.proc.pid) - c
+    used = _cpu_of(pid) - c
+    return seconds, used, by_role(threads, thread_cpu(pid), used)
 
 
 def shade_sides(spec: dict, views: int, tmp: str, shade_turntable, api_render) -> dict:
@@ -145,6 +191,7 @@ def run(
         peer = PeerProcess("moderngl", PEERS["moderngl"][0])
     seconds: dict[str, list[float]] = {}
     cpu: dict[str, list[float]] = {}
+    roles: dict[str, dict[str, list[float]]] = {}  # side → role → CPU ms a frame, per round
     with tempfile.TemporaryDirectory(prefix="shade-bench-views-") as tmp:
         sides = shade_sides(spec, views, tmp, shade_turntable, api_render)
         if peer is not None:
@@ -165,9 +212,11 @@ def run(
         for r in range(rounds):
             for name in rng.permutation(list(sides)):
                 progress(f"round {r + 1}/{rounds}: {name}")
-                wall, used = sides[name]()
+                wall, used, by_role = sides[name]()
                 seconds.setdefault(name, []).append(wall)
                 cpu.setdefault(name, []).append(used)
+                for role, used in by_role.items():
+                    roles.setdefault(name, {}).setdefault(role, []).append(1e3 * used / views)
         same = _same_png(tmp) if peer is not None else None
         api_files = _same_files(Path(tmp) / "api", Path(tmp) / "shade")
     info = peer.info() if peer is not None else "moderngl not installed (pip install -e '.[peers]')"
@@ -176,7 +225,8 @@ def run(
     fps = {name: [views / s for s in values] for name, values in seconds.items()}
     cpu_ms = {name: [1e3 * c / views for c in values] for name, values in cpu.items()}
     return {"spec": spec, "views": views, "rounds": rounds, "fps": fps, "cpu_ms": cpu_ms, "peer": info,
-            "same_picture": same, "api_files_identical": api_files, "pairs": pairs(fps)}  # fmt: skip
+            "same_picture": same, "api_files_identical": api_files, "pairs": pairs(fps),
+            "thread_cpu_ms": roles}  # fmt: skip
 
 
 def pairs(fps: dict) -> list[dict]:
@@ -247,7 +297,7 @@ def layouts(size=(256, 256), views: int = 64, subdivisions: int = 5, batch: int 
                      for _ in range(repeats)]  # fmt: skip
         finally:
             targets.destroy()
-        out[layout] = {"fps": views / float(np.median(times)), "identical": same}
+        out[layout] = {"fps": views / float(np.median([t[0] for t in times])), "identical": same}
     return out
 
 
@@ -284,6 +334,15 @@ def format_views(result: dict) -> list[str]:
         cpu = np.median(result["cpu_ms"][name])
         lines.append(f"{name:42s} {np.median(fps):9.1f} {cpu:13.2f}  {' '.join(f'{x:.1f}' for x in fps)}")
     lines.append("(medians; CPU: every thread of the side's process, the rasterizer's included)")
+    if result.get("thread_cpu_ms"):
+        lines += ["", f"{'CPU ms/frame by thread (medians)':42s} " + " ".join(f"{r:>10s}" for r in ROLES)]
+        for name, by_role in result["thread_cpu_ms"].items():
+            cells = " ".join(f"{np.median(by_role[r]):10.2f}" for r in ROLES)
+            lines.append(f"{name:42s} {cells}")
+        lines += [
+            "(driver: lavapipe's queue thread, the vertex stage and binning; rasterizer: llvmpipe's",
+            " threads; ended: threads started and stopped in the round, the PNG pool; a peer draws in main)",
+        ]
     lines += ["", f"{'ratio (frames/s, per round)':84s} median"]
     for p in result["pairs"]:
         label = f"{p['a']} ÷ {p['b']}"
