@@ -301,6 +301,40 @@ def layouts(size=(256, 256), views: int = 64, subdivisions: int = 5, batch: int 
     return out
 
 
+THREADS = (1, 2, 4, 8)  # PNG pool sizes png_threads compares
+
+
+def png_threads(size=(256, 256), views: int = 64, subdivisions: int = 5, rounds: int = 5, threads=THREADS):
+    """Files a second writing the views' PNGs through the writer alone (``PngWriter``: encode_png, a
+    temporary, two fsyncs, a rename) on each number of ``threads``, alternated in a new order each round;
+    the frames are drawn once beforehand."""
+    from renderer.gpu.views import render_views
+    from renderer.io.image_io import PngWriter
+
+    scene = workload_scene(spec_for(size, subdivisions))
+    frames = list(render_views([replace(scene, camera=c) for c in cameras(views)], size, ShadingModel.PHONG,
+                               display=True))  # fmt: skip
+    rng = np.random.default_rng(0)
+    rates: dict[int, list[float]] = {n: [] for n in threads}
+    with tempfile.TemporaryDirectory(prefix="shade-bench-png-") as tmp:
+        for _ in range(rounds):
+            for n in rng.permutation(threads):
+                t = time.perf_counter()
+                with PngWriter(True, int(n)) as pool:
+                    for i, frame in enumerate(frames):
+                        pool.write(Path(tmp) / f"{n}-{i:05d}.png", frame)
+                rates[int(n)].append(views / (time.perf_counter() - t))
+    return {"views": views, "size": list(size), "files_per_s": rates}
+
+
+def format_png_threads(result: dict) -> list[str]:
+    w, h = result["size"]
+    lines = [f"{result['views']} PNGs of {w}x{h} through the writer alone (files/s, median and per round):"]
+    for n, rates in result["files_per_s"].items():
+        lines.append(f"  {n} thread(s) {np.median(rates):7.1f}  ({' '.join(f'{x:.0f}' for x in rates)})")
+    return lines
+
+
 def turntable_memory(shade_turntable, frames: int, size=(256, 256), subdivisions: int = 5, at=1000) -> dict:
     """Peak resident memory (VmHWM) of this process after frame ``at`` and after the last frame of a
     ``frames``-frame turntable of the sphere (written to a temporary folder)."""

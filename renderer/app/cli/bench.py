@@ -249,6 +249,10 @@ def add_parser(sub) -> None:
         "--memory-frames", type=common.count(0, 1_000_000), default=0, metavar="N",
         help="also run an N-frame turntable and print its peak memory after frame 1,000 and N",
     )  # fmt: skip
+    v.add_argument(
+        "--png-threads", action="store_true",
+        help="also write the views' PNGs through the writer alone on 1, 2, 4 and 8 threads (files/s)",
+    )  # fmt: skip
     v.add_argument("--no-peers", action="store_true", help="skip the side by side rounds")
     v.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
@@ -458,6 +462,10 @@ def run_views_bench(args) -> int:
         common.progress(key)
         figures[key] = bv.timeline(args.size, args.views, args.subdivisions, args.batch, args.ring, ahead)
         lines += [*bv.format_timeline(figures[key]), ""]
+    if args.png_threads:
+        common.progress("PNG threads")
+        figures["png_threads"] = bv.png_threads(args.size, args.views, args.subdivisions, args.rounds)
+        lines += [*bv.format_png_threads(figures["png_threads"]), ""]
     if args.layouts:
         common.progress("layouts")
         figures["layouts"] = bv.layouts(args.size, args.views, args.subdivisions)
