@@ -225,6 +225,29 @@ def test_the_milk_trucks_shared_wheels_are_one_instanced_draw_in_chromium(contex
 
 
 @needs_browser
+def test_a_gltf_file_with_ext_mesh_gpu_instancing_is_drawn_instanced_in_chromium(context, tmp_path):
+    """The extension's instances are nodes sharing a mesh (renderer/io/gltf_instancing.py): the page
+    groups the four that share a winding (the mirrored one is drawn alone, as natively). Natively an
+    instance that neither turns nor scales also has a pipeline of its own (IDENTITY_LINEAR, a constant
+    the page does not set), so there the group is three: the same nodes are drawn either way."""
+    from test_gltf_instancing import glb, instanced
+
+    scene = load_input(glb(tmp_path / "instanced.glb", *instanced()))
+    data = page_data(scene, SIZE, "instanced")
+    (group,) = data["instancing"]["groups"]
+    assert group["members"] == [0, 1, 2, 4] and {"node": 3} in data["instancing"]["draws"]["phong"]
+    path = tmp_path / "instanced.html"
+    path.write_text(build_page(scene, SIZE, "instanced"))
+    (web8, web, kept, status), (off8, off, _, _) = _views(context, path, "model=phong")
+    assert "1 instanced draw of 4 nodes" in status and (kept["tested"], kept["kept"]) == (4, 4)
+    assert web8.tobytes() == off8.tobytes() and web.tobytes() == off.tobytes()
+    native = render_array(scene, SIZE, ShadingModel.PHONG)
+    native8 = render_display(scene, SIZE, ShadingModel.PHONG)[..., :3]
+    r = browser.agreement("phong", web8, native8, web, native)
+    assert r.within_2 > 0.995 and r.float_median < 2e-4, r.line()
+
+
+@needs_browser
 def test_the_cull_pass_runs_each_frame_as_the_camera_orbits(copies, context):
     """Orbiting and zooming the page's camera changes which copies are in view: after each move the cull
     passes keep as many as the native renderer's under the same camera, with the page's frustum block

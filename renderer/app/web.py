@@ -137,10 +137,22 @@ def _tessellations(meshes: list[Mesh]) -> tuple[list[int], list[list[int]], list
             unique.append(mesh)
         return keys[key]
 
+    # retessellated depends on the shape alone: made once per shape and step, not once per node (10,000
+    # copies of one sphere took 110 s here).
+    made: dict[tuple[str, int], Mesh] = {}
+
+    def at(mesh: Mesh, step: int) -> Mesh:
+        if step == 0 or mesh.shape is None:
+            return mesh
+        key = (repr(mesh.shape), step)
+        if key not in made:
+            made[key] = retessellated(mesh, step)
+        return made[key]
+
     rows: dict[int, tuple[int, ...]] = {}
     for step in STEPS:
         try:
-            level = [m if step == 0 or m.shape is None else retessellated(m, step) for m in meshes]
+            level = [at(m, step) for m in meshes]
         except ShadeError:
             continue  # too fine for this shape: not offered
         if step != 0 and sum(m.triangle_count for m in level) > STEP_TRIANGLES:

@@ -18,7 +18,7 @@ from renderer.gpu.bundles import Bundles, record_draws
 from renderer.gpu.changes import Collected, Entry, affected
 from renderer.gpu.cull import Culling
 from renderer.gpu.frame_pass import begin_frame_pass
-from renderer.gpu.instances import InstanceGroups, Pending, batched, world_sphere
+from renderer.gpu.instances import InstanceGroups, Pending, batched
 from renderer.gpu.later_count import LaterCounts
 from renderer.gpu.mesh_buffers import GpuMesh, upload
 from renderer.gpu.pipelines import PipelineKey, Pipelines
@@ -439,14 +439,14 @@ class Renderer:
             or memo.index != index
             or memo.content is not content
         ):
-            centre, radius = world_sphere(node.mesh.bounding_sphere, world)
+            centre, radius = node.mesh.bounding_sphere
             memo = _NodeMemo(
                 content=content,
                 world=world,
                 material=material,
                 index=index,
-                centre=centre,
-                radius=radius,
+                centre=transforms.transform_points(world, centre[None])[0],
+                radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
                 constants=self._constants_of(node.material),
                 vertex_constants=self._interned(

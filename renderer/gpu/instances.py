@@ -20,7 +20,6 @@ from typing import TypeVar
 import numpy as np
 import wgpu
 
-from renderer.scene import transforms
 from renderer.shading import uniforms
 
 INSTANCE_BYTES = uniforms.INSTANCE.size
@@ -39,15 +38,6 @@ def batched(items: Iterable[T], key: Callable[[T], Hashable]) -> dict[Hashable, 
     for item in items:
         batches.setdefault(key(item), []).append(item)
     return batches
-
-
-def world_sphere(sphere: tuple[np.ndarray, float], world: np.ndarray) -> tuple[np.ndarray, float]:
-    """A mesh's bounding sphere (model-space centre, radius) placed by ``world``: the centre transformed,
-    the radius times the largest stretch (the cull test's sphere, natively and on the web page; frame.py's
-    ``_node_memos`` computes the same bits for many nodes at once from stacked matrices)."""
-    centre, radius = sphere
-    stretch = float(np.linalg.norm(world[:3, :3], ord=2))
-    return transforms.transform_points(world, np.asarray(centre)[None])[0], radius * stretch
 
 
 @dataclass
