@@ -119,7 +119,7 @@ with signal_cleanup():
     from renderer.io.scene_file import load_default_scene
 
     scene = load_default_scene()
-    GPUBuffer.map_sync = signalled(GPUBuffer.map_sync)
+    GPUBuffer.map_async = signalled(GPUBuffer.map_async)  # readback.map_for_read maps with it, then waits
     try:
         offscreen_render.render_array(scene, (8, 8))
     except Terminated:
@@ -138,7 +138,7 @@ def test_a_signal_during_the_device_request_or_a_readback_waits_for_it_then_ends
     assert lines == [
         "returned _vulkan_adapter",
         "terminated after the device request",
-        "returned map_sync",
+        "returned map_async",
         "terminated after the readback",
     ], r.stdout
 
