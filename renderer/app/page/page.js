@@ -470,20 +470,26 @@
       return gpuMeshes.get(key);
     }
 
-    const nodes = DATA.nodes.map((node) => {
-      const modelBuffer = upload(`${node.name} u_model`, node.model_block, GPUBufferUsage.UNIFORM);
-      const materialBytes = bytes(node.material_block);
-      const materialBuffer = upload(`${node.name} u_material`, node.material_block, GPUBufferUsage.UNIFORM);
-      const group = device.createBindGroup({
-        label: `${node.name} bind group`,
-        layout: nodeLayout,
-        entries: [
-          { binding: 0, resource: { buffer: modelBuffer } },
-          { binding: 1, resource: { buffer: materialBuffer } },
-        ],
-      });
-      return { ...node, materialBytes, materialBuffer, modelBuffer, group };
-    });
+    const nodes = DATA.nodes.map((node) => ({ ...node, materialBytes: bytes(node.material_block), uniforms: null }));
+    // A node's own Model and Material buffers and bind group, made when it is first drawn alone (a
+    // member of an instanced group reads its Instance block instead).
+    function nodeGroup(node) {
+      if (!node.uniforms) {
+        const modelBuffer = upload(`${node.name} u_model`, node.model_block, GPUBufferUsage.UNIFORM);
+        const materialBuffer = device.createBuffer({ label: `${node.name} u_material`, size: node.materialBytes.byteLength, usage: GPUBufferUsage.UNIFORM | GPUBufferUsage.COPY_DST });
+        device.queue.writeBuffer(materialBuffer, 0, node.currentMaterial || node.materialBytes);
+        const group = device.createBindGroup({
+          label: `${node.name} bind group`,
+          layout: nodeLayout,
+          entries: [
+            { binding: 0, resource: { buffer: modelBuffer } },
+            { binding: 1, resource: { buffer: materialBuffer } },
+          ],
+        });
+        node.uniforms = { modelBuffer, materialBuffer, group };
+      }
+      return node.uniforms.group;
+    }
     const volumes = boundingVolumes();
 
     // The variant a node's draw uses under a model: the models' rules are in the table, not here.
@@ -548,8 +554,8 @@
       for (const node of nodes) {
         const block = new Uint8Array(node.materialBytes);
         if (state.shininess !== null) new DataView(block.buffer).setFloat32(field, state.shininess, true);
-        device.queue.writeBuffer(node.materialBuffer, 0, block);
-        node.currentMaterial = block; // the scanline path's Instance blocks read it
+        if (node.uniforms) device.queue.writeBuffer(node.uniforms.materialBuffer, 0, block);
+        node.currentMaterial = block; // the scanline path's Instance blocks and nodeGroup read it
       }
     }
 
@@ -599,7 +605,7 @@
           const nodeModel = model || node.model;
           const mesh = gpuMesh(node.meshes[state.step], layoutOf(node));
           pass.setPipeline(pipeline(node, nodeModel, targetFormat, Boolean(group)));
-          pass.setBindGroup(1, group ? group.gpu.bindGroup : node.group);
+          pass.setBindGroup(1, group ? group.gpu.bindGroup : nodeGroup(node));
           if (node.texture !== null) pass.setBindGroup(2, textureGroups[node.texture]);
           pass.setVertexBuffer(0, mesh.vertices);
           pass.setIndexBuffer(mesh.indices, "uint32");
