@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import shade as shade_cli  # shade is the package here
 
 import renderer as shade
 from renderer.gpu.offscreen_render import render_display
@@ -50,8 +51,8 @@ def test_each_file_is_the_png_shade_render_writes(scene, tmp_path):
         assert path.read_bytes() == _png(scene, camera), path.name
     assert len({p.read_bytes() for p in paths[1:]}) == 18  # each view its own camera
     one = tmp_path / "one.png"
-    r = subprocess.run([sys.executable, "-m", "renderer", "render", "--size", "48x32", "-q", "-o", one])
-    assert r.returncode == 0 and one.read_bytes() == paths[0].read_bytes()
+    r = shade_cli("render", "--size", "48x32", "-q", "-o", one)
+    assert r.returncode == 0 and one.read_bytes() == paths[0].read_bytes(), r.stderr
 
 
 def test_a_list_of_paths_an_iterator_and_msaa(scene, tmp_path):

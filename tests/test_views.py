@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import shade as shade_cli  # shade is the package here
 
 import renderer as shade
 from renderer.gpu import views as multi
@@ -132,24 +133,19 @@ def test_turntable_frames_are_the_pngs_shade_render_writes(tmp_path):
     # Every frame byte for byte the PNG `shade render` writes for that camera: the same loading and
     # framing as the CLI (load_input), the one-view display path, the one PNG encoder; frame 0 also
     # against a real `shade render` process.
-    import subprocess
-    import sys
-
     from renderer.app.cli.common import load_input
     from renderer.io.image_io import encode_png
 
     size, frames = (48, 32), 5
-    run = [sys.executable, "-m", "renderer"]
-    r = subprocess.run([*run, "turntable", "--frames", str(frames), "--size", "48x32", "-o", tmp_path / "tt"],
-                       capture_output=True, text=True)  # fmt: skip
+    r = shade_cli("turntable", "--frames", frames, "--size", "48x32", "-o", tmp_path / "tt")
     assert r.returncode == 0, r.stderr
     scene = load_input(None, size=size)
     for i in range(frames):
         alone = dataclasses.replace(scene, camera=orbit(scene.camera, 360.0 * i / frames, 0.0))
         png = encode_png(render_display(alone, size)[..., :3])
         assert (tmp_path / "tt" / f"frame_{i:04d}.png").read_bytes() == png, i
-    r = subprocess.run([*run, "render", "--size", "48x32", "-q", "-o", tmp_path / "one.png"])
-    assert r.returncode == 0
+    r = shade_cli("render", "--size", "48x32", "-q", "-o", tmp_path / "one.png")
+    assert r.returncode == 0, r.stderr
     assert (tmp_path / "one.png").read_bytes() == (tmp_path / "tt" / "frame_0000.png").read_bytes()
 
 
