@@ -26,6 +26,7 @@ from renderer.gpu.offscreen import DISPLAY_FORMATS
 from renderer.gpu.pipelines import DEPTH_FORMAT
 from renderer.gpu.readback import map_for_read, padded_row, submit_indexed, wait_for_submission
 from renderer.io import outputs
+from renderer.scene.checks import not_one_of
 from renderer.scene.scene import Scene
 
 LAYOUTS = ("layers", "separate", "atlas")
@@ -68,7 +69,7 @@ class ViewTargets:
         layout: str = "layers",
     ):
         if layout not in LAYOUTS:
-            raise ShadeError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+            raise ShadeError(f"layout: {not_one_of(layout, LAYOUTS)}")
         self.device, self.size, self.batch, self.layout = device, size, batch, layout
         self.display = display
         self.format = DISPLAY_FORMATS[srgb] if display else "rgba32float"
