@@ -283,7 +283,9 @@ def test_the_cull_pass_runs_each_frame_as_the_camera_orbits(copies, context):
 
 
 @needs_browser
-def test_shininess_and_tessellation_reach_the_instance_blocks(copies, context):
+def test_sliders_and_side_by_side_draw_instanced_as_node_by_node(copies, context):
+    """The shininess and tessellation sliders reach the instance blocks (each member's n, the finer
+    mesh's spheres), and side by side each panel culls with its own fitted camera."""
     path = copies[1]
     shots = []
     for extra in ("", "&instancing=0"):
@@ -295,10 +297,14 @@ def test_shininess_and_tessellation_reach_the_instance_blocks(copies, context):
         page.wait_for_timeout(300)
         after = browser.canvas_pixels(page)
         assert np.abs(after.astype(int) - before).max() > 20  # a broader highlight, a finer sphere
-        shots.append((after, browser.float_pixels(page, SIZE)))
+        floats = browser.float_pixels(page, SIZE)
+        page.keyboard.press("c")
+        page.wait_for_timeout(300)
+        shots.append((after, floats, browser.canvas_pixels(page)))
         page.close()
-    (web8, web), (off8, off) = shots
+    (web8, web, compare), (off8, off, off_compare) = shots
     assert web8.tobytes() == off8.tobytes() and web.tobytes() == off.tobytes()
+    assert compare.tobytes() == off_compare.tobytes() and np.abs(compare.astype(int) - web8).max() > 20
 
 
 # A browser whose largest storage binding holds 6 Instance blocks: the 7 spheres cannot be one draw.
