@@ -224,6 +224,11 @@ def test_bench_nodes_times_the_peers_loop_and_instanced_draw_beside_shade():
     # Per side: its loop's and its instanced draw's frame, each with shade's ratio to it.
     assert len(row) == 9 + 4 * len(sides) and all(float(x) > 0 for x in row[9:])
     assert "moderngl side: moderngl 5." in r.stdout
+    # Beside the wall medians: each side's process CPU time and the paired per-round ratios, and the load.
+    (cpu,) = [ln for ln in r.stdout.splitlines() if ln.lstrip().startswith("4 in view  shade cpu ")]
+    figures = re.findall(r"(?:cpu|wall) (\d+\.\d+)", cpu)
+    assert len(figures) == 1 + 3 * 2 * len(sides) and all(float(x) > 0 for x in figures)
+    assert re.search(r"^load average \(1, 5, 15 min\) before: [\d.]+ [\d.]+ [\d.]+; after: ", r.stdout, re.M)
     # moderngl draws the same grid, light and Phong: the same pixels covered, within a level on average.
     for mode in ("loop", "instanced"):
         line = next(ln for ln in r.stdout.splitlines() if ln.startswith(f"moderngl {mode}: pixels"))

@@ -59,7 +59,11 @@ class _Case:
         self.renderer = Renderer(get_device())
         self.target = new_target(self.renderer.device, size, 1, display=True, srgb=True).read_in_frame()
         self.times: list[float] = []
+        self.cpu: list[float] = []  # process CPU time per frame (lavapipe's threads included), s
         self.peer_times: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
+        self.peer_cpu: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
+        # Per round, shade's median over the peer's (wall, CPU): the paired ratios.
+        self.ratios: dict[str, list[tuple[float, float]]] = {column: [] for column, _, _ in COLUMNS}
 
     def frame(self):
         stats = self.renderer.render(self.scene, self.target.target, model=ShadingModel.PHONG)
@@ -127,15 +131,24 @@ def run(
         for r in range(rounds):
             for case in all_cases:
                 progress(f"round {r + 1}/{rounds}: {case.label}")
+                wall, cpu = [], []
                 for _ in range(frames):
-                    t = time.perf_counter()
+                    t, c = time.perf_counter(), time.process_time()
                     stats, _ = case.frame()
-                    case.times.append(time.perf_counter() - t)
+                    wall.append(time.perf_counter() - t)
+                    cpu.append(time.process_time() - c)
+                case.times += wall
+                case.cpu += cpu
                 case.last = stats
                 for column, name, mode in COLUMNS:
                     if name in sides:
                         sides[name].setup(case.peer_spec(mode))
-                        case.peer_times[column] += [1e-3 * t for t in sides[name].time(frames)]
+                        peer_wall, peer_cpu = ([1e-3 * t for t in ms] for ms in sides[name].times(frames))
+                        case.peer_times[column] += peer_wall
+                        case.peer_cpu[column] += peer_cpu
+                        case.ratios[column].append(
+                            (np.median(wall) / np.median(peer_wall), np.median(cpu) / np.median(peer_cpu))
+                        )
         rows = [_row(case, sides) for case in all_cases]
     finally:
         for side in sides.values():
@@ -151,6 +164,7 @@ def _row(case: _Case, sides: dict) -> dict:
         "label": case.label,
         "nodes": len(case.scene.roots),
         "median_ms": 1e3 * float(np.median(case.times)),
+        "cpu_ms": 1e3 * float(np.median(case.cpu)),
         "iqr_ms": 1e3 * float(np.subtract(*np.percentile(case.times, [75, 25]))),
         "draws": last.draws - (culled - last.culled),  # nodes drawn: less those the cull pass dropped
         "calls": last.draw_calls,
@@ -167,8 +181,12 @@ def _row(case: _Case, sides: dict) -> dict:
         # How alike the pictures are: the pixels covered, and the mean 8-bit difference from shade's.
         lit = int((image.max(axis=2) > 0).sum())
         diff = float(np.abs(image - case.image[..., :3].astype(np.int16)).mean())
+        paired = np.asarray(case.ratios[column])
         row["peers"][column] = {
             "ms": 1e3 * float(np.median(case.peer_times[column])),
+            "cpu_ms": 1e3 * float(np.median(case.peer_cpu[column])),
+            "paired": float(np.median(paired[:, 0])),
+            "paired_cpu": float(np.median(paired[:, 1])),
             "lit": lit,
             "diff": diff,
         }
@@ -193,6 +211,20 @@ def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: in
             ms = r["peers"][c]["ms"]
             line += f"  {ms:>18.1f}  {r['median_ms'] / ms:>10.2f}"
         lines.append(line)
+    lines.append(
+        "process CPU time per frame, median ms (shade's process includes lavapipe's threads; each peer's its "
+        "own), and the medians of the per-round paired ratios (shade's round median over the peer's), "
+        "wall and CPU:"
+    )
+    for r in rows:
+        parts = [f"shade cpu {r['cpu_ms']:.1f}"]
+        parts += [
+            f"{c} cpu {p['cpu_ms']:.1f}, paired shade/{c.split()[1][:4]} wall {p['paired']:.2f} cpu "
+            f"{p['paired_cpu']:.2f}"
+            for c, p in r["peers"].items()
+        ]
+        # "in view": the table's rows are the lines that say "visible"
+        lines.append(f"{r['label'].replace('visible', 'in view'):>34}  " + "; ".join(parts))
     by = {r["label"]: r for r in rows}
     if "1,000 visible" in by and "1,000 visible + 9,000 off-screen" in by:
         off, alone = by["1,000 visible + 9,000 off-screen"], by["1,000 visible"]

@@ -1,6 +1,7 @@
 """``shade bench frame|speed|skips|textures|scanline|nodes|highlights|accuracy|outputs|flip``: benchmarks that
 print figures."""
 
+import os
 from pathlib import Path
 
 from renderer.app.cli import common
@@ -410,12 +411,18 @@ def _run_nodes(args) -> int:
         return 0
 
     peers = [] if args.no_peers else args.peers
+    before = os.getloadavg()
     rows, peers = nb.run(
         args.counts, args.offscreen, args.size, args.rounds, args.frames, common.progress, peers
     )
     common.progress("")
     print("\n".join(nb.format_rows(rows, args.size, args.rounds, args.frames)))
     print("\n".join(peers))
+    # The machine may be shared: the load beside the figures says how far to trust them.
+    print(
+        f"load average (1, 5, 15 min) before: {before[0]:.2f} {before[1]:.2f} {before[2]:.2f}; after: "
+        + " ".join(f"{x:.2f}" for x in os.getloadavg())
+    )
     if args.profile_nodes:
         print("\n".join(nb.format_profile(nb.profile_static(args.profile_nodes, args.size, 10))))
     return 0
