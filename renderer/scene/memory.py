@@ -19,11 +19,11 @@ USABLE = 0.85
 # Bytes one node takes in this process, loaded and drawn (a scene file's copy, a glTF's instance): its
 # Node, Material, transform tuples, name, world matrix, check stamps, the renderer's memo and change
 # records, its instance block; the mesh is shared. Measured with `shade bench nodes --load 10000,100000`
-# (a fresh process per row, loaded machine): 100,000 copies grew the process by 197 MiB loaded and
-# 440-544 MiB after four frames (4.5-5.6 KiB a copy, ~100 MiB of which does not grow with the count:
-# 10,000 copies grew it by 148 MiB), so about 4.5 KiB a copy more; the estimate is 6 KiB (it was 10 KiB
-# when loading kept a second copy of every node).
-NODE_BYTES = 6 * 1024
+# (a fresh process per row): 100,000 copies grew the process by 196 MiB loaded and 440-588 MiB after
+# four frames (the most at load average 3, where lavapipe runs more threads at once), 10,000 by 114 MiB
+# (~100 MiB of it does not grow with the count): about 5.3 KiB a node at most, so the estimate is 7 KiB
+# (it was 10 KiB when loading kept a second copy of every node).
+NODE_BYTES = 7 * 1024
 
 
 def _meminfo_available() -> int | None:
