@@ -375,7 +375,32 @@ def save(path, array: np.ndarray, kind: str | None = None, **options) -> None:
             raise ShadeError(f"save: {flag}: expected True or False, got {checks.short(options[flag])}")
     if "background" in options:
         options["background"] = checks.color(options["background"], "save: background")
+    if array.dtype.kind != "f":
+        _save_display(path, array, options)
+        return
     image_io.save_color(path, array, **options)
+
+
+def _save_display(path: Path, array: np.ndarray, options: dict) -> None:
+    """An integer colour array: only ``render(dtype="uint8")``'s display image, written as it is (8 bits,
+    already sRGB) — it cannot be made linear, 16-bit, transparent or float again."""
+    from renderer.io import image_io
+
+    if array.dtype != np.uint8:
+        raise ShadeError(
+            f"save: a colour array is float32 (linear) or uint8 (the display image), got {array.dtype}"
+        )
+    wants = [name for name in ("transparent", "linear") if options.get(name)]
+    if options.get("bits", 8) != 8:
+        wants.append(f"bits={options['bits']}")
+    suffix = image_io.suffix_of(path)
+    if wants or suffix not in image_io.PIL_FORMATS:
+        what = ", ".join(wants) or suffix
+        raise ShadeError(
+            f"save: a uint8 array is the 8-bit display image, written as {', '.join(image_io.PIL_FORMATS)}; "
+            f"{what} needs render's float32 array"
+        )
+    image_io.save_png_8bit(path, array)
 
 
 def _save_path(path) -> Path:

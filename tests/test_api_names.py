@@ -197,6 +197,38 @@ def test_uint8_colour_is_the_png_shade_render_writes(tmp_path):
     assert color.dtype == np.uint8 and depth.dtype == np.float32 and depth.max() > 0
 
 
+def test_saving_the_uint8_display_image_writes_shade_renders_png(tmp_path):
+    """``save(path, render(..., dtype="uint8"))``: the display image written as it is, the very bytes of
+    ``shade render``'s PNG; what it cannot be (float, 16-bit, linear, transparent) is one line, nothing
+    written."""
+    r = shade_cli("render", str(MESHES / "spot.obj"), "--size", "64x48", "-o", str(tmp_path / "cli.png"))
+    assert r.returncode == 0, r.stderr
+    display = shade.render(shade.load(MESHES / "spot.obj"), (64, 48), dtype="uint8")
+    shade.save(tmp_path / "display.png", display)
+    assert (tmp_path / "display.png").read_bytes() == (tmp_path / "cli.png").read_bytes()
+    shade.save(tmp_path / "display.bmp", display)
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "display.bmp")), display[..., :3])
+    refused = [
+        ("a.npy", {}, ".npy needs render's float32 array"),
+        ("a.exr", {}, ".exr needs render's float32 array"),
+        ("a.png", {"bits": 16}, "bits=16 needs render's float32 array"),
+        ("a.png", {"linear": True}, "linear needs render's float32 array"),
+        ("a.png", {"transparent": True}, "transparent needs render's float32 array"),
+    ]
+    for name, options, message in refused:
+        with pytest.raises(ShadeError) as info:
+            shade.save(tmp_path / name, display, **options)
+        assert _one_line(info).startswith(
+            "save: a uint8 array is the 8-bit display image"
+        ) and message in str(info.value), (name, options)
+        assert not (tmp_path / name).exists()
+    with pytest.raises(ShadeError) as info:
+        shade.save(tmp_path / "b.png", display.astype(np.int32))
+    assert (
+        _one_line(info) == "save: a colour array is float32 (linear) or uint8 (the display image), got int32"
+    )
+
+
 @pytest.mark.parametrize("dtype", ["float64", "uint16", np.uint8, None])
 def test_other_dtypes_are_refused(dtype):
     with pytest.raises(ShadeError) as info:
