@@ -180,3 +180,53 @@ def test_an_accuracy_table_that_is_a_fifo_is_refused(tmp_path):
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "t.json: is a FIFO" in r.stderr, r.stderr
     assert not (tmp_path / "out.png").exists()
+
+
+SIGNAL_WHILE_A_WORKER_HOLDS = """
+import os, signal, sys, threading, time
+from renderer.io import writer
+
+signum = getattr(signal, sys.argv[1])
+entered, release, outcome = threading.Event(), threading.Event(), {}
+
+def worker():  # as a PNG pool thread renaming its frame's file
+    try:
+        with writer.holding_signals():
+            entered.set()
+            release.wait()
+        outcome["worker"] = "returned"
+    except BaseException as exc:
+        outcome["worker"] = type(exc).__name__
+
+with writer.signal_cleanup():
+    t = threading.Thread(target=worker)
+    t.start()
+    entered.wait()
+    try:
+        os.kill(os.getpid(), signum)  # arrives in the main thread while the worker holds
+        time.sleep(0.3)
+        print("main went on while the worker held")
+        release.set()
+        t.join()
+        time.sleep(10)
+        print("main was never interrupted")
+    except (KeyboardInterrupt, writer.Terminated) as exc:
+        print("main:", type(exc).__name__)
+    t.join()
+print("worker:", outcome["worker"])
+"""
+
+
+@pytest.mark.parametrize("name, raised", [("SIGINT", "KeyboardInterrupt"), ("SIGTERM", "Terminated")])
+def test_a_signal_held_by_a_worker_thread_ends_the_main_thread_not_the_worker(tmp_path, name, raised):
+    """A PNG pool thread renaming a file holds signals; one that arrives meanwhile is raised when the
+    hold ends — in the main thread, which ends the command (130/143). Raised in the worker instead, it
+    failed that one frame, main never saw it, and the other workers' removed temporaries made the command
+    exit 1 with "cannot write" (seen once in test_view_files under load)."""
+    r = python("-c", SIGNAL_WHILE_A_WORKER_HOLDS, name, cwd=tmp_path, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == [
+        "main went on while the worker held",
+        f"main: {raised}",
+        "worker: returned",
+    ]

@@ -289,19 +289,34 @@ def guarded():
             _raise_for(_signals.last)
 
 
+_holding_lock = threading.Lock()  # holding and pending change in the main thread and in PNG workers
+
+
 @contextmanager
 def holding_signals():
     """A SIGINT or SIGTERM that arrives inside waits until the block is done and is raised then: around
     work that must not be cut in half (a set's renames) or that runs Python inside native callbacks,
-    where a raised exception would be swallowed (wgpu-py's device request)."""
-    _signals.holding += 1
+    where a raised exception would be swallowed (wgpu-py's device request).
+
+    The block may run in a worker thread (a PNG pool's renames) while the signal came to the main thread
+    (Python runs handlers there only): the last holder then sends it back to the main thread, where it
+    ends the command. Raising it in the worker failed only that worker's frame, while the temporaries
+    it removed made the other workers fail with "cannot write": the command exited 1, not 130/143."""
+    with _holding_lock:
+        _signals.holding += 1
     try:
         yield
     finally:
-        _signals.holding -= 1
-        if not _signals.holding and _signals.pending is not None:
-            signum, _signals.pending = _signals.pending, None
-            _raise_for(signum)
+        with _holding_lock:
+            _signals.holding -= 1
+            signum = None
+            if not _signals.holding and _signals.pending is not None:
+                signum, _signals.pending = _signals.pending, None
+        if signum is not None:
+            if threading.current_thread() is threading.main_thread():
+                _raise_for(signum)
+            else:
+                signal.pthread_kill(threading.main_thread().ident, signum)
 
 
 # --- writing ------------------------------------------------------------------------------------------
