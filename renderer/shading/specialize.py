@@ -122,6 +122,27 @@ _IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
 _OFF = {"IDENTITY_LINEAR": 0.0, "FINITE_NORMALS": 0.0}
 
 
+def _cofactor_sizes(row0, row1, row2):
+    """The bound of each cofactor of a 3×3 matrix (|p| + |q| of its two products), the determinant and
+    the size of the determinant's own terms, from the rows' entries: plain floats (one node) or NumPy
+    arrays of many nodes' entries, by the same float64 operations in the same order, so both give the
+    same values (vertex_constants, vertex_flags)."""
+    (a, b, c), (d, e, f), (g, h, i) = row0, row1, row2
+    minors = (
+        (e * i, f * h), (d * i, f * g), (d * h, e * g),
+        (b * i, c * h), (a * i, c * g), (a * h, b * g),
+        (b * f, c * e), (a * f, c * d), (a * e, b * d),
+    )  # fmt: skip
+    det = (
+        a * (minors[0][0] - minors[0][1])
+        - b * (minors[1][0] - minors[1][1])
+        + c * (minors[2][0] - minors[2][1])
+    )
+    sizes = [abs(p) + abs(q) for p, q in minors]
+    terms = abs(a) * sizes[0] + abs(b) * sizes[1] + abs(c) * sizes[2]
+    return sizes, det, terms
+
+
 def vertex_constants(world_from_model: np.ndarray, mesh: Mesh) -> dict[str, float]:
     """The vertex stage's constants for a node drawn from its mesh's positions and normals (the SMOOTH
     layouts; flat's centroids and face normals are not checked, so flat pipelines leave them off), both
@@ -137,25 +158,10 @@ def vertex_constants(world_from_model: np.ndarray, mesh: Mesh) -> dict[str, floa
     Plain floats, not NumPy: this runs for every node whose matrix changed, 10,000 nodes a frame at most
     (docs/many-nodes.md)."""
     rows = np.asarray(world_from_model, dtype=np.float64)[:3, :3].tolist()
-    (a, b, c), (d, e, f), (g, h, i) = rows
-    minors = (
-        (e * i, f * h), (d * i, f * g), (d * h, e * g),
-        (b * i, c * h), (a * i, c * g), (a * h, b * g),
-        (b * f, c * e), (a * f, c * d), (a * e, b * d),
-    )  # fmt: skip
-    det = (
-        a * (minors[0][0] - minors[0][1])
-        - b * (minors[1][0] - minors[1][1])
-        + c * (minors[2][0] - minors[2][1])
-    )
-    terms = (
-        abs(a) * sum(map(abs, minors[0]))
-        + abs(b) * sum(map(abs, minors[1]))
-        + abs(c) * sum(map(abs, minors[2]))
-    )
+    sizes, det, terms = _cofactor_sizes(*rows)
     if not (math.isfinite(terms) and abs(det) > 1e-6 * terms):
         return dict(_OFF)
-    largest = max(abs(p) + abs(q) for p, q in minors) / abs(det) * (1.0 + 1e-6)
+    largest = max(sizes) / abs(det) * (1.0 + 1e-6)
     facts = mesh.float32_facts
     return {
         "IDENTITY_LINEAR": float(facts.plain and rows == _IDENTITY),
@@ -168,19 +174,7 @@ def vertex_flags(linear: np.ndarray, facts: list) -> list[dict[str, float]]:
     ``mesh.float32_facts``, by the same float64 operations in the same order, elementwise (so the same
     values: tests/test_vertex_constants.py)."""
     m = np.asarray(linear, dtype=np.float64)
-    (a, b, c), (d, e, f), (g, h, i) = (tuple(m[:, r, k] for k in range(3)) for r in range(3))
-    minors = (
-        (e * i, f * h), (d * i, f * g), (d * h, e * g),
-        (b * i, c * h), (a * i, c * g), (a * h, b * g),
-        (b * f, c * e), (a * f, c * d), (a * e, b * d),
-    )  # fmt: skip
-    det = (
-        a * (minors[0][0] - minors[0][1])
-        - b * (minors[1][0] - minors[1][1])
-        + c * (minors[2][0] - minors[2][1])
-    )
-    sizes = [np.abs(p) + np.abs(q) for p, q in minors]
-    terms = np.abs(a) * sizes[0] + np.abs(b) * sizes[1] + np.abs(c) * sizes[2]
+    sizes, det, terms = _cofactor_sizes(*(tuple(m[:, r, k] for k in range(3)) for r in range(3)))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ok = np.isfinite(terms) & (np.abs(det) > 1e-6 * terms)
         largest = np.max(sizes, axis=0) / np.abs(det) * (1.0 + 1e-6)
