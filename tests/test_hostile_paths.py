@@ -230,3 +230,104 @@ def test_a_signal_held_by_a_worker_thread_ends_the_main_thread_not_the_worker(tm
         f"main: {raised}",
         "worker: returned",
     ]
+
+
+FAKE_NATIVE = """
+import os
+
+outcome = []
+
+
+def _signalled(signum, tmp):  # Python whose exceptions are lost: whatever it raises is printed, not raised
+    try:
+        os.kill(os.getpid(), signum)
+        for _ in range(200_000):  # the handler runs between these bytecodes, inside the call
+            pass
+        outcome.append(f"returned, temporary kept: {os.path.exists(tmp)}")
+    except BaseException as exc:
+        outcome.append(f"swallowed {type(exc).__name__}")
+
+
+def buffer_map_callback(signum, tmp):  # as wgpu-native calls wgpu-py's (cffi drops what it raises)
+    _signalled(signum, tmp)
+
+
+class Released:  # as wgpu-py releases an object the main thread drops (Python drops what it raises)
+    def __init__(self, signum, tmp):
+        self.args = signum, tmp
+
+    def __del__(self):
+        _signalled(*self.args)
+"""
+
+SIGNAL_INSIDE_A_CALLBACK = """
+import os, signal, sys, tempfile, time
+from renderer.io import writer
+import fakenative
+
+writer.NATIVE_CALLBACK_MODULES.append("fakenative")
+signum, where = getattr(signal, sys.argv[1]), sys.argv[2]
+fd, tmp = tempfile.mkstemp(dir=".")
+writer._live.add(tmp)  # a PNG worker's temporary, not yet renamed
+with writer.signal_cleanup():
+    try:
+        if where == "callback":
+            fakenative.buffer_map_callback(signum, tmp)
+        else:
+            fakenative.Released(signum, tmp)  # dropped at once: __del__ runs here
+        print(where + ":", *fakenative.outcome)
+        time.sleep(10)
+        print("main was never interrupted")
+    except (KeyboardInterrupt, writer.Terminated) as exc:
+        print("main:", type(exc).__name__, "| temporary removed:", not os.path.exists(tmp))
+"""
+
+
+@pytest.mark.parametrize("where", ["callback", "__del__"])
+@pytest.mark.parametrize("name, raised", [("SIGINT", "KeyboardInterrupt"), ("SIGTERM", "Terminated")])
+def test_a_signal_inside_a_callback_or_finalizer_waits_until_it_returns(tmp_path, name, raised, where):
+    """wgpu-native runs wgpu-py's callbacks inside calls of the main thread, and wgpu-py releases each
+    object in a ``__del__`` wherever the main thread drops it: a signal's exception raised in either was
+    dropped after the handler had removed the temporaries, so the command went on and a PNG worker failed
+    "cannot write" (exit 1, not 130; CI, test_view_files). The handler now sees the callback or finalizer
+    on the stack, defers, and sends the signal again once it has returned."""
+    (tmp_path / "fakenative.py").write_text(FAKE_NATIVE)
+    r = python("-c", SIGNAL_INSIDE_A_CALLBACK, name, where, cwd=tmp_path, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert "Exception ignored" not in r.stderr, r.stderr
+    assert r.stdout.splitlines() == [
+        f"{where}: returned, temporary kept: True",
+        f"main: {raised} | temporary removed: True",
+    ], r.stdout
+
+
+SIGNAL_SWALLOWED_THEN_ANOTHER_ERROR = """
+import os, signal, sys, time
+from renderer.errors import ShadeError
+from renderer.io import writer
+
+signum = getattr(signal, sys.argv[1])
+try:
+    with writer.signal_cleanup():
+        try:  # a library that catches BaseException around its work
+            os.kill(os.getpid(), signum)
+            time.sleep(10)
+        except BaseException:
+            pass
+        raise ShadeError("x.png: cannot write (No such file or directory)")  # what a removed temporary causes
+except (KeyboardInterrupt, writer.Terminated) as exc:
+    print("ended by", type(exc).__name__, "| after:", exc.__context__)
+except ShadeError as exc:
+    print("ended by ShadeError:", exc)
+"""
+
+
+@pytest.mark.parametrize("name, raised", [("SIGINT", "KeyboardInterrupt"), ("SIGTERM", "Terminated")])
+def test_a_swallowed_signal_still_ends_the_block_with_its_own_exception(tmp_path, name, raised):
+    """Whatever a signal's swallowed exception leads to next (a frame whose temporary the handler removed),
+    the outermost block ends with the signal's exception, so the command exits 130/143, not 1."""
+    r = python("-c", SIGNAL_SWALLOWED_THEN_ANOTHER_ERROR, name, cwd=tmp_path, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == [
+        f"ended by {raised} | after: x.png: cannot write (No such file or directory)"
+    ], r.stdout

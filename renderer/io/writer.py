@@ -229,6 +229,7 @@ class _SignalState:
         self.pending: int | None = None
         self.received = 0  # signals handled so far, and the last one: guarded() re-raises a swallowed one
         self.last: int | None = None
+        self.start = 0  # ``received`` when the outermost signal_cleanup() block began
 
 
 _signals = _SignalState()
@@ -248,11 +249,64 @@ def _raise_for(signum: int):
     raise Terminated(signum)
 
 
+# Python that native code calls back into, by module or package name: cffi prints an exception raised
+# there ("From cffi callback") and goes on. wgpu-native runs wgpu-py's callbacks (a mapping, the work-done
+# signal, an error, its logger) inside a submit, a poll or a map the main thread made.
+NATIVE_CALLBACK_MODULES = ["wgpu"]
+RESEND_S = 0.02  # a signal deferred out of a callback is sent again this much later
+
+
+def _callback_sources() -> list[str]:
+    import sys
+
+    found = []
+    for name in NATIVE_CALLBACK_MODULES:
+        module = sys.modules.get(name)  # never imported here: not loaded means no callback of it can run
+        where = getattr(module, "__file__", None)
+        if where:
+            found.append(os.path.dirname(where) + os.sep if hasattr(module, "__path__") else where)
+    return found
+
+
+def _exception_would_be_lost(frame) -> bool:
+    """Whether the handler interrupted code whose exceptions Python or a library drops: a finalizer
+    (``__del__``: wgpu-py releases every object in one, whenever the main thread drops it; Python prints
+    "Exception ignored in" and goes on), or a callback that native code made (a function named
+    ``*callback`` of ``NATIVE_CALLBACK_MODULES``; a Python function called from C has the caller of that C
+    function as its ``f_back``, so the interrupted frame's stack shows it)."""
+    sources = tuple(_callback_sources())
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "__del__":
+            return True
+        if sources and code.co_name.endswith("callback") and code.co_filename.startswith(sources):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _send_again(signum: int) -> None:
+    with _holding_lock:
+        if _signals.pending != signum or _signals.holding:
+            return  # raised meanwhile (a hold ended, the block ended), or a hold will send it
+        _signals.pending = None
+    signal.pthread_kill(threading.main_thread().ident, signum)
+
+
 def _on_signal(signum, frame) -> None:
     _signals.received += 1
     _signals.last = signum
     if _signals.holding:
         _signals.pending = signum
+        return
+    if _exception_would_be_lost(frame):
+        # Raised here, the exception would be dropped after the temporaries were removed: the command
+        # went on, and the PNG workers whose temporaries had gone failed "cannot write" (exit 1, not 130;
+        # seen once in CI). Deferred, it is sent again once the finalizer or callback has returned.
+        _signals.pending = signum
+        timer = threading.Timer(RESEND_S, _send_again, (signum,))
+        timer.daemon = True
+        timer.start()
         return
     _raise_for(signum)
 
@@ -265,16 +319,38 @@ def signal_cleanup():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    if _signals.depth == 0:
+    outermost = _signals.depth == 0
+    if outermost:
         _signals.previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        _signals.start = _signals.received
     _signals.depth += 1
+    leaving = None
     try:
         yield
+    except BaseException as exc:
+        leaving = exc
+        raise
     finally:
         _signals.depth -= 1
-        if _signals.depth == 0:
+        if outermost:
             for s, handler in _signals.previous.items():
                 signal.signal(s, handler)
+            _raise_unraised(leaving)
+
+
+def _raise_unraised(leaving: BaseException | None) -> None:
+    """The outermost block ends with a signal's own exception where one came inside it and is still
+    deferred, or where an error is leaving after one came: the error may be its consequence (a frame
+    whose temporary the handler removed), and the command must end 130/143, not 1. A block that caught
+    the signal's exception and returned normally stays as it is."""
+    with _holding_lock:
+        pending, _signals.pending = _signals.pending, None
+    if isinstance(leaving, KeyboardInterrupt | Terminated):
+        return
+    if pending is not None:
+        _raise_for(pending)
+    if leaving is not None and _signals.received != _signals.start:
+        _raise_for(_signals.last)
 
 
 @contextmanager
@@ -460,7 +536,7 @@ class OutputSet:
         finally:
             signals, self._signals = self._signals, None
             if signals is not None:
-                signals.__exit__(None, None, None)
+                signals.__exit__(exc_type, exc, tb)
 
     @contextmanager
     def collect(self):
