@@ -2,9 +2,9 @@
 resizing and minimising do not crash, and without a display it says so in one line."""
 
 import os
+import select
 import shutil
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -30,18 +30,21 @@ def display():
         return
     if shutil.which("Xvfb") is None:
         pytest.fail("Xvfb is not installed: apt-get install xvfb (./bootstrap.sh test does it as root)")
-    for n in range(91, 120):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            break
+    # Xvfb picks a free display itself and writes its number once it accepts connections: no race with
+    # another suite's Xvfb for a number, and no guess at how long a loaded machine takes to start one.
+    ready, write_end = os.pipe()
     proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        pass_fds=(write_end,),
     )
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
+    os.close(write_end)
+    with os.fdopen(ready) as f:
+        n = f.readline().strip() if select.select([f], [], [], 120)[0] else ""  # 120 s: only a hang
+    if not n.isdigit():
+        proc.kill()
+        pytest.fail(f"Xvfb did not start (exit status {proc.wait()})")
     yield f":{n}"
     proc.terminate()
     proc.wait(timeout=10)
