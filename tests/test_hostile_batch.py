@@ -397,13 +397,13 @@ def test_a_silent_scheduler_port_does_not_hang_shade_batch(tmp_path, tetra):
 # --- temporaries belong to the run that made them -----------------------------------------------------
 
 HOLD_TEMP = """
-import sys, time
+import sys
 from renderer.io.writer import OutputSet
 out = OutputSet()
 out.__enter__()
 out.add(sys.argv[1], b"half of another batch's work")
 print("holding", flush=True)
-time.sleep(60)
+sys.stdin.read()  # holds until the test closes this pipe (a fixed sleep could end before a slow batch)
 """
 
 
@@ -414,7 +414,7 @@ def test_a_batch_removes_only_temporaries_no_live_writer_holds(tmp_path, capsys,
     stale.write_bytes(b"partial")
     holder = subprocess.Popen(
         [sys.executable, "-c", HOLD_TEMP, str(out / "tetra-scene.png")],
-        stdout=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)),
     )  # fmt: skip
     try:
         assert holder.stdout.readline().strip() == "holding"
