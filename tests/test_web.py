@@ -234,12 +234,12 @@ def test_controls_change_the_picture_and_ui0_is_the_bare_canvas(default_page, co
     assert "Phong" in page.locator("#captions").inner_text()
     shots = {"phong": browser.canvas_pixels(page).astype(int)}
     page.keyboard.press("1")
-    page.wait_for_timeout(300)
+    browser.settled(page)
     shots["flat"] = browser.canvas_pixels(page).astype(int)
     assert page.evaluate("window.shade.state.model") == "flat"
     assert "Flat" in page.locator("#captions").inner_text()
     page.keyboard.press("c")
-    page.wait_for_timeout(300)
+    browser.settled(page)
     compare = browser.canvas_pixels(page).astype(int)
     third = SIZE[0] // 3
     panels = [compare[:, i * third : (i + 1) * third] for i in range(3)]
@@ -247,11 +247,11 @@ def test_controls_change_the_picture_and_ui0_is_the_bare_canvas(default_page, co
     assert len(page.locator("#captions p").all()) == 3
     page.keyboard.press("3")
     page.locator("#shininess").fill("1")  # n = 2: a broad highlight
-    page.wait_for_timeout(300)
+    browser.settled(page)
     shots["broad"] = browser.canvas_pixels(page).astype(int)
     triangles_before = page.locator("#tessellation-value").inner_text()
     page.keyboard.press("+")
-    page.wait_for_timeout(300)
+    browser.settled(page)
     assert page.locator("#tessellation-value").inner_text() != triangles_before
     canvas = page.locator("#canvas").bounding_box()
     page.mouse.move(canvas["x"] + 90, canvas["y"] + 40)
@@ -275,6 +275,28 @@ def test_without_webgpu_the_page_says_so(default_page, context):
     text = page.locator("#message").inner_text()
     assert "WebGPU" in text and "shade render" in text and text.count(".") <= 1
     assert not page.locator("#canvas").is_visible() and not page.locator("#controls").is_visible()
+    page.close()
+
+
+# A machine so loaded that every animation frame comes 1.5 s late: a fixed 0.3 s wait after a key would
+# read the old picture; browser.settled waits for the frames themselves.
+LATE_FRAMES = (
+    "const raf = window.requestAnimationFrame.bind(window);"
+    "window.requestAnimationFrame = (cb) => raf((t) => setTimeout(() => cb(t), 1500));"
+)
+
+
+@needs_browser
+def test_a_key_is_on_screen_after_settled_however_late_the_frames_come(default_page, context):
+    flat = browser.open_view(context, default_page, "ui=0&model=flat")
+    want = browser.canvas_pixels(flat)
+    flat.close()
+    page = browser.open_view(context, default_page, "ui=0&model=phong", init_script=LATE_FRAMES)
+    phong = browser.canvas_pixels(page)
+    assert np.abs(phong.astype(int) - want).max() > 20  # the key has something to change
+    page.keyboard.press("1")
+    browser.settled(page)
+    assert browser.canvas_pixels(page).tobytes() == want.tobytes()
     page.close()
 
 
@@ -340,7 +362,7 @@ def test_side_by_side_panels_are_fitted_labelled_and_divided(which, default_page
         edge = warm[:, max(0, x - 2) : x + 2]
         assert not edge.any(), f"a sliver of a mesh at x = {x}"
     page.keyboard.press("c")
-    page.wait_for_timeout(200)
+    browser.settled(page)
     assert not page.locator("#panels").is_visible()  # only side by side
     page.close()
 

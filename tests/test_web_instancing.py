@@ -294,12 +294,12 @@ def test_sliders_and_side_by_side_draw_instanced_as_node_by_node(copies, context
         page.evaluate("document.getElementById('shininess').value = '1';"
                       "document.getElementById('shininess').dispatchEvent(new Event('input'))")  # fmt: skip
         page.keyboard.press("+")
-        page.wait_for_timeout(300)
+        browser.settled(page)
         after = browser.canvas_pixels(page)
         assert np.abs(after.astype(int) - before).max() > 20  # a broader highlight, a finer sphere
         floats = browser.float_pixels(page, SIZE)
         page.keyboard.press("c")
-        page.wait_for_timeout(300)
+        browser.settled(page)
         shots.append((after, floats, browser.canvas_pixels(page)))
         page.close()
     (web8, web, compare), (off8, off, off_compare) = shots

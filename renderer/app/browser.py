@@ -89,6 +89,16 @@ def open_view(context, page_path: Path, query: str, timeout_s: float = 60.0, ini
     return page
 
 
+def settled(page) -> None:
+    """Returns once what the last input asked for is on screen: the page draws a changed view in its next
+    animation frame, and two frames later that frame has been composited. A fixed wait assumed the page
+    drew within it; a loaded machine can take longer, and this waits for the frames themselves."""
+    page.evaluate(
+        "() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(() => "
+        "requestAnimationFrame(done))))"
+    )
+
+
 def canvas_pixels(page) -> np.ndarray:
     """The canvas as shown: (H, W, 3) uint8 from a screenshot of the element."""
     from PIL import Image
