@@ -7,7 +7,6 @@ import stat
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 from conftest import ROOT, shade
@@ -39,16 +38,18 @@ def test_render_writes_the_format_its_extension_names(tmp_path, capsys):
     one_line_error(err, r"a.jpeg2000: a color output is written as .png, .npy, .exr, .jpg, .jpeg, .webp")
 
 
-def test_outputs_naming_one_file_are_refused_before_work(tmp_path, capsys):
-    t0 = time.perf_counter()
+def test_outputs_naming_one_file_are_refused_before_work(tmp_path, capsys, monkeypatch):
+    # Before work: no input loaded, no renderer made (a 5 s clock said so before; not on a loaded machine).
+    work = []
+    for name in ("renderer.app.cli.common.load_input", "renderer.gpu.offscreen_render.get_renderer"):
+        monkeypatch.setattr(name, lambda *args, name=name, **kwargs: work.append(name))
     rc, _, err = run(capsys, "render", "-o", tmp_path / "a.png", "--error-map", tmp_path / "." / "a.png")
     assert rc == 1
     one_line_error(err, r"a.png: -o and --error-map would write this one file")
     rc, _, err = run(capsys, "render", "-o", tmp_path / "a.png", "--float-out", tmp_path / "a.png")
     assert rc == 1
     one_line_error(err, r"--float-out writes .npy or .exr")
-    assert list(tmp_path.iterdir()) == []
-    assert time.perf_counter() - t0 < 5  # refused before loading or rendering anything
+    assert list(tmp_path.iterdir()) == [] and work == []
 
 
 def test_render_onto_a_device_node_keeps_the_node(tmp_path, capsys):

@@ -1,7 +1,6 @@
 """Memory estimates before allocation (issue #18): what cannot fit is refused with the numbers, before
 anything large is made; an allocation failure that still happens is one line."""
 
-import time
 from typing import ClassVar
 
 import pytest
@@ -18,14 +17,17 @@ from renderer.scene.scene import Node, Scene
 
 def test_a_render_that_cannot_fit_is_refused_with_numbers(monkeypatch):
     monkeypatch.setenv("SHADE_MEMORY_LIMIT", str(200 * 2**20))
-    t0 = time.perf_counter()
+    # Refused, not attempted: no render target is made. (A 5 s clock said so before; a cold device start
+    # alone took 3.3 s of it at a load of 11.)
+    made = []
+    monkeypatch.setattr("renderer.gpu.offscreen.Offscreen", lambda *args, **kwargs: made.append(args))
     with pytest.raises(
         ShadeError,
         match=r"a 4096x4096 render needs about 1\.\d GiB \(readback buffer 256 MiB, "
         r"image arrays 1\.2 GiB.*\) but only 200 MiB of memory is available; use a smaller",
     ):
         render_array(load_default_scene(), (4096, 4096))
-    assert time.perf_counter() - t0 < 5  # refused, not attempted
+    assert made == []
 
 
 def test_the_estimate_follows_the_formats():

@@ -73,11 +73,11 @@ def test_averaged_normals_are_fast_on_a_large_mesh():
     from renderer.scene.meshes import icosphere
 
     p, f, _ = icosphere(7)  # 327,680 triangles: trimesh's pure-Python fallback took 464 s here
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: a loaded machine stretches the wall clock (3.3 s at load 11)
     n = averaged_normals(p, f)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start  # 0.3 s of CPU here
     assert np.isfinite(n).all()
-    assert elapsed < 10.0, f"averaged normals took {elapsed:.1f} s for {len(f):,} triangles"
+    assert elapsed < 10.0, f"averaged normals took {elapsed:.1f} s of CPU for {len(f):,} triangles"
 
 
 @pytest.mark.parametrize(
