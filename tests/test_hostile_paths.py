@@ -275,10 +275,13 @@ with writer.signal_cleanup():
             fakenative.buffer_map_callback(signum, tmp)
         else:
             fakenative.Released(signum, tmp)  # dropped at once: __del__ runs here
-        print(where + ":", *fakenative.outcome)
+        # Nothing between the call and the wait: the signal, sent again, may come at any point once the
+        # call has returned (a print here, writing and so letting the resending thread run, was one).
         time.sleep(10)
+        print(where + ":", *fakenative.outcome)
         print("main was never interrupted")
     except (KeyboardInterrupt, writer.Terminated) as exc:
+        print(where + ":", *fakenative.outcome)
         print("main:", type(exc).__name__, "| temporary removed:", not os.path.exists(tmp))
 """
 
