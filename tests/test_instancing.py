@@ -17,9 +17,10 @@ from renderer.scene.textures import Texture
 SIZE = (96, 72)
 
 
-def _scene(offset=(0.0, 0.0, 0.0)) -> shade.Scene:
+def _scene(offset=(0.0, 0.0, 0.0), glow: bool = False) -> shade.Scene:
     """Eight spheres sharing one mesh in three models and two colours (one mirrored: its own winding),
-    interleaved in drawable order, two textured planes, and one sphere behind another (depth decides)."""
+    interleaved in drawable order, two textured planes, and one sphere behind another (depth decides);
+    ``glow``: two more Phong spheres with ke."""
     ox, oy, oz = offset
     scene = shade.Scene(
         camera=shade.Camera(eye=(ox, oy + 1.5, oz + 9.0), target=(ox, oy, oz), near=1.0, far=30.0),
@@ -52,6 +53,10 @@ def _scene(offset=(0.0, 0.0, 0.0)) -> shade.Scene:
         shade.Node("p1", plane, translate=(ox + 2.0, oy - 2.6, oz), material=shade.Material(texture=texture))
     )
     scene.add(shade.Node("behind", sphere, translate=(ox - 3.3, oy - 1.1, oz - 1.5)))
+    for i in range(2 * glow):  # Phong with ke: its instanced variant hands ke on (the others' leave it out)
+        glow = shade.Material(diffuse=(0.3, 0.6, 0.3), emissive=(0.2, 0.1, 0.0), shininess=8.0)
+        scene.add(shade.Node(f"glow{i}", sphere, translate=(ox + 1.1 + 2.2 * i, oy + 2.2, oz - 2.0),
+                             material=glow, model="phong"))  # fmt: skip
     return scene
 
 
@@ -63,7 +68,7 @@ def _display(renderer: Renderer, scene):
 
 @pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (1e7, -3e6, 2e7)], ids=["origin", "far"])
 def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
-    scene = _scene(offset)
+    scene = _scene(offset, glow=True)
     device = get_renderer().device
     per_node, instanced = Renderer(device, instancing=False, bundles=False), Renderer(device)
     s0, image0 = _display(per_node, scene)
@@ -73,6 +78,9 @@ def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
     # the mirrored phong sphere, the default-material sphere (other constants), the two planes.
     assert s1.draws == s0.draws and s1.instanced_draws >= 3 and s1.draw_calls < s0.draw_calls
     assert image0.tobytes() == image1.tobytes()
+    # Phong's instanced draws with and without the emissive varying (HAS_EMISSIVE of the key) both ran.
+    phong = {k.variant.name for k in instanced.pipelines._pipelines if k.variant.carries_material}
+    assert phong >= {"phong/perspective/instanced", "phong/perspective/instanced/no-emissive"}
     assert (
         render_array(scene, SIZE, renderer=per_node).tobytes()
         == render_array(scene, SIZE, renderer=instanced).tobytes()

@@ -19,6 +19,7 @@ from renderer.shading.variants import (
     Stage,
     VertexLayout,
     all_variants,
+    instanced_variant,
     variant,
 )
 
@@ -40,8 +41,11 @@ def _function(src: str, stage: str, name: str) -> str:
 
 
 def test_the_declaration_lists_every_combination_once():
-    # Each model × its interpolations × textured × outputs × instanced: 32 (Gouraud has two interpolations).
-    assert len(VARIANTS) == len(set(VARIANTS)) == 8 * sum(len(r.interpolations) for r in MODELS.values())
+    # Each model × its interpolations × textured × outputs × instanced: 32 (Gouraud has two
+    # interpolations); and the instanced ones lit per fragment (Phong) also without ke carried: 4.
+    per_fragment = sum(len(r.interpolations) for r in MODELS.values() if r.lit is Stage.FRAGMENT)
+    count = 8 * sum(len(r.interpolations) for r in MODELS.values()) + 4 * per_fragment
+    assert len(VARIANTS) == len(set(VARIANTS)) == count
     assert {v.model for v in VARIANTS} == set(ShadingModel)
     assert len({v.name for v in VARIANTS}) == len(VARIANTS)
 
@@ -135,13 +139,18 @@ def test_an_instanced_module_is_the_per_node_module_reading_its_blocks_from_stor
     # comes as flat varyings, after the per-node module's own.
     carried = []
     if MODELS[v.model].lit is Stage.FRAGMENT:
-        carried += [(f"material_{name}", "vec4f", f"u_material.{name}") for name in MATERIAL_FIELDS]
+        names = MATERIAL_FIELDS if v.emissive else MATERIAL_FIELDS[1:]
+        carried += [(f"material_{name}", "vec4f", f"u_material.{name}") for name in names]
     if v.outputs:
         carried.append(("node_id", "f32", "u_model.translation_low.w"))
     assert v.instance_carried() == carried
     assert vs.splitlines()[5 : 5 + len(carried)] == [f"    out.{n} = {field};" for n, _, field in carried]
     assert fs.splitlines()[1 : 1 + len(carried)] == [f"    {field} = in.{n};" for n, _, field in carried]
     assert "instances[" not in fs and "instance_nodes" not in fs
+    # Without ke carried the fragment stage sets it to zero, right after the carried ones.
+    zero = ["    u_material.emissive = vec4f(0.0);"] * (not v.emissive)
+    assert fs.splitlines()[1 + len(carried) : 1 + len(carried) + len(zero)] == zero
+    assert ("u_material.emissive" in fs) == (MODELS[v.model].lit is Stage.FRAGMENT)
     first = len(per_node.varyings())
     assert _struct(v.source(), "Varyings")[first + 1 :] == [
         (f"@location({first + i}) @interpolate(flat)", name, type_)
@@ -156,6 +165,18 @@ def test_the_models_rules_come_from_the_declaration():
     assert variant("gouraud", "linear").interpolation is Interpolation.LINEAR
     with pytest.raises(ShadeError, match="flat has no linear interpolation"):
         ShaderVariant(ShadingModel.FLAT, Interpolation.LINEAR)
+    # Leaving ke out is an instanced Phong choice only, made from the key's HAS_EMISSIVE.
+    assert variant("gouraud", instanced=True, emissive=False) == variant("gouraud", instanced=True)
+    assert variant("phong", emissive=False) == variant("phong")
+    with pytest.raises(ShadeError, match="only an instanced variant lit per fragment carries ke"):
+        ShaderVariant(ShadingModel.FLAT, instanced=True, emissive=False)
+    for constants, name in (
+        ((("HAS_EMISSIVE", 0.0), ("HAS_SPECULAR", 1.0)), "phong/perspective/instanced/no-emissive"),
+        ((("HAS_EMISSIVE", 1.0),), "phong/perspective/instanced"),
+        ((), "phong/perspective/instanced"),  # no constants: the full equation, ke read
+    ):
+        assert instanced_variant(variant("phong"), constants).name == name
+    assert instanced_variant(variant("flat"), (("HAS_EMISSIVE", 0.0),)) == variant("flat", instanced=True)
     assert variant("phong").constants(False) == {"FINITE_INPUTS": 1.0}
     assert variant("gouraud").constants(True) == {"FINITE_ALPHA": 1.0}
     assert variant("flat", textured=True).vertex_layout is VertexLayout.FLAT_TEXTURED

@@ -87,7 +87,8 @@ def instancing(drawables, entries: list[dict], meshes: list[Mesh], steps: int, e
         draws[choice] = items
     if not groups:
         return None
-    instanced = [v for v in all_variants() if v.instanced and not v.outputs]  # no outputs on the page
+    # No outputs on the page, and ke always carried (the page's groups do not split on HAS_EMISSIVE).
+    instanced = [v for v in all_variants() if v.instanced and v.emissive and not v.outputs]
     blocks = (uniforms.INSTANCE, uniforms.FRUSTUM, uniforms.DRAW_ARGS)
     return {
         "cull_wgsl": load_wgsl("cull"),

@@ -31,7 +31,7 @@ from renderer.scene.rasterizer import Rasterizer
 from renderer.scene.scene import Node, Scene
 from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
-from renderer.shading.variants import ShaderVariant, VertexLayout, variant
+from renderer.shading.variants import ShaderVariant, VertexLayout, instanced_variant, variant
 
 # What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
 WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
@@ -847,9 +847,11 @@ class Renderer:
 
     def _instanced_draw(self, batch_key: tuple, batch: list[Pending], slot: int, stats: FrameStats, gpu):
         """(the draw, its pipeline key, its group) of one batch: the batch's key with the instanced
-        variant; drawn indirectly where the cull pass (``gpu``) writes the instance count."""
+        variant (without the emissive varying where the key's HAS_EMISSIVE is 0); drawn indirectly where
+        the cull pass (``gpu``) writes the instance count."""
         first = batch[0]
-        key = dataclasses.replace(first.key, variant=dataclasses.replace(first.key.variant, instanced=True))
+        shader = instanced_variant(first.key.variant, first.key.constants)
+        key = dataclasses.replace(first.key, variant=shader)
         mesh = self.gpu_mesh(first.node, key.variant.vertex_layout, stats)
         group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats, mesh.count)
         shown = len(batch) if gpu else len(group.drawn) // 4

@@ -158,10 +158,22 @@ class ShaderVariant:
     # wgsl/instance_bindings.wgsl) by the vertex stage instead of one node's uniform blocks, and what the
     # fragment stage reads of them handed on as flat varyings; the rest of the module is the same.
     instanced: bool = False
+    # An instanced draw of nodes whose material has no emissive term (HAS_EMISSIVE = 0 in its pipeline
+    # key): where the equation runs per fragment, ke is not handed on as a flat varying (a vector every
+    # fragment's setup would carry and no fragment reads) but set to zero in the fragment stage. Only
+    # instanced variants of a model lit per fragment have the choice (elsewhere ke is read where it is).
+    emissive: bool = True
 
     def __post_init__(self):
         if self.interpolation not in self.rule.interpolations:
             raise ShadeError(f"{self.model.value} has no {self.interpolation.value} interpolation")
+        if not (self.emissive or self.carries_material):
+            raise ShadeError(f"{self.name}: only an instanced variant lit per fragment carries ke")
+
+    @property
+    def carries_material(self) -> bool:
+        """Whether the fragment stage gets the material as flat varyings (instanced, lit per fragment)."""
+        return self.instanced and self.rule.lit is Stage.FRAGMENT
 
     @property
     def rule(self) -> ModelRule:
@@ -172,7 +184,8 @@ class ShaderVariant:
         """``gouraud/linear/textured/outputs``: the label of its module and the page's key."""
         parts = [self.model.value, self.interpolation.value]
         parts += ["textured"] * self.textured + ["outputs"] * self.outputs
-        return "/".join(parts + ["instanced"] * self.instanced)
+        parts += ["instanced"] * self.instanced + ["no-emissive"] * (not self.emissive)
+        return "/".join(parts)
 
     @cached_property  # asked for every node of every frame; an enum lookup by value is not free
     def vertex_layout(self) -> VertexLayout:
@@ -225,9 +238,11 @@ class ShaderVariant:
         the id where the outputs are drawn. The vertex stage loads them from the instance's block and
         hands them on flat (a copy: the same bits), so no fragment reads storage."""
         carried = []
-        if self.rule.lit is Stage.FRAGMENT:
+        if self.carries_material:
             carried += [
-                (f"material_{f.name}", f.type, f"u_material.{f.name}") for f in uniforms.MATERIAL.fields
+                (f"material_{f.name}", f.type, f"u_material.{f.name}")
+                for f in uniforms.MATERIAL.fields
+                if self.emissive or f.name != "emissive"
             ]
         if self.outputs:
             carried.append(("node_id", "f32", "u_model.translation_low.w"))  # outputs.wgsl's id
@@ -249,6 +264,7 @@ AXES = {
     "textured": (False, True),
     "outputs": (False, True),
     "instanced": (False, True),
+    "emissive": (True, False),
 }
 assert tuple(AXES) == tuple(f.name for f in fields(ShaderVariant))
 
@@ -260,14 +276,25 @@ def variant(
     textured: bool = False,
     outputs: bool = False,
     instanced: bool = False,
+    emissive: bool = True,
 ) -> ShaderVariant:
     """The variant drawn for these choices: an interpolation the model does not have (only Gouraud has
-    LINEAR) falls back to its first, so every model accepts every option and no two keys draw alike."""
+    LINEAR) falls back to its first, and ``emissive=False`` is kept only where the variant carries the
+    material (elsewhere ke is read where it is), so every model accepts every option and no two keys
+    draw alike."""
     model = ShadingModel(model)
     interpolation = Interpolation(interpolation or Interpolation.PERSPECTIVE)
     if interpolation not in MODELS[model].interpolations:
         interpolation = MODELS[model].interpolations[0]
-    return ShaderVariant(model, interpolation, textured, outputs, instanced)
+    emissive = emissive or not (instanced and MODELS[model].lit is Stage.FRAGMENT)
+    return ShaderVariant(model, interpolation, textured, outputs, instanced, emissive)
+
+
+def instanced_variant(shader: ShaderVariant, constants: tuple[tuple[str, float], ...]) -> ShaderVariant:
+    """The variant of an instanced draw of nodes drawn alone with ``shader`` and these override values
+    (a pipeline key's): without the emissive varying where HAS_EMISSIVE = 0 says no member has ke."""
+    emissive = dict(constants).get("HAS_EMISSIVE", 1.0) != 0.0
+    return variant(shader.model, shader.interpolation, shader.textured, shader.outputs, True, emissive)
 
 
 def all_variants() -> list[ShaderVariant]:
@@ -341,6 +368,8 @@ def _fragment_body(variant: ShaderVariant) -> list[str]:
         if variant.instanced
         else []
     )
+    if not variant.emissive:  # no member has ke (HAS_EMISSIVE = 0 skips it too)
+        body.append("u_material.emissive = vec4f(0.0);")
     if variant.rule.lit is Stage.FRAGMENT:
         body.append("let lit = fragment_lit(in.rel_position, in.normal);")
         modulated, added, total = "lit.modulated", "lit.added", "lit.total"
@@ -402,7 +431,8 @@ def _dump_options(variant: ShaderVariant) -> str:
     options = [f"--model {variant.model.value}"]
     options += [f"--interpolation {variant.interpolation.value}"] * variant.linear
     options += ["--textured"] * variant.textured + ["--outputs"] * variant.outputs
-    return " ".join(options + ["--instanced"] * variant.instanced)
+    options += ["--instanced"] * variant.instanced + ["--no-emissive"] * (not variant.emissive)
+    return " ".join(options)
 
 
 @cache

@@ -37,6 +37,12 @@ def add_parser(sub) -> None:
     w.add_argument("--outputs", action="store_true", help="the variant with depth, normal and id outputs")
     w.add_argument("--display", action="store_true", help="as drawn into an 8-bit display target")
     w.add_argument("--instanced", action="store_true", help="the variant of an instanced draw (many nodes)")
+    w.add_argument(
+        "--no-emissive",
+        dest="emissive",
+        action="store_false",
+        help="with --instanced, Phong: the variant of nodes without ke (HAS_EMISSIVE = 0)",
+    )
     w.set_defaults(parser=w)
 
 
@@ -59,6 +65,7 @@ def run(args) -> int:
             args.textured,
             args.outputs,
             args.instanced,
+            args.emissive,
         )
     except ShadeError as exc:
         args.parser.error(str(exc))
