@@ -68,29 +68,35 @@ def _display(renderer: Renderer, scene):
 
 @pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (1e7, -3e6, 2e7)], ids=["origin", "far"])
 def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
+    """Both instanced inputs: the blocks read as packed instance attributes (native) and loaded from
+    storage (the web page's)."""
     scene = _scene(offset, glow=True)
     device = get_renderer().device
-    per_node, instanced = Renderer(device, instancing=False, bundles=False), Renderer(device)
+    per_node = Renderer(device, instancing=False, bundles=False)
     s0, image0 = _display(per_node, scene)
-    s1, image1 = _display(instanced, scene)
     assert s0.instanced_draws == 0 and s0.draw_calls == s0.draws == len(scene.drawables())
-    # Batches: phong, flat, gouraud sphere in two colours (one key each: colours are instance data),
-    # the mirrored phong sphere, the default-material sphere (other constants), the two planes.
-    assert s1.draws == s0.draws and s1.instanced_draws >= 3 and s1.draw_calls < s0.draw_calls
-    assert image0.tobytes() == image1.tobytes()
-    # Phong's instanced draws with and without the emissive varying (HAS_EMISSIVE of the key) both ran.
-    phong = {k.variant.name for k in instanced.pipelines._pipelines if k.variant.carries_material}
-    assert phong >= {"phong/perspective/instanced", "phong/perspective/instanced/no-emissive"}
-    assert (
-        render_array(scene, SIZE, renderer=per_node).tobytes()
-        == render_array(scene, SIZE, renderer=instanced).tobytes()
-    )
+    array0 = render_array(scene, SIZE, renderer=per_node).tobytes()
     outputs0 = render_outputs(scene, SIZE, renderer=per_node)
-    outputs1 = render_outputs(scene, SIZE, renderer=instanced)
-    for name in ("color", "depth", "normal", "id"):
-        assert outputs0[name].tobytes() == outputs1[name].tobytes(), name
-    # Every node's id is in the instanced id output (the per-node path's ids are checked in test_outputs).
-    assert set(np.unique(outputs1["id"])) == {-1, *range(len(scene.drawables()))}
+    for attributes in (True, False):
+        instanced = Renderer(device, instance_attributes=attributes)
+        s1, image1 = _display(instanced, scene)
+        # Batches: phong, flat, gouraud sphere in two colours (one key each: colours are instance data),
+        # the mirrored phong sphere, the default-material sphere (other constants), the two planes.
+        assert s1.draws == s0.draws and s1.instanced_draws >= 3 and s1.draw_calls < s0.draw_calls
+        assert image0.tobytes() == image1.tobytes()
+        # Phong's instanced draws with and without the emissive varying (the key's HAS_EMISSIVE) both ran.
+        names = {k.variant.name for k in instanced.pipelines._pipelines if k.variant.carries_material}
+        tail = "/attributes" * attributes
+        assert names >= {
+            f"phong/perspective/instanced{tail}",
+            f"phong/perspective/instanced{tail}/no-emissive",
+        }
+        assert array0 == render_array(scene, SIZE, renderer=instanced).tobytes()
+        outputs1 = render_outputs(scene, SIZE, renderer=instanced)
+        for name in ("color", "depth", "normal", "id"):
+            assert outputs0[name].tobytes() == outputs1[name].tobytes(), name
+        # Every node's id is in the instanced id output (the per-node path's ids: test_outputs).
+        assert set(np.unique(outputs1["id"])) == {-1, *range(len(scene.drawables()))}
 
 
 def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_is_not_drawn():

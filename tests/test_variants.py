@@ -3,6 +3,7 @@
 come out of the one declaration, and naga (through wgpu-native) compiles every variant's module and
 links it into a pipeline with its vertex layout and targets."""
 
+import dataclasses
 import re
 
 import numpy as np
@@ -13,6 +14,7 @@ from renderer.errors import ShadeError
 from renderer.gpu.mesh_buffers import vertex_arrays
 from renderer.scene.materials import Interpolation, ShadingModel
 from renderer.scene.meshes import build_shape
+from renderer.shading import instance_attributes
 from renderer.shading.variants import (
     MODELS,
     ShaderVariant,
@@ -41,10 +43,12 @@ def _function(src: str, stage: str, name: str) -> str:
 
 
 def test_the_declaration_lists_every_combination_once():
-    # Each model × its interpolations × textured × outputs × instanced: 32 (Gouraud has two
-    # interpolations); and the instanced ones lit per fragment (Phong) also without ke carried: 4.
+    # Each model × its interpolations × textured × outputs: 16 (Gouraud has two interpolations); as
+    # many instanced, and the instanced ones lit per fragment (Phong) also without ke carried: 4; each
+    # instanced one loading its blocks from storage or reading instance attributes: 2 × 20.
     per_fragment = sum(len(r.interpolations) for r in MODELS.values() if r.lit is Stage.FRAGMENT)
-    count = 8 * sum(len(r.interpolations) for r in MODELS.values()) + 4 * per_fragment
+    plain = 4 * sum(len(r.interpolations) for r in MODELS.values())
+    count = plain + 2 * (plain + 4 * per_fragment)
     assert len(VARIANTS) == len(set(VARIANTS)) == count
     assert {v.model for v in VARIANTS} == set(ShadingModel)
     assert len({v.name for v in VARIANTS}) == len(VARIANTS)
@@ -53,8 +57,24 @@ def test_the_declaration_lists_every_combination_once():
 @pytest.mark.parametrize("v", VARIANTS, ids=lambda v: v.name)
 def test_the_vertex_input_is_the_vertex_layout(v):
     src = v.source()
-    (buffer,) = v.vertex_buffers
+    buffer, *instance = v.vertex_buffers
     members = _struct(src, "VertexIn")
+    # WebGPU's maxVertexAttributes (16, Chromium's too): every variant fits it.
+    assert len(members) == sum(len(b["attributes"]) for b in v.vertex_buffers) <= 16
+    if v.attributes:  # after the mesh's: the packed instance attributes, one block per instance
+        (instance,) = instance
+        fields = instance_attributes.STRUCT.fields
+        assert instance["step_mode"] == "instance" and instance["array_stride"] == 16 * len(fields)
+        first = len(v.vertex_layout.attributes)
+        assert members[first:] == [
+            (f"@location({first + i})", f"instance_{f.name}", "vec4f") for i, f in enumerate(fields)
+        ]
+        assert [(a["shader_location"], a["offset"], a["format"]) for a in instance["attributes"]] == [
+            (first + i, 16 * i, "float32x4") for i in range(len(fields))
+        ]
+        members = members[:first]
+    else:
+        assert not instance
     assert len(members) == len(buffer["attributes"]) == len(v.vertex_layout.attributes)
     offset = 0
     for (attrs, name, type_), attribute, declared in zip(
@@ -111,7 +131,7 @@ def test_a_model_file_holds_only_its_stage_functions(model):
     assert "fn lighting(" not in text and "pow(" not in text  # the equation lives in lighting.wgsl
 
 
-@pytest.mark.parametrize("v", [v for v in VARIANTS if v.instanced], ids=lambda v: v.name)
+@pytest.mark.parametrize("v", [v for v in VARIANTS if v.loads_storage], ids=lambda v: v.name)
 def test_an_instanced_module_is_the_per_node_module_reading_its_blocks_from_storage(v):
     """The same model, lighting and outputs text: only group 1 (storage buffers and private u_model /
     u_material in place of the uniform blocks), the entry points' signature, and the loads differ."""
@@ -158,6 +178,31 @@ def test_an_instanced_module_is_the_per_node_module_reading_its_blocks_from_stor
     ]
 
 
+@pytest.mark.parametrize("v", [v for v in VARIANTS if v.attributes], ids=lambda v: v.name)
+def test_an_instance_attribute_module_is_the_storage_module_reading_attributes_instead(v):
+    """The same text as the variant loading storage, except group 1 (no storage), the vertex input (the
+    instance attributes after the mesh's) and the vertex stage's first lines (u_model and u_material
+    rebuilt from them: instance_attributes.unpacked, checked against the blocks in
+    test_instance_attributes.py)."""
+    storage = dataclasses.replace(v, attributes=False)
+    ours, theirs = v.source().splitlines(), storage.source().splitlines()
+    removed, added = set(theirs) - set(ours), set(ours) - set(theirs)
+    assert {line for line in removed if "@group(1)" in line} == {
+        "@group(1) @binding(0) var<storage, read> instances: array<Instance>;",
+        "@group(1) @binding(1) var<storage, read> instance_nodes: array<u32>;",
+    }
+    assert "var<storage" not in v.source() and "instance_index" not in v.source()
+    vs = _function(v.source(), "vertex", "vs_main")
+    assert vs.splitlines()[0] == "v: VertexIn) -> Varyings {"
+    assert vs.splitlines()[2:4] == [f"    {line}" for line in instance_attributes.unpacked("v.")]
+    assert _function(v.source(), "fragment", "fs_main") == _function(storage.source(), "fragment", "fs_main")
+    assert _struct(v.source(), "Varyings") == _struct(storage.source(), "Varyings")
+    assert {line for line in added if "@location" in line} == {
+        f"    @location({len(v.vertex_layout.attributes) + i}) instance_{f.name}: vec4f,"
+        for i, f in enumerate(instance_attributes.STRUCT.fields)
+    }
+
+
 def test_the_models_rules_come_from_the_declaration():
     # Only Gouraud has a screen-space variant; asking another model for it draws its own.
     assert variant("flat", "linear") == variant("flat") == ShaderVariant(ShadingModel.FLAT)
@@ -175,8 +220,16 @@ def test_the_models_rules_come_from_the_declaration():
         ((("HAS_EMISSIVE", 1.0),), "phong/perspective/instanced"),
         ((), "phong/perspective/instanced"),  # no constants: the full equation, ke read
     ):
-        assert instanced_variant(variant("phong"), constants).name == name
-    assert instanced_variant(variant("flat"), (("HAS_EMISSIVE", 0.0),)) == variant("flat", instanced=True)
+        assert instanced_variant(variant("phong"), constants, attributes=False).name == name
+        assert instanced_variant(variant("phong"), constants).name == name.replace(
+            "instanced", "instanced/attributes"
+        )
+    assert instanced_variant(variant("flat"), (("HAS_EMISSIVE", 0.0),)) == variant(
+        "flat", instanced=True, attributes=True
+    )
+    assert variant("flat", attributes=True) == variant("flat")
+    with pytest.raises(ShadeError, match="only an instanced variant reads instance attributes"):
+        ShaderVariant(ShadingModel.FLAT, attributes=True)
     assert variant("phong").constants(False) == {"FINITE_INPUTS": 1.0}
     assert variant("gouraud").constants(True) == {"FINITE_ALPHA": 1.0}
     assert variant("flat", textured=True).vertex_layout is VertexLayout.FLAT_TEXTURED

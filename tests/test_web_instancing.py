@@ -119,7 +119,9 @@ def test_the_pages_groups_and_blocks_are_the_native_renderers(which, copies):
         ]
         assert sorted(i for batch in batches for i in batch) == list(range(len(data["nodes"])))
         assert [batch[0] for batch in batches] == sorted(batch[0] for batch in batches)
-    drawn_variants = [v for v in all_variants() if v.instanced and v.emissive and not v.outputs]
+    drawn_variants = [
+        v for v in all_variants() if v.instanced and not v.outputs and v.loads_storage and v.emissive
+    ]
     assert sorted(instancing["variants"]) == sorted(v.name for v in drawn_variants)
     for v in drawn_variants:
         assert instancing["variants"][v.name]["wgsl"] == v.source()

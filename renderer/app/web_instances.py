@@ -30,6 +30,13 @@ from renderer.wgsl import load_wgsl
 CHOICES = ("scene", *(m.value for m in ShadingModel))
 
 
+def page_draws(v) -> bool:
+    """Whether the page draws instanced with variant ``v``: no outputs there, the blocks loaded from
+    storage (its script fills no attribute buffer), and ke always carried (its groups do not split on
+    HAS_EMISSIVE)."""
+    return v.instanced and not (v.outputs or v.attributes) and v.emissive
+
+
 def _key(entry: dict, node, choice: str) -> tuple:
     """What the nodes of one of the page's instanced draws share (native: ``Pending.batch_key``)."""
     model = entry["model"] if choice == "scene" else choice
@@ -87,8 +94,7 @@ def instancing(drawables, entries: list[dict], meshes: list[Mesh], steps: int, e
         draws[choice] = items
     if not groups:
         return None
-    # No outputs on the page, and ke always carried (the page's groups do not split on HAS_EMISSIVE).
-    instanced = [v for v in all_variants() if v.instanced and v.emissive and not v.outputs]
+    instanced = [v for v in all_variants() if page_draws(v)]
     blocks = (uniforms.INSTANCE, uniforms.FRUSTUM, uniforms.DRAW_ARGS)
     return {
         "cull_wgsl": load_wgsl("cull"),

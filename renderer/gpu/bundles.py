@@ -22,6 +22,7 @@ def signature(frame_group, draws) -> tuple:
 
 def _draw_signature(d) -> tuple:
     objects = (d.pipeline, d.group, d.vertex_buffer, d.index_buffer, d.texture_group, d.indirect)
+    objects += (d.instance_buffer,)
     return (*map(id, objects), d.count, d.instances)
 
 
@@ -33,6 +34,8 @@ def record_draws(encoder, draws) -> None:
         if draw.texture_group is not None:
             encoder.set_bind_group(2, draw.texture_group)
         encoder.set_vertex_buffer(0, draw.vertex_buffer)
+        if draw.instance_buffer is not None:
+            encoder.set_vertex_buffer(1, draw.instance_buffer)
         encoder.set_index_buffer(draw.index_buffer, wgpu.IndexFormat.uint32)
         if draw.indirect is not None:
             encoder.draw_indexed_indirect(draw.indirect, 0)

@@ -1,7 +1,9 @@
 """Frustum culling of instanced draws in a compute pass (wgsl/cull.wgsl): before the frame's render pass,
 one workgroup per instanced draw tests each member's bounding sphere against the frustum, compacts the
 visible members in order into the draw's member list and writes their count into its indirect
-arguments; the draw is then ``draw_indexed_indirect``, so the CPU neither tests nor lists the members.
+arguments; where the draw reads instance attributes, a second dispatch (wgsl/gather.wgsl) writes the kept
+members' packed attributes in that order into the draw's vertex buffer 1. The draw is then
+``draw_indexed_indirect``, so the CPU neither tests nor lists the members.
 
 The test is frame.py's ``_visible`` (the planes of ``frustum_planes``, the sphere of the node's memo), in
 float32 on the eye-relative centre instead of float64: a sphere within float32 rounding of touching a
@@ -19,6 +21,8 @@ import wgpu
 from renderer.shading import uniforms
 from renderer.wgsl import load_wgsl
 
+WORKGROUP = 64  # wgsl/gather.wgsl's @workgroup_size (cull.wgsl's too: one workgroup a draw there)
+
 
 class Culling:
     """The cull pipeline, its layouts, and one frustum block + bind group per frame slot."""
@@ -31,9 +35,10 @@ class Culling:
             label="cull: camera+frustum",
             entries=[{"binding": b, "visibility": compute, "buffer": uniform} for b in (0, 1)],
         )
-        kinds = ("read_only_storage", "storage", "storage")
+        # Binding 3: the drawn members' instance attributes, written by the gather (where a draw has them).
+        kinds = ("read_only_storage", "storage", "storage", "storage")
         self.group_layout = device.create_bind_group_layout(
-            label="cull: instances+members+args",
+            label="cull: instances+members+args+drawn",
             entries=[
                 {"binding": b, "visibility": compute, "buffer": {"type": getattr(wgpu.BufferBindingType, k)}}
                 for b, k in enumerate(kinds)
@@ -42,9 +47,16 @@ class Culling:
         layout = device.create_pipeline_layout(
             label="cull pipeline layout", bind_group_layouts=[self.frame_layout, self.group_layout]
         )
-        module = device.create_shader_module(label="cull.wgsl", code=load_wgsl("cull"))
-        self.pipeline = device.create_compute_pipeline(
-            label="cull", layout=layout, compute={"module": module, "entry_point": "cull"}
+        self.pipeline, self.gather = (
+            device.create_compute_pipeline(
+                label=name,
+                layout=layout,
+                compute={
+                    "module": device.create_shader_module(label=f"{name}.wgsl", code=load_wgsl(name)),
+                    "entry_point": name,
+                },
+            )
+            for name in ("cull", "gather")
         )
         self._frames: dict[int, tuple[object, object]] = {}  # id(slot) → (u_frustum, bind group)
 
@@ -69,8 +81,9 @@ class Culling:
         write(frustum, block)
         return group
 
-    def group(self, label: str, blocks, members, args) -> object:
-        """The bind group one instanced draw's cull dispatch reads and writes."""
+    def group(self, label: str, blocks, members, args, drawn) -> object:
+        """The bind group one instanced draw's cull and gather dispatches read and write (``drawn``: the
+        draw's instance attributes; a buffer of one attribute block where it reads none: bound, unused)."""
         return self.device.create_bind_group(
             label=f"{label} cull bind group",
             layout=self.group_layout,
@@ -78,15 +91,21 @@ class Culling:
                 {"binding": 0, "resource": {"buffer": blocks}},
                 {"binding": 1, "resource": {"buffer": members}},
                 {"binding": 2, "resource": {"buffer": args}},
+                {"binding": 3, "resource": {"buffer": drawn}},
             ],
         )
 
     def encode(self, encoder, frame_group, groups: list) -> None:
-        """One compute pass: a workgroup per instanced draw (wgsl/cull.wgsl's WORKGROUP invocations)."""
+        """One compute pass: per instanced draw (``groups``: gpu/instances.Group) a workgroup of the cull
+        (wgsl/cull.wgsl's WORKGROUP invocations), then, where the draw reads instance attributes, the
+        gather (an invocation per member; a dispatch sees the writes of the ones before it)."""
         cp = encoder.begin_compute_pass(label="cull pass")
-        cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, frame_group)
         for group in groups:
-            cp.set_bind_group(1, group)
+            cp.set_bind_group(1, group.cull_group)
+            cp.set_pipeline(self.pipeline)
             cp.dispatch_workgroups(1)
+            if group.attributes is not None:
+                cp.set_pipeline(self.gather)
+                cp.dispatch_workgroups((len(group.nodes) + WORKGROUP - 1) // WORKGROUP)
         cp.end()

@@ -96,6 +96,7 @@ class Draw:
     texture_group: object | None = None  # group 2 (texture + sampler) of a textured pipeline
     instances: int = 1  # an instanced draw's member count (its group 1 holds their blocks)
     indirect: object | None = None  # its indirect arguments, where the cull pass writes the count
+    instance_buffer: object | None = None  # vertex buffer 1 of an instanced draw: its instance attributes
 
 
 @dataclass
@@ -223,7 +224,8 @@ class Renderer:
     ``instancing=False`` draws every node with a call of its own (gpu/instances.py groups them otherwise),
     ``gpu_cull=False`` tests an instanced draw's nodes against the frustum on the CPU (gpu/cull.py's
     compute pass does otherwise), ``bundles=False`` encodes the draw calls every frame (gpu/bundles.py
-    replays them otherwise).
+    replays them otherwise), ``instance_attributes=False`` has instanced draws load their nodes' blocks
+    from storage (as the web page does) instead of reading them as per-instance vertex attributes.
     """
 
     def __init__(
@@ -236,13 +238,16 @@ class Renderer:
         instancing: bool = True,
         gpu_cull: bool = True,
         bundles: bool = True,
+        instance_attributes: bool = True,
     ):
         self.device = device
         self.camera_relative, self.reversed_z = camera_relative, reversed_z
         self.skip_terms, self.cull, self.instancing = skip_terms, cull, instancing
         self.pipelines = Pipelines(device)
         self.culling = Culling(device) if gpu_cull and cull else None
-        self.instances = InstanceGroups(device, self.pipelines.instance_layout, self.culling)
+        self.instance_attributes = instance_attributes
+        layout = self.pipelines.instance_layout
+        self.instances = InstanceGroups(device, layout, self.culling, instance_attributes)
         self._last_cull_groups: list = []  # the GPU-culled groups of the last frame (gpu_visible)
         self._later = LaterCounts(device) if self.culling is not None else None  # FrameStats' count
         self.bundles = Bundles(device) if bundles else None
@@ -850,13 +855,13 @@ class Renderer:
         variant (without the emissive varying where the key's HAS_EMISSIVE is 0); drawn indirectly where
         the cull pass (``gpu``) writes the instance count."""
         first = batch[0]
-        shader = instanced_variant(first.key.variant, first.key.constants)
+        shader = instanced_variant(first.key.variant, first.key.constants, self.instance_attributes)
         key = dataclasses.replace(first.key, variant=shader)
         mesh = self.gpu_mesh(first.node, key.variant.vertex_layout, stats)
         group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats, mesh.count)
         shown = len(batch) if gpu else len(group.drawn) // 4
         draw = self._node_draw(first.node, key, first.texture, group.bind_group, stats, shown)
-        draw.indirect = group.args
+        draw.indirect, draw.instance_buffer = group.args, group.attributes
         stats.instanced_draws += 1
         stats.instanced_nodes += shown
         stats.gpu_tested += len(batch) if gpu else 0
@@ -874,7 +879,7 @@ class Renderer:
         if own:
             encoder = self.device.create_command_encoder(label="frame encoder")
         if frame.cull_groups:
-            self.culling.encode(encoder, frame.cull_frame_group, [g.cull_group for g in frame.cull_groups])
+            self.culling.encode(encoder, frame.cull_frame_group, frame.cull_groups)
         rp = begin_frame_pass(encoder, target, frame.background, clear, self.reversed_z, frame.viewport)
         if statistics is not None:
             statistics.begin(rp)

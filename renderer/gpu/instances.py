@@ -9,6 +9,12 @@ Where the cull pass runs (renderer/gpu/cull.py) a group holds every node of its 
 and the GPU writes the member list and the instance count of the draw's indirect arguments; otherwise
 (``Renderer(gpu_cull=False)``, or culling off) the CPU writes the list of the members it drew.
 
+Natively the draw reads its members' blocks as per-instance vertex attributes (the variants'
+``attributes`` axis; renderer/shading/instance_attributes.py): a third buffer holds the drawn members'
+packed attributes in draw order, written by the cull pass's gather, or where the CPU culls, by the CPU
+from its copy of every member's (kept beside the blocks it writes). ``InstanceGroups(attributes=False)``
+draws with the storage loads instead (as the web page does).
+
 Groups are kept per frame slot (one per view of a multi-view submit): queue writes land before the
 submit, so two views sharing one group's buffers would both draw the last view's members.
 """
@@ -20,9 +26,10 @@ from typing import TypeVar
 import numpy as np
 import wgpu
 
-from renderer.shading import uniforms
+from renderer.shading import instance_attributes, uniforms
 
 INSTANCE_BYTES = uniforms.INSTANCE.size
+ATTRIBUTE_BYTES = instance_attributes.STRUCT.size
 # Groups smaller than this are drawn node by node: one node gains nothing from an instance buffer.
 MIN_INSTANCES = 2
 
@@ -69,14 +76,19 @@ class Group:
     drawn: bytes = b""  # what ``members`` holds (written by the CPU)
     args: object | None = None  # the indirect draw's arguments, where the GPU culls this group
     cull_group: object | None = None  # the cull dispatch's bind group
+    # The draw's vertex buffer 1 (drawing with instance attributes): the drawn members' in draw order.
+    attributes: object | None = None
+    packed: np.ndarray | None = None  # every member's attributes, in slot order (where the CPU culls)
+    visible: np.ndarray | None = None  # the slots the CPU drew, in order (what ``attributes`` holds)
 
 
 class InstanceGroups:
     """The groups of every slot, made on first use, rebuilt when their membership changes."""
 
-    def __init__(self, device, layout, culling=None):
-        self.device, self.layout, self.culling = device, layout, culling
+    def __init__(self, device, layout, culling=None, attributes: bool = True):
+        self.device, self.layout, self.culling, self.with_attributes = device, layout, culling, attributes
         self._groups: dict[tuple, Group] = {}
+        self._unused = None  # the cull bind group's binding 3 where draws read no attributes
         limit = device.limits.get("max-storage-buffer-binding-size", 128 << 20)
         # The most members one group's storage buffers can bind; a larger group is drawn node by node.
         self.max_instances = limit // INSTANCE_BYTES
@@ -96,16 +108,27 @@ class InstanceGroups:
                 self._destroy(group)
             group = self._make(nodes, pending[0].node.name, index_count)
             self._groups[(slot, key)] = group
-        self._write_blocks(group, pending, camera_relative, stats)
+        written = self._write_blocks(group, pending, camera_relative, stats)
         if group.args is not None:
             return group
-        drawn = np.flatnonzero([p.visible for p in pending]).astype(np.uint32).tobytes()
+        visible = np.flatnonzero([p.visible for p in pending]).astype(np.uint32)
+        drawn = visible.tobytes()
         if group.drawn != drawn:
             self.device.queue.write_buffer(group.members, 0, drawn)
             group.drawn = drawn
             stats.uniform_bytes += len(drawn)
             stats.uniform_writes += 1
+            written = True
+        if written and group.packed is not None:
+            group.visible = visible
+            self._write(group.attributes, 0, group.packed[visible], stats)
         return group
+
+    def _write(self, buffer, offset: int, data: np.ndarray, stats) -> None:
+        if len(data):
+            self.device.queue.write_buffer(buffer, offset, data.tobytes())
+            stats.uniform_bytes += data.nbytes
+            stats.uniform_writes += 1
 
     def _make(self, nodes: tuple[int, ...], name: str, index_count: int) -> Group:
         n = len(nodes)
@@ -127,6 +150,15 @@ class InstanceGroups:
             ],
         )
         group = Group(nodes, blocks, members, bind_group, [None] * n)
+        if self.with_attributes:
+            # STORAGE: the gather writes it; COPY_DST: the CPU does where it culls; COPY_SRC: tests.
+            group.attributes = self.device.create_buffer(
+                label=f"{label} instance attributes",
+                size=n * ATTRIBUTE_BYTES,
+                usage=readable | wgpu.BufferUsage.VERTEX,
+            )
+            if self.culling is None:
+                group.packed = np.zeros(n, dtype=instance_attributes.STRUCT.dtype)
         if self.culling is not None:
             args = uniforms.DRAW_ARGS.zeros()
             args["index_count"], args["instance_count"] = index_count, n
@@ -135,20 +167,29 @@ class InstanceGroups:
                 data=args.tobytes(),
                 usage=usage | wgpu.BufferUsage.INDIRECT | wgpu.BufferUsage.COPY_SRC,
             )
-            group.cull_group = self.culling.group(label, blocks, members, group.args)
+            drawn = group.attributes if group.attributes is not None else self._unused_buffer()
+            group.cull_group = self.culling.group(label, blocks, members, group.args, drawn)
         return group
+
+    def _unused_buffer(self):
+        if self._unused is None:
+            self._unused = self.device.create_buffer(
+                label="no instance attributes", size=ATTRIBUTE_BYTES, usage=wgpu.BufferUsage.STORAGE
+            )
+        return self._unused
 
     @staticmethod
     def _destroy(group: Group) -> None:
-        for buffer in (group.blocks, group.members, group.args):
+        for buffer in (group.blocks, group.members, group.args, group.attributes):
             if buffer is not None:
                 buffer.destroy()
 
-    def _write_blocks(self, group: Group, pending: list[Pending], camera_relative: bool, stats) -> None:
-        """Write the blocks of the members whose memo changed, in runs of neighbouring slots."""
+    def _write_blocks(self, group: Group, pending: list[Pending], camera_relative: bool, stats) -> bool:
+        """Write the blocks of the members whose memo changed, in runs of neighbouring slots (and keep
+        their attributes where the CPU writes the drawn ones); whether any was."""
         stale = [i for i, p in enumerate(pending) if group.memos[i] is not p.memo]
         if not stale:
-            return
+            return False
         runs = np.split(np.asarray(stale), np.flatnonzero(np.diff(stale) > 1) + 1)
         for run in runs:
             first, last = int(run[0]), int(run[-1])
@@ -165,6 +206,9 @@ class InstanceGroups:
             self.device.queue.write_buffer(group.blocks, first * INSTANCE_BYTES, data.tobytes())
             stats.uniform_bytes += data.nbytes
             stats.uniform_writes += 1
+            if group.packed is not None:
+                group.packed[first : last + 1] = instance_attributes.pack(data)
+        return True
 
     def rewrite(self, slot: int, key: tuple, position: int, p: Pending, camera_relative: bool, stats) -> bool:
         """Write one member's block again where its memo changed (a frame where only some nodes changed:
@@ -181,6 +225,13 @@ class InstanceGroups:
             group.memos[position] = p.memo
             stats.uniform_bytes += data.nbytes
             stats.uniform_writes += 1
+            if group.packed is not None:  # culled on the CPU: its attributes where it is drawn too
+                group.packed[position] = instance_attributes.pack(data)[0]
+                k = int(np.searchsorted(group.visible, position))
+                if k < len(group.visible) and group.visible[k] == position:
+                    self._write(
+                        group.attributes, k * ATTRIBUTE_BYTES, group.packed[position : position + 1], stats
+                    )
         return True
 
     def visible(self, groups: list[Group]) -> int:

@@ -34,7 +34,7 @@ from functools import cache, cached_property
 
 from renderer.errors import ShadeError
 from renderer.scene.materials import Interpolation, ShadingModel
-from renderer.shading import uniforms
+from renderer.shading import instance_attributes, uniforms
 
 
 @dataclass(frozen=True)
@@ -158,6 +158,11 @@ class ShaderVariant:
     # wgsl/instance_bindings.wgsl) by the vertex stage instead of one node's uniform blocks, and what the
     # fragment stage reads of them handed on as flat varyings; the rest of the module is the same.
     instanced: bool = False
+    # An instanced draw whose vertex stage reads the blocks it needs as per-instance vertex attributes of
+    # a second vertex buffer (renderer/shading/instance_attributes.py: the drawn members' packed in draw
+    # order by the cull pass's gather, or by the CPU) instead of loading them from storage at
+    # instance_index: what native draws use; the web page keeps the storage loads.
+    attributes: bool = False
     # An instanced draw of nodes whose material has no emissive term (HAS_EMISSIVE = 0 in its pipeline
     # key): where the equation runs per fragment, ke is not handed on as a flat varying (a vector every
     # fragment's setup would carry and no fragment reads) but set to zero in the fragment stage. Only
@@ -167,8 +172,15 @@ class ShaderVariant:
     def __post_init__(self):
         if self.interpolation not in self.rule.interpolations:
             raise ShadeError(f"{self.model.value} has no {self.interpolation.value} interpolation")
+        if self.attributes and not self.instanced:
+            raise ShadeError(f"{self.name}: only an instanced variant reads instance attributes")
         if not (self.emissive or self.carries_material):
             raise ShadeError(f"{self.name}: only an instanced variant lit per fragment carries ke")
+
+    @property
+    def loads_storage(self) -> bool:
+        """Whether its vertex stage loads the instance's blocks from storage at instance_index."""
+        return self.instanced and not self.attributes
 
     @property
     def carries_material(self) -> bool:
@@ -184,7 +196,8 @@ class ShaderVariant:
         """``gouraud/linear/textured/outputs``: the label of its module and the page's key."""
         parts = [self.model.value, self.interpolation.value]
         parts += ["textured"] * self.textured + ["outputs"] * self.outputs
-        parts += ["instanced"] * self.instanced + ["no-emissive"] * (not self.emissive)
+        parts += ["instanced"] * self.instanced + ["attributes"] * self.attributes
+        parts += ["no-emissive"] * (not self.emissive)
         return "/".join(parts)
 
     @cached_property  # asked for every node of every frame; an enum lookup by value is not free
@@ -194,8 +207,31 @@ class ShaderVariant:
 
     @property
     def vertex_buffers(self) -> list[dict]:
-        """The wgpu vertex-buffer layouts, one per buffer slot."""
-        return [self.vertex_layout.buffer_layout]
+        """The wgpu vertex-buffer layouts, one per buffer slot: the mesh's, and where the variant reads
+        instance attributes, the packed attributes of each drawn instance (locations after the mesh's)."""
+        buffers = [self.vertex_layout.buffer_layout]
+        if self.attributes:
+            first = len(self.vertex_layout.attributes)
+            struct = instance_attributes.STRUCT
+            attributes = [
+                {"shader_location": first + i, "offset": struct.offsets[f.name], "format": "float32x4"}
+                for i, f in enumerate(struct.fields)
+            ]
+            buffers.append({"array_stride": struct.size, "step_mode": "instance", "attributes": attributes})
+        return buffers
+
+    def vertex_in(self) -> str:
+        """The VertexIn struct: the mesh's attributes, then the instance attributes where it reads them."""
+        text = self.vertex_layout.wgsl()
+        if not self.attributes:
+            return text
+        first = len(self.vertex_layout.attributes)
+        fields = instance_attributes.STRUCT.fields
+        extra = "".join(
+            f"    @location({first + i}) {instance_attributes.PREFIX}{f.name}: vec4f,\n"
+            for i, f in enumerate(fields)
+        )
+        return text.removesuffix("}\n") + extra + "}\n"
 
     @property
     def entry_points(self) -> tuple[str, str]:
@@ -264,6 +300,7 @@ AXES = {
     "textured": (False, True),
     "outputs": (False, True),
     "instanced": (False, True),
+    "attributes": (False, True),
     "emissive": (True, False),
 }
 assert tuple(AXES) == tuple(f.name for f in fields(ShaderVariant))
@@ -276,6 +313,7 @@ def variant(
     textured: bool = False,
     outputs: bool = False,
     instanced: bool = False,
+    attributes: bool = False,
     emissive: bool = True,
 ) -> ShaderVariant:
     """The variant drawn for these choices: an interpolation the model does not have (only Gouraud has
@@ -287,14 +325,19 @@ def variant(
     if interpolation not in MODELS[model].interpolations:
         interpolation = MODELS[model].interpolations[0]
     emissive = emissive or not (instanced and MODELS[model].lit is Stage.FRAGMENT)
-    return ShaderVariant(model, interpolation, textured, outputs, instanced, emissive)
+    attributes = attributes and instanced
+    return ShaderVariant(model, interpolation, textured, outputs, instanced, attributes, emissive)
 
 
-def instanced_variant(shader: ShaderVariant, constants: tuple[tuple[str, float], ...]) -> ShaderVariant:
+def instanced_variant(
+    shader: ShaderVariant, constants: tuple[tuple[str, float], ...], attributes: bool = True
+) -> ShaderVariant:
     """The variant of an instanced draw of nodes drawn alone with ``shader`` and these override values
-    (a pipeline key's): without the emissive varying where HAS_EMISSIVE = 0 says no member has ke."""
+    (a pipeline key's): reading instance attributes (or storage), and without the emissive varying where
+    HAS_EMISSIVE = 0 says no member has ke."""
     emissive = dict(constants).get("HAS_EMISSIVE", 1.0) != 0.0
-    return variant(shader.model, shader.interpolation, shader.textured, shader.outputs, True, emissive)
+    s = shader
+    return variant(s.model, s.interpolation, s.textured, s.outputs, True, attributes, emissive)
 
 
 def all_variants() -> list[ShaderVariant]:
@@ -328,7 +371,8 @@ def _varyings_struct(variant: ShaderVariant) -> str:
 
 
 # The instanced vertex stage first loads the instance's blocks into the module's u_model and u_material
-# (private variables there: wgsl/instance_bindings.wgsl), so the model and lighting text is unchanged; the
+# (private variables there: wgsl/instance_bindings.wgsl; or rebuilds them from its instance attributes:
+# instance_attributes.unpacked), so the model and lighting text is unchanged; the
 # fragment stage fills the fields it reads from flat varyings (instance_carried). Measured with callgrind
 # (docs/many-nodes.md): a storage load whose index is not uniform is a loop over the SIMD lanes on
 # llvmpipe, so loading the blocks per fragment made the fragment function 1.44x the varyings' version.
@@ -337,8 +381,11 @@ _LOAD = ["u_model = instances[{0}].model;", "u_material = instances[{0}].materia
 
 def _vertex_body(variant: ShaderVariant) -> list[str]:
     body = []
-    if variant.instanced:
+    if variant.attributes:
+        body += instance_attributes.unpacked("v.")
+    elif variant.instanced:
         body += ["let instance = instance_nodes[instance_index];", *(s.format("instance") for s in _LOAD)]
+    if variant.instanced:
         body += [f"out.{name} = {field};" for name, _, field in variant.instance_carried()]
     body += ["let p = rel_position(v.position);", "out.clip = u_camera.clip_from_rel * vec4f(p, 1.0);"]
     if variant.rule.lit is Stage.VERTEX:
@@ -393,8 +440,9 @@ def _fragment_body(variant: ShaderVariant) -> list[str]:
 
 def _generate(variant: ShaderVariant) -> str:
     # outputs.wgsl always: the models' normal functions use shading_normal(); unused code costs nothing.
+    group = "instance_attribute_bindings" if variant.attributes else "instance_bindings"
     includes = [
-        *["instance_bindings"] * variant.instanced,
+        *[group] * variant.instanced,
         "lighting",
         "outputs",
         *["texturing"] * variant.textured,
@@ -407,10 +455,10 @@ def _generate(variant: ShaderVariant) -> str:
         f"// `shade wgsl --dump {_dump_options(variant)}` prints this module with its includes.",
         *(f"#include <{name}>" for name in includes),
         "",
-        variant.vertex_layout.wgsl(),
+        variant.vertex_in(),
         (_LINEAR_NOTE if variant.linear else "") + _varyings_struct(variant),
         "@vertex",
-        f"fn {vs}(v: VertexIn{_INSTANCE_INDEX * variant.instanced}) -> Varyings {{",
+        f"fn {vs}(v: VertexIn{_INSTANCE_INDEX * variant.loads_storage}) -> Varyings {{",
         "    var out: Varyings;",
         *(f"    {line}" for line in _vertex_body(variant)),
         "    return out;",
@@ -431,7 +479,8 @@ def _dump_options(variant: ShaderVariant) -> str:
     options = [f"--model {variant.model.value}"]
     options += [f"--interpolation {variant.interpolation.value}"] * variant.linear
     options += ["--textured"] * variant.textured + ["--outputs"] * variant.outputs
-    options += ["--instanced"] * variant.instanced + ["--no-emissive"] * (not variant.emissive)
+    options += ["--instanced"] * variant.instanced + ["--attributes"] * variant.attributes
+    options += ["--no-emissive"] * (not variant.emissive)
     return " ".join(options)
 
 

@@ -38,6 +38,12 @@ def add_parser(sub) -> None:
     w.add_argument("--display", action="store_true", help="as drawn into an 8-bit display target")
     w.add_argument("--instanced", action="store_true", help="the variant of an instanced draw (many nodes)")
     w.add_argument(
+        "--attributes",
+        action="store_true",
+        help="with --instanced: reading the nodes' blocks as instance attributes (native draws; the web "
+        "page's load them from storage)",
+    )
+    w.add_argument(
         "--no-emissive",
         dest="emissive",
         action="store_false",
@@ -51,10 +57,10 @@ def run(args) -> int:
     from renderer.shading.variants import ShaderVariant, all_variants
 
     if not args.dump:
-        print(f"{'variant':38} {'vertex layout':16} constants")
+        print(f"{'variant':56} {'vertex layout':16} constants")
         for v in all_variants():
             constants = ", ".join(f"{k}={x:g}" for k, x in v.constants(args.display).items()) or "-"
-            print(f"{v.name:38} {v.vertex_layout.name.lower():16} {constants}")
+            print(f"{v.name:56} {v.vertex_layout.name.lower():16} {constants}")
         return 0
     if args.model is None:
         args.parser.error("--dump needs --model")
@@ -65,7 +71,8 @@ def run(args) -> int:
             args.textured,
             args.outputs,
             args.instanced,
-            args.emissive,
+            attributes=args.attributes,
+            emissive=args.emissive,
         )
     except ShadeError as exc:
         args.parser.error(str(exc))
