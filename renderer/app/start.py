@@ -24,12 +24,23 @@ def main() -> None:
     if "OPENBLAS_NUM_THREADS" not in os.environ:
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
         os.environ[BLAS_MARK] = "1"  # says who set it: bench_cold gives its children the user's setting
-    from renderer.app.cli import main as cli_main  # only now: it imports NumPy (renderer.scene)
+    try:
+        from renderer.app.cli import main as cli_main  # only now: it imports NumPy (renderer.scene)
 
-    rc = cli_main()
+        rc = cli_main()
+    except KeyboardInterrupt:
+        # A Ctrl-C before the command's own handlers are set (the imports, the options) or after they
+        # are gone: nothing is half-written then either. One line and 130, not Python's traceback.
+        print("shade: interrupted; nothing half-written", file=sys.stderr)
+        rc = 130
     if os.environ.get("SHADE_FULL_EXIT", "").strip() not in ("", "0"):
         raise SystemExit(rc)
     import atexit
+    import signal
+
+    # The command has finished and its files are in place: a Ctrl-C during the teardown changes nothing,
+    # and raised inside an atexit handler it would print a traceback ("Exception ignored in atexit").
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     import contextlib
     import logging
 

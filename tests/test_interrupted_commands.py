@@ -1,0 +1,141 @@
+"""A SIGINT or SIGTERM from outside, midway through ``shade turntable`` and ``shade batch`` (PNG threads
+writing beside the rendering, wgpu-py's callbacks and finalizers running in the main thread): the command
+ends 130 / 143 with one line, leaves no temporary and only whole files, and the last file is the same
+bytes as rendering that frame or job alone. (CI once saw exit 1, "cannot write", from the API's twin of
+this: tests/test_view_files.py.)"""
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import CHILD_TIMEOUT, MESHES, ROOT
+from PIL import Image
+
+from renderer.app.cli import main
+from renderer.gpu.offscreen_render import render_display
+from renderer.io.image_io import encode_png
+from renderer.io.scene_file import load_default_scene
+from renderer.scene.orbit import orbit
+
+SIGNALS = [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+IDS = ["INT", "TERM"]
+
+
+def interrupt_after(argv: list, folder: Path, files: int, signum: int) -> subprocess.CompletedProcess:
+    """``shade ARGV`` in a child, sent ``signum`` once ``files`` PNGs are in ``folder`` (however long a
+    loaded machine takes to get there: the deadline only stops a hang)."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "renderer", *map(str, argv)],
+        cwd=folder.parent,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + CHILD_TIMEOUT
+    while len(list(folder.glob("*.png"))) < files and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.05)
+    try:
+        assert p.poll() is None, f"ended before the signal: nothing was tested\n{p.communicate()[1]}"
+        p.send_signal(signum)
+        out, err = p.communicate(timeout=CHILD_TIMEOUT)
+    finally:
+        p.kill()
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+def assert_ended_by(r: subprocess.CompletedProcess, status: int, word: str, folder: Path) -> list[str]:
+    """The exit status and one line of the signal, no traceback, no temporary; the PNGs' names, sorted,
+    each of them whole."""
+    assert r.returncode == status, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr[-3000:]
+    assert r.stderr.strip().splitlines()[-1] == f"shade: {word}; nothing half-written", r.stderr[-3000:]
+    names = sorted(p.name for p in folder.iterdir())
+    assert not [n for n in names if n.startswith(".")], names  # no temporary left
+    pngs = [n for n in names if n.endswith(".png")]
+    for name in pngs:
+        with Image.open(folder / name) as image:
+            image.load()  # whole: a frame being written when the signal came is there whole or not at all
+    return pngs
+
+
+@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=IDS)
+def test_a_signal_midway_through_a_turntable_leaves_whole_frames(tmp_path, signum, status, word):
+    out = tmp_path / "tt"
+    r = interrupt_after(["turntable", "--frames", 100_000, "--size", "64x64", "-o", out], out, 10, signum)
+    frames = assert_ended_by(r, status, word, out)
+    assert len(frames) >= 10 and all(n.startswith("frame_") for n in frames), frames
+    last = int(frames[-1].removeprefix("frame_").removesuffix(".png"))
+    scene = load_default_scene()
+    camera = orbit(scene.camera, 360.0 * last / 100_000, 0.0)
+    reference = encode_png(render_display(dataclasses.replace(scene, camera=camera), (64, 64))[..., :3])
+    assert (out / frames[-1]).read_bytes() == reference
+
+
+@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=IDS)
+def test_a_signal_midway_through_a_batch_leaves_whole_outputs_and_manifest_lines(
+    tmp_path, signum, status, word
+):
+    from renderer.app.cli import batch, build_parser
+
+    out = tmp_path / "out"
+    argv = ["batch", MESHES / "spot.obj", "--views", 3600, "--size", "16x16", "-o", out]
+    # 40 PNGs: at least two groups of 16 jobs (one multi-view submit each) done and in the manifest.
+    r = interrupt_after(argv, out, 40, signum)
+    pngs = assert_ended_by(r, status, word, out)
+    assert len(pngs) >= 40, pngs
+    lines = (out / "shade-batch.jsonl").read_text().splitlines()
+    records = [json.loads(line) for line in lines]  # every line whole: one write each
+    done = {Path(p).name for rec in records if rec["status"] == "done" for p in rec["outputs"]}
+    assert done and done <= set(pngs), sorted(done - set(pngs))  # what the manifest calls done is there
+    # The last output is the same bytes as `shade render` of its job alone.
+    jobs = batch.build_jobs(build_parser().parse_args([str(a) for a in argv]))[0]
+    job = next(j for j in jobs if Path(j.outputs["color"]).name == pngs[-1])
+    ref = tmp_path / "ref.png"
+    view = f"{job.view[0]!r},{job.view[1]!r}"
+    assert (
+        main(["render", str(MESHES / "spot.obj"), "-o", str(ref), "-q", "--size", "16x16", "--view", view])
+        == 0
+    )
+    assert (out / pngs[-1]).read_bytes() == ref.read_bytes()
+
+
+CTRL_C_AT = """
+import atexit, os, signal, sys
+when = sys.argv[2]
+
+class SignalOnImport:  # a Ctrl-C while the command line's modules (NumPy among them) are imported
+    def find_spec(self, name, path=None, target=None):
+        if name == "renderer.app.cli" and when == "import":
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+sys.meta_path.insert(0, SignalOnImport())
+if when == "teardown":  # a Ctrl-C once the command has finished, in an atexit handler
+    atexit.register(lambda: print("atexit ran:", os.kill(os.getpid(), signal.SIGINT)))
+sys.argv = ["shade", "render", "--size", "16x16", "-q", "-o", sys.argv[1]]
+from renderer.app.start import main
+main()
+"""
+
+
+def test_a_ctrl_c_before_the_command_or_after_it_is_one_line_not_a_traceback(tmp_path):
+    """Before the command's handlers are set (Python's own KeyboardInterrupt, during the imports) it
+    printed a 20-line traceback; now it is the command's line and 130, with nothing written. After the
+    command has finished (the teardown's atexit handlers) it changes nothing: status 0, the image whole."""
+    out = tmp_path / "a.png"
+    r = subprocess.run([sys.executable, "-c", CTRL_C_AT, out, "import"], capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=CHILD_TIMEOUT)  # fmt: skip
+    assert (r.returncode, r.stderr) == (130, "shade: interrupted; nothing half-written\n"), r.stderr[-2000:]
+    assert not out.exists()
+    r = subprocess.run([sys.executable, "-c", CTRL_C_AT, out, "teardown"], capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=CHILD_TIMEOUT)  # fmt: skip
+    assert (r.returncode, r.stderr, r.stdout) == (0, "", "atexit ran: None\n"), r.stderr[-2000:]
+    with Image.open(out) as image:
+        assert image.size == (16, 16)
