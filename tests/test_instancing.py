@@ -54,7 +54,7 @@ def _scene(offset=(0.0, 0.0, 0.0), glow: bool = False) -> shade.Scene:
     )
     scene.add(shade.Node("behind", sphere, translate=(ox - 3.3, oy - 1.1, oz - 1.5)))
     for i in range(2 * glow):  # Phong with ke: its instanced variant hands ke on (the others' leave it out)
-        glow = shade.Material(diffuse=(0.3, 0.6, 0.3), emissive=(0.2, 0.1, 0.0), shininess=8.0)
+        glow = shade.Material(diffuse=(0.3, 0.6, 0.3 * i), emissive=(0.2, 0.1, 0.0), shininess=8.0)
         scene.add(shade.Node(f"glow{i}", sphere, translate=(ox + 1.1 + 2.2 * i, oy + 2.2, oz - 2.0),
                              material=glow, model="phong"))  # fmt: skip
     return scene
@@ -84,19 +84,55 @@ def test_instanced_frames_equal_the_per_node_frames_byte_for_byte(offset):
         # the mirrored phong sphere, the default-material sphere (other constants), the two planes.
         assert s1.draws == s0.draws and s1.instanced_draws >= 3 and s1.draw_calls < s0.draw_calls
         assert image0.tobytes() == image1.tobytes()
-        # Phong's instanced draws with and without the emissive varying (the key's HAS_EMISSIVE) both ran.
-        names = {k.variant.name for k in instanced.pipelines._pipelines if k.variant.carries_material}
+        # Phong's instanced draws with and without the emissive varying (the key's HAS_EMISSIVE) both
+        # ran, and reading instance attributes, the planes' (one material) from the group's one block.
+        names = {k.variant.name for k in instanced.pipelines._pipelines if k.variant.instanced}
         tail = "/attributes" * attributes
-        assert names >= {
-            f"phong/perspective/instanced{tail}",
-            f"phong/perspective/instanced{tail}/no-emissive",
-        }
+        expected = {f"phong/perspective/instanced{tail}", f"phong/perspective/instanced{tail}/no-emissive"}
+        if attributes:
+            expected.add("phong/perspective/textured/instanced/attributes/shared-material")
+        assert names >= expected
         assert array0 == render_array(scene, SIZE, renderer=instanced).tobytes()
         outputs1 = render_outputs(scene, SIZE, renderer=instanced)
         for name in ("color", "depth", "normal", "id"):
             assert outputs0[name].tobytes() == outputs1[name].tobytes(), name
         # Every node's id is in the instanced id output (the per-node path's ids: test_outputs).
         assert set(np.unique(outputs1["id"])) == {-1, *range(len(scene.drawables()))}
+
+
+def test_members_with_one_material_read_the_groups_block_until_one_differs():
+    """Six Phong spheres with equal materials (six Material objects): one instanced draw reading the
+    group's one Material block; one sphere recoloured: the draw hands the materials on per instance
+    again; coloured back: one block again — each frame the per-node frame's bytes."""
+    scene = shade.Scene(camera=shade.Camera(eye=(0.0, 0.0, 9.0), near=1.0, far=30.0))
+    sphere = build_shape("icosphere", {"subdivisions": 2})
+    for i in range(6):
+        material = shade.Material(diffuse=(0.2, 0.5, 0.9), specular=(0.4, 0.4, 0.4), shininess=12.0)
+        scene.add(shade.Node(f"s{i}", sphere, translate=((i % 3) * 2.2 - 2.2, (i // 3) * 2.2 - 1.1, 0.0),
+                             material=material, model="phong"))  # fmt: skip
+    device = get_renderer().device
+    renderer, reference = Renderer(device), Renderer(device, instancing=False)
+
+    def drawn() -> str:
+        (group,) = renderer.instances._groups.values()
+        return "shared" if group.shared else "per instance"
+
+    for diffuse, how in (
+        ((0.2, 0.5, 0.9), "shared"),
+        ((0.9, 0.1, 0.1), "per instance"),
+        ((0.2, 0.5, 0.9), "shared"),
+    ):
+        scene.roots[4].material.diffuse = diffuse
+        stats, image = _display(renderer, scene)
+        assert stats.instanced_draws == 1 and drawn() == how
+        assert image.tobytes() == _display(reference, scene)[1].tobytes()
+    names = {k.variant.name for k in renderer.pipelines._pipelines}
+    assert names == {
+        "phong/perspective/instanced/attributes/shared-material",
+        "phong/perspective/instanced/attributes/no-emissive",
+    }
+    static, _ = _display(renderer, scene)
+    assert (static.uniform_writes, static.uniform_bytes) == (0, 0)
 
 
 def test_one_moved_node_rewrites_one_instance_block_and_a_culled_one_is_not_drawn():

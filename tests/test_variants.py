@@ -45,10 +45,11 @@ def _function(src: str, stage: str, name: str) -> str:
 def test_the_declaration_lists_every_combination_once():
     # Each model × its interpolations × textured × outputs: 16 (Gouraud has two interpolations); as
     # many instanced, and the instanced ones lit per fragment (Phong) also without ke carried: 4; each
-    # instanced one loading its blocks from storage or reading instance attributes: 2 × 20.
+    # instanced one loading its blocks from storage or reading instance attributes: 2 × 20; and those
+    # reading attributes lit per fragment also with the group's one material: 4.
     per_fragment = sum(len(r.interpolations) for r in MODELS.values() if r.lit is Stage.FRAGMENT)
     plain = 4 * sum(len(r.interpolations) for r in MODELS.values())
-    count = plain + 2 * (plain + 4 * per_fragment)
+    count = plain + 2 * (plain + 4 * per_fragment) + 4 * per_fragment
     assert len(VARIANTS) == len(set(VARIANTS)) == count
     assert {v.model for v in VARIANTS} == set(ShadingModel)
     assert len({v.name for v in VARIANTS}) == len(VARIANTS)
@@ -178,7 +179,9 @@ def test_an_instanced_module_is_the_per_node_module_reading_its_blocks_from_stor
     ]
 
 
-@pytest.mark.parametrize("v", [v for v in VARIANTS if v.attributes], ids=lambda v: v.name)
+@pytest.mark.parametrize(
+    "v", [v for v in VARIANTS if v.attributes and not v.shared_material], ids=lambda v: v.name
+)
 def test_an_instance_attribute_module_is_the_storage_module_reading_attributes_instead(v):
     """The same text as the variant loading storage, except group 1 (no storage), the vertex input (the
     instance attributes after the mesh's) and the vertex stage's first lines (u_model and u_material
@@ -201,6 +204,23 @@ def test_an_instance_attribute_module_is_the_storage_module_reading_attributes_i
         f"    @location({len(v.vertex_layout.attributes) + i}) instance_{f.name}: vec4f,"
         for i, f in enumerate(instance_attributes.STRUCT.fields)
     }
+
+
+@pytest.mark.parametrize("v", [v for v in VARIANTS if v.shared_material], ids=lambda v: v.name)
+def test_a_shared_material_module_reads_the_groups_block_instead_of_varyings(v):
+    """The attribute module without the material varyings: u_material is group 1's uniform (binding 2,
+    the pipeline layout's shared material), neither stage assigns it, the id output still travels."""
+    carried = dataclasses.replace(v, shared_material=False)
+    assert v.emissive and carried.carries_material and not v.carries_material
+    src = v.source()
+    assert "@group(1) @binding(2) var<uniform> u_material: Material;" in src
+    assert "var<private> u_material" not in src and "var<private> u_model: Model;" in src
+    vs, fs = _function(src, "vertex", "vs_main"), _function(src, "fragment", "fs_main")
+    assert "u_material =" not in vs and "u_material." not in fs and "material_" not in src
+    assert vs.splitlines()[2] == f"    {instance_attributes.unpacked('v.')[0]}"
+    kept = [m for m in _struct(carried.source(), "Varyings") if not m[1].startswith("material_")]
+    assert [m[1:] for m in _struct(src, "Varyings")] == [m[1:] for m in kept]
+    assert ("node_id" in fs) == v.outputs
 
 
 def test_the_models_rules_come_from_the_declaration():
@@ -228,6 +248,13 @@ def test_the_models_rules_come_from_the_declaration():
         "flat", instanced=True, attributes=True
     )
     assert variant("flat", attributes=True) == variant("flat")
+    # The group's one material: an attribute variant lit per fragment only (ke then read from it).
+    shared = instanced_variant(variant("phong"), (("HAS_EMISSIVE", 0.0),), shared_material=True)
+    assert shared.name == "phong/perspective/instanced/attributes/shared-material" and shared.emissive
+    assert variant("gouraud", instanced=True, attributes=True, shared_material=True).shared_material is False
+    assert variant("phong", instanced=True, shared_material=True) == variant("phong", instanced=True)
+    with pytest.raises(ShadeError, match="only an attribute variant lit per fragment shares a material"):
+        ShaderVariant(ShadingModel.PHONG, instanced=True, shared_material=True)
     with pytest.raises(ShadeError, match="only an instanced variant reads instance attributes"):
         ShaderVariant(ShadingModel.FLAT, attributes=True)
     assert variant("phong").constants(False) == {"FINITE_INPUTS": 1.0}

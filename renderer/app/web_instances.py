@@ -34,7 +34,7 @@ def page_draws(v) -> bool:
     """Whether the page draws instanced with variant ``v``: no outputs there, the blocks loaded from
     storage (its script fills no attribute buffer), and ke always carried (its groups do not split on
     HAS_EMISSIVE)."""
-    return v.instanced and not (v.outputs or v.attributes) and v.emissive
+    return v.instanced and not (v.outputs or v.attributes or v.shared_material) and v.emissive
 
 
 def _key(entry: dict, node, choice: str) -> tuple:

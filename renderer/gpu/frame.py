@@ -852,13 +852,14 @@ class Renderer:
 
     def _instanced_draw(self, batch_key: tuple, batch: list[Pending], slot: int, stats: FrameStats, gpu):
         """(the draw, its pipeline key, its group) of one batch: the batch's key with the instanced
-        variant (without the emissive varying where the key's HAS_EMISSIVE is 0); drawn indirectly where
-        the cull pass (``gpu``) writes the instance count."""
+        variant (reading the group's one material where its members share it; without the emissive
+        varying where the key's HAS_EMISSIVE is 0); drawn indirectly where the cull pass (``gpu``) writes
+        the instance count."""
         first = batch[0]
-        shader = instanced_variant(first.key.variant, first.key.constants, self.instance_attributes)
-        key = dataclasses.replace(first.key, variant=shader)
-        mesh = self.gpu_mesh(first.node, key.variant.vertex_layout, stats)
+        mesh = self.gpu_mesh(first.node, first.key.variant.vertex_layout, stats)
         group = self.instances.group(slot, batch_key, batch, self.camera_relative, stats, mesh.count)
+        choice = (first.key.constants, self.instance_attributes, group.shared)
+        key = dataclasses.replace(first.key, variant=instanced_variant(first.key.variant, *choice))
         shown = len(batch) if gpu else len(group.drawn) // 4
         draw = self._node_draw(first.node, key, first.texture, group.bind_group, stats, shown)
         draw.indirect, draw.instance_buffer = group.args, group.attributes

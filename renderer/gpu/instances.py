@@ -29,6 +29,7 @@ import wgpu
 from renderer.shading import instance_attributes, uniforms
 
 INSTANCE_BYTES = uniforms.INSTANCE.size
+MATERIAL_BYTES = uniforms.MATERIAL.size
 ATTRIBUTE_BYTES = instance_attributes.STRUCT.size
 # Groups smaller than this are drawn node by node: one node gains nothing from an instance buffer.
 MIN_INSTANCES = 2
@@ -80,6 +81,12 @@ class Group:
     attributes: object | None = None
     packed: np.ndarray | None = None  # every member's attributes, in slot order (where the CPU culls)
     visible: np.ndarray | None = None  # the slots the CPU drew, in order (what ``attributes`` holds)
+    # Every member's Material block as written (bytes, slot order), and whether they are all the same:
+    # then the draw reads ``material`` (member 0's, a uniform: binding 2) instead of per-instance copies.
+    materials: np.ndarray | None = None
+    material: object | None = None
+    shared: bool = False
+    shared_bytes: bytes = b""
 
 
 class InstanceGroups:
@@ -141,15 +148,22 @@ class InstanceGroups:
             label=f"{label} instances", size=n * INSTANCE_BYTES, usage=readable
         )
         members = self.device.create_buffer(label=f"{label} members", size=n * 4, usage=readable)
+        material = self.device.create_buffer(
+            label=f"{label} shared material",
+            size=MATERIAL_BYTES,
+            usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST,
+        )
         bind_group = self.device.create_bind_group(
             label=f"{label} instance bind group",
             layout=self.layout,
             entries=[
                 {"binding": 0, "resource": {"buffer": blocks}},
                 {"binding": 1, "resource": {"buffer": members}},
+                {"binding": 2, "resource": {"buffer": material}},
             ],
         )
-        group = Group(nodes, blocks, members, bind_group, [None] * n)
+        group = Group(nodes, blocks, members, bind_group, [None] * n, material=material)
+        group.materials = np.zeros((n, MATERIAL_BYTES), dtype=np.uint8)
         if self.with_attributes:
             # STORAGE: the gather writes it; COPY_DST: the CPU does where it culls; COPY_SRC: tests.
             group.attributes = self.device.create_buffer(
@@ -180,7 +194,7 @@ class InstanceGroups:
 
     @staticmethod
     def _destroy(group: Group) -> None:
-        for buffer in (group.blocks, group.members, group.args, group.attributes):
+        for buffer in (group.blocks, group.members, group.args, group.attributes, group.material):
             if buffer is not None:
                 buffer.destroy()
 
@@ -208,7 +222,22 @@ class InstanceGroups:
             stats.uniform_writes += 1
             if group.packed is not None:
                 group.packed[first : last + 1] = instance_attributes.pack(data)
+            group.materials[first : last + 1] = _material_bytes(data)
+        self._share(group, stats)
         return True
+
+    def _share(self, group: Group, stats) -> bool:
+        """Whether every member's Material block is the same, the shared block written where it is (and
+        was not already); True where that changed (the draw's variant changes with it)."""
+        rows = group.materials
+        shared = bool((rows == rows[0]).all())
+        if shared and rows[0].tobytes() != group.shared_bytes:
+            group.shared_bytes = rows[0].tobytes()
+            self.device.queue.write_buffer(group.material, 0, group.shared_bytes)
+            stats.uniform_bytes += MATERIAL_BYTES
+            stats.uniform_writes += 1
+        changed, group.shared = shared != group.shared, shared
+        return changed
 
     def rewrite(self, slot: int, key: tuple, position: int, p: Pending, camera_relative: bool, stats) -> bool:
         """Write one member's block again where its memo changed (a frame where only some nodes changed:
@@ -232,6 +261,11 @@ class InstanceGroups:
                     self._write(
                         group.attributes, k * ATTRIBUTE_BYTES, group.packed[position : position + 1], stats
                     )
+            row = _material_bytes(data)[0]
+            if not np.array_equal(row, group.materials[position]):
+                group.materials[position] = row
+                if self._share(group, stats):  # now shared, or no longer: the draw's variant changes
+                    return False
         return True
 
     def visible(self, groups: list[Group]) -> int:
@@ -246,3 +280,8 @@ class InstanceGroups:
     @property
     def held(self) -> int:
         return len(self._groups)
+
+
+def _material_bytes(blocks: np.ndarray) -> np.ndarray:
+    """The Material blocks of these Instance blocks, as rows of bytes."""
+    return np.ascontiguousarray(blocks["material"]).view(np.uint8).reshape(len(blocks), MATERIAL_BYTES)

@@ -65,12 +65,16 @@ class Pipelines:
             label="shade textured pipeline layout",
             bind_group_layouts=[self.frame_layout, self.node_layout, self.texture_layout],
         )
-        # An instanced draw's group 1: the group's Instance blocks and the members it draws, both read by
-        # the vertex stage and the fragment stage (wgsl/instance_bindings.wgsl).
+        # An instanced draw's group 1: the group's Instance blocks and the members it draws (read by the
+        # vertex stage where it loads them from storage: wgsl/instance_bindings.wgsl), and the members'
+        # one Material where they all have the same (wgsl/instance_shared_material.wgsl).
         storage = {"type": wgpu.BufferBindingType.read_only_storage}
         self.instance_layout = device.create_bind_group_layout(
-            label="instances: blocks+members",
-            entries=[{"binding": b, "visibility": visibility, "buffer": storage} for b in (0, 1)],
+            label="instances: blocks+members+shared material",
+            entries=[
+                *({"binding": b, "visibility": visibility, "buffer": storage} for b in (0, 1)),
+                {"binding": 2, "visibility": visibility, "buffer": uniform},
+            ],
         )
         self.instanced_layout = device.create_pipeline_layout(
             label="shade instanced pipeline layout",

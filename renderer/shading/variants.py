@@ -163,6 +163,11 @@ class ShaderVariant:
     # order by the cull pass's gather, or by the CPU) instead of loading them from storage at
     # instance_index: what native draws use; the web page keeps the storage loads.
     attributes: bool = False
+    # An instanced draw of nodes that all have the same material values, lit per fragment: the fragment
+    # stage reads u_material from the group's one Material block (a uniform, group 1 binding 2: what a
+    # node drawn alone reads) instead of flat varyings, so a triangle carries three fewer vectors through
+    # the rasteriser's bins (they were a third of its setup's memory writes: docs/many-nodes.md).
+    shared_material: bool = False
     # An instanced draw of nodes whose material has no emissive term (HAS_EMISSIVE = 0 in its pipeline
     # key): where the equation runs per fragment, ke is not handed on as a flat varying (a vector every
     # fragment's setup would carry and no fragment reads) but set to zero in the fragment stage. Only
@@ -174,6 +179,8 @@ class ShaderVariant:
             raise ShadeError(f"{self.model.value} has no {self.interpolation.value} interpolation")
         if self.attributes and not self.instanced:
             raise ShadeError(f"{self.name}: only an instanced variant reads instance attributes")
+        if self.shared_material and not (self.attributes and self.rule.lit is Stage.FRAGMENT):
+            raise ShadeError(f"{self.name}: only an attribute variant lit per fragment shares a material")
         if not (self.emissive or self.carries_material):
             raise ShadeError(f"{self.name}: only an instanced variant lit per fragment carries ke")
 
@@ -184,8 +191,9 @@ class ShaderVariant:
 
     @property
     def carries_material(self) -> bool:
-        """Whether the fragment stage gets the material as flat varyings (instanced, lit per fragment)."""
-        return self.instanced and self.rule.lit is Stage.FRAGMENT
+        """Whether the fragment stage gets the material as flat varyings (instanced, lit per fragment,
+        the members' materials not all the same)."""
+        return self.instanced and self.rule.lit is Stage.FRAGMENT and not self.shared_material
 
     @property
     def rule(self) -> ModelRule:
@@ -197,7 +205,7 @@ class ShaderVariant:
         parts = [self.model.value, self.interpolation.value]
         parts += ["textured"] * self.textured + ["outputs"] * self.outputs
         parts += ["instanced"] * self.instanced + ["attributes"] * self.attributes
-        parts += ["no-emissive"] * (not self.emissive)
+        parts += ["shared-material"] * self.shared_material + ["no-emissive"] * (not self.emissive)
         return "/".join(parts)
 
     @cached_property  # asked for every node of every frame; an enum lookup by value is not free
@@ -301,6 +309,7 @@ AXES = {
     "outputs": (False, True),
     "instanced": (False, True),
     "attributes": (False, True),
+    "shared_material": (False, True),
     "emissive": (True, False),
 }
 assert tuple(AXES) == tuple(f.name for f in fields(ShaderVariant))
@@ -314,6 +323,7 @@ def variant(
     outputs: bool = False,
     instanced: bool = False,
     attributes: bool = False,
+    shared_material: bool = False,
     emissive: bool = True,
 ) -> ShaderVariant:
     """The variant drawn for these choices: an interpolation the model does not have (only Gouraud has
@@ -324,20 +334,26 @@ def variant(
     interpolation = Interpolation(interpolation or Interpolation.PERSPECTIVE)
     if interpolation not in MODELS[model].interpolations:
         interpolation = MODELS[model].interpolations[0]
-    emissive = emissive or not (instanced and MODELS[model].lit is Stage.FRAGMENT)
     attributes = attributes and instanced
-    return ShaderVariant(model, interpolation, textured, outputs, instanced, attributes, emissive)
+    shared_material = shared_material and attributes and MODELS[model].lit is Stage.FRAGMENT
+    emissive = emissive or shared_material or not (instanced and MODELS[model].lit is Stage.FRAGMENT)
+    choice = (instanced, attributes, shared_material, emissive)
+    return ShaderVariant(model, interpolation, textured, outputs, *choice)
 
 
 def instanced_variant(
-    shader: ShaderVariant, constants: tuple[tuple[str, float], ...], attributes: bool = True
+    shader: ShaderVariant,
+    constants: tuple[tuple[str, float], ...],
+    attributes: bool = True,
+    shared_material: bool = False,
 ) -> ShaderVariant:
     """The variant of an instanced draw of nodes drawn alone with ``shader`` and these override values
-    (a pipeline key's): reading instance attributes (or storage), and without the emissive varying where
+    (a pipeline key's): reading instance attributes (or storage), the material from the group's one block
+    where every member has the same (``shared_material``), else without the emissive varying where
     HAS_EMISSIVE = 0 says no member has ke."""
     emissive = dict(constants).get("HAS_EMISSIVE", 1.0) != 0.0
-    s = shader
-    return variant(s.model, s.interpolation, s.textured, s.outputs, True, attributes, emissive)
+    s, choice = shader, (True, attributes, shared_material, emissive)
+    return variant(s.model, s.interpolation, s.textured, s.outputs, *choice)
 
 
 def all_variants() -> list[ShaderVariant]:
@@ -381,8 +397,8 @@ _LOAD = ["u_model = instances[{0}].model;", "u_material = instances[{0}].materia
 
 def _vertex_body(variant: ShaderVariant) -> list[str]:
     body = []
-    if variant.attributes:
-        body += instance_attributes.unpacked("v.")
+    if variant.attributes:  # u_material is the group's uniform block where the members share it
+        body += instance_attributes.unpacked("v.")[: 1 if variant.shared_material else 2]
     elif variant.instanced:
         body += ["let instance = instance_nodes[instance_index];", *(s.format("instance") for s in _LOAD)]
     if variant.instanced:
@@ -440,9 +456,12 @@ def _fragment_body(variant: ShaderVariant) -> list[str]:
 
 def _generate(variant: ShaderVariant) -> str:
     # outputs.wgsl always: the models' normal functions use shading_normal(); unused code costs nothing.
-    group = "instance_attribute_bindings" if variant.attributes else "instance_bindings"
+    group = ["instance_bindings"]
+    if variant.attributes:
+        material = "instance_shared_material" if variant.shared_material else "instance_material"
+        group = ["instance_attribute_bindings", material]
     includes = [
-        *[group] * variant.instanced,
+        *group * variant.instanced,
         "lighting",
         "outputs",
         *["texturing"] * variant.textured,
@@ -480,7 +499,7 @@ def _dump_options(variant: ShaderVariant) -> str:
     options += [f"--interpolation {variant.interpolation.value}"] * variant.linear
     options += ["--textured"] * variant.textured + ["--outputs"] * variant.outputs
     options += ["--instanced"] * variant.instanced + ["--attributes"] * variant.attributes
-    options += ["--no-emissive"] * (not variant.emissive)
+    options += ["--shared-material"] * variant.shared_material + ["--no-emissive"] * (not variant.emissive)
     return " ".join(options)
 
 

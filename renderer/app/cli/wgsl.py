@@ -44,6 +44,11 @@ def add_parser(sub) -> None:
         "page's load them from storage)",
     )
     w.add_argument(
+        "--shared-material",
+        action="store_true",
+        help="with --instanced --attributes, Phong: the material read from the group's one block",
+    )
+    w.add_argument(
         "--no-emissive",
         dest="emissive",
         action="store_false",
@@ -72,6 +77,7 @@ def run(args) -> int:
             args.outputs,
             args.instanced,
             attributes=args.attributes,
+            shared_material=args.shared_material,
             emissive=args.emissive,
         )
     except ShadeError as exc:
