@@ -14,6 +14,19 @@ override IDENTITY_LINEAR: bool = false;
 // the eye arrive as float32 high + low parts; subtracting high from high first is exact for nearby
 // values (Sterbenz), so a scene at 1e7 keeps float32 precision near the camera. (u_camera.eye says
 // where the eye is, for the naive world-space mode used to measure the difference.)
+// EYE_AT_ORIGIN: set wherever positions are eye-relative (renderer/gpu/frame.py), where u_camera.eye is
+// exactly the origin, so eye() is the same value without reading the block. On llvmpipe (Mesa 22.3) every
+// uniform component a fragment stage reads is a bounds-checked per-lane gather (invocation 0 may be
+// inactive there): measured with callgrind, the three of the eye cost 3.4 M instructions a 512² frame
+// (docs/floor-vs-moderngl.md).
+override EYE_AT_ORIGIN: bool = false;
+
+fn eye() -> vec3f {
+    if EYE_AT_ORIGIN {
+        return vec3f(0.0);
+    }
+    return u_camera.eye.xyz;
+}
 fn rel_position(position: vec3f) -> vec3f {
     let offset = (u_model.translation_high.xyz - u_camera.eye_high.xyz)
         + (u_model.translation_low.xyz - u_camera.eye_low.xyz);

@@ -120,11 +120,11 @@ fn fragment_output(colour: vec3f) -> vec4f {
     return vec4f(colour, 1.0);
 }
 
-// p: position in the shader's space (eye-relative: u_camera.eye is the origin); n_in: a normal of any
+// p: position in the shader's space (eye-relative: eye() is the origin); n_in: a normal of any
 // length (at most 1 with FINITE_INPUTS: an interpolation of unit or zero vertex normals), or zero where
 // it is undefined.
 fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
-    let v = unit(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
+    let v = unit(eye() - p, vec3f(0.0, 0.0, 1.0));
     let n = unit_short(n_in, v);  // an undefined normal faces the viewer
     var colour = u_lights.ambient.rgb * u_material.ambient.rgb;
     var modulated = colour;

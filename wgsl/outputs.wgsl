@@ -16,12 +16,12 @@ struct Outputs {
 // p: a position in the shader's (eye-relative) space, interpolated perspective-correctly: depth is linear
 // in it, so the value at the pixel centre is exact to float32 rounding on the triangle drawn.
 fn view_depth(p: vec3f) -> f32 {
-    return dot(p - u_camera.eye.xyz, u_camera.forward.xyz);
+    return dot(p - eye(), u_camera.forward.xyz);
 }
 
 // What lighting() does to its normal: renormalise, an undefined one facing the viewer.
 fn shading_normal(p: vec3f, n: vec3f) -> vec3f {
-    let v = safe_normalize(u_camera.eye.xyz - p, vec3f(0.0, 0.0, 1.0));
+    let v = safe_normalize(eye() - p, vec3f(0.0, 0.0, 1.0));
     return safe_normalize(n, v);
 }
 

@@ -408,10 +408,17 @@ class Renderer:
             clip_from_rel=clip_from_rel,
             origin=self._origin(scene),
             planes=frustum_planes(clip_from_rel),
-            constants=specialize.frame_constants(scene) if self.skip_terms else {},
+            constants=self._frame_constants(scene),
             reach=specialize.frame_reach(scene) if self.skip_terms else None,
         )
         return slot.memo
+
+    def _frame_constants(self, scene: Scene) -> dict:
+        """The frame's override constants: the terms the scene needs, and EYE_AT_ORIGIN where positions are
+        eye-relative (``_origin`` is then the eye, so the Camera block's eye is exactly the origin)."""
+        if not self.skip_terms:
+            return {}
+        return {**specialize.frame_constants(scene), "EYE_AT_ORIGIN": float(self.camera_relative)}
 
     def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats, slot) -> None:
         origin = self._origin(scene)
