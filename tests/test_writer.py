@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -111,15 +112,19 @@ def test_a_fifo_gets_the_bytes_and_one_without_reader_does_not_hang(tmp_path):
         with open(fifo, "rb") as f:
             got["data"] = f.read()
 
-    reader = threading.Thread(target=read)
+    # A daemon: were the write never to come, a reader blocked in open() must not keep the suite from ending.
+    reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    for _ in range(200):  # wait until the reader has the FIFO open
+    deadline = time.monotonic() + 60  # a guard only: 200 tries of 10 ms assumed the thread ran within 2 s
+    while True:  # until the reader has the FIFO open
         try:
             image_io.save_png(fifo, IMAGE)
             break
         except ShadeError:
+            if time.monotonic() > deadline:
+                raise
             threading.Event().wait(0.01)
-    reader.join(5)
+    reader.join(60)
     assert got["data"][:8] == b"\x89PNG\r\n\x1a\n"
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
 
