@@ -139,3 +139,34 @@ def test_a_ctrl_c_before_the_command_or_after_it_is_one_line_not_a_traceback(tmp
     assert (r.returncode, r.stderr, r.stdout) == (0, "", "atexit ran: None\n"), r.stderr[-2000:]
     with Image.open(out) as image:
         assert image.size == (16, 16)
+
+
+SIGNAL_AS_A_GPU_OBJECT_IS_MADE = """
+import os, signal, sys
+from wgpu import _classes
+
+signum, make = getattr(signal, sys.argv[2]), _classes.GPUObjectBase.__init__
+
+def cut_short(self, *args, **kwargs):  # the signal arrives as wgpu-py begins to make a render pass encoder
+    if type(self).__name__ == "GPURenderPassEncoder":
+        os.kill(os.getpid(), signum)
+    make(self, *args, **kwargs)
+
+_classes.GPUObjectBase.__init__ = cut_short
+sys.argv = ["shade", "render", "--size", "16x16", "-o", sys.argv[1]]
+from renderer.app.start import main
+main()
+"""
+
+
+@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=IDS)
+def test_a_signal_that_cuts_a_gpu_objects_making_short_is_still_one_line(tmp_path, signum, status, word):
+    """The half-made object (no ``_internal``) fails in wgpu-py's ``__del__`` when the exception is freed;
+    Python printed that with a traceback after the command's line (seen once in 16 hammered runs of the
+    batch test above, SIGTERM)."""
+    out = tmp_path / "a.png"
+    r = subprocess.run([sys.executable, "-c", SIGNAL_AS_A_GPU_OBJECT_IS_MADE, out, signum.name],
+                       capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                       timeout=CHILD_TIMEOUT)  # fmt: skip
+    assert (r.returncode, r.stderr) == (status, f"shade: {word}; nothing half-written\n"), r.stderr[-2000:]
+    assert not out.exists()

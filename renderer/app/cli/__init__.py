@@ -91,6 +91,21 @@ def _quiet_numpy():
         yield
 
 
+def _quiet_gpu_finalizers() -> None:
+    """After a signal has ended the command: a GPU object whose making the signal cut short (wgpu-py's
+    ``__init__`` stopped before it set ``_internal``) fails in its ``__del__`` once the signal's exception
+    is freed, and Python printed that, "Exception ignored in ... __del__" and a traceback, after the
+    command's one line (seen under load: shade batch, SIGTERM). The command is over and its files are
+    whole: what wgpu's finalizers raise from now on is dropped; anything else is still printed."""
+    printed = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        if (getattr(unraisable.object, "__module__", None) or "").partition(".")[0] != "wgpu":
+            printed(unraisable)
+
+    sys.unraisablehook = hook
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -125,8 +140,10 @@ def main(argv: list[str] | None = None) -> int:
         print("shade: error: out of memory (try a smaller --size or a coarser mesh)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        _quiet_gpu_finalizers()
         print("shade: interrupted; nothing half-written", file=sys.stderr)
         return 130
     except Terminated:
+        _quiet_gpu_finalizers()
         print("shade: terminated; nothing half-written", file=sys.stderr)
         return 143
