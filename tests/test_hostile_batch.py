@@ -364,21 +364,23 @@ def _server(behaviour: str):
     return srv, f"tcp://127.0.0.1:{srv.getsockname()[1]}"
 
 
+# The probe's limit: 1 s where the test waits for it to pass (a silent server), more where the test's
+# server thread must answer within it (a loaded machine may run that thread late; it answers at once).
 @pytest.mark.parametrize(
-    "behaviour, message",
-    [("silent", r"no answer within 1 s; not a Dask scheduler"),
-     ("http", r"an HTTP server answered, but not as a Dask scheduler"),
-     ("http-silent", r"an HTTP server within 1 s; not a Dask scheduler"),
-     ("huge", r"something answered, but not as a Dask scheduler")],
+    "behaviour, seconds, message",
+    [("silent", 1.0, r"no answer within 1 s; not a Dask scheduler"),
+     ("http", 10.0, r"an HTTP server answered, but not as a Dask scheduler"),
+     ("http-silent", 3.0, r"an HTTP server within 3 s; not a Dask scheduler"),
+     ("huge", 10.0, r"something answered, but not as a Dask scheduler")],
 )  # fmt: skip
-def test_the_scheduler_connection_is_bounded_and_explained(behaviour, message):
+def test_the_scheduler_connection_is_bounded_and_explained(behaviour, seconds, message):
     from renderer.app.cluster import probe_scheduler
 
     srv, address = _server(behaviour)
     try:
         start = time.monotonic()
         with pytest.raises(ShadeError, match=message):
-            probe_scheduler(address, seconds=1.0)
+            probe_scheduler(address, seconds=seconds)
         assert time.monotonic() - start < 30
     finally:
         srv.close()
