@@ -109,6 +109,9 @@ def test_a_signal_midway_through_a_batch_leaves_whole_outputs_and_manifest_lines
 CTRL_C_AT = """
 import atexit, os, signal, sys
 when = sys.argv[2]
+# As a terminal starts shade. A suite run as a background job (`cmd &` in a script) hands its children
+# SIGINT ignored, and Python then installs no KeyboardInterrupt handler of its own.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 class SignalOnImport:  # a Ctrl-C while the command line's modules (NumPy among them) are imported
     def find_spec(self, name, path=None, target=None):
