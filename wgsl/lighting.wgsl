@@ -101,6 +101,25 @@ override HAS_DIRECTIONAL_LIGHTS: bool = true;
 override LIGHT_COUNT: u32 = 0u;  // > 0: a fixed loop bound the compiler can unroll; 0: read u_lights
 override WHITE_LIGHTS: bool = false;  // true: every light's Is is exactly (1, 1, 1): fatt·Is = fatt
 override POSITIVE_SHININESS: bool = false;  // true: n > 0 for this node, so no 0⁰ case
+// Uniform components not read where their values are known (each one a fragment stage reads is a
+// per-lane gather on llvmpipe): the same values, so the same image.
+override UNIT_AMBIENT: bool = false;  // true: ka is exactly (1, 1, 1) for this node: Ia·ka = Ia
+override GREY_AMBIENT: bool = false;  // true: Ia's three components are equal
+override GREY_SPECULAR: bool = false;  // true: ks's three components are equal for this node
+
+fn ambient_light() -> vec3f {
+    if GREY_AMBIENT {
+        return vec3f(u_lights.ambient.r);
+    }
+    return u_lights.ambient.rgb;
+}
+
+fn specular_colour() -> vec3f {
+    if GREY_SPECULAR {
+        return vec3f(u_material.specular.r);
+    }
+    return u_material.specular.rgb;
+}
 
 struct Lit {
     modulated: vec3f,  // Ia·ka + Σ fatt·Is·kd·max(N·L, 0)
@@ -126,7 +145,10 @@ fn fragment_output(colour: vec3f) -> vec4f {
 fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
     let v = unit(eye() - p, vec3f(0.0, 0.0, 1.0));
     let n = unit_short(n_in, v);  // an undefined normal faces the viewer
-    var colour = u_lights.ambient.rgb * u_material.ambient.rgb;
+    var colour = ambient_light();
+    if !UNIT_AMBIENT {
+        colour *= u_material.ambient.rgb;
+    }
     var modulated = colour;
     var added = vec3f(0.0);
     if HAS_EMISSIVE {
@@ -167,7 +189,7 @@ fn lighting_terms(p: vec3f, n_in: vec3f) -> Lit {
             if !POSITIVE_SHININESS {
                 specular = select(specular, 1.0, shininess == 0.0);  // 0⁰ is 1 (pow(0, 0) is 0 on lavapipe)
             }
-            specular_part = u_material.specular.rgb * specular;
+            specular_part = specular_colour() * specular;
             reflected += specular_part;
         }
         var intensity = vec3f(fatt);

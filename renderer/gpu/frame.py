@@ -418,7 +418,8 @@ class Renderer:
         eye-relative (``_origin`` is then the eye, so the Camera block's eye is exactly the origin)."""
         if not self.skip_terms:
             return {}
-        return {**specialize.frame_constants(scene), "EYE_AT_ORIGIN": float(self.camera_relative)}
+        constants = {**specialize.frame_constants(scene), **specialize.frame_reads(scene)}
+        return {**constants, "EYE_AT_ORIGIN": float(self.camera_relative)}
 
     def _write_frame(self, scene: Scene, clip_from_rel: np.ndarray, stats: FrameStats, slot) -> None:
         origin = self._origin(scene)
@@ -517,20 +518,26 @@ class Renderer:
         return out
 
     def _constants_of(self, material) -> dict:
-        """``specialize.node_constants`` of the material, interned; looked up by the values they are made
-        of where those are hashable (tuples, as the loaders give), so copies in one material cost one."""
+        """``specialize.node_constants`` and ``node_reads`` of the material, interned; looked up by the values
+        they are made of where those are hashable (tuples, as the loaders give), so copies cost one."""
         if not self.skip_terms:
             return self._interned({})
         try:
-            values = (material.emissive, material.specular, material.shininess)
+            values = (material.emissive, material.specular, material.shininess, material.ambient)
             return self._material_constants[values]
         except TypeError:  # a list or an array given for a colour: worked out each time
-            return self._interned(specialize.node_constants(material))
+            return self._interned(self._material_constants_of(material))
         except KeyError:
             if len(self._material_constants) >= 4096:  # a long run of ever new colours: start again
                 self._material_constants.clear()
-            constants = self._material_constants[values] = self._interned(specialize.node_constants(material))
+            constants = self._material_constants[values] = self._interned(
+                self._material_constants_of(material)
+            )
             return constants
+
+    @staticmethod
+    def _material_constants_of(material) -> dict:
+        return {**specialize.node_constants(material), **specialize.node_reads(material)}
 
     def _interned(self, constants: dict) -> dict:
         """One shared dict per set of constant values (100,000 nodes hold a handful, not 100,000)."""

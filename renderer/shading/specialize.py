@@ -42,6 +42,24 @@ def node_constants(material: Material) -> dict[str, float]:
     }
 
 
+def frame_reads(scene: Scene) -> dict[str, float]:
+    """Uniform components the fragment stage need not read, exactly (on llvmpipe each one it reads is a
+    per-lane gather: docs/floor-vs-moderngl.md): Ia grey, so one component stands for three. Native
+    pipelines only: the web page's constants are frame_constants' and node_constants' alone."""
+    ia = tuple(scene.ambient)
+    return {"GREY_AMBIENT": float(ia[0] == ia[1] == ia[2])}
+
+
+def node_reads(material: Material) -> dict[str, float]:
+    """The same for a node: ka exactly (1, 1, 1), so Ia·ka is Ia (x·1 = x, bit for bit) and ka is not
+    read; ks grey, so one component stands for three."""
+    ks = tuple(material.specular)
+    return {
+        "UNIT_AMBIENT": float(all(c == 1.0 for c in material.ambient)),
+        "GREY_SPECULAR": float(ks[0] == ks[1] == ks[2]),
+    }
+
+
 # Between these lengths |v|² of a float32 vector is a normal float (1e-30 … 1e30, far inside 1.2e-38 …
 # 3.4e38), so v · inverseSqrt(|v|²) is exact to float32 rounding; the margin of 1e4 on each side takes up
 # how far float32 positions and their interpolation may be from the float64 bounds worked out here.
