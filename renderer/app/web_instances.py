@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 
 from renderer.gpu.instances import MIN_INSTANCES, batched
+from renderer.scene import transforms
 from renderer.scene.materials import ShadingModel
 from renderer.scene.meshes import Mesh
 from renderer.shading import uniforms
@@ -56,16 +57,14 @@ def _blocks(members: list[int], drawables, entries: list[dict], meshes: list[Mes
     per-node blocks, and each member's bounding sphere of the mesh that step draws (the members share
     it), placed from stacked matrices as frame.py's ``_node_memos`` places a first frame's copies."""
     worlds = np.stack([drawables[i][1] for i in members])
-    linear = worlds[:, :3, :3]
-    stretch = np.linalg.norm(linear, ord=2, axis=(1, 2))  # the largest stretch of each member
     materials = [drawables[i][0].material for i in members]
     blocks: list[str] = []
     of_step = []
     for step in range(steps):
         centre, radius = meshes[entries[members[0]]["meshes"][step]].bounding_sphere
-        centres = np.broadcast_to(np.asarray(centre, dtype=np.float64), (len(members), 1, 3))
-        where = np.matmul(centres, linear.transpose(0, 2, 1))[:, 0] + worlds[:, :3, 3]
-        packed = uniforms.pack_instances(worlds, materials, members, where, radius * stretch)
+        centres = np.broadcast_to(np.asarray(centre, dtype=np.float64), (len(members), 3))
+        where, radii = transforms.place_spheres(worlds, centres, radius)
+        packed = uniforms.pack_instances(worlds, materials, members, where, radii)
         text = _b64(packed)
         if text not in blocks:
             blocks.append(text)

@@ -452,14 +452,14 @@ class Renderer:
             or memo.index != index
             or memo.content is not content
         ):
-            centre, radius = node.mesh.bounding_sphere
+            centre, radius = transforms.place_sphere(world, *node.mesh.bounding_sphere)
             memo = _NodeMemo(
                 content=content,
                 world=world,
                 material=material,
                 index=index,
-                centre=transforms.transform_points(world, centre[None])[0],
-                radius=radius * float(np.linalg.norm(world[:3, :3], ord=2)),  # the largest stretch
+                centre=centre,
+                radius=radius,
                 culling=specialize.culling(True, world),  # (back, the winding a mirror may flip)
                 constants=self._constants_of(node.material),
                 vertex_constants=self._interned(
@@ -495,9 +495,8 @@ class Renderer:
         worlds = np.stack([drawables[i][1] for i in due])
         linear = worlds[:, :3, :3]
         spheres = [drawables[i][0].mesh.bounding_sphere for i in due]
-        centres = np.stack([c for c, _ in spheres])[:, None, :]
-        where = np.matmul(centres, linear.transpose(0, 2, 1))[:, 0] + worlds[:, :3, 3]
-        radii = np.array([r for _, r in spheres]) * np.linalg.norm(linear, ord=2, axis=(1, 2))
+        centres = np.stack([c for c, _ in spheres])
+        where, radii = transforms.place_spheres(worlds, centres, np.array([r for _, r in spheres]))
         upright = (np.linalg.det(linear) > 0).tolist()  # a mirror (det < 0) flips the winding
         flags = specialize.reach_flags(frame.reach, where, radii) if frame.reach is not None else None
         vertex = [{}] * len(due)

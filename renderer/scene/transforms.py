@@ -122,6 +122,20 @@ def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ m[:3, :3].T + m[:3, 3]
 
 
+def place_sphere(world: np.ndarray, centre: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """A model-space bounding sphere placed by ``world``: the centre transformed, the radius times the
+    largest stretch (the sphere the cull test uses, natively and on the web page)."""
+    return transform_points(world, centre[None])[0], radius * float(np.linalg.norm(world[:3, :3], ord=2))
+
+
+def place_spheres(worlds: np.ndarray, centres: np.ndarray, radii) -> tuple[np.ndarray, np.ndarray]:
+    """``place_sphere`` for (n, 4, 4) stacked matrices and (n, 3) centres: NumPy works them out with the
+    same BLAS and LAPACK call per matrix as one at a time, so the same bits (test_many_nodes_load)."""
+    linear = worlds[:, :3, :3]
+    where = np.matmul(np.asarray(centres)[:, None, :], linear.transpose(0, 2, 1))[:, 0] + worlds[:, :3, 3]
+    return where, radii * np.linalg.norm(linear, ord=2, axis=(1, 2))
+
+
 def orthographic_reversed_z(height: float, aspect: float, near: float, far: float) -> np.ndarray:
     """``clip_from_view`` of a parallel projection whose view is ``height`` world units tall: view z = −near
     maps to depth 1, z = −far to depth 0 (as the perspective one); w stays 1."""
