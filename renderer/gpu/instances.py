@@ -132,6 +132,7 @@ class InstanceGroups:
         return group
 
     def _write(self, buffer, offset: int, data: np.ndarray, stats) -> None:
+        """A queue write of ``data`` (none where it is empty), counted in the frame's stats."""
         if len(data):
             self.device.queue.write_buffer(buffer, offset, data.tobytes())
             stats.uniform_bytes += data.nbytes
@@ -217,9 +218,7 @@ class InstanceGroups:
                 camera_relative,
             )
             group.memos[first : last + 1] = [p.memo for p in run_of]
-            self.device.queue.write_buffer(group.blocks, first * INSTANCE_BYTES, data.tobytes())
-            stats.uniform_bytes += data.nbytes
-            stats.uniform_writes += 1
+            self._write(group.blocks, first * INSTANCE_BYTES, data, stats)
             if group.packed is not None:
                 group.packed[first : last + 1] = instance_attributes.pack(data)
             group.materials[first : last + 1] = _material_bytes(data)
@@ -233,9 +232,7 @@ class InstanceGroups:
         shared = bool((rows == rows[0]).all())
         if shared and rows[0].tobytes() != group.shared_bytes:
             group.shared_bytes = rows[0].tobytes()
-            self.device.queue.write_buffer(group.material, 0, group.shared_bytes)
-            stats.uniform_bytes += MATERIAL_BYTES
-            stats.uniform_writes += 1
+            self._write(group.material, 0, rows[0], stats)
         changed, group.shared = shared != group.shared, shared
         return changed
 
@@ -250,10 +247,8 @@ class InstanceGroups:
             data = np.empty(1, dtype=uniforms.INSTANCE.dtype)
             sphere = (p.memo.centre, p.memo.radius)
             data[0] = uniforms.pack_instance(p.world, p.node.material, p.index, sphere, camera_relative)
-            self.device.queue.write_buffer(group.blocks, position * INSTANCE_BYTES, data.tobytes())
+            self._write(group.blocks, position * INSTANCE_BYTES, data, stats)
             group.memos[position] = p.memo
-            stats.uniform_bytes += data.nbytes
-            stats.uniform_writes += 1
             if group.packed is not None:  # culled on the CPU: its attributes where it is drawn too
                 group.packed[position] = instance_attributes.pack(data)[0]
                 k = int(np.searchsorted(group.visible, position))
