@@ -219,11 +219,10 @@ class ShaderVariant:
         instance attributes, the packed attributes of each drawn instance (locations after the mesh's)."""
         buffers = [self.vertex_layout.buffer_layout]
         if self.attributes:
-            first = len(self.vertex_layout.attributes)
             struct = instance_attributes.STRUCT
             attributes = [
-                {"shader_location": first + i, "offset": struct.offsets[f.name], "format": "float32x4"}
-                for i, f in enumerate(struct.fields)
+                {"shader_location": at, "offset": struct.offsets[f.name], "format": "float32x4"}
+                for at, f in self._instance_locations()
             ]
             buffers.append({"array_stride": struct.size, "step_mode": "instance", "attributes": attributes})
         return buffers
@@ -233,13 +232,17 @@ class ShaderVariant:
         text = self.vertex_layout.wgsl()
         if not self.attributes:
             return text
-        first = len(self.vertex_layout.attributes)
-        fields = instance_attributes.STRUCT.fields
         extra = "".join(
-            f"    @location({first + i}) {instance_attributes.PREFIX}{f.name}: vec4f,\n"
-            for i, f in enumerate(fields)
+            f"    @location({at}) {instance_attributes.PREFIX}{f.name}: vec4f,\n"
+            for at, f in self._instance_locations()
         )
         return text.removesuffix("}\n") + extra + "}\n"
+
+    def _instance_locations(self) -> list[tuple[int, object]]:
+        """(shader location, field) of each instance attribute: after the mesh's, so the WGSL struct and
+        the wgpu buffer layout number them alike."""
+        first = len(self.vertex_layout.attributes)
+        return [(first + i, f) for i, f in enumerate(instance_attributes.STRUCT.fields)]
 
     @property
     def entry_points(self) -> tuple[str, str]:
