@@ -43,6 +43,7 @@ import io
 import os
 import signal
 import stat
+import sys
 import tempfile
 import threading
 from collections.abc import Callable
@@ -257,8 +258,6 @@ RESEND_S = 0.02  # a signal deferred out of a callback is sent again this much l
 
 
 def _callback_sources() -> list[str]:
-    import sys
-
     found = []
     for name in NATIVE_CALLBACK_MODULES:
         module = sys.modules.get(name)  # never imported here: not loaded means no callback of it can run
@@ -290,6 +289,11 @@ def _send_again(signum: int) -> None:
         if _signals.pending != signum or _signals.holding:
             return  # raised meanwhile (a hold ended, the block ended), or a hold will send it
         _signals.pending = None
+    _send_to_main(signum)
+
+
+def _send_to_main(signum: int) -> None:
+    """The signal again, to the main thread: Python runs its handlers there only."""
     signal.pthread_kill(threading.main_thread().ident, signum)
 
 
@@ -392,7 +396,7 @@ def holding_signals():
             if threading.current_thread() is threading.main_thread():
                 _raise_for(signum)
             else:
-                signal.pthread_kill(threading.main_thread().ident, signum)
+                _send_to_main(signum)
 
 
 # --- writing ------------------------------------------------------------------------------------------
@@ -451,8 +455,6 @@ class _FdFile:
 def _write_direct(path: str, content: Content) -> None:
     fd = _fd_of(path)
     if fd is not None:
-        import sys
-
         for stream in (sys.stdout, sys.stderr):  # text already printed goes first
             with suppress(OSError, ValueError):
                 stream.flush()
