@@ -88,6 +88,9 @@ def get_device():
 
 
 def _request_device():
+    from renderer.gpu.heap import keep_heap
+
+    keep_heap()  # before the driver's first allocations
     _quiet_wsi()
     _vulkan_only()
     import wgpu

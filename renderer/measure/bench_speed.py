@@ -70,8 +70,9 @@ class ShadeSide:
 
     def info(self) -> str:
         from renderer.gpu.device import adapter_summary
+        from renderer.gpu.heap import describe
 
-        return f"shade, {adapter_summary()}"
+        return f"shade, {adapter_summary()}; C heap {describe()}"
 
     def setup(self, spec: dict) -> None:
         from renderer.gpu.offscreen import Offscreen

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from renderer.gpu import heap
 from renderer.io.image_io import PNG_WORKERS
 from renderer.measure import workload
 from renderer.measure.bench_speed import PEERS, PeerProcess, workload_scene
@@ -225,8 +226,8 @@ def run(
     fps = {name: [views / s for s in values] for name, values in seconds.items()}
     cpu_ms = {name: [1e3 * c / views for c in values] for name, values in cpu.items()}
     return {"spec": spec, "views": views, "rounds": rounds, "fps": fps, "cpu_ms": cpu_ms, "peer": info,
-            "same_picture": same, "api_files_identical": api_files, "pairs": pairs(fps),
-            "thread_cpu_ms": roles}  # fmt: skip
+            "heap": heap.describe(), "same_picture": same, "api_files_identical": api_files,
+            "pairs": pairs(fps), "thread_cpu_ms": roles}  # fmt: skip
 
 
 def pairs(fps: dict) -> list[dict]:
@@ -361,6 +362,7 @@ def format_views(result: dict) -> list[str]:
         f"{views} views of the {tris:,}-triangle Phong sphere at {w}x{h}, {result['rounds']} rounds in "
         "random order (each side's own clock; the machine may be shared: ratios, not absolute rates)",
         f"peer: {result['peer']}",
+        f"shade: C heap {result.get('heap', 'not recorded')}",
         "",
         f"{'side':42s} {'frames/s':>9s} {'CPU ms/frame':>13s}  frames/s per round",
     ]

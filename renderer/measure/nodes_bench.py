@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from renderer.gpu import heap
 from renderer.scene.camera import Camera
 from renderer.scene.lights import PointLight
 from renderer.scene.materials import Material, ShadingModel
@@ -124,6 +125,7 @@ def run(
     case's shade frames followed by each peer's loop and instanced draw."""
     all_cases = cases(counts, offscreen, size)
     sides, lines = start_peers(peers, progress)
+    lines.insert(0, f"shade side: C heap {heap.describe()}")  # its device exists: the heap is set
     for case in all_cases:
         stats, case.image = case.frame()  # first frame: pipelines, upload, uniforms
         case.lit = int((case.image[..., :3].max(axis=2) > 0).sum())

@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from renderer.gpu import heap
+
 WARMUP = 3
 
 
@@ -58,7 +60,7 @@ def timed_frames(frame, frames: int, state: dict) -> tuple[list[float], list[flo
 def handle(side, msg: dict, state: dict) -> dict:
     op = msg["op"]
     if op == "info":
-        return {"renderer": side.info()}
+        return {"renderer": f"{side.info()}; C heap {heap.describe()}"}
     if op == "setup":
         side.setup(msg["spec"])
         for _ in range(WARMUP):
@@ -89,6 +91,7 @@ COLD = {"mesh": "icosphere", "subdivisions": 3, "model": "phong", "size": [512, 
 
 def main(make_side) -> None:
     """A peer module's entry point: the serve loop, or ``cold OUT.png``."""
+    heap.keep_heap()  # the heap shade keeps (renderer/gpu/heap.py): every side runs on the same one
     if sys.argv[1:2] == ["cold"]:
         from renderer.io.image_io import save_png_8bit
 

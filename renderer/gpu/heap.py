@@ -1,0 +1,92 @@
+"""Keep the C heap between frames: glibc's malloc is told not to hand freed memory back to the kernel
+after every frame, so a frame's large driver buffers are reused instead of faulted in again.
+
+Why: lavapipe's queue thread (the vertex stage and binning) mallocs and frees tens of MiB a frame in a
+scene of many nodes. With glibc's defaults the freed top of the heap is trimmed (returned to the
+kernel) and the next frame touches it again page by page: 2,000 minor page faults a frame at 1,000
+80-triangle nodes, 15,000 at 10,000 — a quarter to a third of the frame in the kernel (``getrusage``
+minflt and system time; docs/nodes.md, "The C heap"). glibc raises its thresholds by itself only after
+freeing a large mmapped block, so the same renderer ran fast or slow depending on what the process had
+allocated before. Two settings fix that for the whole process:
+
+- ``M_TRIM_THRESHOLD`` 256 MiB: free memory at the top of a heap is kept up to that much;
+- ``M_MMAP_THRESHOLD`` 32 MiB (the ceiling glibc's own dynamic threshold reaches): blocks below it come
+  from the heap, so they are reused, not mapped and unmapped each frame (setting either option switches
+  glibc's dynamic adjustment off, so both are set).
+
+The cost is memory kept for reuse: the resident size stays at its peak instead of falling back between
+frames (+1 MiB at 1,000 nodes, +31 MiB at 10,000, measured). Left alone: anything but glibc; a process
+whose environment already sets a glibc malloc option (``MALLOC_*_`` or ``GLIBC_TUNABLES``: the user chose);
+``SHADE_HEAP=system`` (glibc's defaults kept). Applied once, when shade makes its device, and by each
+side of a benchmark in its own process alike (renderer/measure/serve.py), so peers run on the same heap.
+"""
+
+import ctypes
+import ctypes.util
+import os
+import platform
+
+from renderer.errors import ShadeError
+
+# glibc's mallopt() parameter numbers (malloc.h).
+M_TRIM_THRESHOLD = -1
+M_MMAP_THRESHOLD = -3
+SETTINGS = ((M_TRIM_THRESHOLD, 256 << 20), (M_MMAP_THRESHOLD, 32 << 20))
+# Environment variables by which a user sets glibc's malloc options themselves.
+USER_SETTINGS = (
+    "MALLOC_TRIM_THRESHOLD_",
+    "MALLOC_MMAP_THRESHOLD_",
+    "MALLOC_TOP_PAD_",
+    "MALLOC_MMAP_MAX_",
+    "MALLOC_ARENA_MAX",
+)
+OPT_OUT = "SHADE_HEAP"
+
+_state = {"done": False, "how": "not applied yet"}
+
+
+def keep_heap(environ: dict | None = None) -> str:
+    """Apply the settings once per process (later calls return the first answer): a line saying what
+    was done — "kept (…)", or why it was left alone."""
+    if not _state["done"]:
+        _state["how"] = _apply(os.environ if environ is None else environ)
+        _state["done"] = True
+    return _state["how"]
+
+
+def describe() -> str:
+    """What this process's heap does, for a benchmark's header."""
+    return _state["how"]
+
+
+def _apply(environ) -> str:
+    reason = left_alone_because(environ, platform.libc_ver()[0])
+    if reason:
+        return f"glibc's defaults ({reason})"
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return "glibc's defaults (no mallopt in this C library)"
+    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+    refused = [str(param) for param, value in SETTINGS if mallopt(param, value) != 1]
+    if refused:
+        return f"partly kept (mallopt refused parameter {', '.join(refused)})"
+    return "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
+
+
+def left_alone_because(environ, libc_name: str) -> str | None:
+    """Why the heap is left as glibc sets it, or None where shade sets it."""
+    choice = environ.get(OPT_OUT, "keep").strip().lower()
+    if choice not in ("keep", "system"):
+        raise ShadeError(f"{OPT_OUT}={environ[OPT_OUT]!r}: expected 'keep' (the default) or 'system'")
+    if choice == "system":
+        return f"{OPT_OUT}=system"
+    if libc_name != "glibc":
+        return f"not glibc: {libc_name or 'unknown C library'}"
+    chosen = [name for name in USER_SETTINGS if name in environ]
+    if "glibc.malloc." in environ.get("GLIBC_TUNABLES", ""):
+        chosen.append("GLIBC_TUNABLES")
+    if chosen:
+        return f"set by the environment: {', '.join(chosen)}"
+    return None

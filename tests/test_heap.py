@@ -1,0 +1,108 @@
+"""The C heap shade keeps between frames (renderer/gpu/heap.py): the rules without a GPU, and in child
+processes (mallopt is process-wide and cannot be undone) what the setting does to a frame's worth of
+allocations freed and made again, that making the device applies it, and that a user's own choice wins."""
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from renderer.errors import ShadeError
+from renderer.gpu.heap import left_alone_because
+
+GLIBC = "glibc"
+
+
+def test_the_rules():
+    assert left_alone_because({}, GLIBC) is None
+    assert left_alone_because({"SHADE_HEAP": "keep"}, GLIBC) is None
+    assert left_alone_because({"SHADE_HEAP": " System "}, GLIBC) == "SHADE_HEAP=system"
+    assert left_alone_because({}, "") == "not glibc: unknown C library"
+    assert left_alone_because({}, "musl") == "not glibc: musl"
+    assert "MALLOC_ARENA_MAX" in left_alone_because({"MALLOC_ARENA_MAX": "2"}, GLIBC)
+    assert "MALLOC_TRIM_THRESHOLD_" in left_alone_because({"MALLOC_TRIM_THRESHOLD_": "0"}, GLIBC)
+    tunables = {"GLIBC_TUNABLES": "glibc.malloc.trim_threshold=1"}
+    assert "GLIBC_TUNABLES" in left_alone_because(tunables, GLIBC)
+    assert left_alone_because({"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX"}, GLIBC) is None
+
+
+def test_an_unknown_choice_is_refused_by_name():
+    with pytest.raises(ShadeError, match=r"SHADE_HEAP='fast': expected 'keep' \(the default\) or 'system'"):
+        left_alone_because({"SHADE_HEAP": "fast"}, GLIBC)
+
+
+# A "frame": 400 blocks of 100 kB (below every mmap threshold) and 16 of 4 MiB made, written and freed;
+# the minor page faults of five such frames after a first one, per frame.
+FRAMES = """
+import ctypes, resource
+libc = ctypes.CDLL("libc.so.6")
+libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+libc.free.argtypes = [ctypes.c_void_p]
+def frame():
+    blocks = [(libc.malloc(s), s) for s in [100_000] * 400 + [4 << 20] * 16]
+    for p, s in blocks:
+        ctypes.memset(p, 1, s)
+    for p, _ in blocks:
+        libc.free(p)
+frame()
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(5):
+    frame()
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
+"""
+PAGES = (400 * 100_000 + 16 * (4 << 20)) // 4096  # a frame's pages: 26,149
+
+
+def child(code: str, **env: str) -> list[str]:
+    import os
+
+    environ = {k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "SHADE_HEAP"))}
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**environ, **env},
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout.split("\n")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_a_kept_heap_faults_nothing_in_again_where_glibc_faults_every_page():
+    apply = "from renderer.gpu.heap import keep_heap\nprint(keep_heap())\n"
+    how, kept, _ = child(apply + FRAMES)
+    assert how == "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
+    assert float(kept) < 0.01 * PAGES
+    how, system, _ = child(apply + FRAMES, SHADE_HEAP="system")
+    assert how == "glibc's defaults (SHADE_HEAP=system)"
+    assert float(system) > 0.5 * PAGES  # the control: glibc's defaults give the pages back every frame
+
+
+def test_making_the_device_keeps_the_heap_unless_the_user_chose():
+    code = """
+    from renderer.gpu import heap
+    from renderer.gpu.device import get_device
+    get_device()
+    print(heap.describe())
+    """
+    assert child(code)[0] == "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
+    chosen = child(code, MALLOC_ARENA_MAX="2")[0]
+    assert chosen == "glibc's defaults (set by the environment: MALLOC_ARENA_MAX)"
+
+
+def test_an_unknown_choice_ends_a_render_with_one_line(tmp_path):
+    import os
+
+    out = tmp_path / "x.png"
+    done = subprocess.run(
+        [sys.executable, "-m", "renderer", "render", "--size", "8x8", "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "SHADE_HEAP": "fast"},
+    )
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.strip() == "shade: error: SHADE_HEAP='fast': expected 'keep' (the default) or 'system'"
+    assert not out.exists()
