@@ -106,3 +106,44 @@ def test_an_unknown_choice_ends_a_render_with_one_line(tmp_path):
     assert done.returncode == 1, done.stderr
     assert done.stderr.strip() == "shade: error: SHADE_HEAP='fast': expected 'keep' (the default) or 'system'"
     assert not out.exists()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_give_back_returns_what_one_off_work_freed():
+    code = """
+    import ctypes
+    from renderer.gpu import heap
+    heap.keep_heap()
+    libc = ctypes.CDLL("libc.so.6")
+    libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    def rss():
+        return int(next(l for l in open("/proc/self/status") if l.startswith("VmRSS")).split()[1]) >> 10
+    start = rss()
+    blocks = [libc.malloc(2048) for _ in range(60_000)]  # 120 MiB of small blocks, written
+    for p in blocks:
+        ctypes.memset(p, 1, 2048)
+    for p in blocks:
+        libc.free(p)
+    kept = rss()
+    heap.give_back()
+    print(kept - start, rss() - start)
+    """
+    kept, after = map(int, child(code)[0].split())
+    assert kept > 100  # MiB: freed, but kept for reuse
+    assert after < 20  # given back
+
+
+def test_a_collection_of_many_nodes_gives_the_heap_back(monkeypatch):
+    from renderer.gpu import frame, heap
+    from renderer.measure.nodes_bench import _Case
+
+    calls = []
+    monkeypatch.setattr(heap, "give_back", lambda: calls.append(1))
+    monkeypatch.setattr(frame, "GIVE_BACK_AFTER", 9)
+    small, large = _Case("8", 8, 0, (16, 16)), _Case("9", 9, 0, (16, 16))
+    small.frame()
+    assert calls == []
+    large.frame()
+    large.frame()  # static: nothing collected again
+    assert calls == [1]

@@ -14,6 +14,7 @@ import numpy as np
 import wgpu
 
 from renderer.errors import ShadeError
+from renderer.gpu import heap
 from renderer.gpu.bundles import Bundles, record_draws
 from renderer.gpu.changes import Collected, Entry, affected
 from renderer.gpu.cull import Culling
@@ -34,6 +35,9 @@ from renderer.shading import specialize, uniforms
 from renderer.shading.variants import ShaderVariant, VertexLayout, instanced_variant, variant
 
 # What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
+# A collection of this many nodes or more gives the heap's free memory back after it (renderer/gpu/heap.py):
+# its one-off blocks (~1.6 KiB a node at 100,000) would stay resident; below it they are not worth a trim.
+GIVE_BACK_AFTER = 10_000
 WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
 
 
@@ -690,6 +694,8 @@ class Renderer:
             frame, entries = self._collect_all(
                 scene, target, model, interpolation, viewport, wireframe, stats, slot
             )
+        if len(entries) >= GIVE_BACK_AFTER:
+            heap.give_back()  # the blocks a collection of many nodes freed are not kept resident
         done = FrameStats(**{name: getattr(stats, name) for name in _REUSED_STATS})
         collected = Collected(
             weakref.ref(scene), versions.now(), key, self._writes, frame, done, entries,

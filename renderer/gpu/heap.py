@@ -54,6 +54,15 @@ def keep_heap(environ: dict | None = None) -> str:
     return _state["how"]
 
 
+def give_back() -> None:
+    """Return the heap's free memory to the kernel now (``malloc_trim``), where shade keeps the heap:
+    after one-off work of many small blocks (a first frame of 100,000 nodes frees ~160 MiB of them),
+    which the frames that follow would otherwise keep resident. Frames then grow back their own
+    working set once."""
+    if _state["how"].startswith("kept"):
+        _libc().malloc_trim(0)
+
+
 def describe() -> str:
     """What this process's heap does, for a benchmark's header."""
     return _state["how"]
@@ -64,8 +73,7 @@ def _apply(environ) -> str:
     if reason:
         return f"glibc's defaults ({reason})"
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
+        mallopt = _libc().mallopt
     except (OSError, AttributeError):
         return "glibc's defaults (no mallopt in this C library)"
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
@@ -73,6 +81,10 @@ def _apply(environ) -> str:
     if refused:
         return f"partly kept (mallopt refused parameter {', '.join(refused)})"
     return "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
+
+
+def _libc():
+    return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
 
 
 def left_alone_because(environ, libc_name: str) -> str | None:
