@@ -65,6 +65,10 @@ class _Case:
         self.peer_cpu: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
         # Per round, shade's median over the peer's (wall, CPU): the paired ratios.
         self.ratios: dict[str, list[tuple[float, float]]] = {column: [] for column, _, _ in COLUMNS}
+        # Per round, each side's (wall, CPU) medians: pairs this case with another of the same round.
+        self.rounds: dict[str, list[tuple[float, float]]] = {
+            column: [] for column in ("shade", *self.peer_times)
+        }
 
     def frame(self):
         stats = self.renderer.render(self.scene, self.target.target, model=ShadingModel.PHONG)
@@ -84,11 +88,26 @@ PEERS = {
 COLUMNS = [(f"{name} {mode}", name, mode) for name in PEERS for mode in ("loop", "instanced")]
 
 
+OFFSCREEN, ALONE = "1,000 visible + 9,000 off-screen", "1,000 visible"
+
+
 def cases(counts: list[int], offscreen: bool, size: tuple[int, int]) -> list[_Case]:
     made = [_Case(f"{n:,} visible", n, 0, size) for n in counts]
     if offscreen:
-        made.append(_Case("1,000 visible + 9,000 off-screen", 1000, 9000, size))
+        made.append(_Case(OFFSCREEN, 1000, 9000, size))
     return made
+
+
+def _timed_order(all_cases: list[_Case]) -> list[_Case]:
+    """The order each round times the cases in: the table's, except that the off-screen case comes
+    straight after the 1,000 visible alone, so that the two its ratio pairs run seconds apart, not a
+    10,000-node case (and its peers) apart, on a machine whose load changes meanwhile."""
+    order = [c for c in all_cases if c.label != OFFSCREEN]
+    for i, c in enumerate(order):
+        if c.label == ALONE:
+            order[i + 1 : i + 1] = [c for c in all_cases if c.label == OFFSCREEN]
+            return order
+    return all_cases
 
 
 def start_peers(peers: list[str], progress) -> tuple[dict, list[str]]:
@@ -131,7 +150,7 @@ def run(
         case.lit = int((case.image[..., :3].max(axis=2) > 0).sum())
     try:
         for r in range(rounds):
-            for case in all_cases:
+            for case in _timed_order(all_cases):
                 progress(f"round {r + 1}/{rounds}: {case.label}")
                 wall, cpu = [], []
                 for _ in range(frames):
@@ -141,6 +160,7 @@ def run(
                     cpu.append(time.process_time() - c)
                 case.times += wall
                 case.cpu += cpu
+                case.rounds["shade"].append((float(np.median(wall)), float(np.median(cpu))))
                 case.last = stats
                 for column, name, mode in COLUMNS:
                     if name in sides:
@@ -148,6 +168,7 @@ def run(
                         peer_wall, peer_cpu = ([1e-3 * t for t in ms] for ms in sides[name].times(frames))
                         case.peer_times[column] += peer_wall
                         case.peer_cpu[column] += peer_cpu
+                        case.rounds[column].append((float(np.median(peer_wall)), float(np.median(peer_cpu))))
                         case.ratios[column].append(
                             (np.median(wall) / np.median(peer_wall), np.median(cpu) / np.median(peer_cpu))
                         )
@@ -173,6 +194,7 @@ def _row(case: _Case, sides: dict) -> dict:
         "culled": culled,
         "uniform_writes": last.uniform_writes,
         "lit_pixels": case.lit,
+        "rounds": case.rounds["shade"],
         "peers": {},
     }
     for column, name, mode in COLUMNS:
@@ -191,6 +213,7 @@ def _row(case: _Case, sides: dict) -> dict:
             "paired_cpu": float(np.median(paired[:, 1])),
             "lit": lit,
             "diff": diff,
+            "rounds": case.rounds[column],
         }
     return row
 
@@ -228,13 +251,8 @@ def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: in
         # "in view": the table's rows are the lines that say "visible"
         lines.append(f"{r['label'].replace('visible', 'in view'):>34}  " + "; ".join(parts))
     by = {r["label"]: r for r in rows}
-    if "1,000 visible" in by and "1,000 visible + 9,000 off-screen" in by:
-        off, alone = by["1,000 visible + 9,000 off-screen"], by["1,000 visible"]
-        ratios = [f"shade {off['median_ms'] / alone['median_ms']:.2f}x"]
-        ratios += [f"{c} {off['peers'][c]['ms'] / alone['peers'][c]['ms']:.2f}x" for c in columns]
-        lines.append(
-            f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {', '.join(ratios)}"
-        )
+    if ALONE in by and OFFSCREEN in by:
+        lines += _offscreen_lines(by[OFFSCREEN], by[ALONE], columns)
     for c in columns:
         worst = max(rows, key=lambda r: r["peers"][c]["diff"])
         same = all(r["peers"][c]["lit"] == r["lit_pixels"] for r in rows)
@@ -243,6 +261,26 @@ def format_rows(rows: list[dict], size: tuple[int, int], rounds: int, frames: in
             f"mean 8-bit difference from shade's image at most {worst['peers'][c]['diff']:.2f} levels"
         )
     return lines
+
+
+def paired(off: list[tuple[float, float]], alone: list[tuple[float, float]]) -> tuple[float, float]:
+    """The medians over the rounds of one case's round medians over another's of the same round, wall
+    and CPU: what the two differ by, with the load each round ran under common to both."""
+    ratios = np.asarray(off) / np.asarray(alone)
+    return float(np.median(ratios[:, 0])), float(np.median(ratios[:, 1]))
+
+
+def _offscreen_lines(off: dict, alone: dict, columns: list[str]) -> list[str]:
+    """The off-screen case over the visible alone: the ratio of the medians, and the per-round pairs."""
+    ratios = [f"shade {off['median_ms'] / alone['median_ms']:.2f}x"]
+    ratios += [f"{c} {off['peers'][c]['ms'] / alone['peers'][c]['ms']:.2f}x" for c in columns]
+    pairs = [("shade", off["rounds"], alone["rounds"])]
+    pairs += [(c, off["peers"][c]["rounds"], alone["peers"][c]["rounds"]) for c in columns]
+    each = ", ".join(f"{name} {' · '.join(f'{x:.2f}' for x in paired(a, b))}" for name, a, b in pairs)
+    return [
+        f"10,000 nodes, 90 % off-screen / the 1,000 visible alone, same camera: {', '.join(ratios)}",
+        f"  the same, medians of the per-round paired ratios (timed one after the other), wall · CPU: {each}",
+    ]
 
 
 def profile_static(n: int, size: tuple[int, int], frames: int) -> dict:
