@@ -8,6 +8,7 @@ import pytest
 from PIL import Image
 
 from renderer.errors import ShadeError
+from renderer.gpu.offscreen import non_finite_pixels
 from renderer.gpu.offscreen_render import render_array, render_display
 from renderer.io import image_io
 from renderer.io.scene_file import load_default_scene
@@ -85,6 +86,22 @@ def test_non_finite_pixels_are_flagged_not_quietly_written(model):
     np.testing.assert_array_equal(display[..., 3] == 0, nan)
     with pytest.raises(ShadeError, match=r"\d+ non-finite pixels"):
         render_display(scene, SIZE, model=model)
+
+
+def test_non_finite_pixels_counts_every_alpha_below_255():
+    """The count against the plain comparison, for alphas 0, 1, 127, 254 (one step off) among 255s, and
+    for layouts that take the fallback (a strided view, a flipped one)."""
+    rng = np.random.default_rng(2)
+    display = rng.integers(0, 256, (17, 19, 4), dtype=np.uint8)
+    display[..., 3] = 255
+    for k, (y, x) in enumerate([(0, 0), (3, 5), (16, 18), (8, 2)]):
+        display[y, x, 3] = (0, 1, 127, 254)[k]
+    display[2, 2, :3] = 255  # a white pixel with alpha 255 is not counted
+    assert non_finite_pixels(display) == 4
+    assert non_finite_pixels(display[::2]) == int((display[::2, :, 3] != 255).sum())
+    assert non_finite_pixels(display[::-1]) == 4
+    display[..., 3] = 255
+    assert non_finite_pixels(display) == 0
 
 
 def test_each_readback_is_its_own_frame():

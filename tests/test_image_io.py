@@ -1,6 +1,7 @@
 """The display encoding (linear float → sRGB 8-bit) against the textbook formula, and the PNG settings."""
 
 import io
+import zlib
 
 import numpy as np
 import pytest
@@ -52,6 +53,41 @@ def test_encode_png_is_read_back_exactly_by_pillow(shape):
     assert png.mode == {2: "L", 3: "RGB", 4: "RGBA"}[shape[2] if len(shape) == 3 else 2]
     assert png.size == (shape[1], shape[0])
     np.testing.assert_array_equal(np.asarray(png), pixels)
+
+
+def reference_png(pixels: np.ndarray) -> bytes:
+    """A PNG written out plainly from the specification (ISO/IEC 15948): each row a filter byte 0 and its
+    samples, built in pure Python; one zlib stream at shade's level; chunks length, type, data, CRC."""
+    h, w = pixels.shape[:2]
+    c = 1 if pixels.ndim == 2 else pixels.shape[2]
+    raw = b"".join(b"\0" + bytes(pixels[y].reshape(-1).tolist()) for y in range(h))
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return len(data).to_bytes(4, "big") + kind + data + zlib.crc32(kind + data).to_bytes(4, "big")
+
+    ihdr = w.to_bytes(4, "big") + h.to_bytes(4, "big") + bytes([8, {1: 0, 3: 2, 4: 6}[c], 0, 0, 0])
+    idat = zlib.compress(raw, image_io.PNG_COMPRESS_LEVEL)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize("channels", [None, 1, 3, 4, "rgb of rgba", "flipped"])
+def test_encode_png_bytes_equal_the_specification_written_out(channels):
+    """The rows built channel by channel give the bytes of the plain construction, for every layout a
+    caller hands in: grey (2-D and one channel), RGB, RGBA, the RGB view of an RGBA frame (every PNG
+    of turntable and render(views=, out=)), and a view with negative strides."""
+    rng = np.random.default_rng(5)
+    rgba = rng.integers(0, 256, (23, 37, 4), dtype=np.uint8)
+    rgba[4:9] = rgba[4]  # repeated rows, so zlib finds matches as in a rendered frame
+    pixels = {
+        None: rgba[..., 0],
+        1: rgba[..., :1],
+        3: np.ascontiguousarray(rgba[..., :3]),
+        4: rgba,
+        "rgb of rgba": rgba[..., :3],
+        "flipped": rgba[::-1, ::-1, :3],
+    }[channels]
+    want = reference_png(pixels[..., 0] if channels == 1 else pixels)
+    assert image_io.encode_png(pixels) == want
 
 
 def test_encode_png_refuses_what_it_cannot_write():

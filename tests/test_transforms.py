@@ -110,3 +110,40 @@ def test_a_cameras_view_is_worked_out_again_after_any_change():
     camera.eye = camera.target  # the check works it out anew, never from what was kept
     with pytest.raises(ShadeError, match="same point"):
         camera.validate()
+
+
+def _orbit_with_np_cross(camera: Camera, yaw: float, pitch: float) -> tuple:
+    """orbit as it was written with np.cross: the reference its cross3 must equal bit for bit."""
+    import math
+
+    def rotate(v, axis, degrees):
+        a = math.radians(degrees)
+        return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * np.dot(axis, v) * (1 - math.cos(a))
+
+    eye, target = np.asarray(camera.eye, float), np.asarray(camera.target, float)
+    up = np.asarray(camera.up, float) / np.linalg.norm(camera.up)
+    d = rotate(eye - target, up, yaw)
+    r = float(np.linalg.norm(d))
+    elevation = math.degrees(math.asin(max(-1.0, min(1.0, float(np.dot(d, up)) / r))))
+    p = max(-89.0 - elevation, min(89.0 - elevation, pitch))
+    right = np.cross(d, up)
+    if np.linalg.norm(right) > 1e-12:
+        d = rotate(d, right / np.linalg.norm(right), p)
+    return tuple(target + d)
+
+
+def test_orbit_turns_the_eye_as_with_np_cross_bit_for_bit():
+    # A turntable's frames are its orbit's eyes: the same bits, so every frame's PNG stays.
+    from renderer.scene.orbit import orbit
+
+    rng = np.random.default_rng(11)
+    cameras = [
+        Camera(eye=(0.3, 0.4, 3.0)),
+        Camera(eye=(1e5, -2.0, 7.0), target=(1e5, 0.5, 0.0), up=(0.1, 1.0, -0.2)),
+    ]
+    for camera in cameras:
+        for yaw, pitch in [(0.0, 0.0), (360.0 * 17 / 64, 0.0), (-90.0, 30.0), (45.0, 95.0)] + [
+            tuple(x) for x in rng.uniform(-400, 400, (40, 2))
+        ]:
+            got = np.asarray(orbit(camera, yaw, pitch).eye)
+            assert got.tobytes() == np.asarray(_orbit_with_np_cross(camera, yaw, pitch)).tobytes()

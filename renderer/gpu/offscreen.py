@@ -190,4 +190,15 @@ def non_finite_pixels(display: np.ndarray) -> int:
     """How many pixels of a ``read_display`` image had a NaN or infinite colour: display pipelines write
     alpha 0 there (wgsl/lighting.wgsl, FINITE_ALPHA) over a background of alpha 1, so an 8-bit image says
     what the float check of a float image would."""
+    if (
+        display.dtype == np.uint8
+        and display.ndim == 3
+        and display.shape[2] == 4
+        and display.flags.c_contiguous
+    ):
+        # Each pixel as one little-endian uint32, alpha its top byte: alpha < 255 is the word below
+        # 0xFF000000. One contiguous pass (0.02 ms at 256²) instead of a strided one over every fourth
+        # byte (0.08, and 0.3 on a frame just copied out of the readback buffer), the same count.
+        words = display.view("<u4")
+        return int(np.count_nonzero(words < np.uint32(0xFF000000)))
     return int((display[..., 3] != 255).sum())

@@ -101,8 +101,14 @@ def encode_png(pixels: np.ndarray, level: int = PNG_COMPRESS_LEVEL) -> bytes:
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (1, 3, 4):
         raise ValueError(f"expected (H, W[, 3|4]) uint8 pixels, got {pixels.dtype} {pixels.shape}")
     h, w, c = pixels.shape
-    rows = np.zeros((h, 1 + w * c), dtype=np.uint8)  # each row: its filter byte (0), then the pixels
-    rows[:, 1:].reshape(h, w, c)[...] = pixels  # one pass, from a strided view too
+    rows = np.empty((h, 1 + w * c), dtype=np.uint8)  # each row: its filter byte (0), then the pixels
+    rows[:, 0] = 0
+    # One channel at a time: NumPy copies a (H, W, 3) view channel by channel in its innermost loop (3
+    # elements a pixel), six times slower than three plain strided copies: 0.44 against 0.08 ms a 256²
+    # RGB frame from an RGBA one, the same bytes.
+    into = rows[:, 1:].reshape(h, w, c)
+    for k in range(c):
+        into[..., k] = pixels[..., k]
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))

@@ -6,12 +6,14 @@ from dataclasses import replace
 import numpy as np
 
 from renderer.scene.camera import Camera
+from renderer.scene.transforms import cross3
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
-    """Rodrigues' rotation of v about the unit axis."""
+    """Rodrigues' rotation of v about the unit axis (``cross3``: np.cross's float64 operations without its
+    axis handling; a turntable orbits once a frame)."""
     a = math.radians(degrees)
-    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * np.dot(axis, v) * (1 - math.cos(a))
+    return v * math.cos(a) + cross3(axis, v) * math.sin(a) + axis * np.dot(axis, v) * (1 - math.cos(a))
 
 
 def orbit(camera: Camera, yaw_degrees: float, pitch_degrees: float) -> Camera:
@@ -23,7 +25,7 @@ def orbit(camera: Camera, yaw_degrees: float, pitch_degrees: float) -> Camera:
     r = float(np.linalg.norm(d))
     elevation = math.degrees(math.asin(max(-1.0, min(1.0, float(np.dot(d, up)) / r))))
     pitch = max(-89.0 - elevation, min(89.0 - elevation, pitch_degrees))
-    right = np.cross(d, up)
+    right = cross3(d, up)
     if np.linalg.norm(right) > 1e-12:
         d = _rotate(d, right / np.linalg.norm(right), pitch)
     return replace(camera, eye=tuple(target + d))  # projection and intrinsics kept
