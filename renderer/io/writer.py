@@ -150,13 +150,20 @@ def _folder(path: str) -> str:
 def check_output(path) -> Path:
     """Fail now (before long work) if ``path`` cannot be written; returns it as a Path."""
     path = Path(path)
-    if kind_of(path) == "file":
+    _checked_kind(path)
+    return path
+
+
+def _checked_kind(path) -> str:
+    """``check_output``'s checks; returns what ``kind_of`` says the destination is."""
+    kind = kind_of(path)
+    if kind == "file":
         folder = _folder(os.fspath(path))
         if not os.path.isdir(folder):
             raise ShadeError(f"{_short(path)}: output folder {_short(folder)} does not exist")
         if not os.access(folder, os.W_OK):
             raise ShadeError(f"{_short(path)}: output folder {_short(folder)} is not writable")
-    return path
+    return kind
 
 
 def _refuse_input(path, what: str | None) -> None:
@@ -550,6 +557,8 @@ class OutputSet:
             _collecting.reset(token)
 
     def _find(self, path: str) -> _Item | None:
+        if not self._items:  # a set of one (every PNG of a turntable): nothing to stat against
+            return None
         ident = _identity(path)
         for item in self._items:
             if _identity(item.path) == ident:
@@ -558,18 +567,25 @@ class OutputSet:
 
     def claim(self, path, what: str | None = None) -> Path:
         """Reserve ``path`` (``what``: how the user named it, e.g. ``--float-out``) and check it now."""
-        path = check_output(path)
+        self._claim(path, what)
+        return Path(path)
+
+    def _claim(self, path, what: str | None) -> tuple[_Item, bool]:
+        """``claim``; returns the item and whether this call made it (its kind then looked at just now)."""
+        path = Path(path)
+        kind = _checked_kind(path)
         _refuse_input(path, what)
         name = os.fspath(path)
         other = self._find(name)
         if other is not None:
             if other.path == name and other.what == what:
-                return path
+                return other, False
             a = f"{other.what} {_short(other.path)}" if other.what else _short(other.path)
             b = f"{what} {_short(name)}" if what else _short(name)
             raise ShadeError(f"{b} and {a} name the same file: give each output its own name")
-        self._items.append(_Item(name, what, kind_of(name)))
-        return path
+        item = _Item(name, what, kind)
+        self._items.append(item)
+        return item, True
 
     def add(self, path, content: Content, what: str | None = None) -> None:
         """Stage one output. A regular file's content is written (to its temporary) now; a device's at
@@ -577,11 +593,11 @@ class OutputSet:
         device or stdout)."""
         if self._done:
             raise RuntimeError("OutputSet already committed or aborted")
-        self.claim(path, what)
-        item = self._find(os.fspath(path))
+        item, new = self._claim(path, what)
         if item.content is not None or item.tmp is not None:
             raise ShadeError(f"{_short(path)}: written twice")
-        item.kind = kind_of(item.path)  # again: it may have changed since claim()
+        if not new:
+            item.kind = kind_of(item.path)  # again: it may have changed since an earlier claim()
         if item.kind == "direct":
             item.content = content
             return
@@ -596,6 +612,16 @@ class OutputSet:
         _live.add(tmp)
         item.tmp = tmp
         try:
+            if isinstance(content, bytes | bytearray | memoryview):
+                # Bytes straight to the descriptor: a buffered file object around them would cost an
+                # isatty ioctl, an fstat and an lseek a file (every PNG of a turntable comes here).
+                try:
+                    _settle_mode(fd, item.path)
+                    _FdFile(fd).write(content)
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                return
             with os.fdopen(fd, "wb") as f:
                 _settle_mode(f.fileno(), item.path)
                 if not isinstance(content, ByName):
