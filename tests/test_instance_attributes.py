@@ -71,7 +71,8 @@ def test_the_vertex_stage_rebuilds_the_blocks_from_the_packed_attributes():
         assert _evaluate(material, row).tobytes() == block["material"].tobytes()
     # Each packed float is one of the blocks' (no float is converted on the way).
     flat = packed.view(np.float32).reshape(len(packed), -1)
-    assert flat.shape[1] == 40 and np.isin(flat[:, [35, 39]], 0.0).all()  # two lanes unused
+    unused = [4 * i + 3 for i, p in enumerate(instance_attributes.PACKED) if p.w is None]
+    assert flat.shape[1] == 40 and len(unused) == 2 and np.isin(flat[:, unused], 0.0).all()
 
 
 def test_the_gather_writes_what_the_cpu_packs_in_draw_order():

@@ -8,7 +8,13 @@ blocks hold 14 ``vec4f`` (two 4×4 matrices and six vectors) and the mesh up to 
 allows 16 vertex attributes (``maxVertexAttributes``; Chromium's limit too); the vertex stage reads only
 38 floats of them (two 3×3 matrices, the translation's high and low parts, the id, the material's three
 colours and ks with the shininess), so ``PACKED`` puts a 3-vector in each attribute's xyz and a scalar in
-its w: 10 attributes.
+its w: 10 attributes. Which float goes where follows what a vertex stage reads together: where a node's
+linear part is the identity (IDENTITY_LINEAR: a translated copy, as in a TOML grid or the bench's) it
+reads only the translation's two parts and the id, so those are the first two attributes, and the
+matrices and the material each fill attributes of their own. llvmpipe fetches an attribute whole where
+one lane of it is read: with the translation in the w lanes of the six matrix columns (the first
+layout), the bench grid's vertex function took 110 instructions a vertex, with these two 97 (callgrind,
+1,000 nodes; moderngl's ``position + offset`` 88).
 
 From ``PACKED`` come all three places that agree on the layout: the WGSL struct and the function the cull
 pass's gather writes the drawn members' attributes with (``wgsl_source``: ``#include
@@ -38,16 +44,16 @@ class Packed:
 
 
 PACKED = (
-    Packed("linear_0", "model.linear_from_model[0]", "model.translation_high.x"),
-    Packed("linear_1", "model.linear_from_model[1]", "model.translation_high.y"),
-    Packed("linear_2", "model.linear_from_model[2]", "model.translation_high.z"),
-    Packed("normal_0", "model.normal_from_model[0]", "model.translation_low.x"),
-    Packed("normal_1", "model.normal_from_model[1]", "model.translation_low.y"),
-    Packed("normal_2", "model.normal_from_model[2]", "model.translation_low.z"),
-    Packed("emissive", "material.emissive", "model.translation_low.w"),  # w: the id output
-    Packed("ambient", "material.ambient", "material.specular.w"),  # w: the shininess
-    Packed("diffuse", "material.diffuse"),
-    Packed("specular", "material.specular"),
+    Packed("translation_high", "model.translation_high", "model.translation_low.w"),  # w: the id output
+    Packed("translation_low", "model.translation_low", "material.specular.w"),  # w: the shininess
+    Packed("linear_0", "model.linear_from_model[0]", "model.normal_from_model[2].x"),
+    Packed("linear_1", "model.linear_from_model[1]", "model.normal_from_model[2].y"),
+    Packed("linear_2", "model.linear_from_model[2]", "model.normal_from_model[2].z"),
+    Packed("normal_0", "model.normal_from_model[0]"),
+    Packed("normal_1", "model.normal_from_model[1]"),
+    Packed("emissive", "material.emissive", "material.specular.x"),
+    Packed("ambient", "material.ambient", "material.specular.y"),
+    Packed("diffuse", "material.diffuse", "material.specular.z"),
 )
 
 # The components no attribute holds, as pack_model / pack_material write them (affine world matrices);
