@@ -325,7 +325,47 @@ def png_threads(size=(256, 256), views: int = 64, subdivisions: int = 5, rounds:
                     for i, frame in enumerate(frames):
                         pool.write(Path(tmp) / f"{n}-{i:05d}.png", frame)
                 rates[int(n)].append(views / (time.perf_counter() - t))
-    return {"views": views, "size": list(size), "files_per_s": rates}
+        split = png_cpu_split(frames, Path(tmp), rounds)
+    return {"views": views, "size": list(size), "files_per_s": rates, "cpu_ms_a_file": split}
+
+
+def png_cpu_split(frames: list, folder: Path, rounds: int = 5) -> dict[str, float]:
+    """Where one PNG's CPU goes, in this thread alone (medians over ``rounds`` passes over the frames, ms
+    a file): ``encode_png`` whole, the zlib stream alone (the same level, on the same filtered rows),
+    hence the rest of the encoder (rows, chunks, CRCs), and the writer with the encoded bytes (temporary,
+    its fsync, rename, the folder's fsync) with its wall time (the fsyncs wait on the disk)."""
+    import zlib
+
+    from renderer.io import image_io
+
+    pngs = [image_io.encode_png(f[..., :3]) for f in frames]
+    rows = [zlib.decompress(_idat(p)) for p in pngs]  # the encoder's own filtered rows, back from its stream
+    timed: dict[str, list[float]] = {"encode_png": [], "zlib": [], "writer": [], "writer_wall": []}
+    for _ in range(rounds):
+        c = time.thread_time()
+        for f in frames:
+            image_io.encode_png(f[..., :3])
+        timed["encode_png"].append(time.thread_time() - c)
+        c = time.thread_time()
+        for r in rows:
+            zlib.compress(r, image_io.PNG_COMPRESS_LEVEL)
+        timed["zlib"].append(time.thread_time() - c)
+        c, t = time.thread_time(), time.perf_counter()
+        for i, data in enumerate(pngs):
+            image_io.write_bytes(folder / f"split-{i:05d}.png", data)
+        timed["writer"].append(time.thread_time() - c)
+        timed["writer_wall"].append(time.perf_counter() - t)
+    out = {k: 1e3 * float(np.median(v)) / len(frames) for k, v in timed.items()}
+    out["encoder_rest"] = out["encode_png"] - out["zlib"]
+    return out
+
+
+def _idat(png: bytes) -> bytes:
+    """The IDAT data of a PNG encode_png wrote (one IDAT chunk after the 8-byte signature and IHDR)."""
+    at = 8 + 12 + int.from_bytes(png[8:12], "big")  # past the signature and the IHDR chunk
+    if png[at + 4 : at + 8] != b"IDAT":
+        raise ValueError("not a PNG of encode_png's layout (IHDR, one IDAT, IEND)")
+    return png[at + 8 : at + 8 + int.from_bytes(png[at : at + 4], "big")]
 
 
 def format_png_threads(result: dict) -> list[str]:
@@ -333,6 +373,13 @@ def format_png_threads(result: dict) -> list[str]:
     lines = [f"{result['views']} PNGs of {w}x{h} through the writer alone (files/s, median and per round):"]
     for n, rates in result["files_per_s"].items():
         lines.append(f"  {n} thread(s) {np.median(rates):7.1f}  ({' '.join(f'{x:.0f}' for x in rates)})")
+    if split := result.get("cpu_ms_a_file"):
+        lines.append(
+            f"CPU ms a file, one thread alone: encode_png {split['encode_png']:.2f} (zlib "
+            f"{split['zlib']:.2f}, rows, chunks and CRCs {split['encoder_rest']:.2f}); the writer "
+            f"{split['writer']:.2f} "
+            f"(temporary, fsync, rename, the folder's fsync; {split['writer_wall']:.2f} ms wall)"
+        )
     return lines
 
 

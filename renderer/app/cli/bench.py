@@ -252,7 +252,8 @@ def add_parser(sub) -> None:
     )  # fmt: skip
     v.add_argument(
         "--png-threads", action="store_true",
-        help="also write the views' PNGs through the writer alone on 1, 2, 4 and 8 threads (files/s)",
+        help="also write the views' PNGs through the writer alone on 1, 2, 4 and 8 threads (files/s), "
+        "and split one PNG's CPU: encode_png (zlib, the rest), the writer",
     )  # fmt: skip
     v.add_argument("--no-peers", action="store_true", help="skip the side by side rounds")
     v.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
