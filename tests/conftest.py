@@ -1,6 +1,7 @@
 """Shared fixtures: the GPU renderer, golden-image regeneration, and a folder for failure artefacts."""
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,12 @@ MESHES = ROOT / "meshes"  # everything a test reads is inside the repository
 OUTPUT = ROOT / "tests" / "output"
 # A child's limit: far above any command here on a loaded machine, so that only a hang reaches it.
 CHILD_TIMEOUT = 300
+
+# The signal tests send their children SIGINT as a terminal's Ctrl-C reaches a foreground command. A
+# suite started as a background job (`pytest &` in a script) has SIGINT ignored, which every child would
+# inherit and keep (Python does, and so does shade: a background job ignores the terminal's Ctrl-C).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def python(*argv, cwd=None, timeout: float = CHILD_TIMEOUT, text: bool = True, env: dict | None = None):

@@ -50,6 +50,53 @@ def interrupt_after(argv: list, folder: Path, files: int, signum: int) -> subpro
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
+# `shade ARGV` as a script's `shade ARGV &` starts it: with SIGINT ignored (the shell ignores it for a
+# background job, so that a Ctrl-C meant for the foreground leaves the job running), kept through exec.
+STARTED_IGNORING_SIGINT = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+os.execv(sys.executable, [sys.executable, "-m", "renderer", *sys.argv[1:]])
+"""
+
+
+def wait_for_files(p: subprocess.Popen, folder: Path, files: int) -> int:
+    """How many PNGs are in ``folder`` once there are ``files`` of them or ``p`` has ended (the deadline
+    only stops a hang)."""
+    deadline = time.monotonic() + CHILD_TIMEOUT
+    while len(list(folder.glob("*.png"))) < files and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.05)
+    return len(list(folder.glob("*.png")))
+
+
+def test_a_command_started_with_sigint_ignored_keeps_it_ignored_and_ends_on_sigterm(tmp_path):
+    """shade put its own SIGINT handler over the inherited ignore, so the terminal's Ctrl-C for the
+    foreground ended a background job (130). Now the SIGINT changes nothing: the turntable goes on
+    writing frames; a SIGTERM still ends it, 143, one line, no temporary, whole frames."""
+    out = tmp_path / "tt"
+    argv = ["turntable", "--frames", 100_000, "--size", "16x16", "-o", out]
+    p = subprocess.Popen(
+        [sys.executable, "-c", STARTED_IGNORING_SIGINT, *map(str, argv)],
+        cwd=tmp_path,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        wait_for_files(p, out, 5)
+        assert p.poll() is None, f"ended before the signal: nothing was tested\n{p.communicate()[1]}"
+        p.send_signal(signal.SIGINT)
+        after = wait_for_files(p, out, len(list(out.glob("*.png"))) + 20)
+        assert p.poll() is None, f"the ignored SIGINT ended it ({p.wait()})\n{p.communicate()[1][-2000:]}"
+        p.send_signal(signal.SIGTERM)
+        stdout, stderr = p.communicate(timeout=CHILD_TIMEOUT)
+    finally:
+        p.kill()
+    frames = assert_ended_by(subprocess.CompletedProcess(argv, p.returncode, stdout, stderr), 143,
+                             "terminated", out)  # fmt: skip
+    assert len(frames) >= after, (len(frames), after)
+
+
 def assert_ended_by(r: subprocess.CompletedProcess, status: int, word: str, folder: Path) -> list[str]:
     """The exit status and one line of the signal, no traceback, no temporary; the PNGs' names, sorted,
     each of them whole."""

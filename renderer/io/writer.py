@@ -326,13 +326,14 @@ def _on_signal(signum, frame) -> None:
 def signal_cleanup():
     """SIGINT → KeyboardInterrupt, SIGTERM → ``Terminated``, both after removing every temporary file.
 
-    Nests; does nothing outside the main thread (Python delivers signals to the main thread only)."""
+    Nests; does nothing outside the main thread (Python delivers signals to the main thread only); a
+    signal ignored when the outermost block begins stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     outermost = _signals.depth == 0
     if outermost:
-        _signals.previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        _signals.previous = _install()
         _signals.start = _signals.received
     _signals.depth += 1
     leaving = None
@@ -347,6 +348,18 @@ def signal_cleanup():
             for s, handler in _signals.previous.items():
                 signal.signal(s, handler)
             _raise_unraised(leaving)
+
+
+def _install() -> dict:
+    """The handler for SIGINT and SIGTERM, except where the signal is ignored: a process started with
+    SIGINT ignored (``shade … &`` in a script: the shell ignores it for a background job, so the
+    terminal's Ctrl-C meant for the foreground does not stop it) keeps it ignored, as Python itself
+    does. Returns the handlers replaced, to put back."""
+    replaced = {}
+    for s in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            replaced[s] = signal.signal(s, _on_signal)
+    return replaced
 
 
 def _raise_unraised(leaving: BaseException | None) -> None:
