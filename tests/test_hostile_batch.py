@@ -133,26 +133,33 @@ def _changes(d: Path):
     ]  # fmt: skip
 
 
-def test_a_rerun_redoes_a_job_when_any_file_it_read_changed(tmp_path, capsys):
+@pytest.mark.parametrize("copies", [1, 2], ids=["alone", "grouped"])
+def test_a_rerun_redoes_a_job_when_any_file_it_read_changed(tmp_path, capsys, copies):
+    """Grouped: two jobs of one input and size are one task (a multi-view submit); such jobs recorded no
+    file read at all (``"inputs": {}``), so after any change, the mesh's own bytes included, a rerun
+    called them "already done" and left the old images."""
     for sub in "abcefgh":
         (tmp_path / sub).mkdir()
     changes = _changes(tmp_path)
     (tmp_path / "c" / "t.png").write_bytes(png())
     (tmp_path / "e" / "t.png").write_bytes(png())
     (tmp_path / "e" / "u.png").write_bytes(png(rgba=(10, 10, 250, 255)))
-    jobs = [{"input": str(p), "name": what.replace(" ", "_").replace("'", "")} for what, p, _ in changes]
+    names = [what.replace(" ", "_").replace("'", "") for what, _, _ in changes]
+    jobs = [{"input": str(p), "name": f"{name}-{c}"} for (_, p, _), name in zip(changes, names, strict=True)
+            for c in range(copies)]  # fmt: skip
     (tmp_path / "jobs.jsonl").write_text("".join(json.dumps(j) + "\n" for j in jobs))
     argv = ["batch", "--jobs", tmp_path / "jobs.jsonl", "-o", tmp_path / "out", "--size", "24x24", "-q"]
     assert run_cli(capsys, *argv)[0] == 0
-    for (what, _, change), job in zip(changes, jobs, strict=True):
-        out = tmp_path / "out" / f"{job['name']}.png"
-        before = out.read_bytes()
+    for (what, _, change), name in zip(changes, names, strict=True):
+        outs = [tmp_path / "out" / f"{name}-{c}.png" for c in range(copies)]
+        before = [out.read_bytes() for out in outs]
         rc, stdout, _ = run_cli(capsys, *argv[:-1])
         assert "0 done" in stdout, (what, stdout)  # nothing changed yet: all skipped
         change()
         rc, stdout, err = run_cli(capsys, *argv[:-1])
-        assert rc == 0 and f"{len(changes)} jobs: 1 done" in stdout, (what, stdout, err)
-        assert out.read_bytes() != before, what  # re-rendered from the new bytes, not "already done"
+        assert rc == 0 and f"{len(jobs)} jobs: {copies} done" in stdout, (what, stdout, err)
+        for out, old in zip(outs, before, strict=True):  # re-rendered from the new bytes, not "already done"
+            assert out.read_bytes() != old, (what, out.name)
 
 
 # --- what the batch writes ----------------------------------------------------------------------------

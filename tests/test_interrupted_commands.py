@@ -140,7 +140,7 @@ def test_a_signal_midway_through_a_batch_leaves_whole_outputs_and_manifest_lines
     lines = (out / "shade-batch.jsonl").read_text().splitlines()
     records = [json.loads(line) for line in lines]  # every line whole: one write each
     done = {Path(p).name for rec in records if rec["status"] == "done" for p in rec["outputs"]}
-    assert done and done <= set(pngs), sorted(done - set(pngs))  # what the manifest calls done is there
+    assert done == set(pngs), (sorted(done - set(pngs)), sorted(set(pngs) - done))  # exactly what is there
     # The last output is the same bytes as `shade render` of its job alone.
     jobs = batch.build_jobs(build_parser().parse_args([str(a) for a in argv]))[0]
     job = next(j for j in jobs if Path(j.outputs["color"]).name == pngs[-1])
@@ -151,6 +151,51 @@ def test_a_signal_midway_through_a_batch_leaves_whole_outputs_and_manifest_lines
         == 0
     )
     assert (out / pngs[-1]).read_bytes() == ref.read_bytes()
+
+
+SIGNAL_MIDWAY_THROUGH_A_GROUP = """
+import os, signal, sys
+from renderer.io import image_io
+
+signum, after, save, saved = getattr(signal, sys.argv[1]), int(sys.argv[2]), image_io.save_png_8bit, []
+
+def save_then_signal(*args, **kwargs):  # in a PNG thread of a group: the signal once `after` are in place
+    save(*args, **kwargs)
+    saved.append(args[0])
+    if len(saved) == after:
+        os.kill(os.getpid(), signum)
+
+image_io.save_png_8bit = save_then_signal
+sys.argv = ["shade", *sys.argv[3:]]
+from renderer.app.start import main
+main()
+"""
+
+
+@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=IDS)
+def test_a_batch_interrupted_midway_through_a_group_records_every_job_it_wrote(
+    tmp_path, capsys, signum, status, word
+):
+    """Jobs of one scene and size run as one task of 16 (one multi-view submit); a signal while its PNGs
+    were being written left those files in place but recorded none of them (the task never returned), so
+    the manifest said less than was done and a resumed batch redid them. Now the manifest names exactly
+    the PNGs there, and the resumed batch does only the rest, ending with the files of an uninterrupted
+    batch, byte for byte."""
+    out, argv = tmp_path / "out", ["batch", MESHES / "spot.obj", "--views", 40, "--size", "16x16"]
+    child = [sys.executable, "-c", SIGNAL_MIDWAY_THROUGH_A_GROUP, signum.name, 20, *argv, "-o", out]
+    r = subprocess.run(list(map(str, child)), capture_output=True, text=True, timeout=CHILD_TIMEOUT,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)))  # fmt: skip
+    pngs = assert_ended_by(r, status, word, out)
+    assert len(pngs) >= 20, pngs  # 16 of the first group, at least 4 of the second
+    records = [json.loads(line) for line in (out / "shade-batch.jsonl").read_text().splitlines()]
+    done = {Path(p).name for rec in records if rec["status"] == "done" for p in rec["outputs"]}
+    assert done == set(pngs), (sorted(set(pngs) - done), sorted(done - set(pngs)))
+    assert main([*map(str, argv), "-o", str(out)]) == 0  # resumed
+    assert f"40 jobs: {40 - len(pngs)} done, {len(pngs)} skipped" in capsys.readouterr().out
+    assert main([*map(str, argv), "-o", str(tmp_path / "whole")]) == 0  # uninterrupted
+    names = sorted(p.name for p in (tmp_path / "whole").glob("*.png"))
+    assert len(names) == 40 and sorted(p.name for p in out.glob("*.png")) == names
+    assert [(out / n).read_bytes() for n in names] == [(tmp_path / "whole" / n).read_bytes() for n in names]
 
 
 CTRL_C_AT = """

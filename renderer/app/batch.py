@@ -26,8 +26,9 @@ from pathlib import Path
 from renderer.app import cluster
 from renderer.app.jobs import InputStates, Job, job_digest
 from renderer.app.manifest import Manifest
-from renderer.app.render_job import JobResult, group_jobs, run_group
+from renderer.app.render_job import JobResult, group_jobs, noting_written, run_group
 from renderer.errors import ShadeError
+from renderer.io.writer import holding_signals
 
 
 @dataclass
@@ -156,14 +157,17 @@ def run_batch(
             start = time.perf_counter()
             summary.start_seconds = start - t0
 
+            def record(job: Job, result: JobResult) -> None:
+                _record(job, result, digests[job.index], summary, manifest)
+
             def finish(job: Job, result: JobResult) -> None:
                 _write_gathered(job, result)
-                _record(job, result, digests[job.index], summary, manifest)
+                record(job, result)
                 bar.update(1)
                 on_result(job, result)
 
             try:
-                _run_tasks(where, todo, gather, finish)
+                _run_recorded(where, todo, gather, finish, record)
             finally:
                 bar.close()
                 summary.seconds = time.perf_counter() - start
@@ -211,6 +215,30 @@ def _write_gathered(job: Job, result: JobResult) -> None:
     except ShadeError as exc:
         result.ok, result.error = False, str(exc)
     result.data = None
+
+
+def _run_recorded(where, todo: list[Job], gather: bool, finish: Callable, record: Callable) -> None:
+    """``_run_tasks``, each job's ``finish`` (its gathered files written, its record) held from signals,
+    and, leaving early (a signal, an error), every job whose outputs this process put in place but whose
+    result never came back ``record``ed before the batch ends: the rest of a group whose PNGs were being
+    written, a job written just before the signal. So the manifest says exactly what is done, and a
+    resumed batch redoes only the rest."""
+    written: dict[int, JobResult] = {}  # in place here but not recorded yet (noting_written)
+
+    def held_finish(job: Job, result: JobResult) -> None:
+        with holding_signals():  # a gathered job's files and its record, or neither
+            written.pop(job.index, None)
+            finish(job, result)
+
+    try:
+        with noting_written(lambda result: written.__setitem__(result.index, result)):
+            _run_tasks(where, todo, gather, held_finish)
+    except BaseException:
+        with holding_signals():
+            for job in todo:
+                if (result := written.pop(job.index, None)) is not None:
+                    record(job, result)
+        raise
 
 
 def _record(job: Job, result: JobResult, digest: str, summary: Summary, manifest: Manifest) -> None:

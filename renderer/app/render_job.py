@@ -5,7 +5,10 @@ Dask: ``shade batch`` runs it in-process or on each Dask worker. ``run_job`` nev
 it returns the failure's one-line message, so one corrupt mesh does not stop a batch.
 """
 
+import contextvars
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +33,30 @@ class JobResult:
     inputs: dict[str, str | None] = field(default_factory=dict)
 
 
+# Set by a batch running its jobs in this process: called with each JobResult whose outputs are in place,
+# in the thread that put them there, before a signal can come between (so an interrupted batch records
+# every job it finished, and only those).
+_written: contextvars.ContextVar[Callable[[JobResult], None] | None] = contextvars.ContextVar(
+    "shade_written", default=None
+)
+
+
+@contextmanager
+def noting_written(note: Callable[[JobResult], None]) -> Iterator[None]:
+    """While active, ``note(result)`` for every job whose outputs this process has just put in place."""
+    token = _written.set(note)
+    try:
+        yield
+    finally:
+        _written.reset(token)
+
+
+def _note_written(result: "JobResult") -> None:
+    note = _written.get()
+    if note is not None:
+        note(result)
+
+
 def warm_up() -> None:
     """Create this process's device and renderer now, not in the first job (a worker's set-up)."""
     from renderer.gpu.offscreen_render import get_renderer
@@ -37,29 +64,40 @@ def warm_up() -> None:
     get_renderer()
 
 
-def _write(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
+def _write(job: Job, paths: dict[str, str], frame: dict, scene, then: Callable[[], None] = lambda: None):
     """Each output through the same writers as ``shade render`` (a temporary name beside it, renamed),
-    all of a job's outputs or none (renderer/io/writer.py)."""
-    from renderer.io import image_io
-    from renderer.io.writer import OutputSet
+    all of a job's outputs or none (renderer/io/writer.py); ``then()`` right after the renames, before a
+    signal that came meanwhile is raised."""
+    from renderer.io.writer import OutputSet, holding_signals
 
-    with OutputSet() as outputs, outputs.collect():
-        for kind, path in paths.items():
-            if kind == "color" and "display" in frame:
-                image_io.save_png_8bit(path, frame["display"])
-            elif kind == "color":
-                image_io.save_color(
-                    path,
-                    frame["color"],
-                    bits=job.png_bits,
-                    transparent=job.transparent,
-                    linear=job.linear_png,
-                    background=scene.background,
-                )
-            elif kind == "float":
-                image_io.save_color(path, frame["color"])
-            else:
-                image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
+    with OutputSet() as outputs:
+        with outputs.collect():
+            _stage(job, paths, frame, scene)
+        with holding_signals():
+            outputs.commit()
+            then()
+
+
+def _stage(job: Job, paths: dict[str, str], frame: dict, scene) -> None:
+    """Each of the job's outputs, written to its temporary (the set being collected)."""
+    from renderer.io import image_io
+
+    for kind, path in paths.items():
+        if kind == "color" and "display" in frame:
+            image_io.save_png_8bit(path, frame["display"])
+        elif kind == "color":
+            image_io.save_color(
+                path,
+                frame["color"],
+                bits=job.png_bits,
+                transparent=job.transparent,
+                linear=job.linear_png,
+                background=scene.background,
+            )
+        elif kind == "float":
+            image_io.save_color(path, frame["color"])
+        else:
+            image_io.save_output(path, kind, frame[kind], depth_scale=job.depth_scale)
 
 
 def display_png(color_path, png_bits: int, transparent: bool) -> bool:
@@ -116,12 +154,12 @@ def render_job(job: Job, write: bool = True) -> JobResult:
     from renderer.io import paths
 
     with paths.recording() as reads:
-        result = _render_job(job, write)
+        result = _render_job(job, write, reads)
     result.inputs = dict(reads.files)
     return result
 
 
-def _render_job(job: Job, write: bool) -> JobResult:
+def _render_job(job: Job, write: bool, reads) -> JobResult:
     from renderer.app.inputs import load_input
 
     clock = [time.perf_counter()]
@@ -150,8 +188,10 @@ def _render_job(job: Job, write: bool) -> JobResult:
     if bad:
         raise ShadeError(f"the rendered image has {bad} non-finite pixels; nothing written")
     data = None
-    if write:
-        _write(job, job.outputs, frame, scene)
+    if write:  # every file the job reads is read by now: what it is done with is known
+        written = JobResult(job.index, True, seconds=time.perf_counter() - start, stages=dict(stages))
+        written.inputs = dict(reads.files)
+        _write(job, job.outputs, frame, scene, then=lambda: _note_written(written))
     else:
         import tempfile
 
@@ -218,9 +258,17 @@ def group_jobs(jobs: list[Job], limit: int = GROUP) -> list[list[Job]]:
 def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
     """``run_job`` of every job, a group (``group_jobs``) at a time: the scene loaded once, each job's
     camera on its own shallow copy, every frame in one multi-view submit, each job's PNG its own output
-    set written by a small pool. The same files and failures as ``run_job`` job by job."""
+    set written by a small pool. The same files and failures as ``run_job`` job by job, and each job
+    records the files the group read (its scene's: every job of a group reads the same ones)."""
     if len(jobs) == 1 or group_key(jobs[0]) is None:
         return [run_job(job, write) for job in jobs]
+    from renderer.io import paths
+
+    with paths.recording() as reads:
+        return _run_group(jobs, write, reads)
+
+
+def _run_group(jobs: list[Job], write: bool, reads) -> list[JobResult]:
     from renderer.io.image_io import PNG_WORKERS, PngWriter
 
     t0 = time.perf_counter()
@@ -234,8 +282,14 @@ def run_group(jobs: list[Job], write: bool = True) -> list[JobResult]:
     except Exception as exc:  # the group's load or its one submit: every job fails with it, one line
         return [_failure(job, exc) for job in jobs]
     t2 = time.perf_counter()
+    inputs = dict(reads.files)  # the scene is loaded: every file the group reads is read
     with PngWriter(workers=PNG_WORKERS) as pool:
-        futures = {i: pool.submit(_finish_job, job, frame, write) for i, (job, frame) in drawn.items()}
+        # Each PNG thread in a copy of this context: the recording (no output replaces a file read) and
+        # the batch's note of what is written reach it.
+        futures = {
+            i: pool.submit(contextvars.copy_context().run, _finish_job, job, frame, write, inputs)
+            for i, (job, frame) in drawn.items()
+        }
     shares = {"load": (t1 - t0) / len(jobs), "render": (t2 - t1) / max(1, len(drawn))}
     for i, future in futures.items():
         result = results[i] = future.result()
@@ -280,7 +334,7 @@ def _draw_group(jobs: list[Job], scenes: dict) -> dict:
     return {job.index: (job, frame) for job, frame in zip(todo, frames, strict=True)}
 
 
-def _finish_job(job: Job, frame, write: bool) -> JobResult:
+def _finish_job(job: Job, frame, write: bool, inputs: dict) -> JobResult:
     """Check and write one job's frame (its own output set), as ``render_job`` does; never raises."""
     from renderer.gpu.offscreen import non_finite_pixels
     from renderer.io import image_io
@@ -297,7 +351,10 @@ def _finish_job(job: Job, frame, write: bool) -> JobResult:
     except Exception as exc:  # as run_job: a failed job is recorded, the batch goes on
         return _failure(job, exc)
     seconds = time.perf_counter() - t
-    return JobResult(job.index, True, seconds=seconds, stages={"write": seconds}, data=data)
+    result = JobResult(job.index, True, seconds=seconds, stages={"write": seconds}, data=data, inputs=inputs)
+    if write:  # in this (PNG) thread, which no signal's exception interrupts: noted the moment it is in place
+        _note_written(JobResult(job.index, True, seconds=seconds, stages=dict(result.stages), inputs=inputs))
+    return result
 
 
 def _failure(job: Job, exc: BaseException) -> JobResult:
