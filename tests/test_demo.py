@@ -1,14 +1,18 @@
 """The windowed demo under Xvfb: the window shows what the offscreen renderer draws, the keys work,
 resizing and minimising do not crash, and without a display it says so in one line."""
 
+import ctypes
 import os
 import select
 import shutil
+import signal
 import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
-from conftest import ROOT, shade
+from conftest import CHILD_TIMEOUT, ROOT, shade
 from PIL import Image
 
 from renderer.app.demo import Demo, parse_script
@@ -452,3 +456,60 @@ def test_the_stepping_view_shows_the_traced_walk_and_its_keys_step_it(display, t
     assert (np.abs(img["steps"] - SCANLINE).max(axis=2) == 0).sum() > 200
     assert np.abs(img["other"] - img["steps"]).max(axis=2).astype(bool).mean() > 0.05
     assert np.abs(img["left"] - img["steps"]).max(axis=2).astype(bool).mean() > 0.5
+
+
+def move_pointer(display: str, moves: int = 20) -> None:
+    """Window-system events for the demo (the pointer moved over its window, at the screen's corner),
+    through Xlib itself (libX11 comes with Xvfb)."""
+    x11 = ctypes.CDLL("libX11.so.6")
+    x11.XOpenDisplay.restype, x11.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    x11.XDefaultRootWindow.restype, x11.XDefaultRootWindow.argtypes = ctypes.c_ulong, [ctypes.c_void_p]
+    x11.XWarpPointer.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.c_ulong, *[ctypes.c_int] * 2,
+                                 *[ctypes.c_uint] * 2, *[ctypes.c_int] * 2]  # fmt: skip
+    x11.XFlush.argtypes = x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    d = x11.XOpenDisplay(display.encode())
+    assert d, f"cannot open display {display}"
+    try:
+        root = x11.XDefaultRootWindow(d)
+        for i in range(moves):
+            x11.XWarpPointer(d, 0, root, 0, 0, 0, 0, 20 + 7 * i % 100, 20 + 3 * i % 60)
+            x11.XFlush(d)
+    finally:
+        x11.XCloseDisplay(d)
+
+
+SIGNALS = [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+
+
+@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=["INT", "TERM"])
+def test_a_signal_ends_the_demo_waiting_for_input_in_one_line(display, tmp_path, signum, status, word):
+    """The demo sleeps in GLFW until its window gets input. A Ctrl-C or SIGTERM then did nothing (GLFW
+    goes on waiting when a signal interrupts it); once the pointer moved, the handler ran inside a GLFW
+    callback (ctypes), which printed the KeyboardInterrupt and dropped it: the demo went on (pyGLFW
+    passes other exceptions on, so a SIGTERM ended it then). Now it ends 130 / 143 with the command's
+    one line, the pointer moving or not."""
+    ready = tmp_path / "ready.png"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "renderer", "demo", "--size", SIZE, "--script", f"screenshot:{ready}"],
+        env={**os.environ, "DISPLAY": display, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + CHILD_TIMEOUT  # only a hang reaches it
+        while not ready.exists() and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert p.poll() is None, f"ended before the signal: nothing was tested\n{p.communicate()[1]}"
+        p.send_signal(signum)  # the script has run to its end: the demo waits for input
+        deadline = time.monotonic() + 60  # a guard: only a demo that goes on reaches it
+        while p.poll() is None and time.monotonic() < deadline:
+            move_pointer(display)
+            time.sleep(0.1)
+        assert p.poll() is not None, "the demo went on after the signal"
+        stderr = p.communicate(timeout=CHILD_TIMEOUT)[1]
+    finally:
+        p.kill()
+    assert p.returncode == status, stderr[-3000:]
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr[-3000:]
+    assert stderr.strip().splitlines()[-1] == f"shade: {word}; nothing half-written", stderr[-3000:]

@@ -36,6 +36,8 @@ from renderer.scene.scene import Scene
 MODELS = {"1": ShadingModel.FLAT, "2": ShadingModel.GOURAUD, "3": ShadingModel.PHONG}
 ACTIONS = ("key", "orbit", "zoom", "pan", "resize", "wait", "screenshot", "profile", "saveprofile", "quit")
 NUMBERS = {"orbit": 2, "pan": 2, "profile": 4}  # actions whose argument is several comma-separated numbers
+# The longest the window sleeps waiting for input before it looks at signals again (a Ctrl-C waits for it).
+IDLE_WAIT_S = 0.1
 # The rendercanvas events the demo handles (on_event).
 EVENTS = ("char", "key_down", "pointer_down", "pointer_move", "pointer_up", "wheel", "resize")
 
@@ -168,8 +170,24 @@ class Demo:
         self.dirty = True
 
     def _poll(self) -> None:
-        """Window-system events into rendercanvas and on to ``on_event`` (what its scheduler does)."""
-        self.canvas._process_events()
+        """Window-system events into rendercanvas and on to ``on_event`` (what its scheduler does).
+
+        GLFW hands the events to rendercanvas through ctypes callbacks, and ctypes prints and drops an
+        exception raised in one: a Ctrl-C or SIGTERM whose handler ran there was lost (the demo went on).
+        Held, it is raised when the events are handled, and ends the demo (130 / 143)."""
+        from renderer.io.writer import holding_signals
+
+        with holding_signals():
+            self.canvas._process_events()
+
+    def _wait(self, seconds: float) -> None:
+        """Sleep until window-system input, at most ``seconds``. GLFW's wait goes on sleeping when a signal
+        interrupts it: a Ctrl-C to a demo waiting without a timeout did nothing until the window got
+        input. Held for the same reason as ``_poll``."""
+        from renderer.io.writer import holding_signals
+
+        with holding_signals():
+            self.glfw.wait_events_timeout(seconds)
 
     # --- drawing --------------------------------------------------------------------------------------
 
@@ -625,7 +643,7 @@ class Demo:
                     self.glfw.restore_window(self.window)
                     self.glfw.set_window_size(self.window, w, h)
                 for _ in range(20):  # let the server deliver the new framebuffer size
-                    self.glfw.wait_events_timeout(0.02)
+                    self._wait(0.02)
                     self._poll()
                 self._configure()
             elif name == "wait":
@@ -658,11 +676,11 @@ class Demo:
                     self._animate_light(now - last)
                     last = now
                 elif self.stepping and self.steps.animate:
-                    glfw.wait_events_timeout(STEP_SECONDS)
+                    self._wait(STEP_SECONDS)
                     self.steps.tick()
                     self.dirty = True
                 elif not self.script:
-                    glfw.wait_events()  # sleep until input: no redraw of an unchanged scene
+                    self._wait(IDLE_WAIT_S)  # until input: no redraw of an unchanged scene
                     last = time.perf_counter()
                 self._poll()
                 if self.dirty or self._pending_screenshot:
