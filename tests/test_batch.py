@@ -6,14 +6,17 @@ import csv
 import json
 import logging
 import os
+import re
 import signal
+import socket
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import psutil
 import pytest
-from conftest import shade
+from conftest import MESHES, shade
 
 from renderer.app.cli import main
 from renderer.errors import ShadeError
@@ -396,6 +399,30 @@ def test_a_worker_killed_mid_batch_still_ends_with_every_output_whole(cluster, t
     for job in jobs:
         for path in job.outputs.values():
             assert Path(path).read_bytes() == (tmp_path / "ref" / Path(path).name).read_bytes(), path
+
+
+def test_a_taken_dashboard_port_moves_the_dashboard_without_a_warning(tmp_path, capsys):
+    """Dask's :8787 taken on an address other than the loopback one (or by a second batch starting its
+    cluster at the same moment): shade looked whether 127.0.0.1:8787 was free, passed :8787, and Dask,
+    which listens on every address, printed a three-line warning ("Port 8787 is already in use. Perhaps
+    you already have a cluster running?") before moving the dashboard. Now it moves without a word, and
+    the link printed says where it is."""
+    with socket.socket() as blocker, warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            blocker.bind(("127.0.0.2", 8787))  # 127/8 is the loopback: no other interface needed
+            blocker.listen()
+        except OSError:  # taken already (another cluster's dashboard): the same case
+            pass
+        before = frozenset(p.pid for p in dask_children())
+        argv = ["batch", MESHES / "spot.obj", "--views", 2, "--size", "16x16", "-o", tmp_path, "--workers", 1]
+        assert main([str(a) for a in argv]) == 0
+    assert_no_leaked_processes(before)
+    err = capsys.readouterr().err
+    assert not [str(w.message) for w in caught if "already in use" in str(w.message)]
+    assert "already in use" not in err, err
+    link = re.search(r"^Dask dashboard: http://[^:/]+:(\d+)/status$", err, re.M)
+    assert link and link[1] != "8787", err
 
 
 # --- bench accuracy --workers ------------------------------------------------------------------------

@@ -96,14 +96,18 @@ def probe_scheduler(address: str, seconds: float = CONNECT_SECONDS) -> None:
         )
 
 
-def _dashboard_address() -> str:
-    """Dask's usual :8787 when it is free, else any free port (Dask would warn and do the same)."""
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", DASHBOARD_PORT))
-            return f":{DASHBOARD_PORT}"
-        except OSError:
-            return ":0"
+@contextlib.contextmanager
+def _quiet_dashboard_port() -> Iterator[None]:
+    """The dashboard goes on Dask's usual :8787 or, where that is taken, on any free port: Dask moves it
+    itself, with a three-line warning ("Port 8787 is already in use. Perhaps you already have a cluster
+    running?") that is dropped here, the link printed saying where it is. Looking first whether :8787 was
+    free raced with a second batch starting its cluster at the same time, and looked at the loopback
+    address only where Dask listens on every address, so the warning came all the same."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"Port \d+ is already in use", UserWarning)
+        yield
 
 
 def _warm_renderer_class() -> type:
@@ -186,15 +190,16 @@ def connect(
             # shared machine). The workers copy this setting when they start.
             stack.enter_context(dask.config.set({"distributed.worker.profile.enabled": False}))
             try:
-                cluster = stack.enter_context(
-                    LocalCluster(
-                        n_workers=workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=_dashboard_address() if dashboard else None,
-                        silence_logs=logging.ERROR,
+                with _quiet_dashboard_port():
+                    cluster = stack.enter_context(
+                        LocalCluster(
+                            n_workers=workers,
+                            threads_per_worker=1,
+                            processes=True,
+                            dashboard_address=f":{DASHBOARD_PORT}" if dashboard else None,
+                            silence_logs=logging.ERROR,
+                        )
                     )
-                )
             except (RuntimeError, OSError, TimeoutError) as exc:  # a worker process that could not start
                 raise ShadeError(
                     f"could not start a local Dask cluster of {workers} workers: {exc}"
