@@ -239,6 +239,21 @@ def test_an_output_never_replaces_an_input(tmp_path, capsys):
     assert (d / "t.png").read_bytes() == png()
 
 
+def test_a_grouped_job_never_replaces_its_scenes_texture(tmp_path, capsys):
+    """Two jobs of one input and size are one task, whose PNGs are written by a pool of threads: the files
+    the scene read were not known there, so the job named like the texture wrote over it (the input
+    lost, the job "done"). Now it fails as a job alone does, and the texture keeps its bytes."""
+    d = tmp_path / "in"
+    d.mkdir()
+    obj = obj_with_mtl(d)  # reads in/t.png
+    (tmp_path / "j.jsonl").write_text(json.dumps({"input": str(obj), "name": "t"}) + "\n"
+                                      + json.dumps({"input": str(obj), "name": "u"}) + "\n")  # fmt: skip
+    rc, stdout, err = run_cli(capsys, "batch", "--jobs", tmp_path / "j.jsonl", "--size", "16x16", "-o", d)
+    assert rc == 1 and "t.png: is an input of this render" in err, err
+    assert "2 jobs: 1 done" in stdout and (d / "u.png").exists(), stdout
+    assert (d / "t.png").read_bytes() == png()
+
+
 @pytest.mark.parametrize(
     "name, message",
     [
