@@ -3,6 +3,10 @@ drawn into) against the float path it replaced there: the same picture to within
 non-finite handed out quietly, and each readback returning its own frame.
 """
 
+import os
+import sys
+import threading
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -127,3 +131,29 @@ def test_png_writer_drops_alpha_and_keeps_every_frame(tmp_path):
     for i, f in enumerate(frames):
         np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / f"{i}.png")), f[..., :3])
     np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / "rgb.png")), frames[0][..., :3])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice values are Linux's")
+def test_png_writer_nice_lowers_its_threads_alone_and_keeps_the_bytes(tmp_path):
+    """``PngWriter(nice=N)``: every worker thread runs N nice levels below the caller, the caller's own
+    priority is left as it was, and the files are those of the default pool byte for byte."""
+    me = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    frames = [np.random.default_rng(i).integers(0, 256, (6, 9, 4), dtype=np.uint8) for i in range(6)]
+    seen = []
+
+    def priority(_):
+        seen.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
+
+    for nice, folder in ((0, tmp_path / "plain"), (7, tmp_path / "niced")):
+        folder.mkdir()
+        seen.clear()
+        with image_io.PngWriter(workers=3, nice=nice) as pool:
+            for i, f in enumerate(frames):
+                pool.write(folder / f"{i}.png", f)
+                pool.submit(priority, i)
+        assert seen and set(seen) == {min(19, me + nice)}
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == me
+    for i in range(len(frames)):
+        assert (tmp_path / "niced" / f"{i}.png").read_bytes() == (
+            tmp_path / "plain" / f"{i}.png"
+        ).read_bytes()

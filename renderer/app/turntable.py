@@ -28,9 +28,11 @@ def turntable(
     progress=lambda msg: None,
     batch: int | None = None,
     workers: int = PNG_WORKERS,
+    png_nice: int = 0,
 ) -> float:
     """Render and write the frames; returns frames per second (wall clock, writing included). ``batch``:
-    views per submit (default: the multi-view path's); ``workers``: PNG threads."""
+    views per submit (default: the multi-view path's); ``workers``: PNG threads; ``png_nice``: how much
+    lower their priority is (``PngWriter``'s ``nice``)."""
     from renderer.gpu.offscreen import non_finite_pixels
     from renderer.gpu.views import DEFAULT_BATCH, render_views
 
@@ -38,7 +40,7 @@ def turntable(
     start = scene.camera
     scenes = (replace(scene, camera=orbit(start, 360.0 * i / frames, 0.0)) for i in range(frames))
     t0 = time.perf_counter()
-    with PngWriter(overlap, workers) as writer:
+    with PngWriter(overlap, workers, png_nice) as writer:
         images = render_views(scenes, size, model, display=True, batch=min(batch or DEFAULT_BATCH, frames))
         for i, image in enumerate(images):
             if bad := non_finite_pixels(image):

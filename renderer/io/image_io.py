@@ -164,14 +164,23 @@ class PngWriter:
     fsyncs wait on the disk, so both run beside the next frames' rendering), each frame its own
     all-or-nothing output set through the one writer (writer.py). At most two frames per worker, and
     about ``PENDING_BYTES``, wait, so memory stays flat however many frames go through; ``overlap=False``
-    writes in the caller's thread. Use as a context manager: leaving it waits for every frame (and raises
+    writes in the caller's thread. ``nice`` > 0 lowers the worker threads' scheduling priority by that
+    much (Linux; an experiment of ``shade bench views``: the PNGs then take the cores mostly where the
+    rasterizer leaves them idle). Use as a context manager: leaving it waits for every frame (and raises
     the first failure)."""
 
-    def __init__(self, overlap: bool = True, workers: int = 1):
+    def __init__(self, overlap: bool = True, workers: int = 1, nice: int = 0):
         from concurrent.futures import ThreadPoolExecutor
 
         self.pool = (
-            ThreadPoolExecutor(max_workers=workers, thread_name_prefix="shade-png") if overlap else None
+            ThreadPoolExecutor(
+                max_workers=workers,
+                thread_name_prefix="shade-png",
+                initializer=_lower_priority if nice > 0 else None,
+                initargs=(nice,) if nice > 0 else (),
+            )
+            if overlap
+            else None
         )
         self.limit = 2 * workers
         self.pending: deque = deque()  # (future, bytes of the frame it holds)
@@ -214,6 +223,20 @@ class PngWriter:
         finally:
             if self.pool is not None:
                 self.pool.shutdown()
+
+
+def _lower_priority(nice: int) -> None:
+    """This thread's nice value raised by ``nice`` (on Linux ``setpriority`` with a thread's id sets that
+    thread's alone; elsewhere it would be the whole process's, so nothing is done there)."""
+    import os
+    import sys
+    import threading
+    from contextlib import suppress
+
+    if sys.platform.startswith("linux"):
+        tid = threading.get_native_id()
+        with suppress(OSError):  # a sandbox that refuses it: the thread keeps its priority
+            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + nice)
 
 
 save_image = save_png  # the name says what it does now: the format follows the extension

@@ -32,8 +32,16 @@ from renderer.scene.orbit import orbit
 # The lean moderngl loop of issue 27's goal writes its PNGs on one thread; the same loop on shade's pool
 # shows how much of shade's lead is the pool (the fsyncs overlapping) rather than the rendering.
 PEER_POOL = f"png: moderngl, {PNG_WORKERS} PNG threads"
+# shade's turntable with its PNG threads at a lower priority: on an otherwise idle machine they should
+# then take the cores where lavapipe's binning and rasterizing leave one idle, instead of slowing the
+# rasterizer (an experiment; the default stays at the same priority). Under load other processes fill
+# those gaps and it measured level (docs/views.md).
+NICE_PNG = 10
+NICED = f"png: shade, PNG threads at nice {NICE_PNG}"
 PAIRS = (
     ("png: shade", "png: moderngl"),
+    (NICED, "png: moderngl"),
+    (NICED, "png: shade"),
     ("png: shade", PEER_POOL),
     ("png: shade.render(out=)", "png: moderngl"),
     ("png: shade 1 view/submit, 1 PNG thread", "png: moderngl"),
@@ -152,6 +160,7 @@ def shade_sides(spec: dict, views: int, tmp: str, shade_turntable, api_render) -
             lambda: api_render(workload_scene(spec), size, model="phong", views=cams, out=pattern)
         ),
         "png: shade 1 view/submit, 1 PNG thread": png("shade-1", batch=1, workers=1),
+        NICED: png("shade-nice", png_nice=NICE_PNG),
         "render 8-bit: shade views": lambda: _timed(
             lambda: list(render_views(scenes, size, phong, display=True))
         ),
@@ -220,6 +229,8 @@ def run(
                     roles.setdefault(name, {}).setdefault(role, []).append(1e3 * used / views)
         same = _same_png(tmp) if peer is not None else None
         api_files = _same_files(Path(tmp) / "api", Path(tmp) / "shade")
+        if (Path(tmp) / "shade-nice").is_dir():  # the niced turntable's files are the same files too
+            api_files = api_files and _same_files(Path(tmp) / "shade-nice", Path(tmp) / "shade")
     info = peer.info() if peer is not None else "moderngl not installed (pip install -e '.[peers]')"
     if peer is not None:
         peer.quit()
@@ -432,7 +443,9 @@ def format_views(result: dict) -> list[str]:
         lines.append(f"{label:84s} {p['median']:.2f}  ({' '.join(f'{x:.2f}' for x in p['ratios'])})")
     if "api_files_identical" in result:
         same = "identical" if result["api_files_identical"] else "NOT identical"
-        lines.append(f"shade.render(out=)'s PNGs and shade turntable's, byte for byte: {same}")
+        lines.append(
+            f"shade.render(out=)'s PNGs and shade turntable's (at either priority), byte for byte: {same}"
+        )
     if result["same_picture"] is not None:
         lines.append(
             f"same picture (shade vs moderngl frame 1, pixels within 2 levels): {result['same_picture']:.1%}"
