@@ -25,6 +25,8 @@ from renderer.scene.orbit import orbit
 
 SIGNALS = [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
 IDS = ["INT", "TERM"]
+# SIGHUP (the terminal or ssh session closed) ended shade at once, its temporaries left behind.
+HUP = (signal.SIGHUP, 129, "hung up")
 
 
 def interrupt_after(argv: list, folder: Path, files: int, signum: int) -> subprocess.CompletedProcess:
@@ -112,7 +114,7 @@ def assert_ended_by(r: subprocess.CompletedProcess, status: int, word: str, fold
     return pngs
 
 
-@pytest.mark.parametrize("signum, status, word", SIGNALS, ids=IDS)
+@pytest.mark.parametrize("signum, status, word", [*SIGNALS, HUP], ids=[*IDS, "HUP"])
 def test_a_signal_midway_through_a_turntable_leaves_whole_frames(tmp_path, signum, status, word):
     out = tmp_path / "tt"
     r = interrupt_after(["turntable", "--frames", 100_000, "--size", "64x64", "-o", out], out, 10, signum)
@@ -265,3 +267,21 @@ def test_a_signal_that_cuts_a_gpu_objects_making_short_is_still_one_line(tmp_pat
                        timeout=CHILD_TIMEOUT)  # fmt: skip
     assert (r.returncode, r.stderr) == (status, f"shade: {word}; nothing half-written\n"), r.stderr[-2000:]
     assert not out.exists()
+
+
+def test_a_hangup_that_was_ignored_stays_ignored():
+    """``nohup shade …`` ignores SIGHUP: shade's handlers go over SIGINT and SIGTERM only then."""
+    from renderer.io.writer import signal_cleanup
+
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        with signal_cleanup():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+        with signal_cleanup():
+            assert callable(signal.getsignal(signal.SIGHUP))
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGHUP, before)

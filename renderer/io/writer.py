@@ -74,7 +74,12 @@ _lock = threading.Lock()
 
 
 class Terminated(BaseException):
-    """SIGTERM arrived: raised in the main thread so ``with`` blocks clean up; ``shade`` exits 143."""
+    """SIGTERM (or SIGHUP: the terminal went away) arrived: raised in the main thread so ``with`` blocks
+    clean up; ``shade`` exits 128 + the signal's number (143, 129)."""
+
+    @property
+    def signum(self) -> int:
+        return self.args[0] if self.args else signal.SIGTERM
 
 
 def _short(path) -> str:
@@ -350,13 +355,20 @@ def signal_cleanup():
             _raise_unraised(leaving)
 
 
+# The signals that end a command after its temporaries are removed. SIGHUP (a closed terminal or ssh
+# session) ended shade at once, its temporaries left behind; ``nohup`` ignores it, which _install keeps.
+ENDING_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
 def _install() -> dict:
     """The handler for SIGINT and SIGTERM, except where the signal is ignored: a process started with
     SIGINT ignored (``shade … &`` in a script: the shell ignores it for a background job, so the
     terminal's Ctrl-C meant for the foreground does not stop it) keeps it ignored, as Python itself
     does. Returns the handlers replaced, to put back."""
     replaced = {}
-    for s in (signal.SIGINT, signal.SIGTERM):
+    for s in ENDING_SIGNALS:
         if signal.getsignal(s) is not signal.SIG_IGN:
             replaced[s] = signal.signal(s, _on_signal)
     return replaced

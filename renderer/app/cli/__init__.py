@@ -3,6 +3,7 @@ builds the parser and turns every error into one line. The work happens in the o
 
 import argparse
 import contextlib
+import signal
 import sys
 
 from renderer.app.cli import (
@@ -143,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         _quiet_gpu_finalizers()
         print("shade: interrupted; nothing half-written", file=sys.stderr)
         return 130
-    except Terminated:
+    except Terminated as exc:
         _quiet_gpu_finalizers()
-        print("shade: terminated; nothing half-written", file=sys.stderr)
-        return 143
+        how = "hung up" if exc.signum == getattr(signal, "SIGHUP", None) else "terminated"
+        print(f"shade: {how}; nothing half-written", file=sys.stderr)
+        return 128 + exc.signum
