@@ -108,6 +108,28 @@ def test_an_unknown_choice_ends_a_render_with_one_line(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [["bench", "speed", "--quick"], ["batch", "MESH", "--size", "8x8", "--workers", "1", "-o", "OUT"]],
+    ids=["bench-speed", "batch-workers"],
+)
+def test_an_unknown_choice_ends_a_command_that_starts_children_with_one_line(tmp_path, argv):
+    """bench speed's cold starts and a local cluster's workers are shade processes started before this
+    one makes its device: each ended on the bad value with a traceback (printed, or in Dask's log)."""
+    import os
+
+    from conftest import ROOT
+
+    env = {**os.environ, "SHADE_HEAP": "fast", "PYTHONPATH": str(ROOT)}
+    named = {"MESH": str(ROOT / "meshes" / "spot.obj"), "OUT": str(tmp_path / "out")}
+    argv = [named.get(a, a) for a in argv]
+    done = subprocess.run([sys.executable, "-m", "renderer", *argv], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path, env=env)  # fmt: skip
+    expected = "shade: error: SHADE_HEAP='fast': expected 'keep' (the default) or 'system'\n"
+    assert (done.returncode, done.stderr) == (1, expected), done.stderr[-3000:]
+    assert list(tmp_path.iterdir()) == []  # nothing started, nothing written
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
 def test_give_back_returns_what_one_off_work_freed():
     code = """

@@ -87,12 +87,17 @@ def _libc():
     return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
 
 
+def choice(environ) -> str:
+    """``SHADE_HEAP``'s value, "keep" (the default) or "system"; a ShadeError names any other."""
+    chosen = environ.get(OPT_OUT, "keep").strip().lower()
+    if chosen not in ("keep", "system"):
+        raise ShadeError(f"{OPT_OUT}={environ[OPT_OUT]!r}: expected 'keep' (the default) or 'system'")
+    return chosen
+
+
 def left_alone_because(environ, libc_name: str) -> str | None:
     """Why the heap is left as glibc sets it, or None where shade sets it."""
-    choice = environ.get(OPT_OUT, "keep").strip().lower()
-    if choice not in ("keep", "system"):
-        raise ShadeError(f"{OPT_OUT}={environ[OPT_OUT]!r}: expected 'keep' (the default) or 'system'")
-    if choice == "system":
+    if choice(environ) == "system":
         return f"{OPT_OUT}=system"
     if libc_name != "glibc":
         return f"not glibc: {libc_name or 'unknown C library'}"

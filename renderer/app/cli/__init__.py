@@ -3,6 +3,7 @@ builds the parser and turns every error into one line. The work happens in the o
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 
@@ -116,6 +117,12 @@ def main(argv: list[str] | None = None) -> int:
     from renderer.io.writer import Terminated, signal_cleanup
 
     try:
+        if "SHADE_HEAP" in os.environ:
+            # Checked before the command starts: bench speed's cold starts and a local cluster's workers
+            # are children that would each end on it with a traceback, before this process made a device.
+            from renderer.gpu.heap import choice
+
+            choice(os.environ)
         with signal_cleanup(), _quiet_numpy():  # SIGINT/SIGTERM remove temporaries, then end the command
             return COMMANDS[args.command].run(args)
     except common.ShadeError as exc:
@@ -126,8 +133,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"shade: error: {message}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # the reader went away (| head): stop quietly, as other command-line tools do
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except OSError as exc:  # a file or folder the OS refused: one line, like every other error
