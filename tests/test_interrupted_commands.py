@@ -156,15 +156,17 @@ def test_a_signal_midway_through_a_batch_leaves_whole_outputs_and_manifest_lines
 
 
 SIGNAL_MIDWAY_THROUGH_A_GROUP = """
-import os, signal, sys
+import itertools, os, signal, sys
 from renderer.io import image_io
 
-signum, after, save, saved = getattr(signal, sys.argv[1]), int(sys.argv[2]), image_io.save_png_8bit, []
+signum, after, save = getattr(signal, sys.argv[1]), int(sys.argv[2]), image_io.save_png_8bit
+# One count for the four PNG threads: next() on it is one step under the GIL. An append then len() was
+# two: a thread could append the 20th, another the 21st, both then see 21 and no signal ever came.
+saved = itertools.count(1)
 
 def save_then_signal(*args, **kwargs):  # in a PNG thread of a group: the signal once `after` are in place
     save(*args, **kwargs)
-    saved.append(args[0])
-    if len(saved) == after:
+    if next(saved) == after:
         os.kill(os.getpid(), signum)
 
 image_io.save_png_8bit = save_then_signal
