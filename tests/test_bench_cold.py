@@ -1,11 +1,13 @@
 """The cold-start comparison compares equal work: the lean moderngl script draws what shade draws."""
 
 import importlib.util
+import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from PIL import Image
 
 from renderer.gpu.offscreen_render import render_array
@@ -38,3 +40,20 @@ def test_the_lean_script_renders_shades_icosphere_scene(tmp_path):
     assert 0.5 < covered.mean() < 0.8  # the sphere fills most of the frame in both
     # Two rasterizers and two sRGB encodings (float32 in a shader, NumPy here): edge pixels and ±1 level.
     assert (diff > 3).mean() < 0.005 and np.percentile(diff[covered], 99) <= 1
+
+
+def test_a_failing_child_is_the_commands_one_line(tmp_path):
+    """A cold start whose child failed raised a RuntimeError (a traceback echoing the child's script)
+    naming the shade child's exit report instead of its error; now a ShadeError with the child's line."""
+    from renderer.errors import ShadeError
+
+    shade = [sys.executable, "-c", bench_cold._SHADE_CHILD, "render", "--size", "8x8", "-o", str(tmp_path)]
+    with pytest.raises(ShadeError) as failed:
+        bench_cold._run([*shade, "--model", "none"], dict(os.environ, PYTHONPATH=str(ROOT)))
+    message = str(failed.value)
+    assert message.startswith("cold start: shade render ended 2: ") and "\n" not in message, message
+    assert "cold-child" not in message and "--model" in message, message
+    script = tmp_path / "fails.py"
+    script.write_text("import sys\nprint('one', file=sys.stderr)\nsys.exit('the last line')\n")
+    with pytest.raises(ShadeError, match=r"^cold start: fails.py ended 1: the last line$"):
+        bench_cold._run([sys.executable, str(script)], dict(os.environ))

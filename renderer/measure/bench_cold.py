@@ -20,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+from renderer.errors import ShadeError
+
 LEAN = Path(__file__).resolve().parent / "peers" / "moderngl_lean.py"
 SIZE = (512, 512)
 SUBDIVISIONS = 5  # 20,480 triangles
@@ -68,7 +70,13 @@ def _run(cmd: list[str], env: dict) -> dict:
     end = time.time()
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd[:4])} failed: {err.strip().splitlines()[-1:]}")
+        # The child's own last line (a shade child's report line, printed at its exit, is not it), as the
+        # command's one-line error: a RuntimeError was a traceback echoing the child's whole script.
+        said = [line for line in err.strip().splitlines() if not line.startswith("cold-child ")]
+        program = "shade render" if _SHADE_CHILD in cmd else Path(cmd[1]).name
+        raise ShadeError(
+            f"cold start: {program} ended {proc.returncode}: {said[-1] if said else 'no message'}"
+        )
     # ru_maxrss of a child started by vfork + exec (what subprocess does here) is its own peak; a shade
     # child reports VmHWM itself below, which is the same figure.
     out = {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "stages_ms": {}, "ffi": None}
