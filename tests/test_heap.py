@@ -169,3 +169,17 @@ def test_a_collection_of_many_nodes_gives_the_heap_back(monkeypatch):
     large.frame()
     large.frame()  # static: nothing collected again
     assert calls == [1]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc_trim")
+def test_give_back_looks_for_the_c_library_once(monkeypatch):
+    """find_library runs ``ldconfig -p`` in a child process: not again at every collection of many nodes."""
+    import ctypes.util
+
+    from renderer.gpu import heap
+
+    heap._libc()
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: pytest.fail("looked for libc again"))
+    monkeypatch.setitem(heap._state, "how", "kept: as this test says")
+    heap.give_back()
+    heap.give_back()

@@ -23,6 +23,7 @@ side of a benchmark in its own process alike (renderer/measure/serve.py), so pee
 
 import ctypes
 import ctypes.util
+import functools
 import os
 import platform
 
@@ -83,7 +84,10 @@ def _apply(environ) -> str:
     return "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
 
 
+@functools.cache
 def _libc():
+    # Found once: find_library runs ``ldconfig -p`` (2-4 ms, a child process) each time, and give_back
+    # calls this after every collection of many nodes.
     return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
 
 
