@@ -329,7 +329,8 @@ def _on_signal(signum, frame) -> None:
 
 @contextmanager
 def signal_cleanup():
-    """SIGINT → KeyboardInterrupt, SIGTERM → ``Terminated``, both after removing every temporary file.
+    """SIGINT → KeyboardInterrupt, SIGTERM and SIGHUP → ``Terminated``, each after removing every temporary
+    file.
 
     Nests; does nothing outside the main thread (Python delivers signals to the main thread only); a
     signal ignored when the outermost block begins stays ignored."""
@@ -363,7 +364,7 @@ ENDING_SIGNALS = tuple(
 
 
 def _install() -> dict:
-    """The handler for SIGINT and SIGTERM, except where the signal is ignored: a process started with
+    """The handler for ``ENDING_SIGNALS``, except where the signal is ignored: a process started with
     SIGINT ignored (``shade … &`` in a script: the shell ignores it for a background job, so the
     terminal's Ctrl-C meant for the foreground does not stop it) keeps it ignored, as Python itself
     does. Returns the handlers replaced, to put back."""
