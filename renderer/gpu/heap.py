@@ -5,7 +5,7 @@ Why: lavapipe's queue thread (the vertex stage and binning) mallocs and frees te
 scene of many nodes. With glibc's defaults the freed top of the heap is trimmed (returned to the
 kernel) and the next frame touches it again page by page: 2,000 minor page faults a frame at 1,000
 80-triangle nodes, 15,000 at 10,000 — a quarter to a third of the frame in the kernel (``getrusage``
-minflt and system time; docs/nodes.md, "The C heap"). glibc raises its thresholds by itself only after
+minflt and system time; docs/many-nodes.md, "The C heap"). glibc raises its thresholds by itself only after
 freeing a large mmapped block, so the same renderer ran fast or slow depending on what the process had
 allocated before. Two settings fix that for the whole process:
 
@@ -26,6 +26,7 @@ import ctypes.util
 import functools
 import os
 import platform
+from collections.abc import Mapping
 
 from renderer.errors import ShadeError
 
@@ -46,7 +47,7 @@ OPT_OUT = "SHADE_HEAP"
 _state = {"done": False, "how": "not applied yet"}
 
 
-def keep_heap(environ: dict | None = None) -> str:
+def keep_heap(environ: Mapping[str, str] | None = None) -> str:
     """Apply the settings once per process (later calls return the first answer): a line saying what
     was done — "kept (…)", or why it was left alone."""
     if not _state["done"]:
@@ -69,7 +70,7 @@ def describe() -> str:
     return _state["how"]
 
 
-def _apply(environ) -> str:
+def _apply(environ: Mapping[str, str]) -> str:
     reason = left_alone_because(environ, platform.libc_ver()[0])
     if reason:
         return f"glibc's defaults ({reason})"
@@ -91,7 +92,7 @@ def _libc():
     return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
 
 
-def choice(environ) -> str:
+def choice(environ: Mapping[str, str]) -> str:
     """``SHADE_HEAP``'s value, "keep" (the default) or "system"; a ShadeError names any other."""
     chosen = environ.get(OPT_OUT, "keep").strip().lower()
     if chosen not in ("keep", "system"):
@@ -99,7 +100,7 @@ def choice(environ) -> str:
     return chosen
 
 
-def left_alone_because(environ, libc_name: str) -> str | None:
+def left_alone_because(environ: Mapping[str, str], libc_name: str) -> str | None:
     """Why the heap is left as glibc sets it, or None where shade sets it."""
     if choice(environ) == "system":
         return f"{OPT_OUT}=system"
