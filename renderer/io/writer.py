@@ -329,8 +329,8 @@ def _on_signal(signum, frame) -> None:
 
 @contextmanager
 def signal_cleanup():
-    """SIGINT → KeyboardInterrupt, SIGTERM and SIGHUP → ``Terminated``, each after removing every temporary
-    file.
+    """SIGINT → KeyboardInterrupt, SIGTERM and SIGHUP → ``Terminated``, each after removing every
+    temporary file.
 
     Nests; does nothing outside the main thread (Python delivers signals to the main thread only); a
     signal ignored when the outermost block begins stays ignored."""
@@ -393,8 +393,8 @@ def _raise_unraised(leaving: BaseException | None) -> None:
 @contextmanager
 def guarded():
     """Around third-party code that may swallow a signal's exception (trimesh catches ``BaseException``
-    in its loaders): a SIGINT or SIGTERM that arrives inside is raised again when the block returns, so
-    it still ends the command (130 / 143) instead of being lost."""
+    in its loaders): a SIGINT, SIGTERM or SIGHUP arriving inside is raised again when the block returns,
+    so it still ends the command (130 / 143 / 129) instead of being lost."""
     with signal_cleanup():
         before = _signals.received
         yield
@@ -407,9 +407,9 @@ _holding_lock = threading.Lock()  # holding and pending change in the main threa
 
 @contextmanager
 def holding_signals():
-    """A SIGINT or SIGTERM that arrives inside waits until the block is done and is raised then: around
-    work that must not be cut in half (a set's renames) or that runs Python inside native callbacks,
-    where a raised exception would be swallowed (wgpu-py's device request).
+    """A SIGINT, SIGTERM or SIGHUP arriving inside waits until the block is done and is raised then:
+    around work that must not be cut in half (a set's renames) or that runs Python inside native
+    callbacks, where a raised exception would be swallowed (wgpu-py's device request).
 
     The block may run in a worker thread (a PNG pool's renames) while the signal came to the main thread
     (Python runs handlers there only): the last holder then sends it back to the main thread, where it
