@@ -159,6 +159,7 @@ def test_give_back_returns_what_one_off_work_freed():
 def test_a_collection_of_many_nodes_gives_the_heap_back(monkeypatch):
     from renderer.gpu import frame, heap
     from renderer.measure.nodes_bench import _Case
+    from renderer.scene.scene import Node
 
     calls = []
     monkeypatch.setattr(heap, "give_back", lambda: calls.append(1))
@@ -169,6 +170,11 @@ def test_a_collection_of_many_nodes_gives_the_heap_back(monkeypatch):
     large.frame()
     large.frame()  # static: nothing collected again
     assert calls == [1]
+    first = large.scene.roots[0]
+    # A new node: the scene is collected anew.
+    large.scene.add(Node("s9", first.mesh, translate=(0.0, 0.0, 0.5), material=first.material))
+    stats, _ = large.frame()
+    assert stats.draws == 10 and calls == [1]  # but not given back again: only a scene's first collection
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc_trim")

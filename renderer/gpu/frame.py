@@ -35,8 +35,10 @@ from renderer.shading import specialize, uniforms
 from renderer.shading.variants import ShaderVariant, VertexLayout, instanced_variant, variant
 
 # What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
-# A collection of this many nodes or more gives the heap's free memory back after it (renderer/gpu/heap.py):
-# its one-off blocks (~1.6 KiB a node at 100,000) would stay resident; below it they are not worth a trim.
+# A scene's first collection of this many nodes or more gives the heap's free memory back after it
+# (renderer/gpu/heap.py): its one-off blocks (~1.6 KiB a node at 100,000) would stay resident; below it
+# they are not worth a trim. Only the first: a scene collected anew every frame (nodes added each frame,
+# wireframe with changes) would otherwise trim and fault its working set again every frame.
 GIVE_BACK_AFTER = 10_000
 WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
 
@@ -694,8 +696,8 @@ class Renderer:
             frame, entries = self._collect_all(
                 scene, target, model, interpolation, viewport, wireframe, stats, slot
             )
-        if len(entries) >= GIVE_BACK_AFTER:
-            heap.give_back()  # the blocks a collection of many nodes freed are not kept resident
+        if len(entries) >= GIVE_BACK_AFTER and (last is None or last.scene() is not scene):
+            heap.give_back()  # the blocks a first collection of many nodes freed are not kept resident
         done = FrameStats(**{name: getattr(stats, name) for name in _REUSED_STATS})
         collected = Collected(
             weakref.ref(scene), versions.now(), key, self._writes, frame, done, entries,
