@@ -258,6 +258,21 @@ class Released:  # as wgpu-py releases an object the main thread drops (Python d
 
     def __del__(self):
         _signalled(*self.args)
+
+
+class Key:  # hashed inside the standard library's weak containers' own code
+    def __init__(self, signum, tmp):
+        self.args = signum, tmp
+
+    def __hash__(self):
+        _signalled(*self.args)
+        return 0
+
+
+def in_a_weak_container(signum, tmp):  # where their removal callbacks run: Python drops what they raise
+    import weakref
+
+    weakref.WeakKeyDictionary().setdefault(Key(signum, tmp))
 """
 
 SIGNAL_INSIDE_A_CALLBACK = """
@@ -273,6 +288,8 @@ with writer.signal_cleanup():
     try:
         if where == "callback":
             fakenative.buffer_map_callback(signum, tmp)
+        elif where == "weak container":
+            fakenative.in_a_weak_container(signum, tmp)
         else:
             fakenative.Released(signum, tmp)  # dropped at once: __del__ runs here
         # Nothing between the call and the wait: the signal, sent again, may come at any point once the
@@ -286,14 +303,16 @@ with writer.signal_cleanup():
 """
 
 
-@pytest.mark.parametrize("where", ["callback", "__del__"])
+@pytest.mark.parametrize("where", ["callback", "__del__", "weak container"])
 @pytest.mark.parametrize("name, raised", [("SIGINT", "KeyboardInterrupt"), ("SIGTERM", "Terminated")])
 def test_a_signal_inside_a_callback_or_finalizer_waits_until_it_returns(tmp_path, name, raised, where):
     """wgpu-native runs wgpu-py's callbacks inside calls of the main thread, and wgpu-py releases each
     object in a ``__del__`` wherever the main thread drops it: a signal's exception raised in either was
     dropped after the handler had removed the temporaries, so the command went on and a PNG worker failed
     "cannot write" (exit 1, not 130; CI, test_view_files). The handler now sees the callback or finalizer
-    on the stack, defers, and sends the signal again once it has returned."""
+    on the stack, defers, and sends the signal again once it has returned. The same inside the standard
+    library's weak containers (seen: a SIGTERM in ``WeakKeyDictionary``'s removal callback, dropped, the
+    command ran on to exit 0)."""
     (tmp_path / "fakenative.py").write_text(FAKE_NATIVE)
     r = python("-c", SIGNAL_INSIDE_A_CALLBACK, name, where, cwd=tmp_path, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr
@@ -302,6 +321,50 @@ def test_a_signal_inside_a_callback_or_finalizer_waits_until_it_returns(tmp_path
         f"{where}: returned, temporary kept: True",
         f"main: {raised} | temporary removed: True",
     ], r.stdout
+
+
+SIGNAL_DROPPED_BY_PYTHON = """
+import os, signal, sys, tempfile, time, weakref
+from renderer.io import writer
+
+signum = getattr(signal, sys.argv[1])
+fd, tmp = tempfile.mkstemp(dir=".")
+writer._live.add(tmp)
+
+
+def callback(_):  # a weakref callback the stack does not show as one: Python drops what it raises
+    os.kill(os.getpid(), signum)
+    for _ in range(200_000):  # the handler runs between these bytecodes, inside the callback
+        pass
+
+
+class Dying:
+    pass
+
+
+with writer.signal_cleanup():
+    try:
+        thing = Dying()
+        ref = weakref.ref(thing, callback)
+        del thing  # the callback runs here
+        deadline = time.monotonic() + 120  # the signal, sent again, ends this wait (the guard: a hang)
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
+        print("main was never interrupted")
+    except (KeyboardInterrupt, writer.Terminated) as exc:
+        print("main:", type(exc).__name__, "| temporary removed:", not os.path.exists(tmp))
+"""
+
+
+@pytest.mark.parametrize("name, raised", [("SIGINT", "KeyboardInterrupt"), ("SIGTERM", "Terminated")])
+def test_a_signal_whose_exception_python_dropped_is_sent_again(tmp_path, name, raised):
+    """The net under the stack's rules: where Python drops the signal's own exception anyway (here a
+    weakref callback of the program's own), its unraisable hook sends the signal again, and it ends the
+    block — with old code the SIGTERM was printed as "Exception ignored" and the command went on."""
+    r = python("-c", SIGNAL_DROPPED_BY_PYTHON, name, cwd=tmp_path, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert "Exception ignored" not in r.stderr, r.stderr
+    assert r.stdout.splitlines() == [f"main: {raised} | temporary removed: True"], r.stdout
 
 
 SIGNAL_SWALLOWED_THEN_ANOTHER_ERROR = """

@@ -38,6 +38,7 @@ wraps itself in ``signal_cleanup()``), SIGINT and SIGTERM remove the temporary f
 with status 130 / 143; a signal arriving while a set renames is held until the renames are done.
 """
 
+import _weakrefset
 import errno
 import io
 import os
@@ -46,6 +47,7 @@ import stat
 import sys
 import tempfile
 import threading
+import weakref
 from collections.abc import Callable
 from contextlib import contextmanager, suppress
 from contextvars import ContextVar
@@ -243,6 +245,8 @@ class _SignalState:
         self.received = 0  # signals handled so far, and the last one: guarded() re-raises a swallowed one
         self.last: int | None = None
         self.start = 0  # ``received`` when the outermost signal_cleanup() block began
+        self.raised: BaseException | None = None  # the exception _raise_for raised last
+        self.unraisable_hook = None  # sys.unraisablehook before the outermost block put _on_unraisable
 
 
 _signals = _SignalState()
@@ -257,9 +261,8 @@ def _remove_live() -> None:
 
 def _raise_for(signum: int):
     _remove_live()
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
-    raise Terminated(signum)
+    _signals.raised = KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+    raise _signals.raised
 
 
 # Python that native code calls back into, by module or package name: cffi prints an exception raised
@@ -279,6 +282,12 @@ def _callback_sources() -> list[str]:
     return found
 
 
+# Python drops an exception raised in a weakref callback too ("Exception ignored in: <function
+# WeakKeyDictionary.__init__.<locals>.remove>": seen with a SIGTERM that then changed nothing, exit 0):
+# the standard library's weak containers run theirs whenever a key or value dies, anywhere.
+WEAKREF_SOURCES = (weakref.__file__, _weakrefset.__file__)
+
+
 def _exception_would_be_lost(frame) -> bool:
     """Whether the handler interrupted code whose exceptions Python or a library drops: a finalizer
     (``__del__``: wgpu-py releases every object in one, whenever the main thread drops it; Python prints
@@ -288,7 +297,7 @@ def _exception_would_be_lost(frame) -> bool:
     sources = tuple(_callback_sources())
     while frame is not None:
         code = frame.f_code
-        if code.co_name == "__del__":
+        if code.co_name == "__del__" or code.co_filename in WEAKREF_SOURCES:
             return True
         if sources and code.co_name.endswith("callback") and code.co_filename.startswith(sources):
             return True
@@ -319,12 +328,29 @@ def _on_signal(signum, frame) -> None:
         # Raised here, the exception would be dropped after the temporaries were removed: the command
         # went on, and the PNG workers whose temporaries had gone failed "cannot write" (exit 1, not 130;
         # seen once in CI). Deferred, it is sent again once the finalizer or callback has returned.
-        _signals.pending = signum
-        timer = threading.Timer(RESEND_S, _send_again, (signum,))
-        timer.daemon = True
-        timer.start()
+        _defer(signum)
         return
     _raise_for(signum)
+
+
+def _defer(signum: int) -> None:
+    _signals.pending = signum
+    timer = threading.Timer(RESEND_S, _send_again, (signum,))
+    timer.daemon = True
+    timer.start()
+
+
+def _on_unraisable(unraisable) -> None:
+    """The net under ``_exception_would_be_lost``: where Python dropped the signal's own exception anyway
+    (a callback or finalizer the stack did not show as one), the signal is sent again, so it still ends
+    the command — its temporaries are gone already, and an error that follows from that becomes the
+    signal's exception when the block ends (``_raise_unraised``). Anything else goes to the hook before."""
+    exc = unraisable.exc_value
+    if exc is not None and exc is _signals.raised:
+        _signals.raised = None
+        _defer(signal.SIGINT if isinstance(exc, KeyboardInterrupt) else exc.signum)
+        return
+    (_signals.unraisable_hook or sys.__unraisablehook__)(unraisable)
 
 
 @contextmanager
@@ -341,6 +367,7 @@ def signal_cleanup():
     if outermost:
         _signals.previous = _install()
         _signals.start = _signals.received
+        _signals.unraisable_hook, sys.unraisablehook = sys.unraisablehook, _on_unraisable
     _signals.depth += 1
     leaving = None
     try:
@@ -353,6 +380,7 @@ def signal_cleanup():
         if outermost:
             for s, handler in _signals.previous.items():
                 signal.signal(s, handler)
+            sys.unraisablehook, _signals.raised = _signals.unraisable_hook, None
             _raise_unraised(leaving)
 
 
