@@ -34,12 +34,12 @@ from renderer.scene.textures import Texture
 from renderer.shading import specialize, uniforms
 from renderer.shading.variants import ShaderVariant, VertexLayout, instanced_variant, variant
 
-# What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
 # A scene's first collection of this many nodes or more gives the heap's free memory back after it
 # (renderer/gpu/heap.py): its one-off blocks (~1.6 KiB a node at 100,000) would stay resident; below it
 # they are not worth a trim. Only the first: a scene collected anew every frame (nodes added each frame,
 # wireframe with changes) would otherwise trim and fault its working set again every frame.
 GIVE_BACK_AFTER = 10_000
+# What a vertex-coloured mesh without a texture samples: the colours are the tint, T is 1.
 WHITE = Texture(np.full((1, 1, 4), 255, dtype=np.uint8), "white 1x1")
 
 

@@ -44,15 +44,15 @@ USER_SETTINGS = (
 )
 OPT_OUT = "SHADE_HEAP"
 
-_state = {"done": False, "how": "not applied yet"}
+# What keep_heap did (None until it ran), and whether the settings are in force (give_back then trims).
+_state: dict = {"how": None, "kept": False}
 
 
 def keep_heap(environ: Mapping[str, str] | None = None) -> str:
     """Apply the settings once per process (later calls return the first answer): a line saying what
     was done — "kept (…)", or why it was left alone."""
-    if not _state["done"]:
-        _state["how"] = _apply(os.environ if environ is None else environ)
-        _state["done"] = True
+    if _state["how"] is None:
+        _state["how"], _state["kept"] = _apply(os.environ if environ is None else environ)
     return _state["how"]
 
 
@@ -61,28 +61,29 @@ def give_back() -> None:
     after one-off work of many small blocks (a first frame of 100,000 nodes frees ~160 MiB of them),
     which the frames that follow would otherwise keep resident. Frames then grow back their own
     working set once."""
-    if _state["how"].startswith("kept"):
+    if _state["kept"]:
         _libc().malloc_trim(0)
 
 
 def describe() -> str:
     """What this process's heap does, for a benchmark's header."""
-    return _state["how"]
+    return _state["how"] or "not applied yet"
 
 
-def _apply(environ: Mapping[str, str]) -> str:
+def _apply(environ: Mapping[str, str]) -> tuple[str, bool]:
+    """(the line saying what was done, whether the settings are in force)."""
     reason = left_alone_because(environ, platform.libc_ver()[0])
     if reason:
-        return f"glibc's defaults ({reason})"
+        return f"glibc's defaults ({reason})", False
     try:
         mallopt = _libc().mallopt
     except (OSError, AttributeError):
-        return "glibc's defaults (no mallopt in this C library)"
+        return "glibc's defaults (no mallopt in this C library)", False
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
     refused = [str(param) for param, value in SETTINGS if mallopt(param, value) != 1]
     if refused:
-        return f"partly kept (mallopt refused parameter {', '.join(refused)})"
-    return "kept: trim threshold 256 MiB, mmap threshold 32 MiB"
+        return f"partly kept (mallopt refused parameter {', '.join(refused)})", False
+    return "kept: trim threshold 256 MiB, mmap threshold 32 MiB", True
 
 
 @functools.cache
