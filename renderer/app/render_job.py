@@ -9,7 +9,7 @@ import contextvars
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from renderer.app.jobs import Job
@@ -353,7 +353,7 @@ def _finish_job(job: Job, frame, write: bool, inputs: dict) -> JobResult:
     seconds = time.perf_counter() - t
     result = JobResult(job.index, True, seconds=seconds, stages={"write": seconds}, data=data, inputs=inputs)
     if write:  # in this (PNG) thread, which no signal's exception interrupts: noted the moment it is in place
-        _note_written(JobResult(job.index, True, seconds=seconds, stages=dict(result.stages), inputs=inputs))
+        _note_written(replace(result, data=None, stages=dict(result.stages)))
     return result
 
 
