@@ -63,9 +63,8 @@ class _Case:
         self.cpu: list[float] = []  # process CPU time per frame (lavapipe's threads included), s
         self.peer_times: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
         self.peer_cpu: dict[str, list[float]] = {column: [] for column, _, _ in COLUMNS}
-        # Per round, shade's median over the peer's (wall, CPU): the paired ratios.
-        self.ratios: dict[str, list[tuple[float, float]]] = {column: [] for column, _, _ in COLUMNS}
-        # Per round, each side's (wall, CPU) medians: pairs this case with another of the same round.
+        # Per round, each side's (wall, CPU) medians: shade's over a peer's are the paired ratios, and
+        # they pair this case with another of the same round.
         self.rounds: dict[str, list[tuple[float, float]]] = {
             column: [] for column in ("shade", *self.peer_times)
         }
@@ -169,9 +168,6 @@ def run(
                         case.peer_times[column] += peer_wall
                         case.peer_cpu[column] += peer_cpu
                         case.rounds[column].append((float(np.median(peer_wall)), float(np.median(peer_cpu))))
-                        case.ratios[column].append(
-                            (np.median(wall) / np.median(peer_wall), np.median(cpu) / np.median(peer_cpu))
-                        )
         rows = [_row(case, sides) for case in all_cases]
     finally:
         for side in sides.values():
@@ -205,7 +201,7 @@ def _row(case: _Case, sides: dict) -> dict:
         # How alike the pictures are: the pixels covered, and the mean 8-bit difference from shade's.
         lit = int((image.max(axis=2) > 0).sum())
         diff = float(np.abs(image - case.image[..., :3].astype(np.int16)).mean())
-        paired = np.asarray(case.ratios[column])
+        paired = np.asarray(case.rounds["shade"]) / np.asarray(case.rounds[column])
         row["peers"][column] = {
             "ms": 1e3 * float(np.median(case.peer_times[column])),
             "cpu_ms": 1e3 * float(np.median(case.peer_cpu[column])),
