@@ -187,7 +187,8 @@ def _read_pillow(path: Path, info: ImageInfo) -> np.ndarray:
     return a.astype(np.float32) / np.float32(255.0)
 
 
-def _png_chunks(data: bytes):
+def png_chunks(data: bytes):
+    """(type, data) of each chunk of a PNG's bytes, in order, past the 8-byte signature."""
     pos = 8
     while pos + 8 <= len(data):
         (length,) = struct.unpack(">I", data[pos : pos + 4])
@@ -199,7 +200,7 @@ def _png_chunks(data: bytes):
 def _read_png16(path: Path) -> np.ndarray:
     """A 16-bit grey, grey + alpha, RGB or RGBA PNG, not interlaced (PNG 1.2 §§ 6, 11.2)."""
     data = path.read_bytes()
-    chunks = list(_png_chunks(data))
+    chunks = list(png_chunks(data))
     ihdr = next(body for kind, body in chunks if kind == b"IHDR")
     w, h, _bits, color, _, _, interlace = struct.unpack(">IIBBBBB", ihdr)
     if interlace:

@@ -372,11 +372,13 @@ def png_cpu_split(frames: list, folder: Path, rounds: int = 5) -> dict[str, floa
 
 
 def _idat(png: bytes) -> bytes:
-    """The IDAT data of a PNG encode_png wrote (one IDAT chunk after the 8-byte signature and IHDR)."""
-    at = 8 + 12 + int.from_bytes(png[8:12], "big")  # past the signature and the IHDR chunk
-    if png[at + 4 : at + 8] != b"IDAT":
+    """The IDAT data of a PNG encode_png wrote (its one zlib stream), through the PNG reader's chunks."""
+    from renderer.io.image_read import png_chunks
+
+    idat = b"".join(body for kind, body in png_chunks(png) if kind == b"IDAT")
+    if not idat:
         raise ValueError("not a PNG of encode_png's layout (IHDR, one IDAT, IEND)")
-    return png[at + 8 : at + 8 + int.from_bytes(png[at : at + 4], "big")]
+    return idat
 
 
 def format_png_threads(result: dict) -> list[str]:
